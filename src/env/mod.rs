@@ -1,0 +1,95 @@
+//! The multi-agent environment interface the learners and credit modules see.
+//!
+//! Decisions are synchronous: every agent gets an action at every step, drawn from its
+//! available actions (a mask, as PyMARL's `avail_actions`). The environment is `Clone`, so a
+//! credit module can branch it at any decision and re-simulate a counterfactual.
+
+mod warehouse;
+
+pub use warehouse::{WarehouseAction, WarehouseEnv};
+
+/// The set of actions an agent may take now, as a bit mask over action indices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ActionMask(pub u32);
+
+impl ActionMask {
+    /// A mask allowing exactly `action`.
+    pub fn only(action: usize) -> Self {
+        Self(1 << action)
+    }
+
+    pub fn with(self, action: usize) -> Self {
+        Self(self.0 | (1 << action))
+    }
+
+    pub fn contains(self, action: usize) -> bool {
+        action < 32 && self.0 & (1 << action) != 0
+    }
+
+    /// Number of available actions.
+    pub fn count(self) -> usize {
+        self.0.count_ones() as usize
+    }
+
+    /// Whether the agent has a real choice (more than one action).
+    pub fn is_choice(self) -> bool {
+        self.count() > 1
+    }
+
+    /// Available action indices in increasing order.
+    pub fn iter(self) -> impl Iterator<Item = usize> {
+        (0..32).filter(move |&a| self.contains(a))
+    }
+}
+
+/// The result of one synchronous step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transition {
+    /// The one shared team reward of this step.
+    pub reward: f64,
+    /// The episode is over.
+    pub done: bool,
+}
+
+/// A joint action the environment cannot take.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EnvError {
+    #[error("expected {expected} actions (one per agent), got {got}")]
+    WrongActionCount { expected: usize, got: usize },
+    #[error("agent {agent} was given action {action}, which is not available to it")]
+    UnavailableAction { agent: usize, action: usize },
+    #[error("the episode is over; reset the environment")]
+    EpisodeOver,
+}
+
+/// A cooperative multi-agent environment with one shared reward.
+pub trait MultiAgentEnv: Clone + Send + Sync {
+    /// Domain events a step can report (orders completed, robots stranded, ...).
+    type Event: Clone + std::fmt::Debug;
+
+    fn n_agents(&self) -> usize;
+    fn n_actions(&self) -> usize;
+    /// Length of one agent's observation vector.
+    fn obs_dim(&self) -> usize;
+    /// Length of the global state vector (for centralized critics).
+    fn state_dim(&self) -> usize;
+    /// The default action of every counterfactual (the no-op).
+    fn noop_action(&self) -> usize;
+    /// A human-readable name for an action index.
+    fn action_name(&self, action: usize) -> &'static str;
+
+    /// Starts a new episode.
+    fn reset(&mut self, seed: u64);
+    /// Writes agent `agent`'s observation into `out` (length [`MultiAgentEnv::obs_dim`]).
+    fn observe(&self, agent: usize, out: &mut [f32]);
+    /// Writes the global state into `out` (length [`MultiAgentEnv::state_dim`]).
+    fn global_state(&self, out: &mut [f32]);
+    fn available_actions(&self, agent: usize) -> ActionMask;
+    /// Applies one action per agent and advances to the next decision.
+    fn step(
+        &mut self,
+        actions: &[usize],
+        events: &mut Vec<Self::Event>,
+    ) -> Result<Transition, EnvError>;
+    fn is_done(&self) -> bool;
+}

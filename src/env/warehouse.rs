@@ -1,0 +1,217 @@
+//! The warehouse as a [`MultiAgentEnv`]: macro-actions Pick / Charge / Park for free robots,
+//! Continue for busy ones, one decision every `decision_interval_s`.
+
+use super::{ActionMask, EnvError, MultiAgentEnv, Transition};
+use crate::scenario::CellKind;
+use crate::sim::{Command, Event, Phase, Statics, TickOutcome, World};
+use std::sync::Arc;
+
+/// Action indices of the warehouse.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(usize)]
+pub enum WarehouseAction {
+    Pick = 0,
+    Charge = 1,
+    Park = 2,
+    Continue = 3,
+}
+
+impl WarehouseAction {
+    pub const COUNT: usize = 4;
+    pub const NAMES: [&'static str; 4] = ["pick", "charge", "park", "continue"];
+
+    fn command(self) -> Option<Command> {
+        match self {
+            WarehouseAction::Pick => Some(Command::Pick),
+            WarehouseAction::Charge => Some(Command::Charge),
+            WarehouseAction::Park => Some(Command::Park),
+            WarehouseAction::Continue => None,
+        }
+    }
+
+    fn from_index(i: usize) -> Option<Self> {
+        [Self::Pick, Self::Charge, Self::Park, Self::Continue]
+            .get(i)
+            .copied()
+    }
+}
+
+/// Observation features of one robot.
+const OBS_DIM: usize = 11;
+/// Global state features per robot, then team-level features.
+const STATE_PER_ROBOT: usize = 3 + Phase::ALL.len();
+const STATE_TEAM: usize = 3;
+
+/// The warehouse fleet environment.
+#[derive(Clone)]
+pub struct WarehouseEnv {
+    world: World,
+}
+
+impl WarehouseEnv {
+    pub fn new(statics: Arc<Statics>, seed: u64) -> Self {
+        Self {
+            world: World::new(statics, seed),
+        }
+    }
+
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Like [`MultiAgentEnv::step`], calling `on_tick` after every physics tick (for
+    /// invariant checks and recordings).
+    pub fn step_with(
+        &mut self,
+        actions: &[usize],
+        events: &mut Vec<Event>,
+        mut on_tick: impl FnMut(&World),
+    ) -> Result<Transition, EnvError> {
+        let n = self.n_agents();
+        if actions.len() != n {
+            return Err(EnvError::WrongActionCount {
+                expected: n,
+                got: actions.len(),
+            });
+        }
+        if self.world.is_over() {
+            return Err(EnvError::EpisodeOver);
+        }
+        for (agent, &action) in actions.iter().enumerate() {
+            if !self.available_actions(agent).contains(action) {
+                return Err(EnvError::UnavailableAction { agent, action });
+            }
+        }
+        // Commands go out in id order. A robot whose Pick or Charge was taken by a robot
+        // before it (the last order, the last pad) stays free and decides again next step.
+        for (agent, &action) in actions.iter().enumerate() {
+            if let Some(cmd) =
+                WarehouseAction::from_index(action).and_then(WarehouseAction::command)
+            {
+                self.world.command(agent, cmd);
+            }
+        }
+        let mut total = TickOutcome::default();
+        for _ in 0..self.world.statics().ticks_per_decision {
+            if self.world.is_over() {
+                break;
+            }
+            total.add(self.world.tick(events));
+            on_tick(&self.world);
+        }
+        let r = &self.world.config().reward;
+        let reward = total.completed as f64 * r.order_value
+            - total.energy * r.energy_cost
+            - total.stranded as f64 * r.stranded_penalty;
+        Ok(Transition {
+            reward,
+            done: self.world.is_over(),
+        })
+    }
+}
+
+impl MultiAgentEnv for WarehouseEnv {
+    type Event = Event;
+
+    fn n_agents(&self) -> usize {
+        self.world.robots.len()
+    }
+
+    fn n_actions(&self) -> usize {
+        WarehouseAction::COUNT
+    }
+
+    fn obs_dim(&self) -> usize {
+        OBS_DIM
+    }
+
+    fn state_dim(&self) -> usize {
+        STATE_PER_ROBOT * self.n_agents() + STATE_TEAM
+    }
+
+    fn noop_action(&self) -> usize {
+        WarehouseAction::Park as usize
+    }
+
+    fn action_name(&self, action: usize) -> &'static str {
+        WarehouseAction::NAMES.get(action).copied().unwrap_or("?")
+    }
+
+    fn reset(&mut self, seed: u64) {
+        self.world = World::new(Arc::clone(self.world.statics()), seed);
+    }
+
+    /// Battery fraction, free flag, pending-order fraction, path distance to the nearest
+    /// order and to the nearest free pad (1 = none), free-pad fraction, on-pad flag,
+    /// position, time remaining, full-battery flag.
+    fn observe(&self, agent: usize, out: &mut [f32]) {
+        let w = &self.world;
+        let cfg = w.config();
+        let layout = &w.statics().scenario.layout;
+        let diameter = w.statics().grid.diameter_m();
+        let robot = &w.robots[agent];
+        let (x, y) = robot.world_from_robot;
+        let battery = (robot.battery / cfg.battery.capacity) as f32;
+        out[0] = battery;
+        out[1] = (robot.task == crate::sim::Task::Free) as u8 as f32;
+        out[2] = w.orders.pending.len() as f32 / cfg.orders.max_pending as f32;
+        out[3] = w.nearest_order_m(agent).map_or(1.0, |d| d / diameter);
+        out[4] = w.nearest_free_pad_m(agent).map_or(1.0, |d| d / diameter);
+        out[5] = w.free_pad_count() as f32 / layout.charging_pads.len() as f32;
+        out[6] = (layout.kind(w.robot_cell(agent)) == CellKind::ChargingPad) as u8 as f32;
+        out[7] = x / layout.width as f32;
+        out[8] = y / layout.height as f32;
+        out[9] = (1.0 - w.time_s() / cfg.episode_s).max(0.0) as f32;
+        out[10] = (battery >= 1.0) as u8 as f32;
+    }
+
+    /// Per robot: position, battery fraction, phase one-hot; then pending-order fraction,
+    /// free-pad fraction, time remaining.
+    fn global_state(&self, out: &mut [f32]) {
+        let w = &self.world;
+        let cfg = w.config();
+        let layout = &w.statics().scenario.layout;
+        for (i, robot) in w.robots.iter().enumerate() {
+            let o = &mut out[i * STATE_PER_ROBOT..(i + 1) * STATE_PER_ROBOT];
+            o[0] = robot.world_from_robot.0 / layout.width as f32;
+            o[1] = robot.world_from_robot.1 / layout.height as f32;
+            o[2] = (robot.battery / cfg.battery.capacity) as f32;
+            let phase = robot.task.phase();
+            for (k, p) in Phase::ALL.iter().enumerate() {
+                o[3 + k] = (*p == phase) as u8 as f32;
+            }
+        }
+        let t = &mut out[w.robots.len() * STATE_PER_ROBOT..];
+        t[0] = w.orders.pending.len() as f32 / cfg.orders.max_pending as f32;
+        t[1] = w.free_pad_count() as f32 / layout.charging_pads.len() as f32;
+        t[2] = (1.0 - w.time_s() / cfg.episode_s).max(0.0) as f32;
+    }
+
+    fn available_actions(&self, agent: usize) -> ActionMask {
+        let mut mask = ActionMask::default();
+        for action in [
+            WarehouseAction::Pick,
+            WarehouseAction::Charge,
+            WarehouseAction::Park,
+        ] {
+            if self
+                .world
+                .can(agent, action.command().expect("free-robot action"))
+            {
+                mask = mask.with(action as usize);
+            }
+        }
+        if mask.count() == 0 {
+            mask = ActionMask::only(WarehouseAction::Continue as usize);
+        }
+        mask
+    }
+
+    fn step(&mut self, actions: &[usize], events: &mut Vec<Event>) -> Result<Transition, EnvError> {
+        self.step_with(actions, events, |_| {})
+    }
+
+    fn is_done(&self) -> bool {
+        self.world.is_over()
+    }
+}

@@ -1,0 +1,19 @@
+//! fleetcredit: a testbed for multi-agent credit assignment in a simulated warehouse fleet.
+//!
+//! Modules follow the flow of an experiment; see ARCHITECTURE.md for the map.
+//! - [`scenario`]: scenario files and layout maps, loaded and checked.
+//! - [`sim`]: the rapier2d warehouse (navigation, robots, batteries, orders).
+//! - [`env`]: the multi-agent environment interface over the simulation.
+//! - [`policy`]: scripted fleets (heuristic, random, forced loiterers).
+//! - [`rollout`]: running episodes and summarising them.
+//! - [`report`]: tables and JSON.
+//! - [`cli`]: the command line.
+
+pub mod cli;
+pub mod env;
+pub mod error;
+pub mod policy;
+pub mod report;
+pub mod rollout;
+pub mod scenario;
+pub mod sim;

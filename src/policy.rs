@@ -1,0 +1,92 @@
+//! Scripted fleet policies for reference and calibration: `heuristic`, `random`, and forced
+//! loiterers that sit at the dock (to calibrate the freeloader detector).
+
+use crate::env::{MultiAgentEnv, WarehouseAction, WarehouseEnv};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+/// Which scripted policy drives the robots that are not forced to loiter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum ScriptedKind {
+    /// Pick when the battery is above `heuristic.charge_below`, else charge; park when there
+    /// is nothing to do.
+    Heuristic,
+    /// Uniform over the available actions.
+    Random,
+}
+
+/// A scripted fleet: one kind for everyone, except the robots in `loiter`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScriptedPolicy {
+    pub kind: ScriptedKind,
+    /// Robots forced to loiter at the dock: charge (and so sit on a pad) whenever a pad is
+    /// free, else park.
+    pub loiter: Vec<usize>,
+}
+
+impl ScriptedPolicy {
+    pub fn new(kind: ScriptedKind) -> Self {
+        Self {
+            kind,
+            loiter: Vec::new(),
+        }
+    }
+
+    /// A name for reports: `heuristic`, or `heuristic+loiter[2,5]`.
+    pub fn name(&self) -> String {
+        let base = match self.kind {
+            ScriptedKind::Heuristic => "heuristic",
+            ScriptedKind::Random => "random",
+        };
+        if self.loiter.is_empty() {
+            base.to_string()
+        } else {
+            let ids: Vec<String> = self.loiter.iter().map(|i| i.to_string()).collect();
+            format!("{base}+loiter[{}]", ids.join(","))
+        }
+    }
+
+    /// One action per robot for the current decision.
+    pub fn act(&self, env: &WarehouseEnv, rng: &mut ChaCha8Rng, actions: &mut Vec<usize>) {
+        actions.clear();
+        let world = env.world();
+        let charge_below = world.config().heuristic.charge_below;
+        let capacity = world.config().battery.capacity;
+        for agent in 0..env.n_agents() {
+            let mask = env.available_actions(agent);
+            let has = |a: WarehouseAction| mask.contains(a as usize);
+            let action = if !mask.is_choice() {
+                mask.iter().next().expect("a mask is never empty")
+            } else if self.loiter.contains(&agent) {
+                if has(WarehouseAction::Charge) {
+                    WarehouseAction::Charge as usize
+                } else {
+                    WarehouseAction::Park as usize
+                }
+            } else {
+                match self.kind {
+                    ScriptedKind::Heuristic => {
+                        let battery = world.robots[agent].battery;
+                        let low = battery < charge_below * capacity;
+                        // Low with every pad taken: keep working while above half the threshold.
+                        let can_work = !low || battery > 0.5 * charge_below * capacity;
+                        if low && has(WarehouseAction::Charge) {
+                            WarehouseAction::Charge as usize
+                        } else if can_work && has(WarehouseAction::Pick) {
+                            WarehouseAction::Pick as usize
+                        } else {
+                            WarehouseAction::Park as usize
+                        }
+                    }
+                    ScriptedKind::Random => {
+                        let k = rng.random_range(0..mask.count());
+                        mask.iter().nth(k).expect("k < count")
+                    }
+                }
+            };
+            actions.push(action);
+        }
+    }
+}

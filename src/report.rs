@@ -1,0 +1,155 @@
+//! Reports: per-robot and team figures averaged over episodes, as a text table and as JSON.
+
+use crate::rollout::EpisodeSummary;
+use serde::Serialize;
+use std::fmt::Write as _;
+
+/// One robot's figures, averaged over the evaluated episodes.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RobotReport {
+    pub id: usize,
+    pub deliveries: f64,
+    pub metres: f64,
+    pub energy: f64,
+    /// Share of the time orders were pending that the robot spent idle.
+    pub idle_fraction: f64,
+    /// Share of the episode spent on a charging pad.
+    pub dock_fraction: f64,
+    /// Share of the episode spent on a pad at full battery.
+    pub dock_full_fraction: f64,
+    /// Share of episodes in which the robot ran out of battery.
+    pub stranded: f64,
+    /// Share of the episode spent unable to make progress on a drive (congestion).
+    pub blocked_fraction: f64,
+    /// Longest continuous stretch unable to make progress, seconds (max over episodes).
+    pub longest_stuck_s: f64,
+}
+
+/// One evaluated fleet (a scripted policy or a trained credit module).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FleetReport {
+    pub name: String,
+    pub episodes: usize,
+    pub orders_per_hour: f64,
+    #[serde(rename = "return")]
+    pub team_return: f64,
+    pub orders_completed: f64,
+    /// Arrivals turned away because the pending queue was full, per episode.
+    pub orders_rejected: f64,
+    pub robots: Vec<RobotReport>,
+    /// Per-episode seeds, returns and completions.
+    pub per_episode: Vec<EpisodeLine>,
+}
+
+/// One episode's team figures.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodeLine {
+    pub seed: u64,
+    #[serde(rename = "return")]
+    pub team_return: f64,
+    pub orders_completed: usize,
+    pub orders_per_hour: f64,
+}
+
+/// A whole run's report, the `--json` output.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunReport {
+    pub scenario: String,
+    pub seed: u64,
+    pub episodes: usize,
+    pub fleets: Vec<FleetReport>,
+}
+
+impl FleetReport {
+    /// Averages episode summaries (at least one).
+    pub fn from_episodes(name: &str, episodes: &[EpisodeSummary]) -> FleetReport {
+        assert!(
+            !episodes.is_empty(),
+            "a fleet report needs at least one episode"
+        );
+        let n = episodes.len() as f64;
+        let mean = |f: &dyn Fn(&EpisodeSummary) -> f64| episodes.iter().map(f).sum::<f64>() / n;
+        let robots = (0..episodes[0].robots.len())
+            .map(|id| RobotReport {
+                id,
+                deliveries: mean(&|e| e.robots[id].deliveries as f64),
+                metres: mean(&|e| e.robots[id].metres),
+                energy: mean(&|e| e.robots[id].energy),
+                idle_fraction: mean(&|e| {
+                    if e.pending_s > 0.0 {
+                        e.robots[id].idle_s / e.pending_s
+                    } else {
+                        0.0
+                    }
+                }),
+                dock_fraction: mean(&|e| e.robots[id].dock_s / e.episode_s),
+                dock_full_fraction: mean(&|e| e.robots[id].dock_full_s / e.episode_s),
+                stranded: mean(&|e| e.robots[id].stranded_at_s.is_some() as u8 as f64),
+                blocked_fraction: mean(&|e| e.robots[id].blocked_s / e.episode_s),
+                longest_stuck_s: episodes
+                    .iter()
+                    .map(|e| e.longest_stuck_s[id])
+                    .fold(0.0, f64::max),
+            })
+            .collect();
+        FleetReport {
+            name: name.to_string(),
+            episodes: episodes.len(),
+            orders_per_hour: mean(&|e| e.orders_per_hour()),
+            team_return: mean(&|e| e.team_return),
+            orders_completed: mean(&|e| e.orders.completed as f64),
+            orders_rejected: mean(&|e| e.orders.rejected as f64),
+            robots,
+            per_episode: episodes
+                .iter()
+                .map(|e| EpisodeLine {
+                    seed: e.seed,
+                    team_return: e.team_return,
+                    orders_completed: e.orders.completed,
+                    orders_per_hour: e.orders_per_hour(),
+                })
+                .collect(),
+        }
+    }
+
+    /// The per-robot table and the team line.
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "fleet: {} ({} episode{})",
+            self.name,
+            self.episodes,
+            if self.episodes == 1 { "" } else { "s" }
+        );
+        let _ = writeln!(
+            s,
+            "{:>5} {:>10} {:>8} {:>8} {:>7} {:>7} {:>9} {:>9}",
+            "robot", "delivered", "metres", "energy", "idle%", "dock%", "blocked%", "stranded"
+        );
+        for r in &self.robots {
+            let _ = writeln!(
+                s,
+                "{:>5} {:>10.1} {:>8.0} {:>8.1} {:>7.1} {:>7.1} {:>9.1} {:>9}",
+                r.id,
+                r.deliveries,
+                r.metres,
+                r.energy,
+                100.0 * r.idle_fraction,
+                100.0 * r.dock_fraction,
+                100.0 * r.blocked_fraction,
+                if r.stranded > 0.0 {
+                    format!("{:.0}%", 100.0 * r.stranded)
+                } else {
+                    "no".into()
+                }
+            );
+        }
+        let _ = writeln!(
+            s,
+            " team: {:.1} orders/hour, {:.1} orders per episode ({:.1} turned away), return {:.2}",
+            self.orders_per_hour, self.orders_completed, self.orders_rejected, self.team_return
+        );
+        s
+    }
+}

@@ -1,0 +1,13 @@
+//! The simulated warehouse: navigation grid, rapier physics, robots, batteries and orders.
+
+pub mod grid;
+pub mod nav;
+pub mod orders;
+pub mod physics;
+pub mod robot;
+pub mod world;
+
+pub use grid::NavGrid;
+pub use orders::{Order, OrderBook, OrderCounts, OrderStage};
+pub use robot::{Phase, Robot, RobotTally, Task};
+pub use world::{Command, Event, Statics, TickOutcome, World};

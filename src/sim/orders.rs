@@ -1,0 +1,130 @@
+//! The order stream: Poisson arrivals at pick faces, a bounded queue of unclaimed orders, and
+//! every order's life (created, claimed, picked, completed) with its times.
+
+use crate::scenario::Cell;
+use serde::Serialize;
+
+/// One customer order: a pick at a face, delivered to the pack station.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Order {
+    pub id: usize,
+    pub face: Cell,
+    pub created_s: f64,
+    pub claimed_s: Option<f64>,
+    pub picked_s: Option<f64>,
+    pub completed_s: Option<f64>,
+    /// The robot that holds the order, once claimed.
+    pub robot: Option<usize>,
+}
+
+/// Where an order is in its life.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OrderStage {
+    Pending,
+    InProgress,
+    Completed,
+}
+
+impl Order {
+    pub fn stage(&self) -> OrderStage {
+        match (self.robot, self.completed_s) {
+            (_, Some(_)) => OrderStage::Completed,
+            (Some(_), None) => OrderStage::InProgress,
+            (None, None) => OrderStage::Pending,
+        }
+    }
+}
+
+/// All orders of an episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OrderBook {
+    pub orders: Vec<Order>,
+    /// Ids of unclaimed orders, oldest first.
+    pub pending: Vec<usize>,
+    /// Arrivals turned away because the pending queue was full.
+    pub rejected: usize,
+    /// Orders completed so far.
+    pub completed: usize,
+    /// Simulated time of the next arrival.
+    pub next_arrival_s: f64,
+}
+
+/// Order counts by stage; `created == pending + in_progress + completed` always holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct OrderCounts {
+    pub created: usize,
+    pub pending: usize,
+    pub in_progress: usize,
+    pub completed: usize,
+    pub rejected: usize,
+}
+
+impl OrderBook {
+    pub fn new(first_arrival_s: f64) -> Self {
+        Self {
+            orders: Vec::new(),
+            pending: Vec::new(),
+            rejected: 0,
+            completed: 0,
+            next_arrival_s: first_arrival_s,
+        }
+    }
+
+    /// Adds an order at `face` created at `now_s`; returns its id.
+    pub fn create(&mut self, face: Cell, now_s: f64) -> usize {
+        let id = self.orders.len();
+        self.orders.push(Order {
+            id,
+            face,
+            created_s: now_s,
+            claimed_s: None,
+            picked_s: None,
+            completed_s: None,
+            robot: None,
+        });
+        self.pending.push(id);
+        id
+    }
+
+    /// Gives pending order `id` to `robot`.
+    pub fn claim(&mut self, id: usize, robot: usize, now_s: f64) {
+        self.pending.retain(|&o| o != id);
+        let order = &mut self.orders[id];
+        order.robot = Some(robot);
+        order.claimed_s = Some(now_s);
+    }
+
+    /// Returns a claimed, not yet picked order to the queue (its robot was stranded).
+    pub fn unclaim(&mut self, id: usize) {
+        let order = &mut self.orders[id];
+        order.robot = None;
+        order.claimed_s = None;
+        let pos = self.pending.partition_point(|&o| o < id);
+        self.pending.insert(pos, id);
+    }
+
+    pub fn complete(&mut self, id: usize, now_s: f64) {
+        self.orders[id].completed_s = Some(now_s);
+        self.completed += 1;
+    }
+
+    /// Whether a face already has an order that is not yet picked.
+    pub fn face_has_open_order(&self, face: Cell) -> bool {
+        self.orders
+            .iter()
+            .rev()
+            .any(|o| o.face == face && o.picked_s.is_none() && o.completed_s.is_none())
+    }
+
+    pub fn counts(&self) -> OrderCounts {
+        let completed = self.completed;
+        let pending = self.pending.len();
+        OrderCounts {
+            created: self.orders.len(),
+            pending,
+            in_progress: self.orders.len() - pending - completed,
+            completed,
+            rejected: self.rejected,
+        }
+    }
+}

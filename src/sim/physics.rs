@@ -1,0 +1,155 @@
+//! The rapier2d side of the world: static colliders from the map, one dynamic body per robot.
+//!
+//! [`PhysicsState`] is everything that determines the future (all rapier sets) and is cheap to
+//! clone for counterfactual re-simulation. [`PhysicsScratch`] is rapier's pipeline workspace:
+//! it holds no state that affects results, so a cloned world gets a fresh one.
+
+use crate::scenario::{Cell, Layout};
+use rapier2d::prelude::*;
+
+/// All rapier sets of the warehouse. Clone it to branch the world.
+#[derive(Clone)]
+pub struct PhysicsState {
+    integration_parameters: IntegrationParameters,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    /// One body per robot, indexed by robot id.
+    robot_bodies: Vec<RigidBodyHandle>,
+}
+
+/// rapier's scratch workspace; cloning gives a new empty one.
+pub struct PhysicsScratch {
+    pipeline: PhysicsPipeline,
+    ccd: CCDSolver,
+}
+
+impl PhysicsScratch {
+    pub fn new() -> Self {
+        Self {
+            pipeline: PhysicsPipeline::new(),
+            ccd: CCDSolver::new(),
+        }
+    }
+}
+
+impl Default for PhysicsScratch {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Clone for PhysicsScratch {
+    fn clone(&self) -> Self {
+        Self::new()
+    }
+}
+
+impl PhysicsState {
+    /// Builds the static warehouse from `layout` (one cuboid per horizontal run of solid
+    /// cells, plus a boundary around the map) and one round robot body at each start.
+    pub fn new(layout: &Layout, starts: &[Cell], robot_radius: f32, dt: f32) -> PhysicsState {
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        for (first, len) in layout.solid_runs() {
+            let half_w = len as f32 * 0.5;
+            let world_from_run = Vector::new(first.col as f32 + half_w, first.row as f32 + 0.5);
+            colliders.insert(
+                ColliderBuilder::cuboid(half_w, 0.5)
+                    .translation(world_from_run)
+                    .friction(0.0),
+            );
+        }
+        let (w, h) = (layout.width as f32, layout.height as f32);
+        for (center, half) in [
+            (Vector::new(w * 0.5, -0.5), Vector::new(w * 0.5 + 1.0, 0.5)),
+            (
+                Vector::new(w * 0.5, h + 0.5),
+                Vector::new(w * 0.5 + 1.0, 0.5),
+            ),
+            (Vector::new(-0.5, h * 0.5), Vector::new(0.5, h * 0.5 + 1.0)),
+            (
+                Vector::new(w + 0.5, h * 0.5),
+                Vector::new(0.5, h * 0.5 + 1.0),
+            ),
+        ] {
+            colliders.insert(
+                ColliderBuilder::cuboid(half.x, half.y)
+                    .translation(center)
+                    .friction(0.0),
+            );
+        }
+        let robot_bodies = starts
+            .iter()
+            .map(|cell| {
+                let (x, y) = cell.center();
+                let body = RigidBodyBuilder::dynamic()
+                    .translation(Vector::new(x, y))
+                    .lock_rotations()
+                    .can_sleep(false)
+                    .build();
+                let handle = bodies.insert(body);
+                colliders.insert_with_parent(
+                    ColliderBuilder::ball(robot_radius)
+                        .friction(0.0)
+                        .restitution(0.0)
+                        .density(1.0),
+                    handle,
+                    &mut bodies,
+                );
+                handle
+            })
+            .collect();
+        let integration_parameters = IntegrationParameters {
+            dt,
+            ..IntegrationParameters::default()
+        };
+        PhysicsState {
+            integration_parameters,
+            islands: IslandManager::new(),
+            broad_phase: BroadPhaseBvh::new(),
+            narrow_phase: NarrowPhase::new(),
+            bodies,
+            colliders,
+            impulse_joints: ImpulseJointSet::new(),
+            multibody_joints: MultibodyJointSet::new(),
+            soft_bodies: SoftBodySet::new(),
+            robot_bodies,
+        }
+    }
+
+    /// World position of robot `id` (metres).
+    pub fn robot_position(&self, id: usize) -> (f32, f32) {
+        let t = self.bodies[self.robot_bodies[id]].translation();
+        (t.x, t.y)
+    }
+
+    /// Sets robot `id`'s velocity command (m/s) for the next step.
+    pub fn command_velocity(&mut self, id: usize, vx: f32, vy: f32) {
+        self.bodies[self.robot_bodies[id]].set_linvel(Vector::new(vx, vy), true);
+    }
+
+    /// Advances physics by one time step, top-down (no gravity).
+    pub fn step(&mut self, scratch: &mut PhysicsScratch) {
+        scratch.pipeline.step(
+            Vector::ZERO,
+            &self.integration_parameters,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
+            &mut scratch.ccd,
+            &(),
+            &(),
+        );
+    }
+}
