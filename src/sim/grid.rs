@@ -109,6 +109,14 @@ impl NavGrid {
         (d != u32::MAX).then(|| d as f32 / 1000.0)
     }
 
+    /// The cells one move away from `cell`.
+    pub fn neighbours(&self, cell: Cell) -> impl Iterator<Item = Cell> + '_ {
+        let list = self
+            .index(cell)
+            .map_or(&[][..], |i| &self.neighbours[i as usize][..]);
+        list.iter().map(|&(v, _)| self.walk_cells[v as usize])
+    }
+
     /// The longest finite distance in the map, for normalising observations.
     pub fn diameter_m(&self) -> f32 {
         self.distance_mm
@@ -126,9 +134,23 @@ impl NavGrid {
         let (path, _cost) = pathfinding::prelude::astar(
             &start,
             |&u| {
+                let here = self.walk_cells[u as usize];
                 self.neighbours[u as usize]
                     .iter()
-                    .filter(|&&(v, _)| v == goal || !blocked(self.walk_cells[v as usize]))
+                    .filter(|&&(v, _)| {
+                        let there = self.walk_cells[v as usize];
+                        // A diagonal move also sweeps past its two corner cells.
+                        let corners_clear = here.col == there.col
+                            || here.row == there.row
+                            || !(blocked(Cell {
+                                col: here.col,
+                                row: there.row,
+                            }) || blocked(Cell {
+                                col: there.col,
+                                row: here.row,
+                            }));
+                        corners_clear && (v == goal || !blocked(there))
+                    })
                     .copied()
                     .collect::<Vec<_>>()
             },
@@ -175,8 +197,9 @@ mod tests {
         let direct = g.plan(c(1, 2), c(3, 2), |_| false).unwrap();
         assert_eq!(direct, vec![c(2, 2), c(3, 2)]);
         let detour = g.plan(c(1, 2), c(3, 2), |cell| cell == c(2, 2)).unwrap();
-        assert_eq!(detour.len(), 2);
-        assert_ne!(detour[0], c(2, 2));
+        // Diagonals past the blocked cell's corners are not allowed either: up, over, down.
+        assert_eq!(detour.len(), 4, "{detour:?}");
+        assert!(!detour.contains(&c(2, 2)));
         assert_eq!(*detour.last().unwrap(), c(3, 2));
     }
 }

@@ -25,6 +25,8 @@ pub struct Nav {
     pub wait_s: f64,
     /// The next plan should route around the cells other robots stand on.
     pub avoid_others: bool,
+    /// The path is a side-step out of another robot's way, not the way to the goal.
+    pub detour: bool,
 }
 
 /// What the controller wants this step.
@@ -59,10 +61,25 @@ impl Nav {
         self.path = path;
         self.next = 0;
         self.avoid_others = false;
+        self.detour = false;
+    }
+
+    /// Drops the path; the next one is planned around the other robots.
+    pub fn replan_avoiding_others(&mut self) {
+        self.path.clear();
+        self.avoid_others = true;
+        self.detour = false;
+    }
+
+    /// Steps aside to `cell`, pauses there, then plans around the others to the goal.
+    pub fn detour_via(&mut self, cell: Cell) {
+        self.path = vec![cell];
+        self.next = 0;
+        self.detour = true;
     }
 
     /// Velocity command towards the next waypoint, from `world_from_robot` (the robot's
-    /// position in metres); `max_step_m` is how far it could drive this step.
+    /// position in metres), at most `max_speed`, for a step of `dt` seconds.
     pub fn steer(&mut self, world_from_robot: (f32, f32), max_speed: f32, dt: f32) -> Steer {
         let Some(goal) = self.goal else {
             return Steer::Hold;
@@ -90,6 +107,12 @@ impl Nav {
                 continue;
             }
             if self.next == last && d < ARRIVAL_TOLERANCE_M {
+                if self.detour {
+                    // Out of the way: let the other robot pass, then head for the goal.
+                    self.replan_avoiding_others();
+                    self.wait_s = 1.0;
+                    return Steer::Hold;
+                }
                 return Steer::Arrived;
             }
             if d > OFF_PATH_M {

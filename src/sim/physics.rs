@@ -7,6 +7,9 @@
 use crate::scenario::{Cell, Layout};
 use rapier2d::prelude::*;
 
+/// Solver substeps per physics step.
+const SOLVER_ITERATIONS: usize = 4;
+
 /// All rapier sets of the warehouse. Clone it to branch the world.
 #[derive(Clone)]
 pub struct PhysicsState {
@@ -107,6 +110,7 @@ impl PhysicsState {
             .collect();
         let integration_parameters = IntegrationParameters {
             dt,
+            num_solver_iterations: SOLVER_ITERATIONS,
             ..IntegrationParameters::default()
         };
         PhysicsState {

@@ -302,8 +302,11 @@ impl World {
         let mut commanded = std::mem::take(&mut self.commanded);
         commanded.clear();
         for id in 0..self.robots.len() {
+            // The navigation's wish; the safety field may slow the wheels below it, and the
+            // shortfall is what counts as being blocked.
             let (vx, vy) = self.steer(id, now);
-            self.physics.command_velocity(id, vx, vy);
+            let slow = self.safety_factor(id, vx, vy);
+            self.physics.command_velocity(id, vx * slow, vy * slow);
             commanded.push((vx, vy));
         }
         self.physics.step(&mut self.scratch);
@@ -423,22 +426,17 @@ impl World {
 
     /// The velocity command of robot `id` for this tick; handles arrivals and re-planning.
     fn steer(&mut self, id: usize, now: f64) -> (f32, f32) {
-        let cfg = self.statics.config();
+        let statics = Arc::clone(&self.statics);
+        let cfg = statics.config();
         let dt = cfg.physics_dt_s as f32;
         let max_speed = cfg.robots.max_speed_mps as f32;
         if self.robots[id].nav.goal.is_none() {
             return (0.0, 0.0);
         }
-        // Blocked for a while: route around the others. Blocked near an occupied goal for
+        // Blocked for a while: get out of each other's way. Blocked near an occupied goal for
         // longer: work from where it stands (the goal's occupant may never leave).
-        // The threshold is staggered by id so two robots blocking each other do not both
-        // swerve into the same lane at the same moment.
-        let replan_after = cfg.robots.replan_after_s * (1.0 + 0.5 * (id % 3) as f64);
-        if self.robots[id].stalled_s > replan_after {
-            let robot = &mut self.robots[id];
-            robot.stalled_s = 0.0;
-            robot.nav.path.clear();
-            robot.nav.avoid_others = true;
+        if self.robots[id].stalled_s > cfg.robots.replan_after_s {
+            self.resolve_blockage(id);
         }
         if self.robots[id].stuck_s > 2.0 * cfg.robots.replan_after_s {
             let goal = self.robots[id].nav.goal.expect("checked above");
@@ -467,6 +465,88 @@ impl World {
             }
         }
         (0.0, 0.0)
+    }
+
+    /// Robot `id` has made no progress for a while. If another driving robot is in its way,
+    /// the one with the higher id steps aside (the lower id keeps its path and waits); a
+    /// robot blocked for three times as long steps aside whatever its id. A robot blocked by
+    /// one that is not driving (picking, parked, stranded) re-plans around it.
+    fn resolve_blockage(&mut self, id: usize) {
+        let replan_after = self.config().robots.replan_after_s;
+        self.robots[id].stalled_s = 0.0;
+        let heading = self.robots[id].heading;
+        let blocker = self.robot_ahead(id, heading.cos(), heading.sin(), 1.2);
+        let blocker_drives = blocker.is_some_and(|j| self.robots[j].nav.goal.is_some());
+        let long_stuck = self.robots[id].stuck_s > 3.0 * replan_after;
+        match blocker {
+            Some(j) if blocker_drives && (j < id || long_stuck) => {
+                if let Some(side) = self.side_step_cell(id, j) {
+                    self.robots[id].nav.detour_via(side);
+                } else {
+                    self.robots[id].nav.replan_avoiding_others();
+                }
+            }
+            Some(_) if blocker_drives => {}
+            _ => self.robots[id].nav.replan_avoiding_others(),
+        }
+    }
+
+    /// The nearest other robot within `range` metres ahead of robot `id` (within 37 degrees
+    /// of the direction `(dx, dy)`, a unit vector).
+    fn robot_ahead(&self, id: usize, dx: f32, dy: f32, range: f32) -> Option<usize> {
+        let (x, y) = self.robots[id].world_from_robot;
+        self.robots
+            .iter()
+            .filter(|r| r.id != id)
+            .filter_map(|r| {
+                let (ox, oy) = (r.world_from_robot.0 - x, r.world_from_robot.1 - y);
+                let dist = (ox * ox + oy * oy).sqrt();
+                (dist < range && ox * dx + oy * dy >= 0.8 * dist).then_some((dist, r.id))
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, j)| j)
+    }
+
+    /// A neighbouring cell of robot `id` clear of every other robot, as far as possible from
+    /// `blocker`.
+    fn side_step_cell(&self, id: usize, blocker: usize) -> Option<Cell> {
+        let clearance = 3.0 * self.config().robots.radius_m as f32;
+        let (bx, by) = self.robots[blocker].world_from_robot;
+        self.statics
+            .grid
+            .neighbours(self.robot_cell(id))
+            .filter(|c| {
+                let (cx, cy) = c.center();
+                self.robots.iter().filter(|r| r.id != id).all(|r| {
+                    (cx - r.world_from_robot.0).powi(2) + (cy - r.world_from_robot.1).powi(2)
+                        >= clearance * clearance
+                })
+            })
+            .map(|c| {
+                let (cx, cy) = c.center();
+                ((cx - bx).powi(2) + (cy - by).powi(2), c)
+            })
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, c)| c)
+    }
+
+    /// Speed factor in [0, 1] from the robot's safety field: it slows for, and stops short
+    /// of, a robot ahead of it (within 37 degrees of its heading), as real fleets do, so
+    /// robots queue instead of ramming. A stop shows as no progress, which leads to a re-plan.
+    fn safety_factor(&self, id: usize, vx: f32, vy: f32) -> f32 {
+        let diameter = 2.0 * self.config().robots.radius_m as f32;
+        let (stop_at, slow_from) = (diameter + 0.05, diameter + 0.45);
+        let speed = (vx * vx + vy * vy).sqrt();
+        if speed < 1e-6 {
+            return 1.0;
+        }
+        let Some(j) = self.robot_ahead(id, vx / speed, vy / speed, slow_from) else {
+            return 1.0;
+        };
+        let (x, y) = self.robots[id].world_from_robot;
+        let (ox, oy) = self.robots[j].world_from_robot;
+        let dist = ((ox - x).powi(2) + (oy - y).powi(2)).sqrt();
+        ((dist - stop_at) / (slow_from - stop_at)).clamp(0.0, 1.0)
     }
 
     fn plan(&mut self, id: usize) {

@@ -1,0 +1,72 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use fleetcredit::scenario::Scenario;
+use fleetcredit::sim::Statics;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::Arc;
+
+/// The static part of a bundled scenario.
+pub fn statics(name: &str) -> Arc<Statics> {
+    Arc::new(Statics::new(
+        Scenario::load(name).expect("bundled scenario loads"),
+    ))
+}
+
+/// The fleetcredit binary, run from the crate folder.
+pub fn fleetcredit(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fleetcredit"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A scratch folder removed when dropped.
+pub struct TempDir(PathBuf);
+
+impl TempDir {
+    pub fn new(tag: &str) -> TempDir {
+        let dir = std::env::temp_dir().join(format!("fleetcredit-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        TempDir(dir)
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+
+    /// Writes a file in the folder and returns its path.
+    pub fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.0.join(name);
+        std::fs::write(&p, text).expect("write temp file");
+        p
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// The bundled warehouse8 scenario text, with its layout path made absolute.
+pub fn warehouse8_toml() -> String {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(dir.join("scenarios/warehouse8.toml")).unwrap();
+    let layout = dir.join("assets/layouts/warehouse8.txt");
+    text.replace(
+        "layout = \"../assets/layouts/warehouse8.txt\"",
+        &format!("layout = {:?}", layout.display().to_string()),
+    )
+}

@@ -1,0 +1,121 @@
+//! Physical and bookkeeping invariants, checked after every physics tick of whole heuristic
+//! episodes on several seeds.
+
+mod common;
+
+use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
+use fleetcredit::rollout::run_scripted_episode_with;
+use fleetcredit::sim::Task;
+
+const SEEDS: [u64; 3] = [1, 2, 3];
+
+#[test]
+fn no_robot_ends_a_tick_inside_a_rack_or_wall() {
+    let statics = common::statics("warehouse8");
+    for seed in SEEDS {
+        let mut worst = 0.0f32;
+        let mut ticks = 0;
+        run_scripted_episode_with(
+            &statics,
+            &ScriptedPolicy::new(ScriptedKind::Heuristic),
+            seed,
+            |w| {
+                ticks += 1;
+                for r in &w.robots {
+                    worst = worst.max(w.solid_penetration_m(r.id));
+                }
+            },
+        );
+        assert!(ticks > 1000, "a whole episode was simulated");
+        // rapier resolves contacts with a small allowed linear error; 2 cm is far below a
+        // robot visibly inside a rack.
+        assert!(
+            worst < 0.02,
+            "seed {seed}: a robot reached {worst:.3} m into a solid cell"
+        );
+    }
+}
+
+#[test]
+fn batteries_stay_in_range_and_charging_raises_them() {
+    let statics = common::statics("warehouse8");
+    let capacity = statics.config().battery.capacity;
+    for seed in SEEDS {
+        let mut before: Vec<(f64, Task)> = Vec::new();
+        let mut charging_ticks = 0;
+        run_scripted_episode_with(
+            &statics,
+            &ScriptedPolicy::new(ScriptedKind::Heuristic),
+            seed,
+            |w| {
+                for r in &w.robots {
+                    assert!(
+                        (0.0..=capacity).contains(&r.battery),
+                        "seed {seed}: robot {} battery {} outside [0, {capacity}]",
+                        r.id,
+                        r.battery
+                    );
+                    if let Some(&(prev, Task::Charging { .. })) = before.get(r.id) {
+                        if matches!(r.task, Task::Charging { .. } | Task::DockDwell { .. }) {
+                            charging_ticks += 1;
+                            assert!(
+                                r.battery > prev,
+                                "seed {seed}: robot {} charged but its battery fell",
+                                r.id
+                            );
+                        }
+                    }
+                }
+                before = w.robots.iter().map(|r| (r.battery, r.task)).collect();
+            },
+        );
+        assert!(
+            charging_ticks > 0,
+            "seed {seed}: no robot charged, so nothing was checked"
+        );
+    }
+}
+
+#[test]
+fn orders_are_conserved_at_every_tick() {
+    let statics = common::statics("warehouse8");
+    for seed in SEEDS {
+        let mut last_completed = 0;
+        run_scripted_episode_with(
+            &statics,
+            &ScriptedPolicy::new(ScriptedKind::Heuristic),
+            seed,
+            |w| {
+                let c = w.orders.counts();
+                assert_eq!(
+                    c.created,
+                    c.pending + c.in_progress + c.completed,
+                    "seed {seed}: {c:?}"
+                );
+                // Recount from the orders themselves rather than trusting the counters.
+                let recount_done = w
+                    .orders
+                    .orders
+                    .iter()
+                    .filter(|o| o.completed_s.is_some())
+                    .count();
+                let recount_pending = w.orders.orders.iter().filter(|o| o.robot.is_none()).count();
+                assert_eq!((recount_done, recount_pending), (c.completed, c.pending));
+                assert!(c.completed >= last_completed);
+                last_completed = c.completed;
+                for o in w.orders.orders.iter().filter(|o| o.completed_s.is_some()) {
+                    let (claimed, picked, done) = (
+                        o.claimed_s.unwrap(),
+                        o.picked_s.unwrap(),
+                        o.completed_s.unwrap(),
+                    );
+                    assert!(
+                        o.created_s <= claimed && claimed <= picked && picked <= done,
+                        "{o:?}"
+                    );
+                }
+            },
+        );
+        assert!(last_completed > 0);
+    }
+}
