@@ -52,7 +52,7 @@ pub enum CliError {
     Scenario(#[from] ScenarioError),
     #[error("--loiter {id}: the scenario has robots 0..{count}")]
     NoSuchRobot { id: usize, count: usize },
-    #[error("cannot write the report to {}: {source}", .path.display())]
+    #[error("cannot write the report to {}", .path.display())]
     Output {
         path: PathBuf,
         #[source]

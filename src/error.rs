@@ -15,7 +15,7 @@ pub enum ScenarioError {
     },
 
     /// A file could not be read.
-    #[error("cannot read {}: {source}", .path.display())]
+    #[error("cannot read {}", .path.display())]
     Io {
         path: PathBuf,
         #[source]

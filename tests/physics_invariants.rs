@@ -55,15 +55,17 @@ fn batteries_stay_in_range_and_charging_raises_them() {
                         r.id,
                         r.battery
                     );
-                    if let Some(&(prev, Task::Charging { .. })) = before.get(r.id) {
-                        if matches!(r.task, Task::Charging { .. } | Task::DockDwell { .. }) {
-                            charging_ticks += 1;
-                            assert!(
-                                r.battery > prev,
-                                "seed {seed}: robot {} charged but its battery fell",
-                                r.id
-                            );
-                        }
+                    let was_charging = matches!(before.get(r.id), Some((_, Task::Charging { .. })));
+                    let still_on_pad =
+                        matches!(r.task, Task::Charging { .. } | Task::DockDwell { .. });
+                    if was_charging && still_on_pad {
+                        charging_ticks += 1;
+                        let prev = before[r.id].0;
+                        assert!(
+                            r.battery > prev,
+                            "seed {seed}: robot {} charged but its battery fell",
+                            r.id
+                        );
                     }
                 }
                 before = w.robots.iter().map(|r| (r.battery, r.task)).collect();

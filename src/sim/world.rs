@@ -166,6 +166,11 @@ impl World {
         self.statics.config()
     }
 
+    /// The rapier state (for benchmarks and diagnostics).
+    pub fn physics(&self) -> &PhysicsState {
+        &self.physics
+    }
+
     /// Simulated seconds since the episode started.
     pub fn time_s(&self) -> f64 {
         self.tick as f64 * self.config().physics_dt_s
@@ -318,7 +323,7 @@ impl World {
         if orders_waiting {
             self.pending_s += dt;
         }
-        for id in 0..self.robots.len() {
+        for (id, &(vx, vy)) in commanded.iter().enumerate() {
             let previous = self.robots[id].world_from_robot;
             let world_from_robot = self.physics.robot_position(id);
             let robot = &mut self.robots[id];
@@ -338,7 +343,6 @@ impl World {
             robot.tally.energy += drain;
             out.energy += drain;
 
-            let (vx, vy) = commanded[id];
             let speed = (vx * vx + vy * vy).sqrt();
             if speed > 1e-3 {
                 let progress = (dx * vx + dy * vy) / speed;

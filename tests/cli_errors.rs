@@ -1,0 +1,206 @@
+//! Bad input gets a clear error naming the problem and where it is, a non-zero exit, and
+//! never a panic. Each test is one mistake a user could make.
+
+mod common;
+
+use common::{TempDir, fleetcredit, stderr, warehouse8_toml};
+
+/// Runs the binary and returns its stderr, asserting a clean failure.
+fn fails(args: &[&str]) -> String {
+    let out = fleetcredit(args);
+    let err = stderr(&out);
+    assert!(
+        !out.status.success(),
+        "expected failure for {args:?}, stdout:\n{}",
+        common::stdout(&out)
+    );
+    assert!(!err.contains("panicked"), "panic for {args:?}:\n{err}");
+    err
+}
+
+/// A scenario that is warehouse8 with one line replaced.
+fn scenario_with(dir: &TempDir, find: &str, replace: &str) -> String {
+    let text = warehouse8_toml();
+    assert!(
+        text.contains(find),
+        "fixture line {find:?} not in warehouse8.toml"
+    );
+    dir.write("scenario.toml", &text.replacen(find, replace, 1))
+        .display()
+        .to_string()
+}
+
+/// A scenario that is warehouse8 on another map.
+fn scenario_on_map(dir: &TempDir, map: &str) -> String {
+    let layout = dir.write("map.txt", map);
+    let text = warehouse8_toml();
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("layout ="))
+        .unwrap()
+        .to_string();
+    let text = text
+        .replace(
+            &line,
+            &format!("layout = {:?}", layout.display().to_string()),
+        )
+        .replace("count = 8", "count = 1");
+    dir.write("scenario.toml", &text).display().to_string()
+}
+
+#[test]
+fn malformed_toml_names_line_and_column() {
+    let dir = TempDir::new("malformed");
+    let path = scenario_with(&dir, "episode_s = 300.0", "episode_s = = 300.0");
+    let err = fails(&["--scenario", &path]);
+    let line = warehouse8_toml()
+        .lines()
+        .position(|l| l.starts_with("episode_s"))
+        .unwrap()
+        + 1;
+    assert!(err.contains(&format!("scenario.toml:{line}:")), "{err}");
+}
+
+#[test]
+fn unknown_key_is_named() {
+    let dir = TempDir::new("unknown-key");
+    let path = scenario_with(
+        &dir,
+        "max_speed_mps = 1.5",
+        "max_speed_mps = 1.5\nmax_sped = 2.0",
+    );
+    let err = fails(&["--scenario", &path]);
+    assert!(err.contains("max_sped"), "{err}");
+}
+
+#[test]
+fn zero_robots_is_out_of_range() {
+    let dir = TempDir::new("zero-robots");
+    let path = scenario_with(&dir, "count = 8", "count = 0");
+    assert!(fails(&["--scenario", &path]).contains("robots.count"));
+}
+
+#[test]
+fn negative_speed_is_out_of_range() {
+    let dir = TempDir::new("negative-speed");
+    let path = scenario_with(&dir, "max_speed_mps = 1.5", "max_speed_mps = -1.5");
+    let err = fails(&["--scenario", &path]);
+    assert!(
+        err.contains("robots.max_speed_mps") && err.contains("-1.5"),
+        "{err}"
+    );
+}
+
+#[test]
+fn negative_pick_time_is_out_of_range() {
+    let dir = TempDir::new("negative-pick");
+    let path = scenario_with(&dir, "pick_s = 3.0", "pick_s = -3.0");
+    assert!(fails(&["--scenario", &path]).contains("orders.pick_s"));
+}
+
+#[test]
+fn more_robots_than_start_cells() {
+    let dir = TempDir::new("too-many-robots");
+    let path = scenario_with(&dir, "count = 8", "count = 40");
+    let err = fails(&["--scenario", &path]);
+    assert!(
+        err.contains("40 robots") && err.contains("start cells"),
+        "{err}"
+    );
+}
+
+#[test]
+fn layout_without_charging_pads() {
+    let dir = TempDir::new("no-pads");
+    let path = scenario_on_map(&dir, "#####\n#SPR#\n#.D.#\n#####\n");
+    assert!(fails(&["--scenario", &path]).contains("no charging pad"));
+}
+
+#[test]
+fn layout_without_drop_points() {
+    let dir = TempDir::new("no-drops");
+    let path = scenario_on_map(&dir, "#####\n#SPR#\n#.C.#\n#####\n");
+    assert!(fails(&["--scenario", &path]).contains("no pack-station drop point"));
+}
+
+#[test]
+fn pick_face_unreachable_from_the_dock_is_located() {
+    let dir = TempDir::new("unreachable");
+    // The pick face on map line 3 is walled in.
+    let path = scenario_on_map(&dir, "#######\n#SC.#P#\n#D..###\n#######\n");
+    let err = fails(&["--scenario", &path]);
+    assert!(
+        err.contains("map.txt:2:6") && err.contains("unreachable"),
+        "{err}"
+    );
+}
+
+#[test]
+fn unknown_map_character_is_located() {
+    let dir = TempDir::new("bad-char");
+    let path = scenario_on_map(&dir, "#####\n#SCx#\n#PD.#\n#####\n");
+    let err = fails(&["--scenario", &path]);
+    assert!(err.contains("map.txt:2:4") && err.contains("'x'"), "{err}");
+}
+
+#[test]
+fn missing_layout_file_is_named() {
+    let dir = TempDir::new("missing-layout");
+    let text = warehouse8_toml();
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("layout ="))
+        .unwrap()
+        .to_string();
+    let path = dir.write(
+        "scenario.toml",
+        &text.replace(&line, "layout = \"no-such-map.txt\""),
+    );
+    let err = fails(&["--scenario", path.to_str().unwrap()]);
+    assert!(
+        err.contains("no-such-map.txt") && err.contains("cannot read"),
+        "{err}"
+    );
+}
+
+#[test]
+fn unknown_scenario_name_lists_where_it_looked() {
+    let err = fails(&["--scenario", "warehouse-nope"]);
+    assert!(
+        err.contains("warehouse-nope") && err.contains("scenarios/warehouse-nope.toml"),
+        "{err}"
+    );
+}
+
+#[test]
+fn wrong_flag_and_wrong_value_are_usage_errors() {
+    let out = fleetcredit(&["--sceanrio", "warehouse8"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--sceanrio"));
+    let out = fleetcredit(&["--policy", "lazy"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("heuristic"),
+        "the error lists the valid policies"
+    );
+    let out = fleetcredit(&["--episodes", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn loiter_id_outside_the_fleet() {
+    let err = fails(&["--loiter", "3,9"]);
+    assert!(err.contains("--loiter 9"), "{err}");
+}
+
+#[test]
+fn unwritable_report_path_fails_before_running() {
+    let out = fleetcredit(&["--json", "/no-such-dir/report.json"]);
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(err.contains("/no-such-dir/report.json"), "{err}");
+    assert!(
+        common::stdout(&out).is_empty(),
+        "nothing ran before the path was checked"
+    );
+}
