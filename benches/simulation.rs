@@ -4,34 +4,31 @@
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
-use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
+use fleetcredit::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
 use fleetcredit::scenario::Scenario;
 use fleetcredit::sim::Statics;
 use fleetcredit::sim::physics::PhysicsScratch;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
 use std::sync::Arc;
 
 /// A warehouse8 heuristic episode advanced `decisions` decisions in.
-fn mid_episode(decisions: usize) -> (WarehouseEnv, ScriptedPolicy, ChaCha8Rng) {
+fn mid_episode(decisions: u32) -> (WarehouseEnv, ScriptedPolicy) {
     let statics = Arc::new(Statics::new(
         Scenario::load("warehouse8").expect("bundled scenario"),
     ));
     let mut env = WarehouseEnv::new(statics, 1);
     let policy = ScriptedPolicy::new(ScriptedKind::Heuristic);
-    let mut rng = ChaCha8Rng::seed_from_u64(1);
     let (mut actions, mut events) = (Vec::new(), Vec::new());
-    for _ in 0..decisions {
-        policy.act(&env, &mut rng, &mut actions);
+    for step in 0..decisions {
+        policy.act(&env, step, 1, &mut actions);
         env.step(&actions, &mut events)
             .expect("heuristic actions are available");
     }
-    (env, policy, rng)
+    (env, policy)
 }
 
 fn simulation(c: &mut Criterion) {
-    let (env, policy, rng) = mid_episode(60);
+    let (env, policy) = mid_episode(60);
     c.bench_function("warehouse8/physics_step", |b| {
         let mut physics = env.world().physics().clone();
         let mut scratch = PhysicsScratch::new();
@@ -46,9 +43,9 @@ fn simulation(c: &mut Criterion) {
     });
     c.bench_function("warehouse8/decision_epoch", |b| {
         b.iter_batched_ref(
-            || (env.clone(), rng.clone(), Vec::new(), Vec::new()),
-            |(env, rng, actions, events)| {
-                policy.act(env, rng, actions);
+            || (env.clone(), Vec::new(), Vec::new()),
+            |(env, actions, events)| {
+                policy.act(env, 60, 1, actions);
                 env.step(actions, events).expect("available")
             },
             BatchSize::SmallInput,

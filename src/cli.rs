@@ -1,48 +1,132 @@
 //! The command line: flags (clap derive) and the jobs they run. The binary only parses,
 //! calls [`run`], and prints errors.
 
+use crate::credit::{MODULES, UnknownModule};
 use crate::error::ScenarioError;
+use crate::experiment::{
+    POLICY_FORMAT, PolicyFile, evaluate, mean_sd, sweep_cell, train_module, train_settings,
+};
+use crate::learn::TrainError;
 use crate::policy::{ScriptedKind, ScriptedPolicy};
-use crate::report::{FleetReport, RunReport};
-use crate::rollout::run_scripted_episode;
-use crate::scenario::Scenario;
+use crate::report::{RunReport, comparison_table};
+use crate::scenario::{Scenario, TrainingConfig};
 use crate::sim::Statics;
-use clap::Parser;
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
 use std::fs::File;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// fleetcredit: a warehouse robot fleet on rapier2d for testing multi-agent credit assignment.
 ///
-/// Runs one scenario headless and prints a per-robot table (orders delivered, metres driven,
-/// energy, % time idle, % time at the dock, stranded) and the team line (orders/hour, return).
+/// Without --policy, trains a fleet with each credit module (the scenario's `[training]
+/// credit` list, or --credit), evaluates every trained fleet and the heuristic reference on the
+/// same evaluation seeds with the freeloader detector, and prints one comparison. With
+/// --policy, runs that scripted fleet instead.
 #[derive(Debug, Parser)]
-#[command(name = "fleetcredit", version)]
+#[command(name = "fleetcredit", version, args_conflicts_with_subcommands = true)]
 pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Sweep the training budget: for each module, budget and training seed, train and count
+    /// freeloaders and orders/hour on the evaluation seeds; print mean and spread, write a CSV.
+    Sweep(SweepArgs),
+}
+
+/// Flags shared by every job.
+#[derive(Debug, Args)]
+pub struct ScenarioArgs {
     /// Scenario to run: a NAME found as scenarios/NAME.toml, or a path to a scenario file.
     #[arg(long, default_value = "warehouse8")]
     pub scenario: String,
 
-    /// Scripted policy that drives the fleet.
-    #[arg(long, value_enum, default_value = "heuristic")]
-    pub policy: ScriptedKind,
+    /// Credit modules to train, comma-separated (shared, shared-td, difference, coma);
+    /// defaults to the scenario's `[training] credit`.
+    #[arg(long, value_delimiter = ',', value_name = "MODULES")]
+    pub credit: Vec<String>,
 
-    /// Seed of the first episode (episode k uses seed + k); defaults to the scenario's seed.
+    /// Evaluation episodes per fleet (overrides `[training] eval_episodes`; with --policy,
+    /// the episodes to run).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub episodes: Option<u64>,
+
+    /// Training episodes per module (overrides `[training] episodes`).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub train_episodes: Option<u64>,
+
+    /// Episodes rolled out per update (overrides `[training] batch_episodes`).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub batch_episodes: Option<u64>,
+
+    /// Actor learning rate (overrides `[training] lr_actor`).
+    #[arg(long)]
+    pub lr_actor: Option<f64>,
+
+    /// Critic learning rate (overrides `[training] lr_critic`).
+    #[arg(long)]
+    pub lr_critic: Option<f64>,
+
+    /// Entropy bonus (overrides `[training] entropy`).
+    #[arg(long)]
+    pub entropy: Option<f64>,
+}
+
+/// The main job and scripted runs.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+
+    /// Run this scripted fleet instead of training.
+    #[arg(long, value_enum)]
+    pub policy: Option<ScriptedKind>,
+
+    /// Seed: evaluation episode k uses seed + k, and training derives its own seeds from it.
+    /// Defaults to the scenario's seed.
     #[arg(long)]
     pub seed: Option<u64>,
-
-    /// Number of episodes to run and average.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
-    pub episodes: u64,
 
     /// Write a machine-readable report to this file (checked before anything runs).
     #[arg(long, value_name = "PATH")]
     pub json: Option<PathBuf>,
 
-    /// Force these robots (comma-separated ids, e.g. 2,5) to loiter at the charging dock.
+    /// With --policy: force these robots (comma-separated ids, e.g. 2,5) to loiter at the dock.
     #[arg(long, value_delimiter = ',', value_name = "IDS")]
     pub loiter: Vec<usize>,
+
+    /// Save each trained fleet as DIR/MODULE.json.
+    #[arg(long, value_name = "DIR")]
+    pub save_policy: Option<PathBuf>,
+
+    /// Evaluate fleets stored in DIR (MODULE.json for each module) instead of training.
+    #[arg(long, value_name = "DIR", conflicts_with = "save_policy")]
+    pub load_policy: Option<PathBuf>,
+}
+
+/// `fleetcredit sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+
+    /// Training budgets (episodes), comma-separated.
+    #[arg(long, value_delimiter = ',', required = true, value_name = "EPISODES")]
+    pub budgets: Vec<usize>,
+
+    /// Training seeds 1..=N for every (module, budget).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+    pub seeds: u64,
+
+    /// Write one row per (module, budget, seed) to this CSV file.
+    #[arg(long, value_name = "PATH")]
+    pub csv: Option<PathBuf>,
 }
 
 /// Everything the command line can fail on.
@@ -52,61 +136,364 @@ pub enum CliError {
     Scenario(#[from] ScenarioError),
     #[error("--loiter {id}: the scenario has robots 0..{count}")]
     NoSuchRobot { id: usize, count: usize },
-    #[error("cannot write the report to {}", .path.display())]
+    #[error("--credit: {0}")]
+    UnknownModule(#[from] UnknownModule),
+    #[error("--{flag} {value}: must be a finite number > 0")]
+    BadValue { flag: &'static str, value: f64 },
+    #[error("--budgets: a budget must be at least 1 episode")]
+    ZeroBudget,
+    #[error("cannot write {}", .path.display())]
     Output {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
+    #[error("cannot read the policy file {}", .path.display())]
+    PolicyRead {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: not a fleetcredit policy file ({message})", .path.display())]
+    PolicyCorrupt { path: PathBuf, message: String },
+    #[error("{}: {message}", .path.display())]
+    PolicyMismatch { path: PathBuf, message: String },
+    #[error("training stopped early (the results above cover what was computed): {0}")]
+    Training(#[from] TrainError),
 }
 
 /// Runs the job the flags ask for, printing the report to stdout.
 pub fn run(cli: &Cli) -> Result<(), CliError> {
-    let scenario = Scenario::load(&cli.scenario)?;
-    let count = scenario.config.robots.count;
-    if let Some(&id) = cli.loiter.iter().find(|&&id| id >= count) {
+    match &cli.command {
+        Some(Command::Sweep(args)) => sweep(args),
+        None if cli.run.policy.is_some() => scripted(&cli.run),
+        None => main_job(&cli.run),
+    }
+}
+
+/// The scenario, its `[training]` table with the command line's overrides, and the modules.
+fn load(args: &ScenarioArgs) -> Result<(Arc<Statics>, TrainingConfig), CliError> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let mut t = scenario.config.training.clone();
+    if !args.credit.is_empty() {
+        t.credit = args.credit.clone();
+    }
+    if let Some(name) = t.credit.iter().find(|m| !MODULES.contains(&m.as_str())) {
+        return Err(UnknownModule(name.clone()).into());
+    }
+    if let Some(n) = args.train_episodes {
+        t.episodes = n as usize;
+    }
+    if let Some(n) = args.batch_episodes {
+        t.batch_episodes = n as usize;
+    }
+    if let Some(n) = args.episodes {
+        t.eval_episodes = n as usize;
+    }
+    for (flag, value, slot) in [
+        ("lr-actor", args.lr_actor, &mut t.lr_actor),
+        ("lr-critic", args.lr_critic, &mut t.lr_critic),
+        ("entropy", args.entropy, &mut t.entropy),
+    ] {
+        if let Some(v) = value {
+            let ok = v.is_finite() && (v > 0.0 || (flag == "entropy" && v == 0.0));
+            if !ok {
+                return Err(CliError::BadValue { flag, value: v });
+            }
+            *slot = v;
+        }
+    }
+    Ok((Arc::new(Statics::new(scenario)), t))
+}
+
+/// Creates `path` now, so a bad path fails before any work.
+fn open_output(path: &Path) -> Result<File, CliError> {
+    File::create(path).map_err(|source| CliError::Output {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn write_json(file: &mut File, path: &Path, report: &RunReport) -> Result<(), CliError> {
+    serde_json::to_writer_pretty(&mut *file, report)
+        .map_err(std::io::Error::from)
+        .and_then(|_| file.write_all(b"\n"))
+        .map_err(|source| CliError::Output {
+            path: path.to_path_buf(),
+            source,
+        })
+}
+
+fn scripted(args: &RunArgs) -> Result<(), CliError> {
+    let (statics, _) = load(&args.scenario)?;
+    let count = statics.config().robots.count;
+    if let Some(&id) = args.loiter.iter().find(|&&id| id >= count) {
         return Err(CliError::NoSuchRobot { id, count });
     }
-    // Open the output first: a bad path fails now, not after the work is done.
-    let mut json_out = cli
+    let mut json = args
         .json
         .as_ref()
-        .map(|path| {
-            File::create(path)
-                .map(|f| (path.clone(), f))
-                .map_err(|source| CliError::Output {
-                    path: path.clone(),
-                    source,
-                })
-        })
+        .map(|p| open_output(p).map(|f| (p.clone(), f)))
         .transpose()?;
-    let seed = cli.seed.unwrap_or(scenario.config.seed);
-    let name = scenario.config.name.clone();
-    let statics = Arc::new(Statics::new(scenario));
+    let seed = args.seed.unwrap_or(statics.config().seed);
+    let episodes = args.scenario.episodes.unwrap_or(1) as usize;
+    let seeds: Vec<u64> = (0..episodes as u64).map(|k| seed + k).collect();
     let policy = ScriptedPolicy {
-        kind: cli.policy,
-        loiter: cli.loiter.clone(),
+        kind: args.policy.expect("scripted runs have a policy"),
+        loiter: args.loiter.clone(),
     };
-    let episodes: Vec<_> = (0..cli.episodes)
-        .map(|k| run_scripted_episode(&statics, &policy, seed + k))
-        .collect();
-    let fleet = FleetReport::from_episodes(&policy.name(), &episodes);
+    let fleet = evaluate(&statics, &policy, &seeds, true);
+    let name = statics.config().name.clone();
     println!("scenario {name}, seed {seed}");
     print!("{}", fleet.table());
     let report = RunReport {
         scenario: name,
         seed,
-        episodes: episodes.len(),
+        episodes,
         fleets: vec![fleet],
     };
-    if let Some((path, file)) = json_out.as_mut() {
-        let write = serde_json::to_writer_pretty(&mut *file, &report)
-            .map_err(std::io::Error::from)
-            .and_then(|_| file.write_all(b"\n"));
-        write.map_err(|source| CliError::Output {
+    if let Some((path, file)) = json.as_mut() {
+        write_json(file, path, &report)?;
+    }
+    Ok(())
+}
+
+fn policy_path(dir: &Path, module: &str) -> PathBuf {
+    dir.join(format!("{module}.json"))
+}
+
+/// Reads a stored fleet and checks it fits the scenario.
+fn load_policy(dir: &Path, module: &str, statics: &Statics) -> Result<PolicyFile, CliError> {
+    let path = policy_path(dir, module);
+    let text = std::fs::read_to_string(&path).map_err(|source| CliError::PolicyRead {
+        path: path.clone(),
+        source,
+    })?;
+    let file: PolicyFile = serde_json::from_str(&text).map_err(|e| CliError::PolicyCorrupt {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    let mismatch = |message: String| CliError::PolicyMismatch {
+        path: path.clone(),
+        message,
+    };
+    if file.format != POLICY_FORMAT {
+        return Err(mismatch(format!(
+            "format {} (this build reads {POLICY_FORMAT})",
+            file.format
+        )));
+    }
+    let robots = statics.config().robots.count;
+    if file.fleet.n_agents != robots {
+        return Err(mismatch(format!(
+            "trained for {} robots, the scenario has {robots}",
+            file.fleet.n_agents
+        )));
+    }
+    let env = crate::env::WarehouseEnv::new(Arc::new(statics.clone()), 0);
+    use crate::env::MultiAgentEnv;
+    let expected_actors = if file.fleet.shared { 1 } else { robots };
+    let shapes_ok = file.fleet.obs_dim == env.obs_dim()
+        && file.fleet.n_actions == env.n_actions()
+        && file.fleet.actors.len() == expected_actors
+        && file.fleet.actors.iter().all(|a| {
+            let sizes = &a.net.sizes;
+            let n: usize = sizes.windows(2).map(|w| w[0] * w[1] + w[1]).sum();
+            sizes.first() == Some(&env.obs_dim())
+                && sizes.last() == Some(&env.n_actions())
+                && a.net.params.len() == n
+        });
+    if !shapes_ok {
+        return Err(mismatch(
+            "the actors' shapes do not match this scenario's observations and actions".into(),
+        ));
+    }
+    Ok(file)
+}
+
+fn main_job(args: &RunArgs) -> Result<(), CliError> {
+    let (statics, t) = load(&args.scenario)?;
+    let name = statics.config().name.clone();
+    let mut json = args
+        .json
+        .as_ref()
+        .map(|p| open_output(p).map(|f| (p.clone(), f)))
+        .transpose()?;
+    if let Some(dir) = &args.save_policy {
+        std::fs::create_dir_all(dir).map_err(|source| CliError::Output {
+            path: dir.clone(),
+            source,
+        })?;
+    }
+    // Stored fleets are read and checked before any work.
+    let mut loaded = match &args.load_policy {
+        Some(dir) => t
+            .credit
+            .iter()
+            .map(|m| load_policy(dir, m, &statics).map(|f| Some(f.fleet)))
+            .collect::<Result<Vec<_>, _>>()?,
+        None => vec![None; t.credit.len()],
+    };
+    let seed = args.seed.unwrap_or(statics.config().seed);
+    let eval_seeds: Vec<u64> = (0..t.eval_episodes as u64).map(|k| seed + k).collect();
+    let mut fleets = vec![evaluate(
+        &statics,
+        &ScriptedPolicy::new(ScriptedKind::Heuristic),
+        &eval_seeds,
+        true,
+    )];
+    let mut stopped = None;
+    for (k, module) in t.credit.iter().enumerate() {
+        let (fleet, seconds) = match loaded[k].take() {
+            Some(fleet) => (fleet, None),
+            None => {
+                let settings = train_settings(&statics, &t, seed);
+                let bar = ProgressBar::new(settings.episodes as u64).with_style(
+                    ProgressStyle::with_template(
+                        "{prefix:>10} [{bar:30}] {pos}/{len} episodes {msg}",
+                    )
+                    .expect("valid template")
+                    .progress_chars("=> "),
+                );
+                bar.set_prefix(module.clone());
+                let trained = train_module(&statics, module, &settings, |log| {
+                    bar.set_position(log.episodes as u64);
+                    bar.set_message(format!("return {:.1}", log.mean_return));
+                })?;
+                bar.finish_and_clear();
+                if let Some(dir) = &args.save_policy {
+                    let path = policy_path(dir, module);
+                    let file = PolicyFile {
+                        format: POLICY_FORMAT,
+                        scenario: name.clone(),
+                        module: module.clone(),
+                        fleet: trained.fleet.clone(),
+                    };
+                    let text = serde_json::to_string(&file).expect("a fleet serialises");
+                    std::fs::write(&path, text)
+                        .map_err(|source| CliError::Output { path, source })?;
+                }
+                if let Some(e) = &trained.error {
+                    eprintln!("warning: {e}; evaluating the fleet as trained so far");
+                    stopped.get_or_insert(e.clone());
+                }
+                (trained.fleet, Some((trained.seconds, trained.error)))
+            }
+        };
+        let mut report = evaluate(&statics, &fleet, &eval_seeds, true);
+        if let Some((secs, error)) = seconds {
+            report.train_seconds = Some(secs);
+            report.train_error = error.map(|e| e.to_string());
+        }
+        fleets.push(report);
+    }
+    println!(
+        "scenario {name}, seed {seed}, {} evaluation episodes per fleet",
+        eval_seeds.len()
+    );
+    for fleet in &fleets {
+        print!("{}", fleet.table());
+    }
+    print!(
+        "{}",
+        comparison_table(&fleets, statics.config().detector.idle_threshold)
+    );
+    let report = RunReport {
+        scenario: name,
+        seed,
+        episodes: eval_seeds.len(),
+        fleets,
+    };
+    if let Some((path, file)) = json.as_mut() {
+        write_json(file, path, &report)?;
+    }
+    match stopped {
+        Some(e) => Err(e.into()),
+        None => Ok(()),
+    }
+}
+
+fn sweep(args: &SweepArgs) -> Result<(), CliError> {
+    let (statics, t) = load(&args.scenario)?;
+    if args.budgets.contains(&0) {
+        return Err(CliError::ZeroBudget);
+    }
+    let mut csv = args
+        .csv
+        .as_ref()
+        .map(|p| open_output(p).map(|f| (p.clone(), f)))
+        .transpose()?;
+    let seed = statics.config().seed;
+    let eval_seeds: Vec<u64> = (0..t.eval_episodes as u64).map(|k| seed + k).collect();
+    let heuristic = evaluate(
+        &statics,
+        &ScriptedPolicy::new(ScriptedKind::Heuristic),
+        &eval_seeds,
+        false,
+    );
+    println!(
+        "scenario {}, {} evaluation episodes per fleet; heuristic: {:.1} orders/hour, {} freeloaders",
+        statics.config().name,
+        eval_seeds.len(),
+        heuristic.orders_per_hour,
+        heuristic.freeloaders.len()
+    );
+    println!(
+        "{:>10} {:>8} {:>22} {:>24} {:>16}",
+        "module", "episodes", "freeloaders mean (sd)", "orders/hour mean (sd)", "train s (mean)"
+    );
+    if let Some((path, file)) = csv.as_mut() {
+        writeln!(
+            file,
+            "module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds"
+        )
+        .map_err(|source| CliError::Output {
             path: path.clone(),
             source,
         })?;
+    }
+    for &budget in &args.budgets {
+        for module in &t.credit {
+            let mut cell = Vec::new();
+            for s in 1..=args.seeds {
+                let (row, trained) = sweep_cell(&statics, &t, module, budget, s, &eval_seeds)?;
+                if let Some(e) = trained.error {
+                    eprintln!("warning: {e}");
+                }
+                if let Some((path, file)) = csv.as_mut() {
+                    writeln!(
+                        file,
+                        "{},{},{},{},{:.2},{:.3},{:.3}",
+                        row.module,
+                        row.episodes,
+                        row.seed,
+                        row.freeloaders,
+                        row.orders_per_hour,
+                        row.team_return,
+                        row.train_seconds
+                    )
+                    .and_then(|_| file.flush())
+                    .map_err(|source| CliError::Output {
+                        path: path.clone(),
+                        source,
+                    })?;
+                }
+                cell.push(row);
+            }
+            let (fl, fl_sd) = mean_sd(
+                &cell
+                    .iter()
+                    .map(|r| r.freeloaders as f64)
+                    .collect::<Vec<_>>(),
+            );
+            let (oph, oph_sd) =
+                mean_sd(&cell.iter().map(|r| r.orders_per_hour).collect::<Vec<_>>());
+            let (secs, _) = mean_sd(&cell.iter().map(|r| r.train_seconds).collect::<Vec<_>>());
+            println!(
+                "{module:>10} {budget:>8} {:>15.2} ({fl_sd:.2}) {:>17.1} ({oph_sd:>5.1}) {secs:>16.2}",
+                fl, oph
+            );
+        }
     }
     Ok(())
 }

@@ -10,8 +10,12 @@
 //! - [`cli`]: the command line.
 
 pub mod cli;
+pub mod credit;
+pub mod detect;
 pub mod env;
 pub mod error;
+pub mod experiment;
+pub mod learn;
 pub mod policy;
 pub mod report;
 pub mod rollout;

@@ -23,6 +23,11 @@ pub struct RobotReport {
     pub blocked_fraction: f64,
     /// Longest continuous stretch unable to make progress, seconds (max over episodes).
     pub longest_stuck_s: f64,
+    /// Flagged by the detector (idle fraction above the threshold).
+    pub freeloader: bool,
+    /// Team return as is minus with this robot parked all episode (same seeds).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub knockout_marginal: Option<f64>,
 }
 
 /// One evaluated fleet (a scripted policy or a trained credit module).
@@ -37,6 +42,14 @@ pub struct FleetReport {
     /// Arrivals turned away because the pending queue was full, per episode.
     pub orders_rejected: f64,
     pub robots: Vec<RobotReport>,
+    /// Robots the detector flagged.
+    pub freeloaders: Vec<usize>,
+    /// Wall time of training, for trained fleets.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub train_seconds: Option<f64>,
+    /// Why training stopped early, if it did (the fleet is reported as far as it got).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub train_error: Option<String>,
     /// Per-episode seeds, returns and completions.
     pub per_episode: Vec<EpisodeLine>,
 }
@@ -90,6 +103,8 @@ impl FleetReport {
                     .iter()
                     .map(|e| e.longest_stuck_s[id])
                     .fold(0.0, f64::max),
+                freeloader: false,
+                knockout_marginal: None,
             })
             .collect();
         FleetReport {
@@ -100,6 +115,9 @@ impl FleetReport {
             orders_completed: mean(&|e| e.orders.completed as f64),
             orders_rejected: mean(&|e| e.orders.rejected as f64),
             robots,
+            freeloaders: Vec::new(),
+            train_seconds: None,
+            train_error: None,
             per_episode: episodes
                 .iter()
                 .map(|e| EpisodeLine {
@@ -124,13 +142,21 @@ impl FleetReport {
         );
         let _ = writeln!(
             s,
-            "{:>5} {:>10} {:>8} {:>8} {:>7} {:>7} {:>9} {:>9}",
-            "robot", "delivered", "metres", "energy", "idle%", "dock%", "blocked%", "stranded"
+            "{:>5} {:>10} {:>8} {:>8} {:>7} {:>7} {:>9} {:>9} {:>9}  flag",
+            "robot",
+            "delivered",
+            "metres",
+            "energy",
+            "idle%",
+            "dock%",
+            "blocked%",
+            "stranded",
+            "knockout"
         );
         for r in &self.robots {
             let _ = writeln!(
                 s,
-                "{:>5} {:>10.1} {:>8.0} {:>8.1} {:>7.1} {:>7.1} {:>9.1} {:>9}",
+                "{:>5} {:>10.1} {:>8.0} {:>8.1} {:>7.1} {:>7.1} {:>9.1} {:>9} {:>9}  {}",
                 r.id,
                 r.deliveries,
                 r.metres,
@@ -142,7 +168,10 @@ impl FleetReport {
                     format!("{:.0}%", 100.0 * r.stranded)
                 } else {
                     "no".into()
-                }
+                },
+                r.knockout_marginal
+                    .map_or("-".to_string(), |k| format!("{k:+.2}")),
+                if r.freeloader { "FREELOADER" } else { "" }
             );
         }
         let _ = writeln!(
@@ -152,4 +181,47 @@ impl FleetReport {
         );
         s
     }
+}
+
+/// The one comparison of the main job: per fleet, orders/hour, return, idle robots, and the
+/// freeloaders by id with their idle % and knockout marginal.
+pub fn comparison_table(fleets: &[FleetReport], threshold: f64) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "comparison (freeloader: idle more than {:.0}% of the time orders were pending)",
+        100.0 * threshold
+    );
+    let _ = writeln!(
+        s,
+        "{:>12} {:>12} {:>9} {:>11} {:>10}  freeloaders (id: idle%, knockout marginal)",
+        "fleet", "orders/hour", "return", "idle robots", "train s"
+    );
+    for f in fleets {
+        let flagged: Vec<String> = f
+            .robots
+            .iter()
+            .filter(|r| r.freeloader)
+            .map(|r| match r.knockout_marginal {
+                Some(k) => format!("{}: {:.0}%, {:+.2}", r.id, 100.0 * r.idle_fraction, k),
+                None => format!("{}: {:.0}%", r.id, 100.0 * r.idle_fraction),
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "{:>12} {:>12.1} {:>9.2} {:>11} {:>10}  {}",
+            f.name,
+            f.orders_per_hour,
+            f.team_return,
+            f.freeloaders.len(),
+            f.train_seconds
+                .map_or("-".to_string(), |t| format!("{t:.1}")),
+            if flagged.is_empty() {
+                "none".to_string()
+            } else {
+                flagged.join("; ")
+            }
+        );
+    }
+    s
 }

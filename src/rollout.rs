@@ -1,10 +1,8 @@
 //! Running whole episodes and summarising what each robot did.
 
 use crate::env::{MultiAgentEnv, WarehouseEnv};
-use crate::policy::ScriptedPolicy;
+use crate::policy::FleetPolicy;
 use crate::sim::{Event, OrderCounts, RobotTally, Statics, World};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
 
 /// What one episode produced.
@@ -44,41 +42,42 @@ impl EpisodeSummary {
     }
 }
 
-/// The seed of a scripted policy's own dice for an episode (kept apart from the world's).
-fn policy_seed(seed: u64) -> u64 {
+/// The seed of a policy's own dice for the episode of world seed `seed` (kept apart from the
+/// world's order stream).
+pub fn sample_seed(seed: u64) -> u64 {
     seed ^ 0x9E37_79B9_7F4A_7C15
 }
 
-/// Runs one episode of a scripted fleet; `on_tick` sees the world after every physics tick.
-pub fn run_scripted_episode_with(
+/// Runs one warehouse episode of `policy`; `on_tick` sees the world after every physics tick.
+pub fn run_episode_with(
     statics: &Arc<Statics>,
-    policy: &ScriptedPolicy,
+    policy: &dyn FleetPolicy<WarehouseEnv>,
     seed: u64,
     mut on_tick: impl FnMut(&World),
 ) -> EpisodeSummary {
     let mut env = WarehouseEnv::new(Arc::clone(statics), seed);
-    let mut rng = ChaCha8Rng::seed_from_u64(policy_seed(seed));
+    let dice = sample_seed(seed);
     let mut actions = Vec::with_capacity(env.n_agents());
     let mut events: Vec<Event> = Vec::new();
     let mut team_return = 0.0;
-    let mut decisions = 0;
+    let mut step = 0u32;
     while !env.is_done() {
-        policy.act(&env, &mut rng, &mut actions);
+        policy.act(&env, step, dice, &mut actions);
         events.clear();
         let t = env
             .step_with(&actions, &mut events, &mut on_tick)
-            .expect("scripted policies choose only available actions");
+            .expect("fleet policies choose only available actions");
         team_return += t.reward;
-        decisions += 1;
+        step += 1;
     }
-    EpisodeSummary::of_world(env.world(), seed, team_return, decisions)
+    EpisodeSummary::of_world(env.world(), seed, team_return, step as usize)
 }
 
-/// Runs one episode of a scripted fleet.
-pub fn run_scripted_episode(
+/// Runs one warehouse episode of `policy`.
+pub fn run_episode(
     statics: &Arc<Statics>,
-    policy: &ScriptedPolicy,
+    policy: &dyn FleetPolicy<WarehouseEnv>,
     seed: u64,
 ) -> EpisodeSummary {
-    run_scripted_episode_with(statics, policy, seed, |_| {})
+    run_episode_with(statics, policy, seed, |_| {})
 }

@@ -3,9 +3,7 @@
 mod common;
 
 use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
-use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
+use fleetcredit::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
 
 #[test]
 fn same_seed_gives_an_identical_report_and_other_seeds_differ() {
@@ -39,12 +37,13 @@ fn a_cloned_world_stepped_with_the_same_actions_stays_identical() {
     let statics = common::statics("warehouse8");
     let mut env = WarehouseEnv::new(statics, 3);
     let policy = ScriptedPolicy::new(ScriptedKind::Random);
-    let mut rng = ChaCha8Rng::seed_from_u64(9);
     let mut actions = Vec::new();
     let mut events = Vec::new();
     // Branch mid-episode, with robots in motion and contacts warm.
+    let mut step = 0;
     for _ in 0..60 {
-        policy.act(&env, &mut rng, &mut actions);
+        policy.act(&env, step, 9, &mut actions);
+        step += 1;
         env.step(&actions, &mut events).unwrap();
     }
     events.clear();
@@ -52,7 +51,8 @@ fn a_cloned_world_stepped_with_the_same_actions_stays_identical() {
     let mut branch_events = Vec::new();
     let mut compared = 0;
     while !env.is_done() {
-        policy.act(&env, &mut rng, &mut actions);
+        policy.act(&env, step, 9, &mut actions);
+        step += 1;
         let a = env.step(&actions, &mut events).unwrap();
         let b = branch.step(&actions, &mut branch_events).unwrap();
         assert_eq!(a, b);

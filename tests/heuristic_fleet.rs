@@ -3,7 +3,7 @@
 mod common;
 
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
-use fleetcredit::rollout::run_scripted_episode_with;
+use fleetcredit::rollout::run_episode_with;
 
 #[test]
 fn heuristic_fleet_delivers_steadily_without_deadlock() {
@@ -13,7 +13,7 @@ fn heuristic_fleet_delivers_steadily_without_deadlock() {
         // Completions in each quarter of the episode.
         let mut per_quarter = [0usize; 4];
         let mut last = 0;
-        let summary = run_scripted_episode_with(
+        let summary = run_episode_with(
             &statics,
             &ScriptedPolicy::new(ScriptedKind::Heuristic),
             seed,
@@ -52,7 +52,7 @@ fn heuristic_fleet_delivers_steadily_without_deadlock() {
 #[test]
 fn forced_loiterers_sit_at_the_dock_and_cost_the_team() {
     let statics = common::statics("warehouse8");
-    let working = run_scripted_episode_with(
+    let working = run_episode_with(
         &statics,
         &ScriptedPolicy::new(ScriptedKind::Heuristic),
         1,
@@ -62,7 +62,7 @@ fn forced_loiterers_sit_at_the_dock_and_cost_the_team() {
         kind: ScriptedKind::Heuristic,
         loiter: vec![2, 5],
     };
-    let lazy = run_scripted_episode_with(&statics, &loitering, 1, |_| {});
+    let lazy = run_episode_with(&statics, &loitering, 1, |_| {});
     for id in [2, 5] {
         assert_eq!(lazy.robots[id].deliveries, 0);
         assert!(

@@ -4,7 +4,7 @@
 mod common;
 
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
-use fleetcredit::rollout::run_scripted_episode_with;
+use fleetcredit::rollout::run_episode_with;
 use fleetcredit::sim::Task;
 
 const SEEDS: [u64; 3] = [1, 2, 3];
@@ -15,7 +15,7 @@ fn no_robot_ends_a_tick_inside_a_rack_or_wall() {
     for seed in SEEDS {
         let mut worst = 0.0f32;
         let mut ticks = 0;
-        run_scripted_episode_with(
+        run_episode_with(
             &statics,
             &ScriptedPolicy::new(ScriptedKind::Heuristic),
             seed,
@@ -43,7 +43,7 @@ fn batteries_stay_in_range_and_charging_raises_them() {
     for seed in SEEDS {
         let mut before: Vec<(f64, Task)> = Vec::new();
         let mut charging_ticks = 0;
-        run_scripted_episode_with(
+        run_episode_with(
             &statics,
             &ScriptedPolicy::new(ScriptedKind::Heuristic),
             seed,
@@ -83,7 +83,7 @@ fn orders_are_conserved_at_every_tick() {
     let statics = common::statics("warehouse8");
     for seed in SEEDS {
         let mut last_completed = 0;
-        run_scripted_episode_with(
+        run_episode_with(
             &statics,
             &ScriptedPolicy::new(ScriptedKind::Heuristic),
             seed,

@@ -117,6 +117,10 @@ pub struct TrainingConfig {
     pub grad_clip: f64,
     /// Hidden width of the centralized critics.
     pub critic_hidden: usize,
+    /// Hidden width of the actors (0 = linear policies).
+    pub actor_hidden: usize,
+    /// One actor shared by every robot instead of one each.
+    pub share_actor: bool,
     /// Horizon of the difference reward's re-simulation, in seconds.
     pub difference_horizon_s: f64,
     /// Evaluation episodes per fleet.
@@ -136,6 +140,8 @@ impl Default for TrainingConfig {
             lambda: 0.8,
             grad_clip: 10.0,
             critic_hidden: 64,
+            actor_hidden: 0,
+            share_actor: false,
             difference_horizon_s: 60.0,
             eval_episodes: 4,
         }

@@ -23,6 +23,8 @@ pub struct NavGrid {
     neighbours: Vec<Vec<(u32, u32)>>,
     /// `distance_mm[a * n + b]`: shortest path length between walkable cells a and b.
     distance_mm: Vec<u32>,
+    /// The longest finite distance, metres.
+    diameter_m: f32,
 }
 
 impl NavGrid {
@@ -83,6 +85,11 @@ impl NavGrid {
                 }
             }
         }
+        let diameter_m = distance_mm
+            .iter()
+            .filter(|&&d| d != u32::MAX)
+            .max()
+            .map_or(1.0, |&d| (d as f32 / 1000.0).max(1.0));
         NavGrid {
             width,
             height,
@@ -90,6 +97,7 @@ impl NavGrid {
             walk_cells,
             neighbours,
             distance_mm,
+            diameter_m,
         }
     }
 
@@ -117,13 +125,9 @@ impl NavGrid {
         list.iter().map(|&(v, _)| self.walk_cells[v as usize])
     }
 
-    /// The longest finite distance in the map, for normalising observations.
+    /// The longest finite distance in the map (at least 1 m), for normalising observations.
     pub fn diameter_m(&self) -> f32 {
-        self.distance_mm
-            .iter()
-            .filter(|&&d| d != u32::MAX)
-            .max()
-            .map_or(1.0, |&d| d as f32 / 1000.0)
+        self.diameter_m
     }
 
     /// A* from `from` to `to` avoiding cells for which `blocked` is true (the start and the

@@ -1,9 +1,8 @@
 //! Scripted fleet policies for reference and calibration: `heuristic`, `random`, and forced
 //! loiterers that sit at the dock (to calibrate the freeloader detector).
 
+use super::{FleetPolicy, uniform};
 use crate::env::{MultiAgentEnv, WarehouseAction, WarehouseEnv};
-use rand::Rng;
-use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 /// Which scripted policy drives the robots that are not forced to loiter.
@@ -33,9 +32,11 @@ impl ScriptedPolicy {
             loiter: Vec::new(),
         }
     }
+}
 
-    /// A name for reports: `heuristic`, or `heuristic+loiter[2,5]`.
-    pub fn name(&self) -> String {
+impl FleetPolicy<WarehouseEnv> for ScriptedPolicy {
+    /// `heuristic`, or `heuristic+loiter[2,5]`.
+    fn name(&self) -> String {
         let base = match self.kind {
             ScriptedKind::Heuristic => "heuristic",
             ScriptedKind::Random => "random",
@@ -48,8 +49,7 @@ impl ScriptedPolicy {
         }
     }
 
-    /// One action per robot for the current decision.
-    pub fn act(&self, env: &WarehouseEnv, rng: &mut ChaCha8Rng, actions: &mut Vec<usize>) {
+    fn act(&self, env: &WarehouseEnv, step: u32, sample_seed: u64, actions: &mut Vec<usize>) {
         actions.clear();
         let world = env.world();
         let charge_below = world.config().heuristic.charge_below;
@@ -81,7 +81,8 @@ impl ScriptedPolicy {
                         }
                     }
                     ScriptedKind::Random => {
-                        let k = rng.random_range(0..mask.count());
+                        let u = uniform(sample_seed, step, agent);
+                        let k = ((u * mask.count() as f32) as usize).min(mask.count() - 1);
                         mask.iter().nth(k).expect("k < count")
                     }
                 }

@@ -1,0 +1,191 @@
+//! `coma`: counterfactual multi-agent policy gradients (Foerster et al. 2018).
+//!
+//! A centralized critic Q(s, u_-i, i) gives, in one pass, Q for every action of robot i with
+//! the other robots' actions held at what they did. Its input is the global state, the other
+//! robots' actions one-hot (robot i's own slot zeroed) and robot i's id one-hot, as in
+//! pymarl's COMA critic. The advantage marginalises robot i's own action out:
+//!
+//!   A_i = Q(s, u)[u_i] - sum_a' pi_i(a' | tau_i) Q(s, (u_-i, a'))
+//!
+//! over the available actions (pi is already renormalised over them). A forced Continue has
+//! advantage 0. The critic regresses TD(lambda) targets bootstrapped on a target network:
+//!   G_t = r_t + gamma * ((1 - lambda) * Q_target(s_{t+1}, u_{t+1})[u_i(t+1)] + lambda * G_{t+1}).
+
+use super::critic::{Critic, lambda_returns};
+use super::{Advantages, CreditContext, CreditError, CreditModule, CriticSettings};
+use crate::env::MultiAgentEnv;
+use crate::learn::Batch;
+use nalgebra::DMatrix;
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+
+/// (decision, robot) pairs the critic trains on per update: every pair where the robot had a
+/// choice, topped up with a random sample of the forced ones.
+const CRITIC_SAMPLES: usize = 4096;
+
+pub struct Coma {
+    critic: Critic,
+    seed: u64,
+}
+
+impl Coma {
+    pub fn new<E: MultiAgentEnv>(env: &E, settings: CriticSettings) -> Coma {
+        let inputs = env.state_dim() + env.n_agents() * env.n_actions() + env.n_agents();
+        Coma {
+            critic: Critic::new(inputs, env.n_actions(), settings),
+            seed: settings.seed,
+        }
+    }
+
+    /// The critic's input for robot `agent` at decision `t` of episode `e`, written into
+    /// `col`: [state, others' actions one-hot (own zeroed), agent id one-hot].
+    fn input<E>(batch: &Batch<E>, e: usize, t: usize, agent: usize, col: &mut [f32]) {
+        let (s, n, a) = (batch.state_dim, batch.n_agents, batch.n_actions);
+        col.iter_mut().for_each(|v| *v = 0.0);
+        col[..s].copy_from_slice(batch.state(e, t));
+        for j in (0..n).filter(|&j| j != agent) {
+            col[s + j * a + batch.action(e, t, j)] = 1.0;
+        }
+        col[s + n * a + agent] = 1.0;
+    }
+
+    fn inputs_of<E>(batch: &Batch<E>, pairs: &[(usize, usize, usize)]) -> DMatrix<f32> {
+        let rows = batch.state_dim + batch.n_agents * batch.n_actions + batch.n_agents;
+        let mut x = DMatrix::zeros(rows, pairs.len());
+        for (c, &(e, t, i)) in pairs.iter().enumerate() {
+            Self::input(batch, e, t, i, x.column_mut(c).as_mut_slice());
+        }
+        x
+    }
+}
+
+impl<E: MultiAgentEnv> CreditModule<E> for Coma {
+    fn name(&self) -> &'static str {
+        "coma"
+    }
+
+    fn advantages(
+        &mut self,
+        batch: &Batch<E>,
+        ctx: &CreditContext,
+    ) -> Result<Advantages, CreditError> {
+        self.critic.refresh_target();
+        let n = batch.n_agents;
+        // TD(lambda) targets for every (episode, decision, robot) from the target network.
+        let mut choice_pairs = Vec::new();
+        let mut forced_pairs = Vec::new();
+        let mut targets = Vec::with_capacity(batch.episodes.len());
+        for (e, ep) in batch.episodes.iter().enumerate() {
+            let pairs: Vec<(usize, usize, usize)> = (0..ep.len)
+                .flat_map(|t| (0..n).map(move |i| (e, t, i)))
+                .collect();
+            let q_target = self
+                .critic
+                .predict(&self.critic.target, Self::inputs_of(batch, &pairs));
+            let mut ep_targets = vec![0.0; ep.len * n];
+            for i in 0..n {
+                let next_values: Vec<f64> = (0..ep.len)
+                    .map(|t| match t + 1 < ep.len {
+                        true => q_target[(batch.action(e, t + 1, i), (t + 1) * n + i)] as f64,
+                        false => 0.0,
+                    })
+                    .collect();
+                let g = lambda_returns(&ep.rewards, &next_values, ctx.gamma, ctx.lambda);
+                for t in 0..ep.len {
+                    ep_targets[t * n + i] = g[t];
+                }
+            }
+            targets.push(ep_targets);
+            for &(e, t, i) in &pairs {
+                if batch.mask(e, t, i).is_choice() {
+                    choice_pairs.push((e, t, i));
+                } else {
+                    forced_pairs.push((e, t, i));
+                }
+            }
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(
+            self.seed ^ (ctx.update as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        );
+        forced_pairs.shuffle(&mut rng);
+        let mut train_pairs = choice_pairs.clone();
+        train_pairs.extend(
+            forced_pairs
+                .into_iter()
+                .take(CRITIC_SAMPLES.saturating_sub(choice_pairs.len())),
+        );
+        let outputs: Vec<usize> = train_pairs
+            .iter()
+            .map(|&(e, t, i)| batch.action(e, t, i))
+            .collect();
+        let y: Vec<f64> = train_pairs
+            .iter()
+            .map(|&(e, t, i)| targets[e][t * n + i])
+            .collect();
+        self.critic.fit(
+            &Self::inputs_of(batch, &train_pairs),
+            &outputs,
+            &y,
+            ctx.update,
+        )?;
+
+        // Counterfactual advantages at the choices, from the freshly trained critic.
+        let mut advantages: Advantages = batch
+            .episodes
+            .iter()
+            .map(|ep| vec![0.0; ep.len * n])
+            .collect();
+        let q = self
+            .critic
+            .predict(&self.critic.net, Self::inputs_of(batch, &choice_pairs));
+        for (c, &(e, t, i)) in choice_pairs.iter().enumerate() {
+            let all = counterfactual_advantages(
+                q.column(c).as_slice(),
+                batch.probs(e, t, i),
+                batch.mask(e, t, i),
+            );
+            let a = all[batch.action(e, t, i)];
+            if !a.is_finite() {
+                return Err(CreditError::NonFinite {
+                    what: "COMA advantage".into(),
+                });
+            }
+            advantages[e][t * n + i] = a;
+        }
+        Ok(advantages)
+    }
+}
+
+/// The COMA advantage of every action for one robot at one decision, given the critic's Q
+/// for each of its actions: A(a) = Q[a] - sum_a' pi(a') Q[a'] over the available actions.
+pub fn counterfactual_advantages(q: &[f32], pi: &[f32], mask: crate::env::ActionMask) -> Vec<f32> {
+    let baseline: f32 = mask.iter().map(|a| pi[a] * q[a]).sum();
+    (0..q.len())
+        .map(|a| {
+            if mask.contains(a) {
+                q[a] - baseline
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::ActionMask;
+
+    #[test]
+    fn the_counterfactual_baseline_has_zero_policy_weighted_advantage() {
+        let q = [1.5, -0.7, 3.2, 9.0];
+        let pi = [0.2, 0.5, 0.3, 0.0];
+        let mask = ActionMask::only(0).with(1).with(2);
+        let adv = counterfactual_advantages(&q, &pi, mask);
+        let weighted: f32 = mask.iter().map(|a| pi[a] * adv[a]).sum();
+        assert!(weighted.abs() < 1e-6, "sum_a pi(a) A(a) = {weighted}");
+        assert_eq!(adv[3], 0.0, "an unavailable action gets no advantage");
+        assert!(adv[2] > 0.0 && adv[1] < 0.0);
+    }
+}

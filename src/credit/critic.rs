@@ -1,0 +1,202 @@
+//! What the critic-based modules share: an MLP regressor with a target copy, targets
+//! standardised by running statistics, and TD(lambda) returns.
+
+use super::{CreditError, CriticSettings};
+use crate::learn::mlp::{Adam, Mlp, clip_grad_norm};
+use nalgebra::DMatrix;
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+
+/// Minibatch size of critic updates.
+const MINIBATCH: usize = 256;
+/// Passes over the sampled pairs per update.
+const EPOCHS: usize = 2;
+
+/// A critic network predicting standardised values, with a target copy.
+pub struct Critic {
+    pub net: Mlp,
+    /// Frozen copy used for bootstrapped targets; refreshed at the start of every update.
+    pub target: Mlp,
+    adam: Adam,
+    grad_clip: f32,
+    /// Running mean and standard deviation of the raw targets.
+    mean: f64,
+    std: f64,
+    seen: bool,
+    seed: u64,
+}
+
+impl Critic {
+    pub fn new(inputs: usize, outputs: usize, s: CriticSettings) -> Critic {
+        let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
+        let net = Mlp::new(&[inputs, s.hidden, s.hidden, outputs], 0.1, &mut rng);
+        Critic {
+            target: net.clone(),
+            adam: Adam::new(net.params.len(), s.lr as f32),
+            net,
+            grad_clip: s.grad_clip as f32,
+            mean: 0.0,
+            std: 1.0,
+            seen: false,
+            seed: s.seed,
+        }
+    }
+
+    /// Copies the online network into the target network.
+    pub fn refresh_target(&mut self) {
+        self.target = self.net.clone();
+    }
+
+    /// Raw-unit predictions of `net` for inputs given as columns (`inputs x batch`).
+    pub fn predict(&self, net: &Mlp, x: DMatrix<f32>) -> DMatrix<f32> {
+        let mut out = net.forward(x).output().clone();
+        let (m, s) = (self.mean as f32, self.std as f32);
+        out.apply(|v| *v = *v * s + m);
+        out
+    }
+
+    /// Fits output `outputs[k]` of input column `k` to `targets[k]` (raw units) by minibatch
+    /// Adam on the squared error of the standardised value; returns the mean loss.
+    pub fn fit(
+        &mut self,
+        inputs: &DMatrix<f32>,
+        outputs: &[usize],
+        targets: &[f64],
+        update: usize,
+    ) -> Result<f64, CreditError> {
+        let n = targets.len();
+        if n == 0 {
+            return Ok(0.0);
+        }
+        // Running standardisation of the targets (EPyMARL standardises returns likewise).
+        let batch_mean = targets.iter().sum::<f64>() / n as f64;
+        let batch_var = targets
+            .iter()
+            .map(|t| (t - batch_mean).powi(2))
+            .sum::<f64>()
+            / n as f64;
+        if self.seen {
+            self.mean = 0.9 * self.mean + 0.1 * batch_mean;
+            self.std = 0.9 * self.std + 0.1 * batch_var.sqrt().max(1e-3);
+        } else {
+            (self.mean, self.std, self.seen) = (batch_mean, batch_var.sqrt().max(1e-3), true);
+        }
+        let mut order: Vec<usize> = (0..n).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(
+            self.seed ^ (update as u64).wrapping_mul(0x2545_F491_4F6C_DD1D),
+        );
+        let mut total = 0.0;
+        let mut count = 0;
+        let mut grad = vec![0.0f32; self.net.params.len()];
+        for _ in 0..EPOCHS {
+            order.shuffle(&mut rng);
+            for chunk in order.chunks(MINIBATCH) {
+                let x = DMatrix::from_fn(inputs.nrows(), chunk.len(), |r, c| inputs[(r, chunk[c])]);
+                let cache = self.net.forward(x);
+                let out = cache.output();
+                // L = mean over the minibatch of (q[a] - y)^2 / 2, standardised units.
+                let mut d = DMatrix::zeros(out.nrows(), out.ncols());
+                let mut loss = 0.0;
+                for (c, &k) in chunk.iter().enumerate() {
+                    let y = ((targets[k] - self.mean) / self.std) as f32;
+                    let err = out[(outputs[k], c)] - y;
+                    loss += 0.5 * (err as f64).powi(2);
+                    d[(outputs[k], c)] = err / chunk.len() as f32;
+                }
+                if !loss.is_finite() {
+                    return Err(CreditError::NonFinite {
+                        what: "critic loss".into(),
+                    });
+                }
+                grad.iter_mut().for_each(|g| *g = 0.0);
+                self.net.backward(&cache, d, &mut grad);
+                clip_grad_norm(&mut grad, self.grad_clip);
+                self.adam.step(&mut self.net.params, &grad);
+                total += loss;
+                count += chunk.len();
+            }
+        }
+        Ok(total / count as f64)
+    }
+}
+
+/// TD(lambda) returns of one trajectory, backwards:
+/// G_{T-1} = r_{T-1};  G_t = r_t + gamma * ((1 - lambda) * v_{t+1} + lambda * G_{t+1}),
+/// where `next_values[t]` is the bootstrap value v_{t+1} (the episode ends at its time limit,
+/// which is part of the state, so the last step is terminal).
+pub fn lambda_returns(rewards: &[f64], next_values: &[f64], gamma: f64, lambda: f64) -> Vec<f64> {
+    let n = rewards.len();
+    let mut g = vec![0.0; n];
+    let mut next_g = 0.0;
+    for t in (0..n).rev() {
+        g[t] = if t + 1 == n {
+            rewards[t]
+        } else {
+            rewards[t] + gamma * ((1.0 - lambda) * next_values[t] + lambda * next_g)
+        };
+        next_g = g[t];
+    }
+    g
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lambda_one_is_the_monte_carlo_return_and_zero_is_td0() {
+        let r = [1.0, 0.0, 2.0];
+        let v = [10.0, 20.0, 0.0];
+        let mc = lambda_returns(&r, &v, 0.5, 1.0);
+        assert_eq!(
+            mc,
+            vec![1.0 + 0.5 * (0.0 + 0.5 * 2.0), 0.0 + 0.5 * 2.0, 2.0]
+        );
+        let td = lambda_returns(&r, &v, 0.5, 0.0);
+        assert_eq!(td, vec![1.0 + 0.5 * 10.0, 0.0 + 0.5 * 20.0, 2.0]);
+    }
+
+    #[test]
+    fn a_critic_fitted_on_a_known_tabular_q_recovers_it() {
+        // Q(s, a) for 6 one-hot states and 3 actions.
+        let q = [
+            [1.0, -2.0, 0.5],
+            [3.0, 0.0, -1.0],
+            [0.0, 4.0, 2.0],
+            [-3.0, 1.0, 1.0],
+            [2.0, 2.0, -2.0],
+            [0.5, -0.5, 5.0],
+        ];
+        let settings = CriticSettings {
+            hidden: 32,
+            lr: 3e-3,
+            grad_clip: 10.0,
+            seed: 1,
+        };
+        let mut critic = Critic::new(6, 3, settings);
+        let pairs: Vec<(usize, usize)> = (0..6).flat_map(|s| (0..3).map(move |a| (s, a))).collect();
+        let reps = 20;
+        let n = pairs.len() * reps;
+        let x = DMatrix::from_fn(6, n, |r, c| (pairs[c % pairs.len()].0 == r) as u8 as f32);
+        let outputs: Vec<usize> = (0..n).map(|c| pairs[c % pairs.len()].1).collect();
+        let targets: Vec<f64> = (0..n)
+            .map(|c| q[pairs[c % pairs.len()].0][pairs[c % pairs.len()].1])
+            .collect();
+        for update in 0..400 {
+            critic.fit(&x, &outputs, &targets, update).unwrap();
+        }
+        let states = DMatrix::from_fn(6, 6, |r, c| (r == c) as u8 as f32);
+        let pred = critic.predict(&critic.net, states);
+        for s in 0..6 {
+            for a in 0..3 {
+                assert!(
+                    (pred[(a, s)] as f64 - q[s][a]).abs() < 0.1,
+                    "Q({s},{a}) = {} not {}",
+                    pred[(a, s)],
+                    q[s][a]
+                );
+            }
+        }
+    }
+}

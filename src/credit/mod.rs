@@ -1,0 +1,88 @@
+//! Credit modules: each turns the one shared team reward of a batch into a per-robot,
+//! per-decision advantage for the actor update. A module owns its critic, if it has one.
+//!
+//! Adding a module is one file implementing [`CreditModule`] and one line in [`build`]; the
+//! learner does not change.
+
+mod coma;
+pub mod critic;
+mod difference;
+mod shared;
+
+pub use coma::Coma;
+pub use difference::Difference;
+pub use shared::Shared;
+
+use crate::env::MultiAgentEnv;
+use crate::learn::{ActorFleet, Batch};
+
+/// The names [`build`] knows, in the order reports list them.
+pub const MODULES: [&str; 4] = ["shared", "shared-td", "difference", "coma"];
+
+/// What a module may need besides the batch.
+pub struct CreditContext<'a> {
+    /// The policies that collected the batch (the difference reward re-simulates with them).
+    pub fleet: &'a ActorFleet,
+    pub gamma: f64,
+    pub lambda: f64,
+    /// The difference reward's re-simulation horizon, in decisions.
+    pub horizon: usize,
+    /// Index of the update, for seeding a module's own minibatch order.
+    pub update: usize,
+}
+
+/// A credit signal could not be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CreditError {
+    #[error("{what} is not finite")]
+    NonFinite { what: String },
+}
+
+/// Per-robot advantages: `advantages[e][t * n_agents + i]`, zero where robot i had no choice.
+pub type Advantages = Vec<Vec<f32>>;
+
+/// A way of assigning the team's credit to its members.
+pub trait CreditModule<E: MultiAgentEnv>: Send {
+    fn name(&self) -> &'static str;
+
+    /// Whether episodes must carry environment snapshots (modules that re-simulate).
+    fn needs_snapshots(&self) -> bool {
+        false
+    }
+
+    /// Trains the module's critic on the batch (if it has one) and returns the advantages.
+    fn advantages(
+        &mut self,
+        batch: &Batch<E>,
+        ctx: &CreditContext,
+    ) -> Result<Advantages, CreditError>;
+}
+
+/// Hyperparameters a module's critic takes from the `[training]` table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CriticSettings {
+    pub hidden: usize,
+    pub lr: f64,
+    pub grad_clip: f64,
+    pub seed: u64,
+}
+
+/// An unknown module name.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("unknown credit module '{0}' (known: shared, shared-td, difference, coma)")]
+pub struct UnknownModule(pub String);
+
+/// Builds the module called `name` for environments shaped like `env`.
+pub fn build<E: MultiAgentEnv + 'static>(
+    name: &str,
+    env: &E,
+    critic: CriticSettings,
+) -> Result<Box<dyn CreditModule<E>>, UnknownModule> {
+    match name {
+        "shared" => Ok(Box::new(Shared::new(env, critic, false))),
+        "shared-td" => Ok(Box::new(Shared::new(env, critic, true))),
+        "difference" => Ok(Box::new(Difference)),
+        "coma" => Ok(Box::new(Coma::new(env, critic))),
+        other => Err(UnknownModule(other.to_string())),
+    }
+}

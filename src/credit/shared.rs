@@ -1,0 +1,79 @@
+//! `shared`: the shared-reward actor-critic (MAA2C). Every robot's signal is the same team
+//! return, with a learned centralized state value as its baseline:
+//!
+//!   A_i(t) = G_t - V(s_t)   for every robot i with a choice at t,
+//!
+//! G_t = sum_k gamma^k r_{t+k} the discounted team return. The baseline depends only on the
+//! state, so it removes variance without bias; no mean over robots is subtracted (that would
+//! zero the signal).
+//!
+//! `shared-td` is the same learner with the TD(lambda) return G^lambda_t (bootstrapped on V)
+//! in place of G_t. Its advantage is mostly V(s_{t+1}) - V(s_t) over the next few decisions,
+//! and since the global state shows each robot's phase, the value critic then does part of
+//! the credit assignment itself: it is the sensitivity check on how much of the gap between
+//! `shared` and the counterfactual modules a TD critic closes.
+
+use super::critic::{Critic, lambda_returns};
+use super::{Advantages, CreditContext, CreditError, CreditModule, CriticSettings};
+use crate::env::MultiAgentEnv;
+use crate::learn::Batch;
+use nalgebra::DMatrix;
+
+pub struct Shared {
+    critic: Critic,
+    /// Use the TD(lambda) return of the context instead of the Monte Carlo team return.
+    td: bool,
+}
+
+impl Shared {
+    /// `shared` (Monte Carlo team return) or, with `td`, `shared-td`.
+    pub fn new<E: MultiAgentEnv>(env: &E, settings: CriticSettings, td: bool) -> Shared {
+        Shared {
+            critic: Critic::new(env.state_dim(), 1, settings),
+            td,
+        }
+    }
+}
+
+impl<E: MultiAgentEnv> CreditModule<E> for Shared {
+    fn name(&self) -> &'static str {
+        if self.td { "shared-td" } else { "shared" }
+    }
+
+    fn advantages(
+        &mut self,
+        batch: &Batch<E>,
+        ctx: &CreditContext,
+    ) -> Result<Advantages, CreditError> {
+        self.critic.refresh_target();
+        let n = batch.n_agents;
+        let mut all_states = Vec::new();
+        let mut all_targets = Vec::new();
+        let mut advantages = Vec::with_capacity(batch.episodes.len());
+        for (e, ep) in batch.episodes.iter().enumerate() {
+            // V(s_0..s_T) from the target network (the critic before this update); the
+            // critic learns the same return the advantage uses.
+            let x = DMatrix::from_column_slice(batch.state_dim, ep.len + 1, &ep.states);
+            let v = self.critic.predict(&self.critic.target, x);
+            let values: Vec<f64> = v.iter().map(|&x| x as f64).collect();
+            let lambda = if self.td { ctx.lambda } else { 1.0 };
+            let returns = lambda_returns(&ep.rewards, &values[1..], ctx.gamma, lambda);
+            let mut adv = vec![0.0f32; ep.len * n];
+            for t in 0..ep.len {
+                let a = (returns[t] - values[t]) as f32;
+                for i in 0..n {
+                    if batch.mask(e, t, i).is_choice() {
+                        adv[t * n + i] = a;
+                    }
+                }
+            }
+            advantages.push(adv);
+            all_states.extend_from_slice(&ep.states[..ep.len * batch.state_dim]);
+            all_targets.extend(returns);
+        }
+        let x = DMatrix::from_column_slice(batch.state_dim, all_targets.len(), &all_states);
+        let outputs = vec![0; all_targets.len()];
+        self.critic.fit(&x, &outputs, &all_targets, ctx.update)?;
+        Ok(advantages)
+    }
+}

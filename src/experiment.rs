@@ -1,0 +1,126 @@
+//! The experiments the command line runs: train a fleet with a credit module, evaluate
+//! fleets with the freeloader detector, and sweep training budgets over seeds.
+
+use crate::credit::{self, CriticSettings, UnknownModule};
+use crate::detect::detect;
+use crate::env::WarehouseEnv;
+use crate::learn::{ActorFleet, TrainSettings, Trained, UpdateLog, train};
+use crate::policy::FleetPolicy;
+use crate::report::FleetReport;
+use crate::scenario::TrainingConfig;
+use crate::sim::Statics;
+use serde::Serialize;
+use std::sync::Arc;
+
+/// Learner settings from a scenario's `[training]` table and a training seed.
+pub fn train_settings(statics: &Statics, t: &TrainingConfig, seed: u64) -> TrainSettings {
+    let cfg = statics.config();
+    TrainSettings {
+        episodes: t.episodes,
+        batch_episodes: t.batch_episodes,
+        lr_actor: t.lr_actor,
+        entropy: t.entropy,
+        grad_clip: t.grad_clip,
+        gamma: t.gamma,
+        lambda: t.lambda,
+        horizon: (t.difference_horizon_s / cfg.decision_interval_s)
+            .round()
+            .max(1.0) as usize,
+        seed,
+        actor_hidden: t.actor_hidden,
+        share_actor: t.share_actor,
+        critic: CriticSettings {
+            hidden: t.critic_hidden,
+            lr: t.lr_critic,
+            grad_clip: t.grad_clip,
+            seed,
+        },
+    }
+}
+
+/// Trains a warehouse fleet with the credit module `module`.
+pub fn train_module(
+    statics: &Arc<Statics>,
+    module: &str,
+    settings: &TrainSettings,
+    on_update: impl FnMut(&UpdateLog),
+) -> Result<Trained, UnknownModule> {
+    let env = WarehouseEnv::new(Arc::clone(statics), 0);
+    let mut credit = credit::build(module, &env, settings.critic)?;
+    let mut on_update = on_update;
+    Ok(train(&env, credit.as_mut(), settings, |log, _, _| {
+        on_update(log)
+    }))
+}
+
+/// Evaluates a fleet on `seeds` with the freeloader detector (knockout marginals included).
+pub fn evaluate(
+    statics: &Arc<Statics>,
+    policy: &dyn FleetPolicy<WarehouseEnv>,
+    seeds: &[u64],
+    knockout: bool,
+) -> FleetReport {
+    detect(statics, policy, seeds, knockout).report(&policy.name())
+}
+
+/// One (module, budget, seed) cell of a budget sweep.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepRow {
+    pub module: String,
+    pub episodes: usize,
+    pub seed: u64,
+    pub freeloaders: usize,
+    pub orders_per_hour: f64,
+    #[serde(rename = "return")]
+    pub team_return: f64,
+    pub train_seconds: f64,
+}
+
+/// Trains `module` at `budget` episodes for training seed `seed` and evaluates it.
+pub fn sweep_cell(
+    statics: &Arc<Statics>,
+    t: &TrainingConfig,
+    module: &str,
+    budget: usize,
+    seed: u64,
+    eval_seeds: &[u64],
+) -> Result<(SweepRow, Trained), UnknownModule> {
+    let mut settings = train_settings(statics, t, seed);
+    settings.episodes = budget;
+    let trained = train_module(statics, module, &settings, |_| {})?;
+    let report = evaluate(statics, &trained.fleet, eval_seeds, false);
+    let row = SweepRow {
+        module: module.to_string(),
+        episodes: budget,
+        seed,
+        freeloaders: report.freeloaders.len(),
+        orders_per_hour: report.orders_per_hour,
+        team_return: report.team_return,
+        train_seconds: trained.seconds,
+    };
+    Ok((row, trained))
+}
+
+/// Mean and sample standard deviation.
+pub fn mean_sd(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    let mean = xs.iter().sum::<f64>() / n;
+    let var = if xs.len() > 1 {
+        xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    (mean, var.sqrt())
+}
+
+/// A stored fleet: the actors and what they were trained for.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct PolicyFile {
+    pub format: u32,
+    pub scenario: String,
+    pub module: String,
+    pub fleet: ActorFleet,
+}
+
+/// Format version of [`PolicyFile`].
+pub const POLICY_FORMAT: u32 = 1;

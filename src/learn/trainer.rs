@@ -1,0 +1,241 @@
+//! The on-policy actor-critic learner, the same for every credit module:
+//!
+//! 1. roll out `batch_episodes` episodes in parallel with the current actors;
+//! 2. ask the credit module for A_i(t) at every decision where robot i had a choice (the
+//!    module trains its own critic here);
+//! 3. scale the advantages by their root mean square over the batch (the same rule for every
+//!    module, so no module gets a larger effective step size);
+//! 4. per actor, descend L = -mean_t[ A_i(t) log pi_i(a_t) + beta H(pi_i) ] with Adam and
+//!    gradient-norm clipping.
+//!
+//! Only step 2 differs between modules.
+
+use super::actor::{ActorFleet, masked_softmax};
+use super::batch::{Batch, collect_batch};
+use super::mlp::{Adam, clip_grad_norm};
+use crate::credit::{CreditContext, CreditError, CreditModule, CriticSettings};
+use crate::env::MultiAgentEnv;
+use crate::rollout::sample_seed;
+use nalgebra::DMatrix;
+use std::time::Instant;
+
+/// Learner hyperparameters (every module trains with the same ones).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainSettings {
+    pub episodes: usize,
+    pub batch_episodes: usize,
+    pub lr_actor: f64,
+    pub entropy: f64,
+    pub grad_clip: f64,
+    pub gamma: f64,
+    pub lambda: f64,
+    /// Difference-reward horizon in decisions.
+    pub horizon: usize,
+    /// Training seed: actor init and the episodes' world seeds derive from it.
+    pub seed: u64,
+    /// Hidden width of the actors (0 = linear).
+    pub actor_hidden: usize,
+    /// One actor for all robots instead of one each.
+    pub share_actor: bool,
+    pub critic: CriticSettings,
+}
+
+/// World seed of training episode `k` of training seed `seed`: at least 2^24, so it never
+/// meets an evaluation seed (`seed + k` for small seeds).
+pub fn training_episode_seed(seed: u64, k: usize) -> u64 {
+    ((seed + 1) << 24) + k as u64
+}
+
+/// What one update did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UpdateLog {
+    pub update: usize,
+    /// Training episodes rolled out so far.
+    pub episodes: usize,
+    /// Mean team return of the update's episodes.
+    pub mean_return: f64,
+    /// Mean actor loss (before the step).
+    pub actor_loss: f64,
+}
+
+/// Training stopped early.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrainError {
+    #[error("module '{module}', update {update}: {source}")]
+    Credit {
+        module: String,
+        update: usize,
+        #[source]
+        source: CreditError,
+    },
+    #[error("module '{module}', update {update}: the actor loss is not finite")]
+    ActorLoss { module: String, update: usize },
+}
+
+/// The result of training: the actors as far as training got, and why it stopped early.
+pub struct Trained {
+    pub fleet: ActorFleet,
+    pub log: Vec<UpdateLog>,
+    pub seconds: f64,
+    pub error: Option<TrainError>,
+}
+
+/// Trains a fleet of actors on `template`'s environment with `module`'s credit signal.
+/// `on_update` sees each update's log, batch and the actors after the step.
+pub fn train<E: MultiAgentEnv>(
+    template: &E,
+    module: &mut dyn CreditModule<E>,
+    s: &TrainSettings,
+    mut on_update: impl FnMut(&UpdateLog, &Batch<E>, &ActorFleet),
+) -> Trained {
+    let started = Instant::now();
+    let mut fleet = ActorFleet::new(
+        template,
+        s.actor_hidden,
+        s.share_actor,
+        module.name(),
+        s.seed,
+    );
+    let mut optimizers: Vec<Adam> = fleet
+        .actors
+        .iter()
+        .map(|a| Adam::new(a.net.params.len(), s.lr_actor as f32))
+        .collect();
+    let mut log = Vec::new();
+    let mut done = 0;
+    let mut update = 0;
+    let mut error = None;
+    while done < s.episodes {
+        let count = s.batch_episodes.min(s.episodes - done);
+        let seeds: Vec<(u64, u64)> = (done..done + count)
+            .map(|k| {
+                let w = training_episode_seed(s.seed, k);
+                (w, sample_seed(w))
+            })
+            .collect();
+        let batch = collect_batch(template, &fleet, &seeds, module.needs_snapshots());
+        done += count;
+        let ctx = CreditContext {
+            fleet: &fleet,
+            gamma: s.gamma,
+            lambda: s.lambda,
+            horizon: s.horizon,
+            update,
+        };
+        let advantages = match module.advantages(&batch, &ctx) {
+            Ok(a) => a,
+            Err(source) => {
+                error = Some(TrainError::Credit {
+                    module: module.name().into(),
+                    update,
+                    source,
+                });
+                break;
+            }
+        };
+        let actor_loss = step_actors(&mut fleet, &mut optimizers, &batch, &advantages, s);
+        if !actor_loss.is_finite() {
+            error = Some(TrainError::ActorLoss {
+                module: module.name().into(),
+                update,
+            });
+            break;
+        }
+        let mean_return = batch
+            .episodes
+            .iter()
+            .map(|ep| ep.rewards.iter().sum::<f64>())
+            .sum::<f64>()
+            / batch.episodes.len() as f64;
+        let entry = UpdateLog {
+            update,
+            episodes: done,
+            mean_return,
+            actor_loss,
+        };
+        on_update(&entry, &batch, &fleet);
+        log.push(entry);
+        update += 1;
+    }
+    Trained {
+        fleet,
+        log,
+        seconds: started.elapsed().as_secs_f64(),
+        error,
+    }
+}
+
+/// One policy-gradient step for every actor; returns the mean loss over actors.
+fn step_actors<E>(
+    fleet: &mut ActorFleet,
+    optimizers: &mut [Adam],
+    batch: &Batch<E>,
+    advantages: &[Vec<f32>],
+    s: &TrainSettings,
+) -> f64 {
+    let n = batch.n_agents;
+    // Scale by the root mean square over every choice in the batch (no mean is subtracted:
+    // the sign of each module's signal is kept).
+    let (mut sum_sq, mut count) = (0.0f64, 0usize);
+    for (e, adv) in advantages.iter().enumerate() {
+        for t in 0..batch.episodes[e].len {
+            for i in 0..n {
+                if batch.mask(e, t, i).is_choice() {
+                    sum_sq += (adv[t * n + i] as f64).powi(2);
+                    count += 1;
+                }
+            }
+        }
+    }
+    let scale = 1.0 / ((sum_sq / count.max(1) as f64).sqrt() + 1e-8);
+    let beta = s.entropy as f32;
+    let mut losses = 0.0;
+    for k in 0..fleet.actors.len() {
+        // This actor's samples: every (episode, decision, robot) it acted for with a choice.
+        let samples: Vec<(usize, usize, usize)> = batch
+            .episodes
+            .iter()
+            .enumerate()
+            .flat_map(|(e, ep)| (0..ep.len).flat_map(move |t| (0..n).map(move |i| (e, t, i))))
+            .filter(|&(e, t, i)| fleet.actor_index(i) == k && batch.mask(e, t, i).is_choice())
+            .collect();
+        if samples.is_empty() {
+            continue;
+        }
+        let m = samples.len() as f32;
+        let x = DMatrix::from_fn(batch.obs_dim, samples.len(), |r, c| {
+            let (e, t, i) = samples[c];
+            batch.obs(e, t, i)[r]
+        });
+        let net = &fleet.actors[k].net;
+        let cache = net.forward(x);
+        let logits = cache.output();
+        let mut d_logits = DMatrix::zeros(logits.nrows(), logits.ncols());
+        let mut probs = vec![0.0f32; logits.nrows()];
+        let mut loss = 0.0f64;
+        for (c, &(e, t, i)) in samples.iter().enumerate() {
+            let mask = batch.mask(e, t, i);
+            let action = batch.action(e, t, i);
+            let a = (advantages[e][t * n + i] as f64 * scale) as f32;
+            masked_softmax(logits.column(c).as_slice(), mask, &mut probs);
+            let entropy: f32 = mask
+                .iter()
+                .map(|j| -probs[j] * probs[j].max(1e-12).ln())
+                .sum();
+            loss -= (a * probs[action].max(1e-12).ln() + beta * entropy) as f64 / m as f64;
+            // dL/dz_j = -(1/m) [ A (1[j = a] - p_j) - beta p_j (ln p_j + H) ].
+            for j in mask.iter() {
+                let p = probs[j];
+                let policy = a * ((j == action) as u8 as f32 - p);
+                let entropy_grad = -p * (p.max(1e-12).ln() + entropy);
+                d_logits[(j, c)] = -(policy + beta * entropy_grad) / m;
+            }
+        }
+        let mut grad = vec![0.0f32; net.params.len()];
+        net.backward(&cache, d_logits, &mut grad);
+        clip_grad_norm(&mut grad, s.grad_clip as f32);
+        optimizers[k].step(&mut fleet.actors[k].net.params, &grad);
+        losses += loss;
+    }
+    losses / fleet.actors.len() as f64
+}
