@@ -98,7 +98,7 @@ pub struct RunArgs {
     pub json: Option<PathBuf>,
 
     /// With --policy: force these robots (comma-separated ids, e.g. 2,5) to loiter at the dock.
-    #[arg(long, value_delimiter = ',', value_name = "IDS")]
+    #[arg(long, value_delimiter = ',', value_name = "IDS", requires = "policy")]
     pub loiter: Vec<usize>,
 
     /// Save each trained fleet as DIR/MODULE.json.

@@ -189,8 +189,10 @@ fn wrong_flag_and_wrong_value_are_usage_errors() {
 
 #[test]
 fn loiter_id_outside_the_fleet() {
-    let err = fails(&["--loiter", "3,9"]);
+    let err = fails(&["--policy", "heuristic", "--loiter", "3,9"]);
     assert!(err.contains("--loiter 9"), "{err}");
+    let out = fleetcredit(&["--loiter", "3"]);
+    assert_eq!(out.status.code(), Some(2), "--loiter needs --policy");
 }
 
 #[test]

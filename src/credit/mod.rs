@@ -6,7 +6,7 @@
 
 mod coma;
 pub mod critic;
-mod difference;
+pub mod difference;
 mod shared;
 
 pub use coma::Coma;

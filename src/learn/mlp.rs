@@ -236,7 +236,8 @@ mod tests {
         let d_out = cache.output() - &target;
         let mut grad = vec![0.0; net.params.len()];
         net.backward(&cache, d_out, &mut grad);
-        let h = 1e-2f32;
+        // Small enough that no perturbation crosses a ReLU kink of this net and input.
+        let h = 1e-3f32;
         let mut worst = 0.0f64;
         for k in 0..net.params.len() {
             let (mut plus, mut minus) = (net.clone(), net.clone());

@@ -70,12 +70,14 @@ impl FleetPolicy<WarehouseEnv> for ScriptedPolicy {
                     ScriptedKind::Heuristic => {
                         let battery = world.robots[agent].battery;
                         let low = battery < charge_below * capacity;
-                        // Low with every pad taken: keep working while above half the threshold.
-                        let can_work = !low || battery > 0.5 * charge_below * capacity;
-                        if low && has(WarehouseAction::Charge) {
-                            WarehouseAction::Charge as usize
-                        } else if can_work && has(WarehouseAction::Pick) {
+                        // Low with every pad taken: keep working while above half the
+                        // threshold, else queue for a pad.
+                        let pad_free = world.free_pad_count() > 0;
+                        let can_work = !low || (!pad_free && battery > 0.5 * charge_below * capacity);
+                        if can_work && has(WarehouseAction::Pick) {
                             WarehouseAction::Pick as usize
+                        } else if low {
+                            WarehouseAction::Charge as usize
                         } else {
                             WarehouseAction::Park as usize
                         }

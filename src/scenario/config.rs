@@ -288,6 +288,19 @@ impl ScenarioConfig {
         non_negative("reward.stranded_penalty", self.reward.stranded_penalty)?;
         unit("heuristic.charge_below", self.heuristic.charge_below)?;
         let t = &self.training;
+        if let Some(m) = t
+            .credit
+            .iter()
+            .find(|m| !crate::credit::MODULES.contains(&m.as_str()))
+        {
+            return Err(RangeViolation {
+                field: "training.credit",
+                message: format!(
+                    "names an unknown module '{m}' (known: {})",
+                    crate::credit::MODULES.join(", ")
+                ),
+            });
+        }
         at_least_one("training.episodes", t.episodes)?;
         at_least_one("training.batch_episodes", t.batch_episodes)?;
         at_least_one("training.eval_episodes", t.eval_episodes)?;

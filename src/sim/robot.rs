@@ -20,6 +20,8 @@ pub enum Task {
         drop: usize,
         until_s: f64,
     },
+    /// Waiting where it stands for a charging pad to free up.
+    AwaitPad,
     /// Driving to charging pad index `pad`.
     ToPad { pad: usize },
     /// Charging on `pad` until full.
@@ -39,7 +41,10 @@ impl Task {
             Task::Free => Phase::Free,
             Task::ToPick { .. } | Task::Picking { .. } => Phase::ToPick,
             Task::ToDrop { .. } | Task::Dropping { .. } => Phase::Carrying,
-            Task::ToPad { .. } | Task::Charging { .. } | Task::DockDwell { .. } => Phase::Charging,
+            Task::AwaitPad
+            | Task::ToPad { .. }
+            | Task::Charging { .. }
+            | Task::DockDwell { .. } => Phase::Charging,
             Task::Parked { .. } => Phase::Parked,
             Task::Stranded => Phase::Stranded,
         }
@@ -82,7 +87,8 @@ pub struct RobotTally {
     pub deliveries: usize,
     pub metres: f64,
     pub energy: f64,
-    /// Seconds idle (free, parked, or on a pad at full battery) while orders were pending.
+    /// Seconds idle (free, parked, on a pad at full battery, or waiting for a pad at full
+    /// battery) while orders were pending.
     pub idle_s: f64,
     /// Seconds standing on a charging pad.
     pub dock_s: f64,

@@ -61,7 +61,8 @@ impl Statics {
 pub enum Command {
     /// Claim the nearest unclaimed pending order and deliver it.
     Pick,
-    /// Go to the nearest free pad, charge to full, then sit for the park period.
+    /// Go to the nearest free pad (waiting where it stands until one frees up), charge to
+    /// full, then sit for the park period.
     Charge,
     /// Stay idle where it stands for the park period (the no-op).
     Park,
@@ -243,7 +244,7 @@ impl World {
         }
         match cmd {
             Command::Pick => !self.orders.pending.is_empty(),
-            Command::Charge => self.free_pad(id).is_some(),
+            Command::Charge => true,
             Command::Park => true,
         }
     }
@@ -273,16 +274,11 @@ impl World {
                 robot.task = Task::ToPick { order };
                 robot.nav.set_goal(face);
             }
-            Command::Charge => {
-                let Some(pad) = self.free_pad(id) else {
-                    return false;
-                };
-                self.pad_claims[pad] = Some(id);
-                let cell = self.statics.scenario.layout.charging_pads[pad];
-                let robot = &mut self.robots[id];
-                robot.task = Task::ToPad { pad };
-                robot.nav.set_goal(cell);
-            }
+            Command::Charge => match self.free_pad(id) {
+                Some(pad) => self.head_to_pad(id, pad),
+                // Every pad taken: wait where it stands for the first one to free up.
+                None => self.robots[id].task = Task::AwaitPad,
+            },
             Command::Park => {
                 let robot = &mut self.robots[id];
                 robot.task = Task::Parked {
@@ -294,6 +290,14 @@ impl World {
         true
     }
 
+    fn head_to_pad(&mut self, id: usize, pad: usize) {
+        self.pad_claims[pad] = Some(id);
+        let cell = self.statics.scenario.layout.charging_pads[pad];
+        let robot = &mut self.robots[id];
+        robot.task = Task::ToPad { pad };
+        robot.nav.set_goal(cell);
+    }
+
     /// Advances the world by one physics tick.
     pub fn tick(&mut self, events: &mut Vec<Event>) -> TickOutcome {
         let statics = Arc::clone(&self.statics);
@@ -302,6 +306,14 @@ impl World {
         let now = self.time_s();
         while self.orders.next_arrival_s <= now {
             self.arrive_order(now, events);
+        }
+        // Robots waiting for a pad take free ones in id order.
+        for id in 0..self.robots.len() {
+            if self.robots[id].task == Task::AwaitPad
+                && let Some(pad) = self.free_pad(id)
+            {
+                self.head_to_pad(id, pad);
+            }
         }
 
         let mut commanded = std::mem::take(&mut self.commanded);
@@ -378,10 +390,12 @@ impl World {
         let on_pad = self.statics.scenario.layout.kind(cell) == CellKind::ChargingPad;
         let full = self.robots[id].battery >= self.config().battery.capacity - 1e-9;
         let robot = &mut self.robots[id];
-        let idle = matches!(
-            robot.task,
-            Task::Free | Task::Parked { .. } | Task::DockDwell { .. }
-        );
+        // Waiting for a pad below full battery is part of charging, not idleness.
+        let idle = match robot.task {
+            Task::Free | Task::Parked { .. } | Task::DockDwell { .. } => true,
+            Task::AwaitPad => full,
+            _ => false,
+        };
         if idle && orders_waiting {
             robot.tally.idle_s += dt;
         }

@@ -1,0 +1,189 @@
+//! The exact difference reward: equal to the hand-computed marginal on a tiny game, and on
+//! the warehouse equal to an explicit re-simulation of both branches.
+
+mod common;
+
+use fleetcredit::credit::{self, CreditContext, CriticSettings, difference::branch_return};
+use fleetcredit::env::{ActionMask, EnvError, MultiAgentEnv, Transition, WarehouseEnv};
+use fleetcredit::learn::{ActorFleet, collect_batch};
+use fleetcredit::rollout::sample_seed;
+use std::sync::Arc;
+
+/// A tiny cooperative game: each agent works (action 0) or idles (action 1, the no-op).
+/// Team reward per step = sum over workers of (value_i - cost) + noise_t, where the noise
+/// depends only on (seed, t), so both branches of a counterfactual see the same noise.
+#[derive(Clone)]
+struct TinyGame {
+    value: Vec<f64>,
+    cost: f64,
+    t: usize,
+    len: usize,
+    seed: u64,
+}
+
+impl MultiAgentEnv for TinyGame {
+    type Event = ();
+    fn n_agents(&self) -> usize {
+        self.value.len()
+    }
+    fn n_actions(&self) -> usize {
+        2
+    }
+    fn obs_dim(&self) -> usize {
+        1
+    }
+    fn state_dim(&self) -> usize {
+        1
+    }
+    fn noop_action(&self) -> usize {
+        1
+    }
+    fn action_name(&self, a: usize) -> &'static str {
+        ["work", "idle"][a]
+    }
+    fn reset(&mut self, seed: u64) {
+        self.t = 0;
+        self.seed = seed;
+    }
+    fn observe(&self, _: usize, out: &mut [f32]) {
+        out[0] = self.t as f32;
+    }
+    fn global_state(&self, out: &mut [f32]) {
+        out[0] = self.t as f32;
+    }
+    fn available_actions(&self, _: usize) -> ActionMask {
+        ActionMask::only(0).with(1)
+    }
+    fn step(&mut self, actions: &[usize], _: &mut Vec<()>) -> Result<Transition, EnvError> {
+        let work: f64 = actions
+            .iter()
+            .zip(&self.value)
+            .filter(|(a, _)| **a == 0)
+            .map(|(_, v)| v - self.cost)
+            .sum();
+        let noise = fleetcredit::policy::uniform(self.seed, self.t as u32, 99) as f64 - 0.5;
+        self.t += 1;
+        Ok(Transition {
+            reward: work + 3.0 * noise,
+            done: self.t >= self.len,
+        })
+    }
+    fn is_done(&self) -> bool {
+        self.t >= self.len
+    }
+}
+
+fn settings() -> CriticSettings {
+    CriticSettings {
+        hidden: 8,
+        lr: 1e-3,
+        grad_clip: 10.0,
+        seed: 1,
+    }
+}
+
+#[test]
+fn difference_reward_equals_the_hand_computed_marginal_on_a_tiny_game() {
+    let game = TinyGame {
+        value: vec![1.0, 0.1, 0.1],
+        cost: 0.25,
+        t: 0,
+        len: 6,
+        seed: 0,
+    };
+    let fleet = ActorFleet::new(&game, 0, false, "uniform", 1);
+    let seeds: Vec<(u64, u64)> = (0..4).map(|k| (k, sample_seed(k))).collect();
+    let batch = collect_batch(&game, &fleet, &seeds, true);
+    let mut module = credit::build("difference", &game, settings()).unwrap();
+    let ctx = CreditContext {
+        fleet: &fleet,
+        gamma: 0.9,
+        lambda: 0.8,
+        horizon: 3,
+        update: 0,
+    };
+    let adv = module.advantages(&batch, &ctx).unwrap();
+    let mut worked = 0;
+    for (e, ep) in batch.episodes.iter().enumerate() {
+        for t in 0..ep.len {
+            for i in 0..3 {
+                // Working adds value_i - cost to this step's reward and nothing later.
+                let expected = if batch.action(e, t, i) == 0 {
+                    game.value[i] - game.cost
+                } else {
+                    0.0
+                };
+                worked += (batch.action(e, t, i) == 0) as usize;
+                let got = adv[e][t * 3 + i] as f64;
+                assert!(
+                    (got - expected).abs() < 1e-5,
+                    "episode {e} t {t} agent {i}: D = {got}, expected {expected}"
+                );
+            }
+        }
+    }
+    assert!(worked > 10, "the uniform policies worked sometimes");
+}
+
+#[test]
+fn difference_reward_on_the_warehouse_matches_an_explicit_re_simulation_of_both_branches() {
+    let statics = common::statics("warehouse8");
+    let env = WarehouseEnv::new(Arc::clone(&statics), 0);
+    let fleet = ActorFleet::new(&env, 0, false, "uniform", 3);
+    let batch = collect_batch(&env, &fleet, &[(11, sample_seed(11))], true);
+    let horizon = 20;
+    let ctx = CreditContext {
+        fleet: &fleet,
+        gamma: 0.99,
+        lambda: 0.8,
+        horizon,
+        update: 0,
+    };
+    let mut module = credit::build("difference", &env, settings()).unwrap();
+    let adv = module.advantages(&batch, &ctx).unwrap();
+    let ep = &batch.episodes[0];
+    let n = batch.n_agents;
+    let mut checked = 0;
+    let mut nonzero = 0;
+    for t in 0..ep.len {
+        for i in 0..n {
+            if !batch.mask(0, t, i).is_choice() || checked >= 12 {
+                continue;
+            }
+            let snapshot = ep.snapshots[t].clone().unwrap();
+            let actual = &ep.actions[t * n..(t + 1) * n];
+            let mut parked = actual.to_vec();
+            parked[i] = env.noop_action();
+            let g_actual = branch_return(
+                snapshot.clone(),
+                actual,
+                &fleet,
+                t as u32,
+                ep.sample_seed,
+                horizon,
+                0.99,
+            );
+            let g_parked = branch_return(
+                snapshot,
+                &parked,
+                &fleet,
+                t as u32,
+                ep.sample_seed,
+                horizon,
+                0.99,
+            );
+            let expected = (g_actual - g_parked) as f32;
+            assert!(
+                (adv[0][t * n + i] - expected).abs() < 1e-4,
+                "t {t} robot {i}: module {} vs re-simulated {expected}",
+                adv[0][t * n + i]
+            );
+            checked += 1;
+            nonzero += (expected != 0.0) as usize;
+        }
+    }
+    assert!(
+        checked >= 12 && nonzero > 0,
+        "checked {checked}, nonzero {nonzero}"
+    );
+}

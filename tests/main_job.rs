@@ -1,0 +1,178 @@
+//! The main job as a user runs it: train, evaluate, compare; store and reuse fleets; and what
+//! happens when something goes wrong.
+
+mod common;
+
+use common::{TempDir, fleetcredit, stderr, stdout, warehouse8_toml};
+use serde_json::Value;
+
+/// A quick main job: 8 training episodes per module, 1 evaluation episode.
+fn quick(extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "--scenario",
+        "warehouse8",
+        "--train-episodes",
+        "8",
+        "--episodes",
+        "1",
+    ];
+    args.extend_from_slice(extra);
+    fleetcredit(&args)
+}
+
+#[test]
+fn main_job_reports_every_fleet_in_the_json() {
+    let dir = TempDir::new("main-json");
+    let json = dir.path().join("report.json");
+    let out = quick(&["--credit", "shared,coma", "--json", json.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(text.contains("comparison"), "{text}");
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(report["scenario"], "warehouse8");
+    assert!(report["seed"].is_u64());
+    let fleets = report["fleets"].as_array().unwrap();
+    let names: Vec<&str> = fleets.iter().map(|f| f["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["heuristic", "shared", "coma"]);
+    for f in fleets {
+        assert!(
+            f["orders_per_hour"].is_f64() && f["return"].is_f64() && f["freeloaders"].is_array()
+        );
+        let robots = f["robots"].as_array().unwrap();
+        assert_eq!(robots.len(), 8);
+        for r in robots {
+            for key in [
+                "id",
+                "deliveries",
+                "idle_fraction",
+                "dock_fraction",
+                "knockout_marginal",
+            ] {
+                assert!(!r[key].is_null(), "robot entry lacks {key}: {r}");
+            }
+        }
+        assert_eq!(f["train_seconds"].is_f64(), f["name"] != "heuristic");
+    }
+}
+
+#[test]
+fn a_saved_fleet_loads_back_and_evaluates_the_same() {
+    let dir = TempDir::new("save-load");
+    let policies = dir.path().join("policies");
+    let (a, b) = (dir.path().join("a.json"), dir.path().join("b.json"));
+    let trained = quick(&[
+        "--credit",
+        "coma",
+        "--save-policy",
+        policies.to_str().unwrap(),
+        "--json",
+        a.to_str().unwrap(),
+    ]);
+    assert!(trained.status.success(), "{}", stderr(&trained));
+    assert!(policies.join("coma.json").is_file());
+    let loaded = quick(&[
+        "--credit",
+        "coma",
+        "--load-policy",
+        policies.to_str().unwrap(),
+        "--json",
+        b.to_str().unwrap(),
+    ]);
+    assert!(loaded.status.success(), "{}", stderr(&loaded));
+    let read = |p: &std::path::Path| -> Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let (a, b) = (read(&a), read(&b));
+    assert_eq!(a["fleets"][1]["robots"], b["fleets"][1]["robots"]);
+    assert_eq!(
+        a["fleets"][1]["orders_per_hour"],
+        b["fleets"][1]["orders_per_hour"]
+    );
+}
+
+#[test]
+fn a_corrupt_policy_file_is_a_clear_error() {
+    let dir = TempDir::new("corrupt-policy");
+    dir.write("coma.json", "{\"format\": 1, \"fleet\": [1, 2");
+    let out = quick(&[
+        "--credit",
+        "coma",
+        "--load-policy",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(
+        err.contains("coma.json") && err.contains("not a fleetcredit policy file"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"));
+    assert!(stdout(&out).is_empty(), "nothing ran");
+}
+
+#[test]
+fn a_policy_for_another_robot_count_is_refused() {
+    let dir = TempDir::new("policy-count");
+    let policies = dir.path().join("p");
+    let saved = quick(&[
+        "--credit",
+        "shared",
+        "--save-policy",
+        policies.to_str().unwrap(),
+    ]);
+    assert!(saved.status.success(), "{}", stderr(&saved));
+    let four = dir.write(
+        "four.toml",
+        &warehouse8_toml().replacen("count = 8", "count = 4", 1),
+    );
+    let out = fleetcredit(&[
+        "--scenario",
+        four.to_str().unwrap(),
+        "--credit",
+        "shared",
+        "--load-policy",
+        policies.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(
+        err.contains("trained for 8 robots, the scenario has 4"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_non_finite_loss_stops_training_names_the_module_and_update_and_keeps_the_report() {
+    let dir = TempDir::new("nan");
+    let json = dir.path().join("report.json");
+    let out = quick(&[
+        "--credit",
+        "shared",
+        "--lr-critic",
+        "1e30",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success(), "a diverged run must not exit 0");
+    let err = stderr(&out);
+    assert!(
+        err.contains("module 'shared', update 0") && err.contains("not finite"),
+        "{err}"
+    );
+    assert!(
+        stdout(&out).contains("comparison"),
+        "the results computed so far are printed"
+    );
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let shared = &report["fleets"][1];
+    assert_eq!(shared["name"], "shared");
+    assert!(shared["train_error"].as_str().unwrap().contains("update 0"));
+}
+
+#[test]
+fn an_unknown_credit_module_is_named() {
+    let out = quick(&["--credit", "shared,telepathy"]);
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(err.contains("telepathy") && err.contains("coma"), "{err}");
+}
