@@ -4,11 +4,13 @@
 use crate::credit::{MODULES, UnknownModule};
 use crate::error::ScenarioError;
 use crate::experiment::{
-    POLICY_FORMAT, PolicyFile, evaluate, mean_sd, sweep_cell, train_module, train_settings,
+    POLICY_FORMAT, PolicyFile, batch_figures, credit_of_episode, evaluate, mean_sd, sweep_cell,
+    train_module, train_settings,
 };
 use crate::learn::TrainError;
 use crate::policy::{ScriptedKind, ScriptedPolicy};
-use crate::report::{RunReport, comparison_table};
+use crate::record::{FleetEpisode, RecordError, Recorder};
+use crate::report::{FleetReport, RunReport, comparison_table};
 use crate::scenario::{Scenario, TrainingConfig};
 use crate::sim::Statics;
 use clap::{Args, Parser, Subcommand};
@@ -105,6 +107,11 @@ pub struct RunArgs {
     #[arg(long, value_name = "DIR")]
     pub save_policy: Option<PathBuf>,
 
+    /// Record the run for the rerun viewer: training curves and one evaluation episode per
+    /// fleet (checked before anything runs).
+    #[arg(long, value_name = "PATH.rrd")]
+    pub record: Option<PathBuf>,
+
     /// Evaluate fleets stored in DIR (MODULE.json for each module) instead of training.
     #[arg(long, value_name = "DIR", conflicts_with = "save_policy")]
     pub load_policy: Option<PathBuf>,
@@ -160,6 +167,8 @@ pub enum CliError {
     PolicyMismatch { path: PathBuf, message: String },
     #[error("training stopped early (the results above cover what was computed): {0}")]
     Training(#[from] TrainError),
+    #[error(transparent)]
+    Record(#[from] RecordError),
 }
 
 /// Runs the job the flags ask for, printing the report to stdout.
@@ -242,10 +251,12 @@ fn scripted(args: &RunArgs) -> Result<(), CliError> {
         kind: args.policy.expect("scripted runs have a policy"),
         loiter: args.loiter.clone(),
     };
+    let mut recorder = open_recorder(args)?;
     let fleet = evaluate(&statics, &policy, &seeds, true);
     let name = statics.config().name.clone();
     println!("scenario {name}, seed {seed}");
     print!("{}", fleet.table());
+    let flags = flagged(&fleet);
     let report = RunReport {
         scenario: name,
         seed,
@@ -255,7 +266,23 @@ fn scripted(args: &RunArgs) -> Result<(), CliError> {
     if let Some((path, file)) = json.as_mut() {
         write_json(file, path, &report)?;
     }
-    Ok(())
+    if let Some(r) = recorder.as_mut() {
+        let root = match policy.kind {
+            ScriptedKind::Heuristic => "heuristic",
+            ScriptedKind::Random => "random",
+        };
+        r.episode(
+            &statics,
+            &FleetEpisode {
+                root,
+                policy: &policy,
+                seed,
+                flagged: flags,
+                credit: None,
+            },
+        );
+    }
+    finish_recorder(recorder)
 }
 
 fn policy_path(dir: &Path, module: &str) -> PathBuf {
@@ -311,6 +338,25 @@ fn load_policy(dir: &Path, module: &str, statics: &Statics) -> Result<PolicyFile
     Ok(file)
 }
 
+/// The detector's flags of a fleet report, for the recording.
+fn flagged(report: &FleetReport) -> Vec<(usize, f64, Option<f64>)> {
+    report
+        .robots
+        .iter()
+        .filter(|r| r.freeloader)
+        .map(|r| (r.id, r.idle_fraction, r.knockout_marginal))
+        .collect()
+}
+
+fn open_recorder(args: &RunArgs) -> Result<Option<Recorder>, CliError> {
+    Ok(args.record.as_deref().map(Recorder::to_file).transpose()?)
+}
+
+/// Finishes a recording after the results are out: its error, if any, is reported then.
+fn finish_recorder(recorder: Option<Recorder>) -> Result<(), CliError> {
+    Ok(recorder.map(Recorder::finish).transpose().map(|_| ())?)
+}
+
 fn main_job(args: &RunArgs) -> Result<(), CliError> {
     let (statics, t) = load(&args.scenario)?;
     let name = statics.config().name.clone();
@@ -334,20 +380,18 @@ fn main_job(args: &RunArgs) -> Result<(), CliError> {
             .collect::<Result<Vec<_>, _>>()?,
         None => vec![None; t.credit.len()],
     };
+    let mut recorder = open_recorder(args)?;
     let seed = args.seed.unwrap_or(statics.config().seed);
     let eval_seeds: Vec<u64> = (0..t.eval_episodes as u64).map(|k| seed + k).collect();
-    let mut fleets = vec![evaluate(
-        &statics,
-        &ScriptedPolicy::new(ScriptedKind::Heuristic),
-        &eval_seeds,
-        true,
-    )];
+    let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic);
+    let mut fleets = vec![evaluate(&statics, &heuristic, &eval_seeds, true)];
+    let mut trained_fleets = Vec::new();
     let mut stopped = None;
+    let settings = train_settings(&statics, &t, seed);
     for (k, module) in t.credit.iter().enumerate() {
-        let (fleet, seconds) = match loaded[k].take() {
-            Some(fleet) => (fleet, None),
+        let (fleet, seconds, credit) = match loaded[k].take() {
+            Some(fleet) => (fleet, None, None),
             None => {
-                let settings = train_settings(&statics, &t, seed);
                 let bar = ProgressBar::new(settings.episodes as u64).with_style(
                     ProgressStyle::with_template(
                         "{prefix:>10} [{bar:30}] {pos}/{len} episodes {msg}",
@@ -356,9 +400,19 @@ fn main_job(args: &RunArgs) -> Result<(), CliError> {
                     .progress_chars("=> "),
                 );
                 bar.set_prefix(module.clone());
-                let trained = train_module(&statics, module, &settings, |log| {
+                let (trained, credit) = train_module(&statics, module, &settings, |log, batch| {
                     bar.set_position(log.episodes as u64);
                     bar.set_message(format!("return {:.1}", log.mean_return));
+                    if let Some(r) = recorder.as_mut() {
+                        let (orders_per_hour, freeloaders) = batch_figures(&statics, batch);
+                        r.training_point(
+                            module,
+                            log.episodes,
+                            log.mean_return,
+                            orders_per_hour,
+                            freeloaders,
+                        );
+                    }
                 })?;
                 bar.finish_and_clear();
                 if let Some(dir) = &args.save_policy {
@@ -377,7 +431,11 @@ fn main_job(args: &RunArgs) -> Result<(), CliError> {
                     eprintln!("warning: {e}; evaluating the fleet as trained so far");
                     stopped.get_or_insert(e.clone());
                 }
-                (trained.fleet, Some((trained.seconds, trained.error)))
+                (
+                    trained.fleet,
+                    Some((trained.seconds, trained.error)),
+                    Some(credit),
+                )
             }
         };
         let mut report = evaluate(&statics, &fleet, &eval_seeds, true);
@@ -386,6 +444,7 @@ fn main_job(args: &RunArgs) -> Result<(), CliError> {
             report.train_error = error.map(|e| e.to_string());
         }
         fleets.push(report);
+        trained_fleets.push((fleet, credit));
     }
     println!(
         "scenario {name}, seed {seed}, {} evaluation episodes per fleet",
@@ -407,6 +466,39 @@ fn main_job(args: &RunArgs) -> Result<(), CliError> {
     if let Some((path, file)) = json.as_mut() {
         write_json(file, path, &report)?;
     }
+    // The recording comes last and re-simulates: it cannot change the results above.
+    if let Some(r) = recorder.as_mut() {
+        r.episode(
+            &statics,
+            &FleetEpisode {
+                root: "heuristic",
+                policy: &heuristic,
+                seed: eval_seeds[0],
+                flagged: flagged(&report.fleets[0]),
+                credit: None,
+            },
+        );
+        for (k, (fleet, credit)) in trained_fleets.iter_mut().enumerate() {
+            let signal = credit.as_mut().and_then(|m| {
+                credit_of_episode(&statics, m.as_mut(), fleet, &settings, eval_seeds[0])
+                    .inspect_err(|e| {
+                        eprintln!("warning: no credit signal recorded for {}: {e}", fleet.name)
+                    })
+                    .ok()
+            });
+            r.episode(
+                &statics,
+                &FleetEpisode {
+                    root: &t.credit[k],
+                    policy: fleet,
+                    seed: eval_seeds[0],
+                    flagged: flagged(&report.fleets[k + 1]),
+                    credit: signal,
+                },
+            );
+        }
+    }
+    finish_recorder(recorder)?;
     match stopped {
         Some(e) => Err(e.into()),
         None => Ok(()),

@@ -1,12 +1,15 @@
 //! The experiments the command line runs: train a fleet with a credit module, evaluate
 //! fleets with the freeloader detector, and sweep training budgets over seeds.
 
-use crate::credit::{self, CriticSettings, UnknownModule};
+use crate::credit::{
+    self, CreditContext, CreditError, CreditModule, CriticSettings, UnknownModule,
+};
 use crate::detect::detect;
 use crate::env::WarehouseEnv;
-use crate::learn::{ActorFleet, TrainSettings, Trained, UpdateLog, train};
+use crate::learn::{ActorFleet, Batch, TrainSettings, Trained, UpdateLog, collect_batch, train};
 use crate::policy::FleetPolicy;
 use crate::report::FleetReport;
+use crate::rollout::{EpisodeSummary, sample_seed};
 use crate::scenario::TrainingConfig;
 use crate::sim::Statics;
 use serde::Serialize;
@@ -38,19 +41,70 @@ pub fn train_settings(statics: &Statics, t: &TrainingConfig, seed: u64) -> Train
     }
 }
 
-/// Trains a warehouse fleet with the credit module `module`.
+/// Trains a warehouse fleet with the credit module `module`; `on_update` sees every update's
+/// log and batch. Returns the module too (its critic as trained).
 pub fn train_module(
     statics: &Arc<Statics>,
     module: &str,
     settings: &TrainSettings,
-    on_update: impl FnMut(&UpdateLog),
-) -> Result<Trained, UnknownModule> {
+    mut on_update: impl FnMut(&UpdateLog, &Batch<WarehouseEnv>),
+) -> Result<(Trained, Box<dyn CreditModule<WarehouseEnv>>), UnknownModule> {
     let env = WarehouseEnv::new(Arc::clone(statics), 0);
     let mut credit = credit::build(module, &env, settings.critic)?;
-    let mut on_update = on_update;
-    Ok(train(&env, credit.as_mut(), settings, |log, _, _| {
-        on_update(log)
-    }))
+    let trained = train(&env, credit.as_mut(), settings, |log, batch, _| {
+        on_update(log, batch)
+    });
+    Ok((trained, credit))
+}
+
+/// Orders/hour and freeloader count of a batch of training episodes.
+pub fn batch_figures(statics: &Statics, batch: &Batch<WarehouseEnv>) -> (f64, f64) {
+    let summaries: Vec<EpisodeSummary> = batch
+        .episodes
+        .iter()
+        .map(|ep| {
+            EpisodeSummary::of_world(
+                ep.final_env.world(),
+                ep.seed,
+                ep.rewards.iter().sum(),
+                ep.len,
+            )
+        })
+        .collect();
+    let report = FleetReport::from_episodes("training", &summaries);
+    let threshold = statics.config().detector.idle_threshold;
+    let freeloaders = report
+        .robots
+        .iter()
+        .filter(|r| r.idle_fraction > threshold)
+        .count();
+    (report.orders_per_hour, freeloaders as f64)
+}
+
+/// The credit signal `module` gives each robot at each decision of the episode `seed` of
+/// `fleet` (`t * n + i`): the numbers a recording shows beside the robots.
+pub fn credit_of_episode(
+    statics: &Arc<Statics>,
+    module: &mut dyn CreditModule<WarehouseEnv>,
+    fleet: &ActorFleet,
+    settings: &TrainSettings,
+    seed: u64,
+) -> Result<Vec<f32>, CreditError> {
+    let env = WarehouseEnv::new(Arc::clone(statics), 0);
+    let batch = collect_batch(
+        &env,
+        fleet,
+        &[(seed, sample_seed(seed))],
+        module.needs_snapshots(),
+    );
+    let ctx = CreditContext {
+        fleet,
+        gamma: settings.gamma,
+        lambda: settings.lambda,
+        horizon: settings.horizon,
+        update: usize::MAX,
+    };
+    Ok(module.advantages(&batch, &ctx)?.remove(0))
 }
 
 /// Evaluates a fleet on `seeds` with the freeloader detector (knockout marginals included).
@@ -87,7 +141,7 @@ pub fn sweep_cell(
 ) -> Result<(SweepRow, Trained), UnknownModule> {
     let mut settings = train_settings(statics, t, seed);
     settings.episodes = budget;
-    let trained = train_module(statics, module, &settings, |_| {})?;
+    let (trained, _) = train_module(statics, module, &settings, |_, _| {})?;
     let report = evaluate(statics, &trained.fleet, eval_seeds, false);
     let row = SweepRow {
         module: module.to_string(),

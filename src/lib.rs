@@ -6,6 +6,7 @@
 //! - [`env`]: the multi-agent environment interface over the simulation.
 //! - [`policy`]: scripted fleets (heuristic, random, forced loiterers).
 //! - [`rollout`]: running episodes and summarising them.
+//! - [`record`]: rerun recordings.
 //! - [`report`]: tables and JSON.
 //! - [`cli`]: the command line.
 
@@ -17,6 +18,11 @@ pub mod error;
 pub mod experiment;
 pub mod learn;
 pub mod policy;
+#[cfg(feature = "record")]
+pub mod record;
+#[cfg(not(feature = "record"))]
+#[path = "record_disabled.rs"]
+pub mod record;
 pub mod report;
 pub mod rollout;
 pub mod scenario;

@@ -26,7 +26,9 @@ fn train_and_evaluate(statics: &Arc<Statics>, module: &str) -> Vec<(Vec<usize>, 
         .iter()
         .map(|&seed| {
             let settings = train_settings(statics, &statics.config().training, seed);
-            let trained = train_module(statics, module, &settings, |_| {}).unwrap();
+            let trained = train_module(statics, module, &settings, |_, _| {})
+                .unwrap()
+                .0;
             assert!(
                 trained.error.is_none(),
                 "{module} seed {seed}: {:?}",
@@ -92,8 +94,12 @@ fn training_twice_with_one_seed_gives_identical_weights() {
     for module in ["shared", "coma"] {
         let mut settings = train_settings(&statics, &statics.config().training, 7);
         settings.episodes = 12;
-        let a = train_module(&statics, module, &settings, |_| {}).unwrap();
-        let b = train_module(&statics, module, &settings, |_| {}).unwrap();
+        let a = train_module(&statics, module, &settings, |_, _| {})
+            .unwrap()
+            .0;
+        let b = train_module(&statics, module, &settings, |_, _| {})
+            .unwrap()
+            .0;
         assert_eq!(a.fleet, b.fleet, "{module}: two runs with one seed differ");
         assert!(
             a.fleet
@@ -103,7 +109,9 @@ fn training_twice_with_one_seed_gives_identical_weights() {
             "{module}: training changed nothing"
         );
         settings.seed = 8;
-        let c = train_module(&statics, module, &settings, |_| {}).unwrap();
+        let c = train_module(&statics, module, &settings, |_, _| {})
+            .unwrap()
+            .0;
         assert_ne!(
             a.fleet, c.fleet,
             "{module}: another seed gave the same weights"

@@ -239,13 +239,13 @@ mod tests {
         // Small enough that no perturbation crosses a ReLU kink of this net and input.
         let h = 1e-3f32;
         let mut worst = 0.0f64;
-        for k in 0..net.params.len() {
+        for (k, &analytic) in grad.iter().enumerate() {
             let (mut plus, mut minus) = (net.clone(), net.clone());
             plus.params[k] += h;
             minus.params[k] -= h;
             let numeric = (loss(&plus, &x, &target) - loss(&minus, &x, &target)) / (2.0 * h as f64);
-            let err =
-                (numeric - grad[k] as f64).abs() / (1e-3 + numeric.abs().max(grad[k].abs() as f64));
+            let analytic = analytic as f64;
+            let err = (numeric - analytic).abs() / (1e-3 + numeric.abs().max(analytic.abs()));
             worst = worst.max(err);
         }
         assert!(worst < 2e-2, "worst relative gradient error {worst}");

@@ -190,7 +190,7 @@ fn step_actors<E>(
     let scale = 1.0 / ((sum_sq / count.max(1) as f64).sqrt() + 1e-8);
     let beta = s.entropy as f32;
     let mut losses = 0.0;
-    for k in 0..fleet.actors.len() {
+    for (k, optimizer) in optimizers.iter_mut().enumerate() {
         // This actor's samples: every (episode, decision, robot) it acted for with a choice.
         let samples: Vec<(usize, usize, usize)> = batch
             .episodes
@@ -234,7 +234,7 @@ fn step_actors<E>(
         let mut grad = vec![0.0f32; net.params.len()];
         net.backward(&cache, d_logits, &mut grad);
         clip_grad_norm(&mut grad, s.grad_clip as f32);
-        optimizers[k].step(&mut fleet.actors[k].net.params, &grad);
+        optimizer.step(&mut fleet.actors[k].net.params, &grad);
         losses += loss;
     }
     losses / fleet.actors.len() as f64

@@ -73,7 +73,8 @@ impl FleetPolicy<WarehouseEnv> for ScriptedPolicy {
                         // Low with every pad taken: keep working while above half the
                         // threshold, else queue for a pad.
                         let pad_free = world.free_pad_count() > 0;
-                        let can_work = !low || (!pad_free && battery > 0.5 * charge_below * capacity);
+                        let can_work =
+                            !low || (!pad_free && battery > 0.5 * charge_below * capacity);
                         if can_work && has(WarehouseAction::Pick) {
                             WarehouseAction::Pick as usize
                         } else if low {

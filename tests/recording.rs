@@ -1,0 +1,219 @@
+//! rerun recordings: read back and checked, and recording leaves the results unchanged.
+#![cfg(feature = "record")]
+
+mod common;
+
+use common::{TempDir, fleetcredit, stderr};
+use fleetcredit::detect::detect;
+use fleetcredit::experiment::{credit_of_episode, train_module, train_settings};
+use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
+use fleetcredit::record::{FleetEpisode, Recorder, StateCode};
+use rerun::log::{Chunk, LogMsg};
+use std::collections::BTreeMap;
+
+/// Rows per entity path, and the values of every Scalars entity, in the recording.
+struct Decoded {
+    rows: BTreeMap<String, usize>,
+    scalars: BTreeMap<String, Vec<f64>>,
+}
+
+fn decode(messages: Vec<LogMsg>) -> Decoded {
+    let scalar_id = rerun::Scalars::descriptor_scalars().component;
+    let mut rows = BTreeMap::new();
+    let mut scalars: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for msg in messages {
+        if let LogMsg::ArrowMsg(_, arrow) = msg {
+            let chunk = Chunk::from_arrow_msg(&arrow).expect("a valid chunk");
+            let path = chunk
+                .entity_path()
+                .to_string()
+                .trim_start_matches('/')
+                .to_string();
+            *rows.entry(path.clone()).or_default() += chunk.num_rows();
+            for values in chunk.iter_slices::<f64>(scalar_id) {
+                scalars
+                    .entry(path.clone())
+                    .or_default()
+                    .extend_from_slice(values);
+            }
+        }
+    }
+    Decoded { rows, scalars }
+}
+
+#[test]
+fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robots() {
+    let statics = common::statics("warehouse8");
+    let n = statics.config().robots.count;
+    let steps = statics.episode_ticks as usize;
+    let (mut recorder, storage) = Recorder::in_memory();
+
+    // A scripted fleet with two forced loiterers, as the detector sees it.
+    let loiter = ScriptedPolicy {
+        kind: ScriptedKind::Heuristic,
+        loiter: vec![2, 5],
+    };
+    let report = detect(&statics, &loiter, &[1], true).report("loiter");
+    assert_eq!(report.freeloaders, vec![2, 5]);
+    let flagged = report
+        .robots
+        .iter()
+        .filter(|r| r.freeloader)
+        .map(|r| (r.id, r.idle_fraction, r.knockout_marginal))
+        .collect();
+    recorder.episode(
+        &statics,
+        &FleetEpisode {
+            root: "loiter",
+            policy: &loiter,
+            seed: 1,
+            flagged,
+            credit: None,
+        },
+    );
+
+    // A (briefly) trained COMA fleet with its credit signal.
+    let mut settings = train_settings(&statics, &statics.config().training, 1);
+    settings.episodes = 4;
+    let (trained, mut module) = train_module(&statics, "coma", &settings, |log, _| {
+        recorder.training_point("coma", log.episodes, log.mean_return, 0.0, 0.0)
+    })
+    .unwrap();
+    let credit =
+        credit_of_episode(&statics, module.as_mut(), &trained.fleet, &settings, 1).unwrap();
+    recorder.episode(
+        &statics,
+        &FleetEpisode {
+            root: "coma",
+            policy: &trained.fleet,
+            seed: 1,
+            flagged: vec![],
+            credit: Some(credit),
+        },
+    );
+    recorder.finish().expect("an in-memory recording finishes");
+    let decoded = decode(storage.take());
+
+    for root in ["loiter", "coma"] {
+        for layer in [
+            "walls",
+            "racks",
+            "pack_station",
+            "pick_faces",
+            "drop_points",
+            "charging_pads",
+        ] {
+            assert!(
+                decoded.rows.contains_key(&format!("{root}/world/{layer}")),
+                "{root}/world/{layer} missing"
+            );
+        }
+        for path in ["orders/pending", "team/reward", "team/completed", "events"] {
+            assert!(
+                decoded.rows.contains_key(&format!("{root}/{path}")),
+                "{root}/{path} missing"
+            );
+        }
+        let mut poses = 0;
+        for id in 0..n {
+            for leaf in ["footprint", "heading", "path", "battery", "state"] {
+                assert!(
+                    decoded
+                        .rows
+                        .contains_key(&format!("{root}/robots/{id}/{leaf}")),
+                    "{root}/robots/{id}/{leaf} missing"
+                );
+            }
+            poses += decoded.rows[&format!("{root}/robots/{id}/footprint")];
+        }
+        assert_eq!(
+            poses,
+            n * steps,
+            "{root}: one footprint per robot per physics tick"
+        );
+    }
+    assert!(
+        (0..n).any(|id| decoded
+            .rows
+            .contains_key(&format!("coma/robots/{id}/credit"))),
+        "the credit signal is recorded"
+    );
+    for name in ["return", "orders_per_hour", "freeloaders"] {
+        assert!(decoded.rows.contains_key(&format!("training/coma/{name}")));
+    }
+    let freeloader = StateCode::Freeloader as u8 as f64;
+    for id in 0..n {
+        let states = &decoded.scalars[&format!("loiter/robots/{id}/state")];
+        let flagged = [2, 5].contains(&id);
+        assert_eq!(
+            states.iter().all(|&s| s == freeloader),
+            flagged,
+            "robot {id}: states {:?}",
+            &states[..5]
+        );
+        assert!(flagged || states.iter().all(|&s| s != freeloader));
+    }
+}
+
+#[test]
+fn recording_does_not_change_the_report() {
+    let dir = TempDir::new("record-same");
+    let (a, b, rrd) = (
+        dir.path().join("a.json"),
+        dir.path().join("b.json"),
+        dir.path().join("run.rrd"),
+    );
+    let base = [
+        "--scenario",
+        "warehouse8",
+        "--train-episodes",
+        "6",
+        "--episodes",
+        "1",
+        "--credit",
+        "shared,coma",
+    ];
+    let plain = fleetcredit(&[&base[..], &["--json", a.to_str().unwrap()]].concat());
+    let recorded = fleetcredit(
+        &[
+            &base[..],
+            &[
+                "--json",
+                b.to_str().unwrap(),
+                "--record",
+                rrd.to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+    );
+    assert!(
+        plain.status.success() && recorded.status.success(),
+        "{}",
+        stderr(&recorded)
+    );
+    let strip = |p: &std::path::Path| {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        for f in v["fleets"].as_array_mut().unwrap() {
+            f.as_object_mut().unwrap().remove("train_seconds");
+        }
+        v
+    };
+    assert_eq!(strip(&a), strip(&b), "the report changed when recording");
+    assert!(
+        std::fs::metadata(&rrd).unwrap().len() > 10_000,
+        "the .rrd file was written"
+    );
+}
+
+#[test]
+fn an_unwritable_recording_path_fails_before_anything_runs() {
+    let out = fleetcredit(&["--record", "/no-such-dir/run.rrd"]);
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(
+        err.contains("cannot record to /no-such-dir/run.rrd"),
+        "{err}"
+    );
+    assert!(common::stdout(&out).is_empty(), "nothing ran");
+}
