@@ -1,20 +1,22 @@
-//! Simulation costs on warehouse8 mid-episode (robots driving, contacts warm):
-//! one rapier step, one world tick (navigation + physics + batteries + orders), one decision
-//! epoch (all ticks until the next decision), and a whole-world clone.
+//! Simulation costs mid-episode (warehouse8, and one rapier step of warehouse32): one rapier
+//! step, one world tick (navigation + physics + batteries + orders) of a fresh clone, one
+//! decision epoch (all ticks until the next decision), a whole-world clone, and a whole
+//! heuristic episode (the steady-state cost per tick is its time / 3000).
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
 use fleetcredit::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
+use fleetcredit::rollout::run_episode;
 use fleetcredit::scenario::Scenario;
 use fleetcredit::sim::Statics;
 use fleetcredit::sim::physics::PhysicsScratch;
 use std::hint::black_box;
 use std::sync::Arc;
 
-/// A warehouse8 heuristic episode advanced `decisions` decisions in.
-fn mid_episode(decisions: u32) -> (WarehouseEnv, ScriptedPolicy) {
+/// A heuristic episode of `scenario` advanced `decisions` decisions in.
+fn mid_episode(scenario: &str, decisions: u32) -> (WarehouseEnv, ScriptedPolicy) {
     let statics = Arc::new(Statics::new(
-        Scenario::load("warehouse8").expect("bundled scenario"),
+        Scenario::load(scenario).expect("bundled scenario"),
     ));
     let mut env = WarehouseEnv::new(statics, 1);
     let policy = ScriptedPolicy::new(ScriptedKind::Heuristic);
@@ -27,14 +29,21 @@ fn mid_episode(decisions: u32) -> (WarehouseEnv, ScriptedPolicy) {
     (env, policy)
 }
 
-fn simulation(c: &mut Criterion) {
-    let (env, policy) = mid_episode(60);
-    c.bench_function("warehouse8/physics_step", |b| {
+fn physics_step(c: &mut Criterion, name: &str, env: &WarehouseEnv) {
+    c.bench_function(name, |b| {
         let mut physics = env.world().physics().clone();
         let mut scratch = PhysicsScratch::new();
         b.iter(|| physics.step(black_box(&mut scratch)))
     });
-    c.bench_function("warehouse8/world_tick", |b| {
+}
+
+fn simulation(c: &mut Criterion) {
+    let (big, _) = mid_episode("warehouse32", 60);
+    physics_step(c, "warehouse32/physics_step", &big);
+    let (env, policy) = mid_episode("warehouse8", 60);
+    physics_step(c, "warehouse8/physics_step", &env);
+    // The first tick of a clone pays for rapier's fresh workspace: the counterfactual cost.
+    c.bench_function("warehouse8/world_tick_after_clone", |b| {
         b.iter_batched_ref(
             || (env.world().clone(), Vec::new()),
             |(world, events)| world.tick(events),
@@ -54,6 +63,13 @@ fn simulation(c: &mut Criterion) {
     c.bench_function("warehouse8/world_clone", |b| {
         b.iter(|| black_box(env.clone()))
     });
+    let statics = Arc::clone(env.world().statics());
+    let mut group = c.benchmark_group("warehouse8");
+    group.sample_size(10);
+    group.bench_function("heuristic_episode", |b| {
+        b.iter(|| run_episode(&statics, &policy, 1).orders.completed)
+    });
+    group.finish();
 }
 
 criterion_group!(benches, simulation);

@@ -40,6 +40,29 @@ pub enum Command {
     /// Sweep the training budget: for each module, budget and training seed, train and count
     /// freeloaders and orders/hour on the evaluation seeds; print mean and spread, write a CSV.
     Sweep(SweepArgs),
+    /// Measure heuristic rollouts on one thread and on all threads (physics steps, simulated
+    /// seconds and decisions per second) and one training iteration per module.
+    Bench(BenchArgs),
+}
+
+/// `fleetcredit bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Scenario to measure: a NAME found as scenarios/NAME.toml, or a path.
+    #[arg(long, default_value = "warehouse8")]
+    pub scenario: String,
+
+    /// Modules whose training iteration is timed, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "shared,coma,difference")]
+    pub credit: Vec<String>,
+
+    /// Repeats per measurement (the median is reported).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
+    pub repeats: u64,
+
+    /// Write the figures to this JSON file (checked before anything runs).
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<PathBuf>,
 }
 
 /// Flags shared by every job.
@@ -91,8 +114,8 @@ pub struct RunArgs {
     pub policy: Option<ScriptedKind>,
 
     /// Seed: evaluation episode k uses seed + k, and training derives its own seeds from it.
-    /// Defaults to the scenario's seed.
-    #[arg(long)]
+    /// Defaults to the scenario's seed. At most 2^32 - 1.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(..=u32::MAX as u64))]
     pub seed: Option<u64>,
 
     /// Write a machine-readable report to this file (checked before anything runs).
@@ -175,6 +198,7 @@ pub enum CliError {
 pub fn run(cli: &Cli) -> Result<(), CliError> {
     match &cli.command {
         Some(Command::Sweep(args)) => sweep(args),
+        Some(Command::Bench(args)) => bench(args),
         None if cli.run.policy.is_some() => scripted(&cli.run),
         None => main_job(&cli.run),
     }
@@ -215,6 +239,11 @@ fn load(args: &ScenarioArgs) -> Result<(Arc<Statics>, TrainingConfig), CliError>
     Ok((Arc::new(Statics::new(scenario)), t))
 }
 
+/// Evaluation episode k uses seed + k.
+fn evaluation_seeds(seed: u64, episodes: usize) -> Vec<u64> {
+    (0..episodes as u64).map(|k| seed + k).collect()
+}
+
 /// Creates `path` now, so a bad path fails before any work.
 fn open_output(path: &Path) -> Result<File, CliError> {
     File::create(path).map_err(|source| CliError::Output {
@@ -223,7 +252,11 @@ fn open_output(path: &Path) -> Result<File, CliError> {
     })
 }
 
-fn write_json(file: &mut File, path: &Path, report: &RunReport) -> Result<(), CliError> {
+fn write_json(
+    file: &mut File,
+    path: &Path,
+    report: &impl serde::Serialize,
+) -> Result<(), CliError> {
     serde_json::to_writer_pretty(&mut *file, report)
         .map_err(std::io::Error::from)
         .and_then(|_| file.write_all(b"\n"))
@@ -246,7 +279,7 @@ fn scripted(args: &RunArgs) -> Result<(), CliError> {
         .transpose()?;
     let seed = args.seed.unwrap_or(statics.config().seed);
     let episodes = args.scenario.episodes.unwrap_or(1) as usize;
-    let seeds: Vec<u64> = (0..episodes as u64).map(|k| seed + k).collect();
+    let seeds = evaluation_seeds(seed, episodes);
     let policy = ScriptedPolicy {
         kind: args.policy.expect("scripted runs have a policy"),
         loiter: args.loiter.clone(),
@@ -290,7 +323,7 @@ fn policy_path(dir: &Path, module: &str) -> PathBuf {
 }
 
 /// Reads a stored fleet and checks it fits the scenario.
-fn load_policy(dir: &Path, module: &str, statics: &Statics) -> Result<PolicyFile, CliError> {
+fn load_policy(dir: &Path, module: &str, statics: &Arc<Statics>) -> Result<PolicyFile, CliError> {
     let path = policy_path(dir, module);
     let text = std::fs::read_to_string(&path).map_err(|source| CliError::PolicyRead {
         path: path.clone(),
@@ -317,7 +350,7 @@ fn load_policy(dir: &Path, module: &str, statics: &Statics) -> Result<PolicyFile
             file.fleet.n_agents
         )));
     }
-    let env = crate::env::WarehouseEnv::new(Arc::new(statics.clone()), 0);
+    let env = crate::env::WarehouseEnv::new(Arc::clone(statics), 0);
     use crate::env::MultiAgentEnv;
     let expected_actors = if file.fleet.shared { 1 } else { robots };
     let shapes_ok = file.fleet.obs_dim == env.obs_dim()
@@ -325,10 +358,12 @@ fn load_policy(dir: &Path, module: &str, statics: &Statics) -> Result<PolicyFile
         && file.fleet.actors.len() == expected_actors
         && file.fleet.actors.iter().all(|a| {
             let sizes = &a.net.sizes;
-            let n: usize = sizes.windows(2).map(|w| w[0] * w[1] + w[1]).sum();
+            let n: Option<usize> = sizes.windows(2).try_fold(0usize, |acc, w| {
+                w[0].checked_mul(w[1])?.checked_add(w[1])?.checked_add(acc)
+            });
             sizes.first() == Some(&env.obs_dim())
                 && sizes.last() == Some(&env.n_actions())
-                && a.net.params.len() == n
+                && n == Some(a.net.params.len())
         });
     if !shapes_ok {
         return Err(mismatch(
@@ -382,11 +417,12 @@ fn main_job(args: &RunArgs) -> Result<(), CliError> {
     };
     let mut recorder = open_recorder(args)?;
     let seed = args.seed.unwrap_or(statics.config().seed);
-    let eval_seeds: Vec<u64> = (0..t.eval_episodes as u64).map(|k| seed + k).collect();
+    let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
     let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic);
     let mut fleets = vec![evaluate(&statics, &heuristic, &eval_seeds, true)];
     let mut trained_fleets = Vec::new();
     let mut stopped = None;
+    let mut save_failed = None;
     let settings = train_settings(&statics, &t, seed);
     for (k, module) in t.credit.iter().enumerate() {
         let (fleet, seconds, credit) = match loaded[k].take() {
@@ -424,8 +460,12 @@ fn main_job(args: &RunArgs) -> Result<(), CliError> {
                         fleet: trained.fleet.clone(),
                     };
                     let text = serde_json::to_string(&file).expect("a fleet serialises");
-                    std::fs::write(&path, text)
-                        .map_err(|source| CliError::Output { path, source })?;
+                    if let Err(source) = std::fs::write(&path, text) {
+                        // Keep going: the results are still worth reporting.
+                        let e = CliError::Output { path, source };
+                        eprintln!("warning: {e}");
+                        save_failed.get_or_insert(e);
+                    }
                 }
                 if let Some(e) = &trained.error {
                     eprintln!("warning: {e}; evaluating the fleet as trained so far");
@@ -499,6 +539,9 @@ fn main_job(args: &RunArgs) -> Result<(), CliError> {
         }
     }
     finish_recorder(recorder)?;
+    if let Some(e) = save_failed {
+        return Err(e);
+    }
     match stopped {
         Some(e) => Err(e.into()),
         None => Ok(()),
@@ -516,7 +559,7 @@ fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         .map(|p| open_output(p).map(|f| (p.clone(), f)))
         .transpose()?;
     let seed = statics.config().seed;
-    let eval_seeds: Vec<u64> = (0..t.eval_episodes as u64).map(|k| seed + k).collect();
+    let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
     let heuristic = evaluate(
         &statics,
         &ScriptedPolicy::new(ScriptedKind::Heuristic),
@@ -544,6 +587,7 @@ fn sweep(args: &SweepArgs) -> Result<(), CliError> {
             source,
         })?;
     }
+    let mut stopped = None;
     for &budget in &args.budgets {
         for module in &t.credit {
             let mut cell = Vec::new();
@@ -551,6 +595,7 @@ fn sweep(args: &SweepArgs) -> Result<(), CliError> {
                 let (row, trained) = sweep_cell(&statics, &t, module, budget, s, &eval_seeds)?;
                 if let Some(e) = trained.error {
                     eprintln!("warning: {e}");
+                    stopped.get_or_insert(e);
                 }
                 if let Some((path, file)) = csv.as_mut() {
                     writeln!(
@@ -586,6 +631,28 @@ fn sweep(args: &SweepArgs) -> Result<(), CliError> {
                 fl, oph
             );
         }
+    }
+    match stopped {
+        Some(e) => Err(e.into()),
+        None => Ok(()),
+    }
+}
+
+fn bench(args: &BenchArgs) -> Result<(), CliError> {
+    let scenario = Scenario::load(&args.scenario)?;
+    if let Some(name) = args.credit.iter().find(|m| !MODULES.contains(&m.as_str())) {
+        return Err(UnknownModule(name.clone()).into());
+    }
+    let mut json = args
+        .json
+        .as_ref()
+        .map(|p| open_output(p).map(|f| (p.clone(), f)))
+        .transpose()?;
+    let statics = Arc::new(Statics::new(scenario));
+    let report = crate::bench::bench(&statics, &args.credit, args.repeats as usize);
+    print!("{}", report.table());
+    if let Some((path, file)) = json.as_mut() {
+        write_json(file, path, &report)?;
     }
     Ok(())
 }

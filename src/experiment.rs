@@ -103,6 +103,7 @@ pub fn credit_of_episode(
         lambda: settings.lambda,
         horizon: settings.horizon,
         update: usize::MAX,
+        fit_critic: false,
     };
     Ok(module.advantages(&batch, &ctx)?.remove(0))
 }

@@ -8,8 +8,11 @@
 //! - [`rollout`]: running episodes and summarising them.
 //! - [`record`]: rerun recordings.
 //! - [`report`]: tables and JSON.
+//! - [`experiment`]: training, evaluation and sweeps as the command line runs them.
+//! - [`bench`]: the `bench` command.
 //! - [`cli`]: the command line.
 
+pub mod bench;
 pub mod cli;
 pub mod credit;
 pub mod detect;

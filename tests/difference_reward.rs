@@ -101,6 +101,7 @@ fn difference_reward_equals_the_hand_computed_marginal_on_a_tiny_game() {
         lambda: 0.8,
         horizon: 3,
         update: 0,
+        fit_critic: true,
     };
     let adv = module.advantages(&batch, &ctx).unwrap();
     let mut worked = 0;
@@ -138,6 +139,7 @@ fn difference_reward_on_the_warehouse_matches_an_explicit_re_simulation_of_both_
         lambda: 0.8,
         horizon,
         update: 0,
+        fit_critic: true,
     };
     let mut module = credit::build("difference", &env, settings()).unwrap();
     let adv = module.advantages(&batch, &ctx).unwrap();

@@ -70,7 +70,9 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
         batch: &Batch<E>,
         ctx: &CreditContext,
     ) -> Result<Advantages, CreditError> {
-        self.critic.refresh_target();
+        if ctx.fit_critic {
+            self.critic.refresh_target();
+        }
         let n = batch.n_agents;
         // TD(lambda) targets for every (episode, decision, robot) from the target network.
         let mut choice_pairs = Vec::new();
@@ -123,12 +125,14 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
             .iter()
             .map(|&(e, t, i)| targets[e][t * n + i])
             .collect();
-        self.critic.fit(
-            &Self::inputs_of(batch, &train_pairs),
-            &outputs,
-            &y,
-            ctx.update,
-        )?;
+        if ctx.fit_critic {
+            self.critic.fit(
+                &Self::inputs_of(batch, &train_pairs),
+                &outputs,
+                &y,
+                ctx.update,
+            )?;
+        }
 
         // Counterfactual advantages at the choices, from the freshly trained critic.
         let mut advantages: Advantages = batch

@@ -69,15 +69,8 @@ impl<E: MultiAgentEnv> CreditModule<E> for Difference {
     ) -> Result<Advantages, CreditError> {
         let n = batch.n_agents;
         let jobs: Vec<(usize, usize, usize)> = batch
-            .episodes
-            .iter()
-            .enumerate()
-            .flat_map(|(e, ep)| (0..ep.len).flat_map(move |t| (0..n).map(move |i| (e, t, i))))
-            .filter(|&(e, t, i)| {
-                let ep = &batch.episodes[e];
-                let noop = ep.final_env.noop_action();
-                batch.mask(e, t, i).is_choice() && batch.action(e, t, i) != noop
-            })
+            .choices()
+            .filter(|&(e, t, i)| batch.action(e, t, i) != batch.episodes[e].final_env.noop_action())
             .collect();
         let values: Vec<f32> = jobs
             .par_iter()

@@ -29,6 +29,9 @@ pub struct CreditContext<'a> {
     pub horizon: usize,
     /// Index of the update, for seeding a module's own minibatch order.
     pub update: usize,
+    /// Whether the module may fit its critic on this batch (false: read the signal only,
+    /// e.g. for a recording after training).
+    pub fit_critic: bool,
 }
 
 /// A credit signal could not be computed.
@@ -50,7 +53,8 @@ pub trait CreditModule<E: MultiAgentEnv>: Send {
         false
     }
 
-    /// Trains the module's critic on the batch (if it has one) and returns the advantages.
+    /// Trains the module's critic on the batch (if it has one and `ctx.fit_critic`) and
+    /// returns the advantages.
     fn advantages(
         &mut self,
         batch: &Batch<E>,

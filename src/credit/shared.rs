@@ -45,7 +45,9 @@ impl<E: MultiAgentEnv> CreditModule<E> for Shared {
         batch: &Batch<E>,
         ctx: &CreditContext,
     ) -> Result<Advantages, CreditError> {
-        self.critic.refresh_target();
+        if ctx.fit_critic {
+            self.critic.refresh_target();
+        }
         let n = batch.n_agents;
         let mut all_states = Vec::new();
         let mut all_targets = Vec::new();
@@ -73,7 +75,14 @@ impl<E: MultiAgentEnv> CreditModule<E> for Shared {
         }
         let x = DMatrix::from_column_slice(batch.state_dim, all_targets.len(), &all_states);
         let outputs = vec![0; all_targets.len()];
-        self.critic.fit(&x, &outputs, &all_targets, ctx.update)?;
+        if ctx.fit_critic {
+            self.critic.fit(&x, &outputs, &all_targets, ctx.update)?;
+        }
+        if advantages.iter().flatten().any(|a| !a.is_finite()) {
+            return Err(CreditError::NonFinite {
+                what: "shared advantage".into(),
+            });
+        }
         Ok(advantages)
     }
 }

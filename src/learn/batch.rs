@@ -63,6 +63,21 @@ impl<E> Batch<E> {
         &self.episodes[e].probs[start..start + self.n_actions]
     }
 
+    /// Every (episode, decision, agent) of the batch.
+    pub fn pairs(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+        let n = self.n_agents;
+        self.episodes
+            .iter()
+            .enumerate()
+            .flat_map(move |(e, ep)| (0..ep.len).flat_map(move |t| (0..n).map(move |i| (e, t, i))))
+    }
+
+    /// The (episode, decision, agent) triples where the agent had a real choice.
+    pub fn choices(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+        self.pairs()
+            .filter(|&(e, t, i)| self.mask(e, t, i).is_choice())
+    }
+
     /// Number of (decision, agent) pairs where the agent had a real choice.
     pub fn choice_count(&self) -> usize {
         self.episodes

@@ -121,6 +121,7 @@ pub fn train<E: MultiAgentEnv>(
             lambda: s.lambda,
             horizon: s.horizon,
             update,
+            fit_critic: true,
         };
         let advantages = match module.advantages(&batch, &ctx) {
             Ok(a) => a,
@@ -133,14 +134,16 @@ pub fn train<E: MultiAgentEnv>(
                 break;
             }
         };
-        let actor_loss = step_actors(&mut fleet, &mut optimizers, &batch, &advantages, s);
-        if !actor_loss.is_finite() {
+        // Nothing is stepped unless every actor's loss and gradient are finite, so a fleet
+        // that stops early is the last finite one.
+        let Some(actor_loss) = step_actors(&mut fleet, &mut optimizers, &batch, &advantages, s)
+        else {
             error = Some(TrainError::ActorLoss {
                 module: module.name().into(),
                 update,
             });
             break;
-        }
+        };
         let mean_return = batch
             .episodes
             .iter()
@@ -165,41 +168,35 @@ pub fn train<E: MultiAgentEnv>(
     }
 }
 
-/// One policy-gradient step for every actor; returns the mean loss over actors.
+/// One policy-gradient step for every actor; returns the mean loss over actors, or `None`
+/// (and changes nothing) if any loss or gradient is not finite.
 fn step_actors<E>(
     fleet: &mut ActorFleet,
     optimizers: &mut [Adam],
     batch: &Batch<E>,
     advantages: &[Vec<f32>],
     s: &TrainSettings,
-) -> f64 {
+) -> Option<f64> {
     let n = batch.n_agents;
     // Scale by the root mean square over every choice in the batch (no mean is subtracted:
     // the sign of each module's signal is kept).
     let (mut sum_sq, mut count) = (0.0f64, 0usize);
-    for (e, adv) in advantages.iter().enumerate() {
-        for t in 0..batch.episodes[e].len {
-            for i in 0..n {
-                if batch.mask(e, t, i).is_choice() {
-                    sum_sq += (adv[t * n + i] as f64).powi(2);
-                    count += 1;
-                }
-            }
-        }
+    for (e, t, i) in batch.choices() {
+        sum_sq += (advantages[e][t * n + i] as f64).powi(2);
+        count += 1;
     }
     let scale = 1.0 / ((sum_sq / count.max(1) as f64).sqrt() + 1e-8);
     let beta = s.entropy as f32;
     let mut losses = 0.0;
-    for (k, optimizer) in optimizers.iter_mut().enumerate() {
-        // This actor's samples: every (episode, decision, robot) it acted for with a choice.
-        let samples: Vec<(usize, usize, usize)> = batch
-            .episodes
-            .iter()
-            .enumerate()
-            .flat_map(|(e, ep)| (0..ep.len).flat_map(move |t| (0..n).map(move |i| (e, t, i))))
-            .filter(|&(e, t, i)| fleet.actor_index(i) == k && batch.mask(e, t, i).is_choice())
-            .collect();
+    // Every actor's samples: the (episode, decision, robot) it acted for with a choice.
+    let mut samples_of: Vec<Vec<(usize, usize, usize)>> = vec![Vec::new(); fleet.actors.len()];
+    for (e, t, i) in batch.choices() {
+        samples_of[fleet.actor_index(i)].push((e, t, i));
+    }
+    let mut grads: Vec<Option<Vec<f32>>> = Vec::with_capacity(fleet.actors.len());
+    for (k, samples) in samples_of.iter().enumerate() {
         if samples.is_empty() {
+            grads.push(None);
             continue;
         }
         let m = samples.len() as f32;
@@ -233,9 +230,17 @@ fn step_actors<E>(
         }
         let mut grad = vec![0.0f32; net.params.len()];
         net.backward(&cache, d_logits, &mut grad);
-        clip_grad_norm(&mut grad, s.grad_clip as f32);
-        optimizer.step(&mut fleet.actors[k].net.params, &grad);
+        let norm = clip_grad_norm(&mut grad, s.grad_clip as f32);
+        if !loss.is_finite() || !norm.is_finite() {
+            return None;
+        }
+        grads.push(Some(grad));
         losses += loss;
     }
-    losses / fleet.actors.len() as f64
+    for ((actor, optimizer), grad) in fleet.actors.iter_mut().zip(optimizers).zip(grads) {
+        if let Some(grad) = grad {
+            optimizer.step(&mut actor.net.params, &grad);
+        }
+    }
+    Some(losses / fleet.actors.len() as f64)
 }

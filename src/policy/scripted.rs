@@ -20,8 +20,8 @@ pub enum ScriptedKind {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScriptedPolicy {
     pub kind: ScriptedKind,
-    /// Robots forced to loiter at the dock: charge (and so sit on a pad) whenever a pad is
-    /// free, else park.
+    /// Robots forced to loiter at the dock: they always choose Charge, so they sit on a pad
+    /// (or wait for one) at full battery.
     pub loiter: Vec<usize>,
 }
 
@@ -60,11 +60,9 @@ impl FleetPolicy<WarehouseEnv> for ScriptedPolicy {
             let action = if !mask.is_choice() {
                 mask.iter().next().expect("a mask is never empty")
             } else if self.loiter.contains(&agent) {
-                if has(WarehouseAction::Charge) {
-                    WarehouseAction::Charge as usize
-                } else {
-                    WarehouseAction::Park as usize
-                }
+                // Charge is always available to a free robot: it sits on a pad, or waits for
+                // one, at full battery.
+                WarehouseAction::Charge as usize
             } else {
                 match self.kind {
                     ScriptedKind::Heuristic => {

@@ -214,6 +214,12 @@ impl ScenarioConfig {
                 })
             }
         }
+        if self.seed > u32::MAX as u64 {
+            return Err(RangeViolation {
+                field: "seed",
+                message: format!("must be at most {} (got {})", u32::MAX, self.seed),
+            });
+        }
         positive("episode_s", self.episode_s)?;
         positive("physics_dt_s", self.physics_dt_s)?;
         positive("decision_interval_s", self.decision_interval_s)?;

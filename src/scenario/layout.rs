@@ -6,6 +6,10 @@
 
 use serde::Serialize;
 
+/// Most walkable cells a layout may have: navigation keeps a path length for every pair
+/// (10,000 cells take 400 MB).
+pub const MAX_WALKABLE_CELLS: usize = 10_000;
+
 /// What one cell of the map is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum CellKind {
@@ -255,6 +259,12 @@ impl Layout {
             return Err(whole(format!(
                 "the scenario has {robots} robots but the layout has only {} start cells ('S')",
                 self.robot_starts.len()
+            )));
+        }
+        let walkable = self.cells.iter().filter(|k| k.is_walkable()).count();
+        if walkable > MAX_WALKABLE_CELLS {
+            return Err(whole(format!(
+                "the layout has {walkable} walkable cells; at most {MAX_WALKABLE_CELLS} are supported (the path table grows with their square)"
             )));
         }
         let reachable = self.flood_fill(&self.charging_pads);

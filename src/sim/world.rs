@@ -700,7 +700,8 @@ impl World {
             self.pad_claims[pad] = None;
         }
         match task {
-            Task::ToPick { order } => self.orders.unclaim(order),
+            // Not yet picked: the order goes back to the queue.
+            Task::ToPick { order } | Task::Picking { order, .. } => self.orders.unclaim(order),
             Task::ToDrop { drop, .. } | Task::Dropping { drop, .. } => self.drop_claims[drop] -= 1,
             _ => {}
         }

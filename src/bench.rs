@@ -1,0 +1,145 @@
+//! `fleetcredit bench`: throughput of heuristic rollouts on one thread and on all threads,
+//! and the wall time of one training iteration per credit module. Medians of repeats, all
+//! measured in one run so ratios compare like with like.
+
+use crate::experiment::{train_module, train_settings};
+use crate::policy::{ScriptedKind, ScriptedPolicy};
+use crate::rollout::run_episode;
+use crate::sim::Statics;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// What `bench` measured.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BenchReport {
+    pub scenario: String,
+    pub threads: usize,
+    /// Episodes per rollout measurement.
+    pub episodes: usize,
+    pub physics_steps_per_sec_1t: f64,
+    pub physics_steps_per_sec_all: f64,
+    /// Simulated seconds per wall second.
+    pub realtime_factor_1t: f64,
+    pub realtime_factor_all: f64,
+    pub decisions_per_sec_1t: f64,
+    pub decisions_per_sec_all: f64,
+    /// physics_steps_per_sec_all / physics_steps_per_sec_1t.
+    pub parallel_speedup: f64,
+    /// Median wall time of one training iteration (one batch: rollouts, credit, actor step).
+    pub train_iteration_seconds: Vec<(String, f64)>,
+}
+
+fn median(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs[xs.len() / 2]
+}
+
+/// Median of `repeats` runs of `episodes` heuristic episodes on `pool`: (seconds, ticks, decisions).
+fn rollouts(
+    statics: &Arc<Statics>,
+    pool: &rayon::ThreadPool,
+    episodes: usize,
+    repeats: usize,
+) -> (f64, u64, u64) {
+    let policy = ScriptedPolicy::new(ScriptedKind::Heuristic);
+    let ticks = statics.episode_ticks * episodes as u64;
+    let mut decisions = 0;
+    let times = (0..repeats)
+        .map(|r| {
+            let started = Instant::now();
+            let done: usize = pool.install(|| {
+                (0..episodes)
+                    .into_par_iter()
+                    .map(|k| {
+                        run_episode(statics, &policy, 1000 + (r * episodes + k) as u64).decisions
+                    })
+                    .sum()
+            });
+            decisions = done as u64;
+            started.elapsed().as_secs_f64()
+        })
+        .collect();
+    (median(times), ticks, decisions)
+}
+
+/// Runs the benchmark on `statics` for the given modules.
+pub fn bench(statics: &Arc<Statics>, modules: &[String], repeats: usize) -> BenchReport {
+    let threads = rayon::current_num_threads();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a one-thread pool");
+    let all = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a pool");
+    let episodes = 4 * threads;
+    let episode_s = statics.config().episode_s;
+    let (t1, ticks, decisions) = rollouts(statics, &one, episodes, repeats);
+    let (ta, _, _) = rollouts(statics, &all, episodes, repeats);
+    let sim_s = episode_s * episodes as f64;
+    let t = &statics.config().training;
+    let train_iteration_seconds = modules
+        .iter()
+        .map(|m| {
+            let mut settings = train_settings(statics, t, 1);
+            settings.episodes = settings.batch_episodes;
+            let times = (0..repeats)
+                .map(|_| {
+                    let started = Instant::now();
+                    let _ = train_module(statics, m, &settings, |_, _| {});
+                    started.elapsed().as_secs_f64()
+                })
+                .collect();
+            (m.clone(), median(times))
+        })
+        .collect();
+    BenchReport {
+        scenario: statics.config().name.clone(),
+        threads,
+        episodes,
+        physics_steps_per_sec_1t: ticks as f64 / t1,
+        physics_steps_per_sec_all: ticks as f64 / ta,
+        realtime_factor_1t: sim_s / t1,
+        realtime_factor_all: sim_s / ta,
+        decisions_per_sec_1t: decisions as f64 / t1,
+        decisions_per_sec_all: decisions as f64 / ta,
+        parallel_speedup: t1 / ta,
+        train_iteration_seconds,
+    }
+}
+
+impl BenchReport {
+    /// The printed report.
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "bench {} ({} threads, {} heuristic episodes per measurement, medians)\n",
+            self.scenario, self.threads, self.episodes
+        );
+        s += &format!(
+            "{:>28} {:>14} {:>14}\n",
+            "",
+            "1 thread",
+            format!("{} threads", self.threads)
+        );
+        s += &format!(
+            "{:>28} {:>14.0} {:>14.0}\n",
+            "physics steps / s", self.physics_steps_per_sec_1t, self.physics_steps_per_sec_all
+        );
+        s += &format!(
+            "{:>28} {:>14.0} {:>14.0}\n",
+            "simulated s / wall s", self.realtime_factor_1t, self.realtime_factor_all
+        );
+        s += &format!(
+            "{:>28} {:>14.0} {:>14.0}\n",
+            "decisions / s", self.decisions_per_sec_1t, self.decisions_per_sec_all
+        );
+        s += &format!("parallel speed-up: {:.2}x\n", self.parallel_speedup);
+        for (m, secs) in &self.train_iteration_seconds {
+            s += &format!("one training iteration, {m:>10}: {secs:.3} s\n");
+        }
+        s
+    }
+}
