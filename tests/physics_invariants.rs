@@ -121,3 +121,60 @@ fn orders_are_conserved_at_every_tick() {
         assert!(last_completed > 0);
     }
 }
+
+/// Orders held by robots, recounted from the robots' own tasks.
+fn held_orders(w: &fleetcredit::sim::World) -> Vec<usize> {
+    w.robots
+        .iter()
+        .filter_map(|r| match r.task {
+            Task::ToPick { order }
+            | Task::Picking { order, .. }
+            | Task::ToDrop { order, .. }
+            | Task::Dropping { order, .. } => Some(order),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn stranded_robots_release_unpicked_orders_and_the_books_still_balance() {
+    // Nearly flat batteries, long picks and a heuristic fleet that never charges: every robot
+    // strands mid-task, some of them while picking.
+    let dir = common::TempDir::new("strand");
+    let text = common::warehouse8_toml()
+        .replacen("initial_min = 0.5", "initial_min = 0.05", 1)
+        .replacen("initial_max = 1.0", "initial_max = 0.15", 1)
+        .replacen("pick_s = 3.0", "pick_s = 20.0", 1)
+        .replacen("charge_below = 0.4", "charge_below = 0.0", 1)
+        .replacen("drain_per_s = 0.03", "drain_per_s = 0.5", 1);
+    let path = dir.write("low.toml", &text);
+    let statics = std::sync::Arc::new(fleetcredit::sim::Statics::new(
+        fleetcredit::scenario::Scenario::load(path.to_str().unwrap()).unwrap(),
+    ));
+    let mut before: Vec<Task> = Vec::new();
+    let mut stranded_picking = 0;
+    let summary = run_episode_with(&statics, &ScriptedPolicy::new(ScriptedKind::Heuristic), 4, |w| {
+        for (r, prev) in w.robots.iter().zip(&before) {
+            stranded_picking += (r.task == Task::Stranded && matches!(prev, Task::Picking { .. })) as usize;
+        }
+        before = w.robots.iter().map(|r| r.task).collect();
+        let held = held_orders(w);
+        for o in &w.orders.orders {
+            match (o.robot, o.picked_s, o.completed_s) {
+                // Pending: nobody holds it.
+                (None, _, _) => assert!(!held.contains(&o.id), "pending order {} is held", o.id),
+                // Claimed, not picked: a live robot is on its way or picking.
+                (Some(r), None, None) => assert!(held.contains(&o.id), "order {} claimed by {r} but held by nobody", o.id),
+                // Picked, not completed: carried, or lost with a stranded robot.
+                (Some(r), Some(_), None) => {
+                    let lost = w.robots[r].task == Task::Stranded;
+                    assert!(held.contains(&o.id) || lost, "order {} picked by {r} but carried by nobody", o.id);
+                }
+                (Some(_), _, Some(_)) => assert!(!held.contains(&o.id)),
+            }
+        }
+    });
+    let stranded = summary.robots.iter().filter(|r| r.stranded_at_s.is_some()).count();
+    assert!(stranded >= 4, "only {stranded} robots stranded: the test did not exercise stranding");
+    assert!(stranded_picking >= 1, "no robot stranded while picking: that path was not exercised");
+}
