@@ -194,11 +194,19 @@ impl Adam {
             .zip(&mut self.m)
             .zip(&mut self.v)
         {
-            *m = self.beta1 * *m + (1.0 - self.beta1) * g;
-            *v = self.beta2 * *v + (1.0 - self.beta2) * g * g;
+            // Moments of parameters whose gradient stays zero (dead ReLUs) decay towards
+            // subnormal floats, where every operation is many times slower: flush them.
+            *m = flush_subnormal(self.beta1 * *m + (1.0 - self.beta1) * g);
+            *v = flush_subnormal(self.beta2 * *v + (1.0 - self.beta2) * g * g);
             *p -= self.lr * (*m / c1) / ((*v / c2).sqrt() + self.eps);
         }
     }
+}
+
+/// Zero for magnitudes below 1e-30 (far above the subnormal range, far below any moment that
+/// moves a parameter).
+fn flush_subnormal(x: f32) -> f32 {
+    if x.abs() < 1e-30 { 0.0 } else { x }
 }
 
 /// Scales `grad` so its L2 norm is at most `max_norm`; returns the norm before clipping.
