@@ -153,28 +153,54 @@ fn stranded_robots_release_unpicked_orders_and_the_books_still_balance() {
     ));
     let mut before: Vec<Task> = Vec::new();
     let mut stranded_picking = 0;
-    let summary = run_episode_with(&statics, &ScriptedPolicy::new(ScriptedKind::Heuristic), 4, |w| {
-        for (r, prev) in w.robots.iter().zip(&before) {
-            stranded_picking += (r.task == Task::Stranded && matches!(prev, Task::Picking { .. })) as usize;
-        }
-        before = w.robots.iter().map(|r| r.task).collect();
-        let held = held_orders(w);
-        for o in &w.orders.orders {
-            match (o.robot, o.picked_s, o.completed_s) {
-                // Pending: nobody holds it.
-                (None, _, _) => assert!(!held.contains(&o.id), "pending order {} is held", o.id),
-                // Claimed, not picked: a live robot is on its way or picking.
-                (Some(r), None, None) => assert!(held.contains(&o.id), "order {} claimed by {r} but held by nobody", o.id),
-                // Picked, not completed: carried, or lost with a stranded robot.
-                (Some(r), Some(_), None) => {
-                    let lost = w.robots[r].task == Task::Stranded;
-                    assert!(held.contains(&o.id) || lost, "order {} picked by {r} but carried by nobody", o.id);
-                }
-                (Some(_), _, Some(_)) => assert!(!held.contains(&o.id)),
+    let summary = run_episode_with(
+        &statics,
+        &ScriptedPolicy::new(ScriptedKind::Heuristic),
+        4,
+        |w| {
+            for (r, prev) in w.robots.iter().zip(&before) {
+                stranded_picking +=
+                    (r.task == Task::Stranded && matches!(prev, Task::Picking { .. })) as usize;
             }
-        }
-    });
-    let stranded = summary.robots.iter().filter(|r| r.stranded_at_s.is_some()).count();
-    assert!(stranded >= 4, "only {stranded} robots stranded: the test did not exercise stranding");
-    assert!(stranded_picking >= 1, "no robot stranded while picking: that path was not exercised");
+            before = w.robots.iter().map(|r| r.task).collect();
+            let held = held_orders(w);
+            for o in &w.orders.orders {
+                match (o.robot, o.picked_s, o.completed_s) {
+                    // Pending: nobody holds it.
+                    (None, _, _) => {
+                        assert!(!held.contains(&o.id), "pending order {} is held", o.id)
+                    }
+                    // Claimed, not picked: a live robot is on its way or picking.
+                    (Some(r), None, None) => assert!(
+                        held.contains(&o.id),
+                        "order {} claimed by {r} but held by nobody",
+                        o.id
+                    ),
+                    // Picked, not completed: carried, or lost with a stranded robot.
+                    (Some(r), Some(_), None) => {
+                        let lost = w.robots[r].task == Task::Stranded;
+                        assert!(
+                            held.contains(&o.id) || lost,
+                            "order {} picked by {r} but carried by nobody",
+                            o.id
+                        );
+                    }
+                    (Some(_), _, Some(_)) => assert!(!held.contains(&o.id)),
+                }
+            }
+        },
+    );
+    let stranded = summary
+        .robots
+        .iter()
+        .filter(|r| r.stranded_at_s.is_some())
+        .count();
+    assert!(
+        stranded >= 4,
+        "only {stranded} robots stranded: the test did not exercise stranding"
+    );
+    assert!(
+        stranded_picking >= 1,
+        "no robot stranded while picking: that path was not exercised"
+    );
 }
