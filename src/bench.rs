@@ -75,7 +75,7 @@ pub fn bench(statics: &Arc<Statics>, modules: &[String], repeats: usize) -> Benc
         .num_threads(threads)
         .build()
         .expect("a pool");
-    let episodes = 4 * threads;
+    let episodes = 8 * threads;
     let episode_s = statics.config().episode_s;
     let (t1, ticks, decisions) = rollouts(statics, &one, episodes, repeats);
     let (ta, _, _) = rollouts(statics, &all, episodes, repeats);
