@@ -189,3 +189,56 @@ fn difference_reward_on_the_warehouse_matches_an_explicit_re_simulation_of_both_
         "checked {checked}, nonzero {nonzero}"
     );
 }
+
+#[test]
+fn coma_critic_learns_each_agents_own_marginal_on_the_tiny_game() {
+    // Working is worth +0.75 to the team for agent 0 and -0.15 for agent 1. A COMA critic that
+    // sees the other agent's action (and not the agent's own) must learn, per agent, which of
+    // its actions is better: the counterfactual advantage of working takes the marginal's sign.
+    let game = TinyGame {
+        value: vec![1.0, 0.1],
+        cost: 0.25,
+        t: 0,
+        len: 6,
+        seed: 0,
+    };
+    let fleet = ActorFleet::new(&game, 0, false, "uniform", 1);
+    let settings = CriticSettings {
+        hidden: 32,
+        lr: 3e-3,
+        grad_clip: 10.0,
+        seed: 2,
+    };
+    let mut module = credit::build("coma", &game, settings).unwrap();
+    let mut work_advantage = [0.0f64; 2];
+    let mut count = [0usize; 2];
+    for update in 0..150 {
+        let seeds: Vec<(u64, u64)> = (0..8)
+            .map(|k| (update * 8 + k, sample_seed(update * 8 + k)))
+            .collect();
+        let batch = collect_batch(&game, &fleet, &seeds, false);
+        let ctx = CreditContext {
+            fleet: &fleet,
+            gamma: 0.0,
+            lambda: 0.0,
+            horizon: 1,
+            update: update as usize,
+            fit_critic: true,
+        };
+        let adv = module.advantages(&batch, &ctx).unwrap();
+        if update >= 120 {
+            for (e, t, i) in batch.choices() {
+                if batch.action(e, t, i) == 0 {
+                    work_advantage[i] += adv[e][t * 2 + i] as f64;
+                    count[i] += 1;
+                }
+            }
+        }
+    }
+    let mean = [
+        work_advantage[0] / count[0] as f64,
+        work_advantage[1] / count[1] as f64,
+    ];
+    assert!(mean[0] > 0.2, "agent 0's work advantage {mean:?}");
+    assert!(mean[1] < 0.0, "agent 1's work advantage {mean:?}");
+}

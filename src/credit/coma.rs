@@ -182,6 +182,38 @@ mod tests {
     use crate::env::ActionMask;
 
     #[test]
+    fn the_critic_input_hides_the_robots_own_action_and_names_the_robot() {
+        use crate::learn::{Batch, Episode};
+        let ep = Episode {
+            seed: 0,
+            sample_seed: 0,
+            len: 1,
+            obs: vec![0.0; 3],
+            states: vec![0.5, -0.5, 0.0, 0.0],
+            actions: vec![1, 0, 1],
+            masks: vec![ActionMask::only(0).with(1); 3],
+            probs: vec![0.5; 6],
+            rewards: vec![0.0],
+            snapshots: vec![None],
+            final_env: (),
+        };
+        let batch = Batch {
+            episodes: vec![ep],
+            n_agents: 3,
+            n_actions: 2,
+            obs_dim: 1,
+            state_dim: 2,
+        };
+        let mut col = vec![9.0; 2 + 3 * 2 + 3];
+        Coma::input(&batch, 0, 0, 1, &mut col);
+        // [state | agent 0 took 1 | agent 1's own slot empty | agent 2 took 1 | id 1]
+        assert_eq!(
+            col,
+            vec![0.5, -0.5, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0]
+        );
+    }
+
+    #[test]
     fn the_counterfactual_baseline_has_zero_policy_weighted_advantage() {
         let q = [1.5, -0.7, 3.2, 9.0];
         let pi = [0.2, 0.5, 0.3, 0.0];
