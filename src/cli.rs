@@ -400,13 +400,9 @@ fn main_job(args: &RunArgs) -> Result<(), CliError> {
         .as_ref()
         .map(|p| open_output(p).map(|f| (p.clone(), f)))
         .transpose()?;
-    if let Some(dir) = &args.save_policy {
-        std::fs::create_dir_all(dir).map_err(|source| CliError::Output {
-            path: dir.clone(),
-            source,
-        })?;
-    }
-    // Stored fleets are read and checked before any work.
+    // Every output and every stored fleet is checked before any work; the policy folder is
+    // created last, so a failed check leaves nothing behind.
+    let mut recorder = open_recorder(args)?;
     let mut loaded = match &args.load_policy {
         Some(dir) => t
             .credit
@@ -415,7 +411,12 @@ fn main_job(args: &RunArgs) -> Result<(), CliError> {
             .collect::<Result<Vec<_>, _>>()?,
         None => vec![None; t.credit.len()],
     };
-    let mut recorder = open_recorder(args)?;
+    if let Some(dir) = &args.save_policy {
+        std::fs::create_dir_all(dir).map_err(|source| CliError::Output {
+            path: dir.clone(),
+            source,
+        })?;
+    }
     let seed = args.seed.unwrap_or(statics.config().seed);
     let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
     let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic);

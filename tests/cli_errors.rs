@@ -197,12 +197,20 @@ fn loiter_id_outside_the_fleet() {
 
 #[test]
 fn unwritable_report_path_fails_before_running() {
-    let out = fleetcredit(&["--json", "/no-such-dir/report.json"]);
+    let dir = TempDir::new("bad-json");
+    let policies = dir.path().join("policies");
+    let out = fleetcredit(&[
+        "--json",
+        "/no-such-dir/report.json",
+        "--save-policy",
+        policies.to_str().unwrap(),
+    ]);
     assert!(!out.status.success());
     let err = stderr(&out);
     assert!(err.contains("/no-such-dir/report.json"), "{err}");
+    assert!(common::stdout(&out).is_empty());
     assert!(
-        common::stdout(&out).is_empty(),
-        "nothing ran before the path was checked"
+        !policies.exists(),
+        "the report path is checked before anything is written or trained"
     );
 }

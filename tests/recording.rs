@@ -208,12 +208,23 @@ fn recording_does_not_change_the_report() {
 
 #[test]
 fn an_unwritable_recording_path_fails_before_anything_runs() {
-    let out = fleetcredit(&["--record", "/no-such-dir/run.rrd"]);
+    let dir = TempDir::new("bad-rrd");
+    let policies = dir.path().join("policies");
+    let out = fleetcredit(&[
+        "--record",
+        "/no-such-dir/run.rrd",
+        "--save-policy",
+        policies.to_str().unwrap(),
+    ]);
     assert!(!out.status.success());
     let err = stderr(&out);
     assert!(
         err.contains("cannot record to /no-such-dir/run.rrd"),
         "{err}"
     );
-    assert!(common::stdout(&out).is_empty(), "nothing ran");
+    assert!(common::stdout(&out).is_empty());
+    assert!(
+        !policies.exists(),
+        "the recording path is checked before anything is written or trained"
+    );
 }
