@@ -199,6 +199,7 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
     match &cli.command {
         Some(Command::Sweep(args)) => sweep(args),
         Some(Command::Bench(args)) => bench(args),
+        None if is_effort_game(&cli.run.scenario.scenario) => effort_job(&cli.run),
         None if cli.run.policy.is_some() => scripted(&cli.run),
         None => main_job(&cli.run),
     }
@@ -654,6 +655,70 @@ fn bench(args: &BenchArgs) -> Result<(), CliError> {
     print!("{}", report.table());
     if let Some((path, file)) = json.as_mut() {
         write_json(file, path, &report)?;
+    }
+    Ok(())
+}
+
+/// Whether the named scenario is an effort game (`kind = "effort"`); unreadable files go to
+/// the warehouse loader, which reports what is wrong.
+fn is_effort_game(name: &str) -> bool {
+    crate::scenario::find(name).is_ok_and(|(_, text)| crate::scenario::kind_of(&text) == "effort")
+}
+
+/// The source chapter's effort game: P(effort) per agent for every method.
+fn effort_job(args: &RunArgs) -> Result<(), CliError> {
+    let (path, text) = crate::scenario::find(&args.scenario.scenario)?;
+    let config = crate::chapter::EffortConfig::from_toml(&text, &path)?;
+    let mut json = args
+        .json
+        .as_ref()
+        .map(|p| open_output(p).map(|f| (p.clone(), f)))
+        .transpose()?;
+    let seed = args.seed.unwrap_or(config.seed);
+    let methods = crate::chapter::run_all(&config, seed)?;
+    let net: Vec<String> = config
+        .game
+        .values
+        .iter()
+        .map(|v| format!("{:+.2}", v - config.game.cost))
+        .collect();
+    println!(
+        "scenario {}, seed {seed}, {} plays per learner",
+        config.name, config.training.steps
+    );
+    println!(
+        "{:>56}  [{}]",
+        "net marginal value of each agent's effort",
+        net.join(", ")
+    );
+    for m in &methods {
+        let p: Vec<String> = m.p_effort.iter().map(|p| format!("{p:.3}")).collect();
+        println!(
+            "{:>56}  [{}]",
+            format!("{} -> P(effort)", m.name),
+            p.join(", ")
+        );
+    }
+    println!(
+        "note: the chapter's naive result is an artifact: its advantage is the shared reward minus its own mean \
+         over agents, which is identically zero, so its logits never move from 0 (P = 0.5)."
+    );
+    if let Some((path, file)) = json.as_mut() {
+        #[derive(serde::Serialize)]
+        struct EffortReport<'a> {
+            scenario: &'a str,
+            seed: u64,
+            methods: &'a [crate::chapter::MethodResult],
+        }
+        write_json(
+            file,
+            path,
+            &EffortReport {
+                scenario: &config.name,
+                seed,
+                methods: &methods,
+            },
+        )?;
     }
     Ok(())
 }

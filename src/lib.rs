@@ -8,11 +8,13 @@
 //! - [`rollout`]: running episodes and summarising them.
 //! - [`record`]: rerun recordings.
 //! - [`report`]: tables and JSON.
+//! - [`chapter`]: the source chapter's effort game, reproduced.
 //! - [`experiment`]: training, evaluation and sweeps as the command line runs them.
 //! - [`bench`]: the `bench` command.
 //! - [`cli`]: the command line.
 
 pub mod bench;
+pub mod chapter;
 pub mod cli;
 pub mod credit;
 pub mod detect;

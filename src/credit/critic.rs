@@ -20,8 +20,9 @@ pub struct Critic {
     pub target: Mlp,
     adam: Adam,
     grad_clip: f32,
-    /// Running mean and standard deviation of the raw targets.
+    /// Running mean, mean square and standard deviation of the raw targets.
     mean: f64,
+    mean_sq: f64,
     std: f64,
     seen: bool,
     seed: u64,
@@ -37,6 +38,7 @@ impl Critic {
             net,
             grad_clip: s.grad_clip as f32,
             mean: 0.0,
+            mean_sq: 1.0,
             std: 1.0,
             seen: false,
             seed: s.seed,
@@ -69,19 +71,19 @@ impl Critic {
         if n == 0 {
             return Ok(0.0);
         }
-        // Running standardisation of the targets (EPyMARL standardises returns likewise).
+        // Running standardisation of the targets (EPyMARL standardises returns likewise):
+        // moving averages of the mean and of the mean square, so the spread between batches
+        // counts too (a batch whose targets are all equal must not shrink the scale). The
+        // first batch starts from a unit-variance prior.
         let batch_mean = targets.iter().sum::<f64>() / n as f64;
-        let batch_var = targets
-            .iter()
-            .map(|t| (t - batch_mean).powi(2))
-            .sum::<f64>()
-            / n as f64;
+        let batch_sq = targets.iter().map(|t| t * t).sum::<f64>() / n as f64;
         if self.seen {
             self.mean = 0.9 * self.mean + 0.1 * batch_mean;
-            self.std = 0.9 * self.std + 0.1 * batch_var.sqrt().max(1e-3);
+            self.mean_sq = 0.9 * self.mean_sq + 0.1 * batch_sq;
         } else {
-            (self.mean, self.std, self.seen) = (batch_mean, batch_var.sqrt().max(1e-3), true);
+            (self.mean, self.mean_sq, self.seen) = (batch_mean, batch_sq + 1.0, true);
         }
+        self.std = (self.mean_sq - self.mean * self.mean).max(1e-4).sqrt();
         let mut order: Vec<usize> = (0..n).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(
             self.seed ^ (update as u64).wrapping_mul(0x2545_F491_4F6C_DD1D),

@@ -4,8 +4,10 @@
 //! available actions (a mask, as PyMARL's `avail_actions`). The environment is `Clone`, so a
 //! credit module can branch it at any decision and re-simulate a counterfactual.
 
+pub mod effort;
 mod warehouse;
 
+pub use effort::EffortGame;
 pub use warehouse::{WarehouseAction, WarehouseEnv};
 
 /// The set of actions an agent may take now, as a bit mask over action indices.

@@ -25,26 +25,13 @@ impl Scenario {
     /// Loads `name_or_path`: an existing file path, or a name looked up as
     /// `scenarios/NAME.toml` in the working directory and then in this crate's folder.
     pub fn load(name_or_path: &str) -> Result<Scenario, ScenarioError> {
-        let path = resolve(name_or_path)?;
-        let text = read(&path)?;
+        let (path, text) = find(name_or_path)?;
         Self::from_toml(&text, &path)
     }
 
     /// Parses and checks scenario text; `path` locates the layout and names the file in errors.
     pub fn from_toml(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
-        let config: ScenarioConfig = toml::from_str(text).map_err(|e| {
-            let (line, column) = e
-                .span()
-                .map(|s| line_column(text, s.start))
-                .unwrap_or((0, 0));
-            ScenarioError::Toml {
-                path: path.to_path_buf(),
-                line,
-                column,
-                message: e.message().to_string(),
-            }
-        })?;
-        Self::from_config(config, path)
+        Self::from_config(parse_toml(text, path)?, path)
     }
 
     /// Checks a configuration and loads its layout (relative to `path`'s folder).
@@ -73,6 +60,41 @@ impl Scenario {
             path: path.to_path_buf(),
         })
     }
+}
+
+/// Finds a scenario by name or path and reads it.
+pub fn find(name_or_path: &str) -> Result<(PathBuf, String), ScenarioError> {
+    let path = resolve(name_or_path)?;
+    let text = read(&path)?;
+    Ok((path, text))
+}
+
+/// The scenario's `kind` key (`warehouse` when absent or unreadable: the warehouse parser
+/// then reports what is wrong).
+pub fn kind_of(text: &str) -> String {
+    toml::from_str::<toml::Table>(text)
+        .ok()
+        .and_then(|t| t.get("kind").and_then(|k| k.as_str()).map(str::to_string))
+        .unwrap_or_else(|| "warehouse".to_string())
+}
+
+/// Deserialises TOML, locating errors by line and column in `path`.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    path: &Path,
+) -> Result<T, ScenarioError> {
+    toml::from_str(text).map_err(|e| {
+        let (line, column) = e
+            .span()
+            .map(|s| line_column(text, s.start))
+            .unwrap_or((0, 0));
+        ScenarioError::Toml {
+            path: path.to_path_buf(),
+            line,
+            column,
+            message: e.message().to_string(),
+        }
+    })
 }
 
 fn read(path: &Path) -> Result<String, ScenarioError> {

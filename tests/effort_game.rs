@@ -1,0 +1,86 @@
+//! The source chapter's effort game, reproduced honestly.
+
+use fleetcredit::chapter::{Baseline, EffortConfig, chapter_learner, module_learner};
+use fleetcredit::env::effort::{EFFORT, NOOP};
+use fleetcredit::env::{EffortGame, MultiAgentEnv};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn effort4() -> EffortConfig {
+    let (path, text) = fleetcredit::scenario::find("effort4").unwrap();
+    EffortConfig::from_toml(&text, &path).unwrap()
+}
+
+#[test]
+fn the_chapters_learner_never_moves_its_logits() {
+    let c = effort4();
+    let p = chapter_learner(
+        &c.game(),
+        c.training.steps,
+        c.training.lr,
+        Baseline::ChapterMeanOverAgents,
+        0,
+    );
+    assert!(
+        p.iter().all(|&x| x == 0.5),
+        "{p:?}: the advantage minus its own mean is identically zero"
+    );
+}
+
+#[test]
+fn an_honest_shared_baseline_learns_the_four_agent_game() {
+    let c = effort4();
+    let p = chapter_learner(
+        &c.game(),
+        c.training.steps,
+        c.training.lr,
+        Baseline::RunningMean,
+        0,
+    );
+    assert!(p[0] > 0.9, "running-mean baseline: {p:?}");
+    let p = module_learner(&c, "shared", 0).unwrap();
+    assert!(p[0] > 0.9, "shared module: {p:?}");
+}
+
+#[test]
+fn the_difference_learner_separates_the_useful_agent_from_the_freeloaders() {
+    let c = effort4();
+    let p = module_learner(&c, "difference", 0).unwrap();
+    assert!(p[0] > 0.99, "{p:?}");
+    assert!(p[1..].iter().all(|&x| x < 0.05), "{p:?}");
+}
+
+#[test]
+fn difference_rewards_are_factored_on_the_effort_game() {
+    // Changing only agent i's action moves D_i and the team reward (noise held fixed) the
+    // same way.
+    let game = EffortGame::new(vec![1.0, 0.1, 0.1, 0.1], 0.25, 0.3);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for _ in 0..200 {
+        let actions: Vec<usize> = (0..4)
+            .map(|_| if rng.random::<bool>() { EFFORT } else { NOOP })
+            .collect();
+        let seed: u64 = rng.random();
+        let reward = |a: &[usize]| {
+            let mut g = game.clone();
+            g.reset(seed);
+            g.step(a, &mut Vec::new()).unwrap().reward
+        };
+        let d = |a: &[usize], i: usize| {
+            let mut cf = a.to_vec();
+            cf[i] = NOOP;
+            reward(a) - reward(&cf)
+        };
+        let i = rng.random_range(0..4);
+        let mut flipped = actions.clone();
+        flipped[i] = if actions[i] == EFFORT { NOOP } else { EFFORT };
+        let (dr, dd) = (
+            reward(&flipped) - reward(&actions),
+            d(&flipped, i) - d(&actions, i),
+        );
+        assert!(
+            dr * dd > 0.0 || (dr == 0.0 && dd == 0.0),
+            "reward moved {dr}, D_{i} moved {dd}"
+        );
+    }
+}
