@@ -170,6 +170,10 @@ pub enum CliError {
     UnknownModule(#[from] UnknownModule),
     #[error("--{flag} {value}: must be a finite number > 0")]
     BadValue { flag: &'static str, value: f64 },
+    #[error(
+        "{scenario} is an effort game: --policy, --record, --save-policy and --load-policy apply to warehouse scenarios"
+    )]
+    NotForEffortGame { scenario: String },
     #[error("--budgets: a budget must be at least 1 episode")]
     ZeroBudget,
     #[error("cannot write {}", .path.display())]
@@ -669,6 +673,15 @@ fn is_effort_game(name: &str) -> bool {
 fn effort_job(args: &RunArgs) -> Result<(), CliError> {
     let (path, text) = crate::scenario::find(&args.scenario.scenario)?;
     let config = crate::chapter::EffortConfig::from_toml(&text, &path)?;
+    if args.policy.is_some()
+        || args.record.is_some()
+        || args.save_policy.is_some()
+        || args.load_policy.is_some()
+    {
+        return Err(CliError::NotForEffortGame {
+            scenario: config.name,
+        });
+    }
     let mut json = args
         .json
         .as_ref()

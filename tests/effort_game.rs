@@ -84,3 +84,31 @@ fn difference_rewards_are_factored_on_the_effort_game() {
         );
     }
 }
+
+#[test]
+fn the_effort_job_prints_every_method_and_writes_p_effort() {
+    let dir = std::env::temp_dir().join(format!("fleetcredit-effort-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json = dir.join("effort.json");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fleetcredit"))
+        .args(["--scenario", "effort4", "--json", json.to_str().unwrap()])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("identically zero"), "{text}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let methods = report["methods"].as_array().unwrap();
+    assert_eq!(methods.len(), 5);
+    for m in methods {
+        assert_eq!(m["p_effort"].as_array().unwrap().len(), 4, "{m}");
+    }
+    assert_eq!(methods[0]["p_effort"][0], 0.5);
+    let _ = std::fs::remove_dir_all(&dir);
+}
