@@ -231,3 +231,215 @@ pub fn run_all(config: &EffortConfig, seed: u64) -> Result<Vec<MethodResult>, Un
     }
     Ok(out)
 }
+
+/// `scenarios/effort-scaling.toml`: `kind = "effort-scaling"`, the chapter's team-size study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScalingConfig {
+    pub kind: String,
+    pub name: String,
+    /// Team sizes; agent 0 is the useful one.
+    pub agents: Vec<usize>,
+    /// Training budgets (plays).
+    pub steps: Vec<usize>,
+    /// Seeds 0..seeds for every cell.
+    pub seeds: u64,
+    pub useful_value: f64,
+    pub freeloader_value: f64,
+    pub cost: f64,
+    pub noise_sd: f64,
+    pub lr: f64,
+    pub lr_critic: f64,
+    pub critic_hidden: usize,
+    /// Methods: any of "running-mean", "shared", "difference", "coma".
+    pub methods: Vec<String>,
+}
+
+/// One cell of the team-size study.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ScalingRow {
+    pub method: String,
+    pub n: usize,
+    pub steps: usize,
+    pub seed: u64,
+    pub p_agent0: f64,
+    pub p_others: f64,
+}
+
+impl ScalingConfig {
+    pub fn from_toml(
+        text: &str,
+        path: &std::path::Path,
+    ) -> Result<ScalingConfig, crate::error::ScenarioError> {
+        let c: ScalingConfig = crate::scenario::parse_toml(text, path)?;
+        let bad = |field: &str, message: String| crate::error::ScenarioError::Invalid {
+            path: path.to_path_buf(),
+            field: field.to_string(),
+            message,
+        };
+        if c.agents.iter().any(|&n| n < 2) || c.agents.is_empty() {
+            return Err(bad("agents", "every team needs at least 2 agents".into()));
+        }
+        if c.steps.is_empty() || c.steps.contains(&0) || c.seeds == 0 {
+            return Err(bad("steps", "budgets and seeds must be at least 1".into()));
+        }
+        if let Some(m) = c
+            .methods
+            .iter()
+            .find(|m| !["running-mean", "shared", "difference", "coma"].contains(&m.as_str()))
+        {
+            return Err(bad(
+                "methods",
+                format!("unknown method '{m}' (known: running-mean, shared, difference, coma)"),
+            ));
+        }
+        let game = GameConfig {
+            values: vec![c.useful_value],
+            cost: c.cost,
+            noise_sd: c.noise_sd,
+        };
+        let training = EffortTraining {
+            steps: 1,
+            lr: c.lr,
+            lr_critic: c.lr_critic,
+            critic_hidden: c.critic_hidden,
+        };
+        EffortConfig {
+            kind: "effort".into(),
+            name: c.name.clone(),
+            seed: 0,
+            game,
+            training,
+        }
+        .validate()
+        .map_err(|(f, m)| bad(f, m))?;
+        Ok(c)
+    }
+
+    /// The effort game of one cell.
+    fn cell(&self, n: usize, steps: usize) -> EffortConfig {
+        let mut values = vec![self.freeloader_value; n];
+        values[0] = self.useful_value;
+        EffortConfig {
+            kind: "effort".into(),
+            name: format!("{}-n{n}", self.name),
+            seed: 0,
+            game: GameConfig {
+                values,
+                cost: self.cost,
+                noise_sd: self.noise_sd,
+            },
+            training: EffortTraining {
+                steps,
+                lr: self.lr,
+                lr_critic: self.lr_critic,
+                critic_hidden: self.critic_hidden,
+            },
+        }
+    }
+}
+
+/// Runs every (method, n, steps, seed) cell of the study.
+pub fn scaling_study(
+    c: &ScalingConfig,
+    mut on_row: impl FnMut(&ScalingRow),
+) -> Result<Vec<ScalingRow>, UnknownModule> {
+    let mut rows = Vec::new();
+    for &n in &c.agents {
+        for &steps in &c.steps {
+            let cell = c.cell(n, steps);
+            for method in &c.methods {
+                for seed in 0..c.seeds {
+                    let p = match method.as_str() {
+                        "running-mean" => {
+                            chapter_learner(&cell.game(), steps, c.lr, Baseline::RunningMean, seed)
+                        }
+                        module => module_learner(&cell, module, seed)?,
+                    };
+                    let row = ScalingRow {
+                        method: method.clone(),
+                        n,
+                        steps,
+                        seed,
+                        p_agent0: p[0],
+                        p_others: p[1..].iter().sum::<f64>() / (n - 1) as f64,
+                    };
+                    on_row(&row);
+                    rows.push(row);
+                }
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// A line chart (SVG) of the freeloaders' mean P(effort) against team size, one line per
+/// (method, budget), log-scaled team size.
+pub fn scaling_svg(c: &ScalingConfig, rows: &[ScalingRow]) -> String {
+    let (w, h, m) = (720.0, 420.0, 60.0);
+    let ns: Vec<f64> = c.agents.iter().map(|&n| (n as f64).ln()).collect();
+    let (lo, hi) = (
+        ns.iter().cloned().fold(f64::MAX, f64::min),
+        ns.iter().cloned().fold(f64::MIN, f64::max),
+    );
+    let x = |n: usize| m + ((n as f64).ln() - lo) / (hi - lo).max(1e-9) * (w - 2.0 * m - 140.0);
+    let y = |p: f64| h - m - p * (h - 2.0 * m);
+    let colors = [
+        "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f",
+    ];
+    let mut svg = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n\
+         <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
+         <text x=\"{m}\" y=\"24\" font-size=\"14\">Freeloaders' mean P(effort) against team size (mean over seeds)</text>\n\
+         <line x1=\"{m}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/>\n<line x1=\"{m}\" y1=\"{m}\" x2=\"{m}\" y2=\"{}\" stroke=\"black\"/>\n",
+        h - m,
+        w - m - 140.0,
+        h - m,
+        h - m
+    );
+    for p in [0.0, 0.25, 0.5, 0.75, 1.0] {
+        svg += &format!(
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"end\">{p:.2}</text>\n",
+            m - 6.0,
+            y(p) + 4.0
+        );
+    }
+    for &n in &c.agents {
+        svg += &format!(
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">n = {n}</text>\n",
+            x(n),
+            h - m + 18.0
+        );
+    }
+    let mut k = 0;
+    for method in &c.methods {
+        for &steps in &c.steps {
+            let color = colors[k % colors.len()];
+            let points: Vec<String> = c
+                .agents
+                .iter()
+                .map(|&n| {
+                    let ps: Vec<f64> = rows
+                        .iter()
+                        .filter(|r| &r.method == method && r.n == n && r.steps == steps)
+                        .map(|r| r.p_others)
+                        .collect();
+                    let mean = ps.iter().sum::<f64>() / ps.len().max(1) as f64;
+                    format!("{:.1},{:.1}", x(n), y(mean))
+                })
+                .collect();
+            let dash = if steps == c.steps[0] { "4,3" } else { "none" };
+            svg += &format!(
+                "<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"2\" stroke-dasharray=\"{dash}\" points=\"{}\"/>\n",
+                points.join(" ")
+            );
+            svg += &format!(
+                "<text x=\"{}\" y=\"{}\" fill=\"{color}\">{method}, {steps} steps</text>\n",
+                w - m - 130.0,
+                m + 16.0 * k as f64
+            );
+            k += 1;
+        }
+    }
+    svg + "</svg>\n"
+}

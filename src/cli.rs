@@ -135,6 +135,10 @@ pub struct RunArgs {
     #[arg(long, value_name = "PATH.rrd")]
     pub record: Option<PathBuf>,
 
+    /// Folder for the team-size study's CSV and SVG (scenarios of kind effort-scaling).
+    #[arg(long, value_name = "DIR", default_value = "results")]
+    pub out: PathBuf,
+
     /// Evaluate fleets stored in DIR (MODULE.json for each module) instead of training.
     #[arg(long, value_name = "DIR", conflicts_with = "save_policy")]
     pub load_policy: Option<PathBuf>,
@@ -203,7 +207,10 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
     match &cli.command {
         Some(Command::Sweep(args)) => sweep(args),
         Some(Command::Bench(args)) => bench(args),
-        None if is_effort_game(&cli.run.scenario.scenario) => effort_job(&cli.run),
+        None if scenario_kind(&cli.run.scenario.scenario) == "effort" => effort_job(&cli.run),
+        None if scenario_kind(&cli.run.scenario.scenario) == "effort-scaling" => {
+            scaling_job(&cli.run)
+        }
         None if cli.run.policy.is_some() => scripted(&cli.run),
         None => main_job(&cli.run),
     }
@@ -663,10 +670,60 @@ fn bench(args: &BenchArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Whether the named scenario is an effort game (`kind = "effort"`); unreadable files go to
-/// the warehouse loader, which reports what is wrong.
-fn is_effort_game(name: &str) -> bool {
-    crate::scenario::find(name).is_ok_and(|(_, text)| crate::scenario::kind_of(&text) == "effort")
+/// The named scenario's `kind`; unreadable files count as warehouses, whose loader then
+/// reports what is wrong.
+fn scenario_kind(name: &str) -> String {
+    crate::scenario::find(name).map_or_else(
+        |_| "warehouse".into(),
+        |(_, text)| crate::scenario::kind_of(&text),
+    )
+}
+
+/// The chapter's team-size study: CSV, SVG and a summary table.
+fn scaling_job(args: &RunArgs) -> Result<(), CliError> {
+    let (path, text) = crate::scenario::find(&args.scenario.scenario)?;
+    let config = crate::chapter::ScalingConfig::from_toml(&text, &path)?;
+    let csv_path = args.out.join(format!("{}.csv", config.name));
+    let svg_path = args.out.join(format!("{}.svg", config.name));
+    let mut csv = open_output(&csv_path)?;
+    let mut svg = open_output(&svg_path)?;
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| CliError::Output { path, source }
+    };
+    writeln!(csv, "method,n,steps,seed,p_agent0,p_others").map_err(io(&csv_path))?;
+    let rows = crate::chapter::scaling_study(&config, |r| {
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{:.6},{:.6}",
+            r.method, r.n, r.steps, r.seed, r.p_agent0, r.p_others
+        );
+    })?;
+    csv.flush().map_err(io(&csv_path))?;
+    println!("{} (mean (sd) over {} seeds)", config.name, config.seeds);
+    println!(
+        "{:>13} {:>5} {:>6} {:>18} {:>18}",
+        "method", "n", "steps", "P(effort) agent 0", "P(effort) others"
+    );
+    for method in &config.methods {
+        for &n in &config.agents {
+            for &steps in &config.steps {
+                let cell: Vec<_> = rows
+                    .iter()
+                    .filter(|r| &r.method == method && r.n == n && r.steps == steps)
+                    .collect();
+                let (a, asd) = mean_sd(&cell.iter().map(|r| r.p_agent0).collect::<Vec<_>>());
+                let (o, osd) = mean_sd(&cell.iter().map(|r| r.p_others).collect::<Vec<_>>());
+                println!(
+                    "{method:>13} {n:>5} {steps:>6} {a:>11.3} ({asd:.3}) {o:>11.3} ({osd:.3})"
+                );
+            }
+        }
+    }
+    svg.write_all(crate::chapter::scaling_svg(&config, &rows).as_bytes())
+        .map_err(io(&svg_path))?;
+    println!("wrote {} and {}", csv_path.display(), svg_path.display());
+    Ok(())
 }
 
 /// The source chapter's effort game: P(effort) per agent for every method.

@@ -112,3 +112,26 @@ fn the_effort_job_prints_every_method_and_writes_p_effort() {
     assert_eq!(methods[0]["p_effort"][0], 0.5);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn with_128_agents_and_500_plays_shared_freeloaders_work_more_than_difference_ones() {
+    let (path, text) = fleetcredit::scenario::find("effort-scaling").unwrap();
+    let mut config = fleetcredit::chapter::ScalingConfig::from_toml(&text, &path).unwrap();
+    config.agents = vec![128];
+    config.steps = vec![500];
+    config.methods = vec!["shared".into(), "difference".into()];
+    let rows = fleetcredit::chapter::scaling_study(&config, |_| {}).unwrap();
+    let mean = |m: &str| {
+        let ps: Vec<f64> = rows
+            .iter()
+            .filter(|r| r.method == m)
+            .map(|r| r.p_others)
+            .collect();
+        ps.iter().sum::<f64>() / ps.len() as f64
+    };
+    let (shared, difference) = (mean("shared"), mean("difference"));
+    assert!(
+        shared > difference,
+        "freeloaders' P(effort): shared {shared:.4}, difference {difference:.4}"
+    );
+}
