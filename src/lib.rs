@@ -23,10 +23,6 @@ pub mod error;
 pub mod experiment;
 pub mod learn;
 pub mod policy;
-#[cfg(feature = "record")]
-pub mod record;
-#[cfg(not(feature = "record"))]
-#[path = "record_disabled.rs"]
 pub mod record;
 pub mod report;
 pub mod rollout;

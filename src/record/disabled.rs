@@ -1,7 +1,6 @@
 //! Built without the `record` feature: `--record` is refused with a clear error.
 
-use crate::env::WarehouseEnv;
-use crate::policy::FleetPolicy;
+use super::FleetEpisode;
 use crate::sim::Statics;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -11,15 +10,6 @@ use std::sync::Arc;
 pub enum RecordError {
     #[error("cannot record to {}: this build has no rerun support (build with the `record` feature)", .path.display())]
     Unavailable { path: PathBuf },
-}
-
-/// What the recorder would show of one evaluated fleet.
-pub struct FleetEpisode<'a> {
-    pub root: &'a str,
-    pub policy: &'a dyn FleetPolicy<WarehouseEnv>,
-    pub seed: u64,
-    pub flagged: Vec<(usize, f64, Option<f64>)>,
-    pub credit: Option<Vec<f32>>,
 }
 
 /// Never constructed in this build.

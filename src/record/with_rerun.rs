@@ -1,22 +1,7 @@
-//! rerun recordings (`--record PATH.rrd`) for viewing a run afterwards.
-//!
-//! Entity paths (also in the README):
-//! - `<fleet>/world/{walls,racks,pack_station,pick_faces,drop_points,charging_pads}`: static
-//!   Boxes2D with labels, so every fleet root is a complete 2D view;
-//! - `<fleet>/robots/<id>/footprint` (closed LineStrips2D, labelled with the id and coloured
-//!   by state) and `<fleet>/robots/<id>/heading` (Arrows2D), every physics tick;
-//! - `<fleet>/robots/<id>/{path, battery, state, credit}` at every decision: the planned path
-//!   (LineStrips2D), battery (Scalars), the state code (Scalars, see [`StateCode`]) and, for
-//!   trained fleets, the credit signal the module gave the robot where it had a choice;
-//! - `<fleet>/orders/pending` (Points2D at the pick faces), `<fleet>/team/{reward,completed}`
-//!   (Scalars) and `<fleet>/events` (TextLog);
-//! - `training/<module>/{return, orders_per_hour, freeloaders}` on the `episode` timeline.
-//!
-//! Episodes use the `sim_time` timeline (seconds). The world frame is the map's: x east, y
-//! down, metres, as the 2D view draws it.
+//! The recorder, on the rerun SDK.
 
+use super::FleetEpisode;
 use crate::env::{MultiAgentEnv, WarehouseEnv};
-use crate::policy::FleetPolicy;
 use crate::rollout::sample_seed;
 use crate::scenario::{CellKind, Layout};
 use crate::sim::{Event, Phase, Statics, Task, World};
@@ -78,18 +63,6 @@ pub enum RecordError {
     },
     #[error("recording to {}: {message}", .path.display())]
     Write { path: PathBuf, message: String },
-}
-
-/// What the recorder should show of one evaluated fleet.
-pub struct FleetEpisode<'a> {
-    /// Root entity path: the fleet's name.
-    pub root: &'a str,
-    pub policy: &'a dyn FleetPolicy<WarehouseEnv>,
-    pub seed: u64,
-    /// Robots the detector flagged, with their idle fraction and knockout marginal.
-    pub flagged: Vec<(usize, f64, Option<f64>)>,
-    /// The credit signal per decision and robot (`t * n + i`), for trained fleets.
-    pub credit: Option<Vec<f32>>,
 }
 
 /// An open recording. The first logging error is kept and reported by [`Recorder::finish`];

@@ -1,0 +1,41 @@
+//! rerun recordings (`--record PATH.rrd`) for viewing a run afterwards.
+//!
+//! Entity paths (also in the README):
+//! - `<fleet>/world/{walls,racks,pack_station,pick_faces,drop_points,charging_pads}`: static
+//!   Boxes2D with labels, so every fleet root is a complete 2D view;
+//! - `<fleet>/robots/<id>/footprint` (closed LineStrips2D, labelled with the id and coloured
+//!   by state) and `<fleet>/robots/<id>/heading` (Arrows2D), every physics tick;
+//! - `<fleet>/robots/<id>/{path, battery, state, credit}` at every decision: the planned path
+//!   (LineStrips2D), battery (Scalars), the state code (Scalars, see [`StateCode`]) and, for
+//!   trained fleets, the credit signal the module gave the robot where it had a choice;
+//! - `<fleet>/orders/pending` (Points2D at the pick faces), `<fleet>/team/{reward,completed}`
+//!   (Scalars) and `<fleet>/events` (TextLog);
+//! - `training/<module>/{return, orders_per_hour, freeloaders}` on the `episode` timeline.
+//!
+//! Episodes use the `sim_time` timeline (seconds). The world frame is the map's: x east, y
+//! down, metres, as the 2D view draws it.
+
+use crate::env::WarehouseEnv;
+use crate::policy::FleetPolicy;
+
+#[cfg(not(feature = "record"))]
+mod disabled;
+#[cfg(feature = "record")]
+mod with_rerun;
+
+#[cfg(not(feature = "record"))]
+pub use disabled::{RecordError, Recorder};
+#[cfg(feature = "record")]
+pub use with_rerun::{RecordError, Recorder, StateCode};
+
+/// What the recorder should show of one evaluated fleet.
+pub struct FleetEpisode<'a> {
+    /// Root entity path: the fleet's name.
+    pub root: &'a str,
+    pub policy: &'a dyn FleetPolicy<WarehouseEnv>,
+    pub seed: u64,
+    /// Robots the detector flagged, with their idle fraction and knockout marginal.
+    pub flagged: Vec<(usize, f64, Option<f64>)>,
+    /// The credit signal per decision and robot (`t * n + i`), for trained fleets.
+    pub credit: Option<Vec<f32>>,
+}
