@@ -204,13 +204,12 @@ pub enum CliError {
 
 /// Runs the job the flags ask for, printing the report to stdout.
 pub fn run(cli: &Cli) -> Result<(), CliError> {
+    let kind = scenario_kind(&cli.run.scenario.scenario);
     match &cli.command {
         Some(Command::Sweep(args)) => sweep(args),
         Some(Command::Bench(args)) => bench(args),
-        None if scenario_kind(&cli.run.scenario.scenario) == "effort" => effort_job(&cli.run),
-        None if scenario_kind(&cli.run.scenario.scenario) == "effort-scaling" => {
-            scaling_job(&cli.run)
-        }
+        None if kind == "effort" => effort_job(&cli.run),
+        None if kind == "effort-scaling" => scaling_job(&cli.run),
         None if cli.run.policy.is_some() => scripted(&cli.run),
         None => main_job(&cli.run),
     }
@@ -223,9 +222,7 @@ fn load(args: &ScenarioArgs) -> Result<(Arc<Statics>, TrainingConfig), CliError>
     if !args.credit.is_empty() {
         t.credit = args.credit.clone();
     }
-    if let Some(name) = t.credit.iter().find(|m| !MODULES.contains(&m.as_str())) {
-        return Err(UnknownModule(name.clone()).into());
-    }
+    check_modules(&t.credit)?;
     if let Some(n) = args.train_episodes {
         t.episodes = n as usize;
     }
@@ -249,6 +246,14 @@ fn load(args: &ScenarioArgs) -> Result<(Arc<Statics>, TrainingConfig), CliError>
         }
     }
     Ok((Arc::new(Statics::new(scenario)), t))
+}
+
+/// Every name must be a known credit module.
+fn check_modules(names: &[String]) -> Result<(), CliError> {
+    match names.iter().find(|m| !MODULES.contains(&m.as_str())) {
+        Some(name) => Err(UnknownModule(name.clone()).into()),
+        None => Ok(()),
+    }
 }
 
 /// Evaluation episode k uses seed + k.
@@ -653,9 +658,7 @@ fn sweep(args: &SweepArgs) -> Result<(), CliError> {
 
 fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let scenario = Scenario::load(&args.scenario)?;
-    if let Some(name) = args.credit.iter().find(|m| !MODULES.contains(&m.as_str())) {
-        return Err(UnknownModule(name.clone()).into());
-    }
+    check_modules(&args.credit)?;
     let mut json = args
         .json
         .as_ref()

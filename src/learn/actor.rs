@@ -91,12 +91,44 @@ impl ActorFleet {
         &self.actors[self.actor_index(agent)]
     }
 
-    /// Actions for every agent at decision `step`, also writing each agent's pi into
-    /// `probs` (`n_agents x n_actions`) and, for agents with a choice, its observation into
-    /// `obs` (zeros for the others).
+    /// Agent `agent`'s action at decision `step` given its mask, writing its pi into `probs`
+    /// and, if it has a choice, its observation into `obs` (else zeros).
+    #[allow(clippy::too_many_arguments)]
+    fn choose<E: MultiAgentEnv>(
+        &self,
+        env: &E,
+        agent: usize,
+        mask: ActionMask,
+        step: u32,
+        sample_seed: u64,
+        logits: &mut Vec<f32>,
+        obs: &mut [f32],
+        probs: &mut [f32],
+    ) -> usize {
+        if mask.is_choice() {
+            env.observe(agent, obs);
+            self.actor(agent).probs(obs, mask, logits, probs);
+            sample_masked(probs, mask, uniform(sample_seed, step, agent))
+        } else {
+            // No choice: the observation is not needed (and left zero).
+            obs.iter_mut().for_each(|v| *v = 0.0);
+            let only = mask.iter().next().expect("a mask is never empty");
+            probs
+                .iter_mut()
+                .enumerate()
+                .for_each(|(a, v)| *v = (a == only) as u8 as f32);
+            only
+        }
+    }
+
+    /// Actions for every agent at decision `step` given the agents' masks, also writing each
+    /// agent's pi into `probs` (`n_agents x n_actions`) and, for agents with a choice, its
+    /// observation into `obs` (zeros for the others).
+    #[allow(clippy::too_many_arguments)]
     pub fn act_recording<E: MultiAgentEnv>(
         &self,
         env: &E,
+        masks: &[ActionMask],
         step: u32,
         sample_seed: u64,
         actions: &mut Vec<usize>,
@@ -105,23 +137,10 @@ impl ActorFleet {
     ) {
         actions.clear();
         let mut logits = Vec::with_capacity(self.n_actions);
-        for agent in 0..env.n_agents() {
-            let mask = env.available_actions(agent);
+        for (agent, &mask) in masks.iter().enumerate() {
             let o = &mut obs[agent * self.obs_dim..(agent + 1) * self.obs_dim];
             let p = &mut probs[agent * self.n_actions..(agent + 1) * self.n_actions];
-            if mask.is_choice() {
-                env.observe(agent, o);
-                self.actor(agent).probs(o, mask, &mut logits, p);
-                actions.push(sample_masked(p, mask, uniform(sample_seed, step, agent)));
-            } else {
-                // No choice: the observation is not needed (and left zero).
-                o.iter_mut().for_each(|v| *v = 0.0);
-                let only = mask.iter().next().expect("a mask is never empty");
-                p.iter_mut()
-                    .enumerate()
-                    .for_each(|(a, v)| *v = (a == only) as u8 as f32);
-                actions.push(only);
-            }
+            actions.push(self.choose(env, agent, mask, step, sample_seed, &mut logits, o, p));
         }
     }
 }
@@ -132,8 +151,25 @@ impl<E: MultiAgentEnv> FleetPolicy<E> for ActorFleet {
     }
 
     fn act(&self, env: &E, step: u32, sample_seed: u64, actions: &mut Vec<usize>) {
-        let mut obs = vec![0.0; self.n_agents * self.obs_dim];
-        let mut probs = vec![0.0; self.n_agents * self.n_actions];
-        self.act_recording(env, step, sample_seed, actions, &mut obs, &mut probs);
+        // One agent's buffers, reused: this runs at every decision of every re-simulation.
+        let (mut logits, mut obs, mut probs) = (
+            Vec::new(),
+            vec![0.0; self.obs_dim],
+            vec![0.0; self.n_actions],
+        );
+        actions.clear();
+        for agent in 0..env.n_agents() {
+            let mask = env.available_actions(agent);
+            actions.push(self.choose(
+                env,
+                agent,
+                mask,
+                step,
+                sample_seed,
+                &mut logits,
+                &mut obs,
+                &mut probs,
+            ));
+        }
     }
 }

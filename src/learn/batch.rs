@@ -131,7 +131,15 @@ pub fn collect_episode<E: MultiAgentEnv>(
         let any_choice = masks.iter().any(|m| m.is_choice());
         ep.snapshots
             .push((keep_snapshots && any_choice).then(|| env.clone()));
-        fleet.act_recording(&env, step, sample_seed, &mut actions, &mut obs, &mut probs);
+        fleet.act_recording(
+            &env,
+            &masks,
+            step,
+            sample_seed,
+            &mut actions,
+            &mut obs,
+            &mut probs,
+        );
         ep.obs.extend_from_slice(&obs);
         ep.probs.extend_from_slice(&probs);
         ep.actions.extend_from_slice(&actions);
