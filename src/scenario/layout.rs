@@ -60,6 +60,15 @@ impl CellKind {
     }
 }
 
+/// A rectangle of solid cells: `width` x `height` cells from `first` (its lowest column
+/// and row).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SolidRect {
+    pub first: Cell,
+    pub width: usize,
+    pub height: usize,
+}
+
 /// A cell of the grid by column and row.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 pub struct Cell {
@@ -207,7 +216,7 @@ impl Layout {
         (col < self.width && row < self.height).then_some(Cell { col, row })
     }
 
-    /// Horizontal runs of solid cells as `(first cell, length)`: one static collider each.
+    /// Horizontal runs of solid cells as `(first cell, length)`.
     pub fn solid_runs(&self) -> Vec<(Cell, usize)> {
         let mut runs = Vec::new();
         for row in 0..self.height {
@@ -225,6 +234,41 @@ impl Layout {
             }
         }
         runs
+    }
+
+    /// Solid cells covered by rectangles, one static collider each: each horizontal run
+    /// stacked with the identical runs (same first column and length) in the rows below it.
+    /// Few colliders keep rapier's broad phase small; the covered cells are exactly the
+    /// solid ones.
+    pub fn solid_rects(&self) -> Vec<SolidRect> {
+        let mut rects: Vec<SolidRect> = Vec::new();
+        // Index into `rects` of the rectangle that ends in the previous row, by (col, width).
+        let mut open: std::collections::HashMap<(usize, usize), usize> = Default::default();
+        let mut row_open = std::collections::HashMap::new();
+        let mut last_row = None;
+        for (first, width) in self.solid_runs() {
+            if last_row != Some(first.row) {
+                open = std::mem::take(&mut row_open);
+                last_row = Some(first.row);
+            }
+            let key = (first.col, width);
+            let index = match open.get(&key) {
+                Some(&i) if rects[i].first.row + rects[i].height == first.row => {
+                    rects[i].height += 1;
+                    i
+                }
+                _ => {
+                    rects.push(SolidRect {
+                        first,
+                        width,
+                        height: 1,
+                    });
+                    rects.len() - 1
+                }
+            };
+            row_open.insert(key, index);
+        }
+        rects
     }
 
     /// Locates a cell in the file for error messages.
@@ -337,6 +381,33 @@ mod tests {
         assert_eq!(e.line, 2);
         let e = Layout::parse("###\n#x#\n").unwrap_err();
         assert_eq!((e.line, e.column), (2, 2));
+    }
+
+    #[test]
+    fn solid_rects_cover_exactly_the_solid_cells() {
+        let text = "######\n#.RR.#\n#.RR.=\n#....=\n######\n";
+        let l = Layout::parse(text).unwrap();
+        let rects = l.solid_rects();
+        let mut covered = vec![0; l.width * l.height];
+        for r in &rects {
+            for row in r.first.row..r.first.row + r.height {
+                for col in r.first.col..r.first.col + r.width {
+                    covered[row * l.width + col] += 1;
+                }
+            }
+        }
+        for row in 0..l.height {
+            for col in 0..l.width {
+                let solid = !l.kind(Cell { col, row }).is_walkable();
+                assert_eq!(
+                    covered[row * l.width + col],
+                    solid as i32,
+                    "cell {col},{row}"
+                );
+            }
+        }
+        // top, bottom, left wall, right wall (`#` and `=` alike), the 2x2 rack block.
+        assert_eq!(rects.len(), 5, "{rects:?}");
     }
 
     #[test]

@@ -10,6 +10,12 @@ use rapier2d::prelude::*;
 /// Solver substeps per physics step.
 const SOLVER_ITERATIONS: usize = 4;
 
+/// Whether a robot can move more than its radius in one step, the tunnelling bound of
+/// [`PhysicsState::new`].
+pub fn needs_ccd(robot_radius: f32, max_speed: f32, dt: f32) -> bool {
+    max_speed * dt > robot_radius
+}
+
 /// All rapier sets of the warehouse. Clone it to branch the world.
 #[derive(Clone)]
 pub struct PhysicsState {
@@ -54,17 +60,31 @@ impl Clone for PhysicsScratch {
 }
 
 impl PhysicsState {
-    /// Builds the static warehouse from `layout` (one cuboid per horizontal run of solid
+    /// Builds the static warehouse from `layout` (one cuboid per rectangle of solid
     /// cells, plus a boundary around the map) and one round robot body at each start.
-    pub fn new(layout: &Layout, starts: &[Cell], robot_radius: f32, dt: f32) -> PhysicsState {
+    ///
+    /// `max_speed` (m/s) decides whether rapier's continuous collision detection is needed:
+    /// a robot that moves at most its own radius per step cannot pass through another robot
+    /// (two radii thick) or a rack (a whole cell, 1 m), so the contacts of the next step
+    /// resolve any overlap and CCD is switched off. Faster robots keep it.
+    pub fn new(
+        layout: &Layout,
+        starts: &[Cell],
+        robot_radius: f32,
+        max_speed: f32,
+        dt: f32,
+    ) -> PhysicsState {
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
-        for (first, len) in layout.solid_runs() {
-            let half_w = len as f32 * 0.5;
-            let world_from_run = Vector::new(first.col as f32 + half_w, first.row as f32 + 0.5);
+        for rect in layout.solid_rects() {
+            let half = Vector::new(rect.width as f32 * 0.5, rect.height as f32 * 0.5);
+            let world_from_rect = Vector::new(
+                rect.first.col as f32 + half.x,
+                rect.first.row as f32 + half.y,
+            );
             colliders.insert(
-                ColliderBuilder::cuboid(half_w, 0.5)
-                    .translation(world_from_run)
+                ColliderBuilder::cuboid(half.x, half.y)
+                    .translation(world_from_rect)
                     .friction(0.0),
             );
         }
@@ -108,10 +128,17 @@ impl PhysicsState {
                 handle
             })
             .collect();
+        let defaults = IntegrationParameters::default();
         let integration_parameters = IntegrationParameters {
             dt,
             num_solver_iterations: SOLVER_ITERATIONS,
-            ..IntegrationParameters::default()
+            // 0 switches all CCD off (rapier's documented global switch).
+            max_ccd_substeps: if needs_ccd(robot_radius, max_speed, dt) {
+                defaults.max_ccd_substeps
+            } else {
+                0
+            },
+            ..defaults
         };
         PhysicsState {
             integration_parameters,

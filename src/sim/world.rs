@@ -36,6 +36,7 @@ impl Statics {
             &scenario.layout,
             starts,
             cfg.robots.radius_m as f32,
+            cfg.robots.max_speed_mps as f32,
             cfg.physics_dt_s as f32,
         );
         let ticks_per_decision = (cfg.decision_interval_s / cfg.physics_dt_s)
