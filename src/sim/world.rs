@@ -301,7 +301,10 @@ impl World {
 
     /// Advances the world by one physics tick.
     pub fn tick(&mut self, events: &mut Vec<Event>) -> TickOutcome {
+        // One reference count per tick, lent to the helpers below: clones of the shared
+        // `Arc` in every robot's helper contended on one cache line across rollout threads.
         let statics = Arc::clone(&self.statics);
+        let statics = &*statics;
         let cfg = statics.config();
         let dt = cfg.physics_dt_s;
         let now = self.time_s();
@@ -322,7 +325,7 @@ impl World {
         for id in 0..self.robots.len() {
             // The navigation's wish; the safety field may slow the wheels below it, and the
             // shortfall is what counts as being blocked.
-            let (vx, vy) = self.steer(id, now);
+            let (vx, vy) = self.steer(statics, id, now);
             let slow = self.safety_factor(id, vx, vy);
             self.physics.command_velocity(id, vx * slow, vy * slow);
             commanded.push((vx, vy));
@@ -379,7 +382,7 @@ impl World {
                 events.push(Event::RobotStranded { robot: id });
                 continue;
             }
-            self.advance_task(id, after, &mut out, events);
+            self.advance_task(statics, id, after, &mut out, events);
             self.tally_time(id, orders_waiting, dt);
         }
         self.commanded = commanded;
@@ -444,8 +447,7 @@ impl World {
     }
 
     /// The velocity command of robot `id` for this tick; handles arrivals and re-planning.
-    fn steer(&mut self, id: usize, now: f64) -> (f32, f32) {
-        let statics = Arc::clone(&self.statics);
+    fn steer(&mut self, statics: &Statics, id: usize, now: f64) -> (f32, f32) {
         let cfg = statics.config();
         let dt = cfg.physics_dt_s as f32;
         let max_speed = cfg.robots.max_speed_mps as f32;
@@ -631,12 +633,12 @@ impl World {
     /// Timers and charging after a physics tick.
     fn advance_task(
         &mut self,
+        statics: &Statics,
         id: usize,
         now: f64,
         out: &mut TickOutcome,
         events: &mut Vec<Event>,
     ) {
-        let statics = Arc::clone(&self.statics);
         let cfg = statics.config();
         let layout = &statics.scenario.layout;
         match self.robots[id].task {
