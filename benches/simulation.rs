@@ -29,11 +29,19 @@ fn mid_episode(scenario: &str, decisions: u32) -> (WarehouseEnv, ScriptedPolicy)
     (env, policy)
 }
 
+/// One rapier step from the mid-episode state, with the velocities the robots were last
+/// commanded. Each iteration steps a fresh copy (the copy is not timed): stepping one copy
+/// over and over would drive the robots into the racks and time a pile-up instead.
 fn physics_step(c: &mut Criterion, name: &str, env: &WarehouseEnv) {
     c.bench_function(name, |b| {
-        let mut physics = env.world().physics().clone();
+        let physics = env.world().physics().clone();
         let mut scratch = PhysicsScratch::new();
-        b.iter(|| physics.step(black_box(&mut scratch)))
+        physics.clone().step(&mut scratch);
+        b.iter_batched_ref(
+            || physics.clone(),
+            |p| p.step(black_box(&mut scratch)),
+            BatchSize::SmallInput,
+        )
     });
 }
 

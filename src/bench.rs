@@ -1,6 +1,7 @@
 //! `fleetcredit bench`: throughput of heuristic rollouts on one thread and on all threads,
-//! and the wall time of one training iteration per credit module. Medians of repeats, all
-//! measured in one run so ratios compare like with like.
+//! and per credit module the wall time of one training iteration and of one whole training
+//! run at the scenario's budget. Medians of repeats, all measured in one run so ratios
+//! compare like with like.
 
 use crate::experiment::{train_module, train_settings};
 use crate::policy::{ScriptedKind, ScriptedPolicy};
@@ -27,8 +28,15 @@ pub struct BenchReport {
     pub decisions_per_sec_all: f64,
     /// physics_steps_per_sec_all / physics_steps_per_sec_1t.
     pub parallel_speedup: f64,
-    /// Median wall time of one training iteration (one batch: rollouts, credit, actor step).
+    /// Median wall time of one training iteration (one batch: rollouts, credit, actor step),
+    /// the first of a run, from the untrained actors.
     pub train_iteration_seconds: Vec<(String, f64)>,
+    /// The scenario's training budget (`[training] episodes`).
+    pub train_budget_episodes: usize,
+    /// Median wall time of one whole training run at that budget. Later iterations cost
+    /// more than the first for `difference`: trained robots park less, so more of their
+    /// choices need a counterfactual branch.
+    pub train_run_seconds: Vec<(String, f64)>,
 }
 
 fn median(mut xs: Vec<f64>) -> f64 {
@@ -81,21 +89,25 @@ pub fn bench(statics: &Arc<Statics>, modules: &[String], repeats: usize) -> Benc
     let (ta, _, _) = rollouts(statics, &all, episodes, repeats);
     let sim_s = episode_s * episodes as f64;
     let t = &statics.config().training;
-    let train_iteration_seconds = modules
-        .iter()
-        .map(|m| {
-            let mut settings = train_settings(statics, t, 1);
-            settings.episodes = settings.batch_episodes;
-            let times = (0..repeats)
-                .map(|_| {
-                    let started = Instant::now();
-                    let _ = train_module(statics, m, &settings, |_, _| {});
-                    started.elapsed().as_secs_f64()
-                })
-                .collect();
-            (m.clone(), median(times))
-        })
-        .collect();
+    let time_training = |episodes: Option<usize>| -> Vec<(String, f64)> {
+        modules
+            .iter()
+            .map(|m| {
+                let mut settings = train_settings(statics, t, 1);
+                settings.episodes = episodes.unwrap_or(settings.batch_episodes);
+                let times = (0..repeats)
+                    .map(|_| {
+                        let started = Instant::now();
+                        let _ = train_module(statics, m, &settings, |_, _| {});
+                        started.elapsed().as_secs_f64()
+                    })
+                    .collect();
+                (m.clone(), median(times))
+            })
+            .collect()
+    };
+    let train_iteration_seconds = time_training(None);
+    let train_run_seconds = time_training(Some(t.episodes));
     BenchReport {
         scenario: statics.config().name.clone(),
         threads,
@@ -108,6 +120,8 @@ pub fn bench(statics: &Arc<Statics>, modules: &[String], repeats: usize) -> Benc
         decisions_per_sec_all: decisions as f64 / ta,
         parallel_speedup: t1 / ta,
         train_iteration_seconds,
+        train_budget_episodes: t.episodes,
+        train_run_seconds,
     }
 }
 
@@ -137,8 +151,30 @@ impl BenchReport {
             "decisions / s", self.decisions_per_sec_1t, self.decisions_per_sec_all
         );
         s += &format!("parallel speed-up: {:.2}x\n", self.parallel_speedup);
-        for (m, secs) in &self.train_iteration_seconds {
-            s += &format!("one training iteration, {m:>10}: {secs:.3} s\n");
+        let shared = |figures: &[(String, f64)]| {
+            figures
+                .iter()
+                .find(|(m, _)| m == "shared")
+                .map(|&(_, secs)| secs)
+        };
+        for (what, figures) in [
+            (
+                "one training iteration".to_string(),
+                &self.train_iteration_seconds,
+            ),
+            (
+                format!("training run ({} episodes)", self.train_budget_episodes),
+                &self.train_run_seconds,
+            ),
+        ] {
+            let base = shared(figures);
+            for (m, secs) in figures.iter() {
+                s += &format!("{what:>28}, {m:>10}: {secs:7.3} s");
+                if let Some(base) = base.filter(|_| m != "shared") {
+                    s += &format!("  ({:.1}x shared)", secs / base);
+                }
+                s += "\n";
+            }
         }
         s
     }

@@ -101,6 +101,11 @@ pub struct ScenarioArgs {
     /// Entropy bonus (overrides `[training] entropy`).
     #[arg(long)]
     pub entropy: Option<f64>,
+
+    /// Re-simulation horizon of the difference reward, simulated seconds (overrides
+    /// `[training] difference_horizon_s`).
+    #[arg(long, value_name = "SECONDS")]
+    pub difference_horizon: Option<f64>,
 }
 
 /// The main job and scripted runs.
@@ -236,6 +241,11 @@ fn load(args: &ScenarioArgs) -> Result<(Arc<Statics>, TrainingConfig), CliError>
         ("lr-actor", args.lr_actor, &mut t.lr_actor),
         ("lr-critic", args.lr_critic, &mut t.lr_critic),
         ("entropy", args.entropy, &mut t.entropy),
+        (
+            "difference-horizon",
+            args.difference_horizon,
+            &mut t.difference_horizon_s,
+        ),
     ] {
         if let Some(v) = value {
             let ok = v.is_finite() && (v > 0.0 || (flag == "entropy" && v == 0.0));
