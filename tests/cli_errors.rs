@@ -188,6 +188,12 @@ fn wrong_flag_and_wrong_value_are_usage_errors() {
 }
 
 #[test]
+fn zero_difference_horizon_is_refused() {
+    let err = fails(&["--credit", "difference", "--difference-horizon", "0"]);
+    assert!(err.contains("--difference-horizon 0"), "{err}");
+}
+
+#[test]
 fn loiter_id_outside_the_fleet() {
     let err = fails(&["--policy", "heuristic", "--loiter", "3,9"]);
     assert!(err.contains("--loiter 9"), "{err}");
