@@ -24,19 +24,6 @@ pub struct Difference;
 /// The discounted team return of the next `horizon` decisions of `branch` from decision
 /// `step`, whose first joint action is `first`, with `fleet` acting afterwards.
 pub fn branch_return<E: MultiAgentEnv>(
-    branch: E,
-    first: &[usize],
-    fleet: &ActorFleet,
-    step: u32,
-    sample_seed: u64,
-    horizon: usize,
-    gamma: f64,
-) -> f64 {
-    run_branch(branch, first, fleet, step, sample_seed, horizon, gamma).0
-}
-
-/// [`branch_return`], and the branch as it stands at its end.
-pub fn run_branch<E: MultiAgentEnv>(
     mut branch: E,
     first: &[usize],
     fleet: &ActorFleet,
@@ -44,7 +31,7 @@ pub fn run_branch<E: MultiAgentEnv>(
     sample_seed: u64,
     horizon: usize,
     gamma: f64,
-) -> (f64, E) {
+) -> f64 {
     let mut events = Vec::new();
     let mut actions = first.to_vec();
     let mut total = 0.0;
@@ -63,25 +50,7 @@ pub fn run_branch<E: MultiAgentEnv>(
         total += discount * t.reward;
         discount *= gamma;
     }
-    (total, branch)
-}
-
-/// The (episode, decision, robot) choices that need a counterfactual branch: every real
-/// choice that was not the no-op itself (for which D_i = 0 without simulation).
-pub fn branch_jobs<E: MultiAgentEnv>(batch: &Batch<E>) -> Vec<(usize, usize, usize)> {
-    batch
-        .choices()
-        .filter(|&(e, t, i)| batch.action(e, t, i) != batch.episodes[e].final_env.noop_action())
-        .collect()
-}
-
-/// The discounted sum of the recorded rewards of episode `ep` over decisions `from..to`.
-pub fn recorded_return(rewards: &[f64], from: usize, to: usize, gamma: f64) -> f64 {
-    rewards[from..to.min(rewards.len())]
-        .iter()
-        .enumerate()
-        .map(|(k, r)| gamma.powi(k as i32) * r)
-        .sum()
+    total
 }
 
 impl<E: MultiAgentEnv> CreditModule<E> for Difference {
@@ -99,7 +68,10 @@ impl<E: MultiAgentEnv> CreditModule<E> for Difference {
         ctx: &CreditContext,
     ) -> Result<Advantages, CreditError> {
         let n = batch.n_agents;
-        let jobs = branch_jobs(batch);
+        let jobs: Vec<(usize, usize, usize)> = batch
+            .choices()
+            .filter(|&(e, t, i)| batch.action(e, t, i) != batch.episodes[e].final_env.noop_action())
+            .collect();
         let values: Vec<f32> = jobs
             .par_iter()
             .map(|&(e, t, i)| {
@@ -110,7 +82,11 @@ impl<E: MultiAgentEnv> CreditModule<E> for Difference {
                 let mut counterfactual = ep.actions[t * n..(t + 1) * n].to_vec();
                 counterfactual[i] = snapshot.noop_action();
                 // The actual branch's return, from the recorded rewards.
-                let actual = recorded_return(&ep.rewards, t, t + ctx.horizon, ctx.gamma);
+                let actual: f64 = ep.rewards[t..(t + ctx.horizon).min(ep.len)]
+                    .iter()
+                    .enumerate()
+                    .map(|(k, r)| ctx.gamma.powi(k as i32) * r)
+                    .sum();
                 let cf = branch_return(
                     snapshot,
                     &counterfactual,

@@ -7,25 +7,17 @@
 mod coma;
 pub mod critic;
 pub mod difference;
-mod difference_tail;
 mod shared;
 
 pub use coma::Coma;
 pub use difference::Difference;
-pub use difference_tail::DifferenceTail;
 pub use shared::Shared;
 
 use crate::env::MultiAgentEnv;
 use crate::learn::{ActorFleet, Batch};
 
 /// The names [`build`] knows, in the order reports list them.
-pub const MODULES: [&str; 5] = [
-    "shared",
-    "shared-td",
-    "difference",
-    "difference-tail",
-    "coma",
-];
+pub const MODULES: [&str; 4] = ["shared", "shared-td", "difference", "coma"];
 
 /// What a module may need besides the batch.
 pub struct CreditContext<'a> {
@@ -81,9 +73,7 @@ pub struct CriticSettings {
 
 /// An unknown module name.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error(
-    "unknown credit module '{0}' (known: shared, shared-td, difference, difference-tail, coma)"
-)]
+#[error("unknown credit module '{0}' (known: shared, shared-td, difference, coma)")]
 pub struct UnknownModule(pub String);
 
 /// Builds the module called `name` for environments shaped like `env`.
@@ -96,7 +86,6 @@ pub fn build<E: MultiAgentEnv + 'static>(
         "shared" => Ok(Box::new(Shared::new(env, critic, false))),
         "shared-td" => Ok(Box::new(Shared::new(env, critic, true))),
         "difference" => Ok(Box::new(Difference)),
-        "difference-tail" => Ok(Box::new(DifferenceTail::new(env, critic))),
         "coma" => Ok(Box::new(Coma::new(env, critic))),
         other => Err(UnknownModule(other.to_string())),
     }
