@@ -12,6 +12,26 @@ const SEEDS: [u64; 3] = [1, 2, 3];
 #[test]
 fn no_robot_ends_a_tick_inside_a_rack_or_wall() {
     let statics = common::statics("warehouse8");
+    // 1.5 m/s x 0.1 s = 0.15 m a step, under the 0.3 m radius: rapier's CCD is off.
+    assert!(!statics.initial_physics.ccd_enabled());
+    assert_robots_stay_out_of_solids(&statics);
+}
+
+#[test]
+fn fast_robots_keep_ccd_and_stay_out_of_solids() {
+    // 4 m/s x 0.1 s = 0.4 m a step, more than the 0.3 m radius: CCD must stay on.
+    let dir = common::TempDir::new("fast-robots");
+    let text = common::warehouse8_toml().replace("max_speed_mps = 1.5", "max_speed_mps = 4.0");
+    assert!(text.contains("max_speed_mps = 4.0"));
+    let path = dir.write("fast.toml", &text);
+    let scenario = fleetcredit::scenario::Scenario::load(path.to_str().unwrap()).unwrap();
+    let statics = std::sync::Arc::new(fleetcredit::sim::Statics::new(scenario));
+    assert!(statics.initial_physics.ccd_enabled());
+    assert_robots_stay_out_of_solids(&statics);
+}
+
+fn assert_robots_stay_out_of_solids(statics: &std::sync::Arc<fleetcredit::sim::Statics>) {
+    let statics = statics.clone();
     for seed in SEEDS {
         let mut worst = 0.0f32;
         let mut ticks = 0;

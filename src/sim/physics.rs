@@ -156,6 +156,11 @@ impl PhysicsState {
         }
     }
 
+    /// Whether rapier's continuous collision detection runs (see [`PhysicsState::new`]).
+    pub fn ccd_enabled(&self) -> bool {
+        self.integration_parameters.max_ccd_substeps > 0
+    }
+
     /// World position of robot `id` (metres).
     pub fn robot_position(&self, id: usize) -> (f32, f32) {
         let t = self.bodies[self.robot_bodies[id]].translation();
