@@ -12,6 +12,7 @@ use fleetcredit::sim::Statics;
 use fleetcredit::sim::physics::PhysicsScratch;
 use std::hint::black_box;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 /// A heuristic episode of `scenario` advanced `decisions` decisions in.
 fn mid_episode(scenario: &str, decisions: u32) -> (WarehouseEnv, ScriptedPolicy) {
@@ -30,18 +31,30 @@ fn mid_episode(scenario: &str, decisions: u32) -> (WarehouseEnv, ScriptedPolicy)
 }
 
 /// One rapier step from the mid-episode state, with the velocities the robots were last
-/// commanded. Each iteration steps a fresh copy (the copy is not timed): stepping one copy
-/// over and over would drive the robots into the racks and time a pile-up instead.
+/// commanded. Stepping one copy for millions of iterations would drive the robots into the
+/// racks and time a pile-up, so a fresh copy is taken every `STEPS_PER_COPY` steps; the
+/// copying and each copy's first step (which fills rapier's workspace for the new state,
+/// see `world_tick_after_clone`) are not timed.
 fn physics_step(c: &mut Criterion, name: &str, env: &WarehouseEnv) {
+    const STEPS_PER_COPY: u64 = 10;
     c.bench_function(name, |b| {
         let physics = env.world().physics().clone();
         let mut scratch = PhysicsScratch::new();
-        physics.clone().step(&mut scratch);
-        b.iter_batched_ref(
-            || physics.clone(),
-            |p| p.step(black_box(&mut scratch)),
-            BatchSize::SmallInput,
-        )
+        b.iter_custom(|iters| {
+            let mut timed = Duration::ZERO;
+            let mut copy = physics.clone();
+            copy.step(&mut scratch);
+            for k in 0..iters {
+                if k % STEPS_PER_COPY == 0 {
+                    copy = physics.clone();
+                    copy.step(&mut scratch);
+                }
+                let started = Instant::now();
+                copy.step(black_box(&mut scratch));
+                timed += started.elapsed();
+            }
+            timed
+        })
     });
 }
 

@@ -41,7 +41,8 @@ pub enum Command {
     /// freeloaders and orders/hour on the evaluation seeds; print mean and spread, write a CSV.
     Sweep(SweepArgs),
     /// Measure heuristic rollouts on one thread and on all threads (physics steps, simulated
-    /// seconds and decisions per second) and one training iteration per module.
+    /// seconds and decisions per second), and per module one training iteration and one whole
+    /// training run at the scenario's budget.
     Bench(BenchArgs),
 }
 
@@ -52,7 +53,7 @@ pub struct BenchArgs {
     #[arg(long, default_value = "warehouse8")]
     pub scenario: String,
 
-    /// Modules whose training iteration is timed, comma-separated.
+    /// Modules whose training iteration and training run are timed, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "shared,coma,difference")]
     pub credit: Vec<String>,
 
@@ -102,8 +103,9 @@ pub struct ScenarioArgs {
     #[arg(long)]
     pub entropy: Option<f64>,
 
-    /// Re-simulation horizon of the difference reward, simulated seconds (overrides
-    /// `[training] difference_horizon_s`).
+    /// Re-simulation horizon of the difference reward, simulated seconds, rounded to whole
+    /// decisions (at least one, at most an episode's); overrides
+    /// `[training] difference_horizon_s`.
     #[arg(long, value_name = "SECONDS")]
     pub difference_horizon: Option<f64>,
 }

@@ -26,9 +26,13 @@ pub fn train_settings(statics: &Statics, t: &TrainingConfig, seed: u64) -> Train
         grad_clip: t.grad_clip,
         gamma: t.gamma,
         lambda: t.lambda,
+        // Whole decisions, at least one, at most an episode's.
         horizon: (t.difference_horizon_s / cfg.decision_interval_s)
             .round()
-            .max(1.0) as usize,
+            .clamp(
+                1.0,
+                statics.episode_ticks.div_ceil(statics.ticks_per_decision) as f64,
+            ) as usize,
         seed,
         actor_hidden: t.actor_hidden,
         share_actor: t.share_actor,

@@ -194,6 +194,24 @@ fn zero_difference_horizon_is_refused() {
 }
 
 #[test]
+fn a_horizon_longer_than_the_episode_is_one_episode() {
+    let out = fleetcredit(&[
+        "--credit",
+        "difference",
+        "--difference-horizon",
+        "1e30",
+        "--train-episodes",
+        "1",
+        "--batch-episodes",
+        "1",
+        "--episodes",
+        "1",
+    ]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    assert!(common::stdout(&out).contains("difference"));
+}
+
+#[test]
 fn loiter_id_outside_the_fleet() {
     let err = fails(&["--policy", "heuristic", "--loiter", "3,9"]);
     assert!(err.contains("--loiter 9"), "{err}");

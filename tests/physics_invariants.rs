@@ -30,29 +30,26 @@ fn fast_robots_keep_ccd_and_stay_out_of_solids() {
     assert_robots_stay_out_of_solids(&statics);
 }
 
+/// Heuristic and random fleets (the random one drives into every corner) on several seeds.
 fn assert_robots_stay_out_of_solids(statics: &std::sync::Arc<fleetcredit::sim::Statics>) {
-    let statics = statics.clone();
-    for seed in SEEDS {
-        let mut worst = 0.0f32;
-        let mut ticks = 0;
-        run_episode_with(
-            &statics,
-            &ScriptedPolicy::new(ScriptedKind::Heuristic),
-            seed,
-            |w| {
+    for kind in [ScriptedKind::Heuristic, ScriptedKind::Random] {
+        for seed in SEEDS {
+            let mut worst = 0.0f32;
+            let mut ticks = 0;
+            run_episode_with(statics, &ScriptedPolicy::new(kind), seed, |w| {
                 ticks += 1;
                 for r in &w.robots {
                     worst = worst.max(w.solid_penetration_m(r.id));
                 }
-            },
-        );
-        assert!(ticks > 1000, "a whole episode was simulated");
-        // rapier resolves contacts with a small allowed linear error; 2 cm is far below a
-        // robot visibly inside a rack.
-        assert!(
-            worst < 0.02,
-            "seed {seed}: a robot reached {worst:.3} m into a solid cell"
-        );
+            });
+            assert!(ticks > 1000, "a whole episode was simulated");
+            // rapier resolves contacts with a small allowed linear error; 2 cm is far below
+            // a robot visibly inside a rack.
+            assert!(
+                worst < 0.02,
+                "{kind:?} fleet, seed {seed}: a robot reached {worst:.3} m into a solid cell"
+            );
+        }
     }
 }
 

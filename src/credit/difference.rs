@@ -82,7 +82,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for Difference {
                 let mut counterfactual = ep.actions[t * n..(t + 1) * n].to_vec();
                 counterfactual[i] = snapshot.noop_action();
                 // The actual branch's return, from the recorded rewards.
-                let actual: f64 = ep.rewards[t..(t + ctx.horizon).min(ep.len)]
+                let actual: f64 = ep.rewards[t..t.saturating_add(ctx.horizon).min(ep.len)]
                     .iter()
                     .enumerate()
                     .map(|(k, r)| ctx.gamma.powi(k as i32) * r)

@@ -383,10 +383,8 @@ mod tests {
         assert_eq!((e.line, e.column), (2, 2));
     }
 
-    #[test]
-    fn solid_rects_cover_exactly_the_solid_cells() {
-        let text = "######\n#.RR.#\n#.RR.=\n#....=\n######\n";
-        let l = Layout::parse(text).unwrap();
+    /// Each solid cell is covered by exactly one rectangle, and nothing else is.
+    fn assert_exact_cover(l: &Layout) -> usize {
         let rects = l.solid_rects();
         let mut covered = vec![0; l.width * l.height];
         for r in &rects {
@@ -406,8 +404,32 @@ mod tests {
                 );
             }
         }
+        rects.len()
+    }
+
+    #[test]
+    fn solid_rects_cover_exactly_the_solid_cells() {
+        let l = Layout::parse("######\n#.RR.#\n#.RR.=\n#....=\n######\n").unwrap();
         // top, bottom, left wall, right wall (`#` and `=` alike), the 2x2 rack block.
-        assert_eq!(rects.len(), 5, "{rects:?}");
+        assert_eq!(assert_exact_cover(&l), 5);
+        // A row without solid cells splits the columns above and below it.
+        let l = Layout::parse("#.#\n...\n#.#\n").unwrap();
+        assert_eq!(assert_exact_cover(&l), 4);
+        // A run that ends and starts again in the same columns is two rectangles.
+        let l = Layout::parse("RR\n..\nRR\nRR\n").unwrap();
+        assert_eq!(assert_exact_cover(&l), 2);
+    }
+
+    #[test]
+    fn solid_rects_cover_every_shipped_layout() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/layouts");
+        let mut checked = 0;
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let text = std::fs::read_to_string(entry.unwrap().path()).unwrap();
+            assert_exact_cover(&Layout::parse(&text).unwrap());
+            checked += 1;
+        }
+        assert!(checked >= 5, "the shipped layouts were found");
     }
 
     #[test]

@@ -143,7 +143,7 @@ impl PhysicsState {
         PhysicsState {
             integration_parameters,
             islands: IslandManager::new(),
-            // A small tree (8-32 robots, a few dozen static runs): the incremental optimizer
+            // A small tree (8-32 robots, 5-30 static rectangles): the incremental optimizer
             // costs more than it saves (measured with `fleetcredit bench`).
             broad_phase: BroadPhaseBvh::with_optimization_strategy(BvhOptimizationStrategy::None),
             narrow_phase: NarrowPhase::new(),
