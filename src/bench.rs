@@ -3,6 +3,7 @@
 //! run at the scenario's budget. Medians of repeats, all measured in one run so ratios
 //! compare like with like.
 
+use crate::credit::difference::branch_decisions;
 use crate::experiment::{train_module, train_settings};
 use crate::policy::{ScriptedKind, ScriptedPolicy};
 use crate::rollout::run_episode;
@@ -37,6 +38,10 @@ pub struct BenchReport {
     /// more than the first for `difference`: trained robots park less, so more of their
     /// choices need a counterfactual branch.
     pub train_run_seconds: Vec<(String, f64)>,
+    /// Over the difference module's training runs: decisions re-simulated for its
+    /// counterfactual branches per decision played. Its cost over `shared` is about this
+    /// ratio. `None` when `difference` was not measured.
+    pub difference_resimulated_per_decision: Option<f64>,
 }
 
 fn median(mut xs: Vec<f64>) -> f64 {
@@ -89,16 +94,25 @@ pub fn bench(statics: &Arc<Statics>, modules: &[String], repeats: usize) -> Benc
     let (ta, _, _) = rollouts(statics, &all, episodes, repeats);
     let sim_s = episode_s * episodes as f64;
     let t = &statics.config().training;
-    let time_training = |episodes: Option<usize>| -> Vec<(String, f64)> {
+    // Decisions played and decisions a difference update would re-simulate, over the
+    // batches of the timed runs (counting them costs microseconds a batch).
+    let (mut played, mut resimulated) = (0usize, 0usize);
+    let mut time_training = |episodes: Option<usize>| -> Vec<(String, f64)> {
         modules
             .iter()
             .map(|m| {
                 let mut settings = train_settings(statics, t, 1);
                 settings.episodes = episodes.unwrap_or(settings.batch_episodes);
+                let horizon = settings.horizon;
                 let times = (0..repeats)
                     .map(|_| {
                         let started = Instant::now();
-                        let _ = train_module(statics, m, &settings, |_, _| {});
+                        let _ = train_module(statics, m, &settings, |_, batch| {
+                            if m == "difference" && episodes.is_some() {
+                                played += batch.episodes.iter().map(|e| e.len).sum::<usize>();
+                                resimulated += branch_decisions(batch, horizon);
+                            }
+                        });
                         started.elapsed().as_secs_f64()
                     })
                     .collect();
@@ -108,6 +122,8 @@ pub fn bench(statics: &Arc<Statics>, modules: &[String], repeats: usize) -> Benc
     };
     let train_iteration_seconds = time_training(None);
     let train_run_seconds = time_training(Some(t.episodes));
+    let difference_resimulated_per_decision =
+        (played > 0).then(|| resimulated as f64 / played as f64);
     BenchReport {
         scenario: statics.config().name.clone(),
         threads,
@@ -122,6 +138,7 @@ pub fn bench(statics: &Arc<Statics>, modules: &[String], repeats: usize) -> Benc
         train_iteration_seconds,
         train_budget_episodes: t.episodes,
         train_run_seconds,
+        difference_resimulated_per_decision,
     }
 }
 
@@ -175,6 +192,11 @@ impl BenchReport {
                 }
                 s += "\n";
             }
+        }
+        if let Some(r) = self.difference_resimulated_per_decision {
+            s += &format!(
+                "difference re-simulates {r:.2} decisions per decision played (its training runs)\n"
+            );
         }
         s
     }

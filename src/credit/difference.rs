@@ -53,6 +53,25 @@ pub fn branch_return<E: MultiAgentEnv>(
     total
 }
 
+/// The (episode, decision, robot) choices that need a counterfactual branch: every real
+/// choice that was not the no-op itself.
+pub fn branch_jobs<E: MultiAgentEnv>(batch: &Batch<E>) -> Vec<(usize, usize, usize)> {
+    batch
+        .choices()
+        .filter(|&(e, t, i)| batch.action(e, t, i) != batch.episodes[e].final_env.noop_action())
+        .collect()
+}
+
+/// How many decisions an update re-simulates for `batch`: each branch runs `horizon`
+/// decisions or to the end of its episode. This count over the batch's own decisions is
+/// what the difference reward costs over the rollouts.
+pub fn branch_decisions<E: MultiAgentEnv>(batch: &Batch<E>, horizon: usize) -> usize {
+    branch_jobs(batch)
+        .iter()
+        .map(|&(e, t, _)| horizon.min(batch.episodes[e].len - t))
+        .sum()
+}
+
 impl<E: MultiAgentEnv> CreditModule<E> for Difference {
     fn name(&self) -> &'static str {
         "difference"
@@ -68,10 +87,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for Difference {
         ctx: &CreditContext,
     ) -> Result<Advantages, CreditError> {
         let n = batch.n_agents;
-        let jobs: Vec<(usize, usize, usize)> = batch
-            .choices()
-            .filter(|&(e, t, i)| batch.action(e, t, i) != batch.episodes[e].final_env.noop_action())
-            .collect();
+        let jobs = branch_jobs(batch);
         let values: Vec<f32> = jobs
             .par_iter()
             .map(|&(e, t, i)| {
