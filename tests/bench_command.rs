@@ -1,0 +1,68 @@
+//! `fleetcredit bench`, as a user runs it: the table, the JSON figures, and a bad output path.
+
+mod common;
+
+use common::{TempDir, fleetcredit, stderr, stdout};
+
+#[test]
+fn bench_prints_and_writes_every_figure() {
+    let dir = TempDir::new("bench");
+    let json = dir.path().join("bench.json");
+    let out = fleetcredit(&[
+        "bench",
+        "--scenario",
+        "warehouse2",
+        "--repeats",
+        "1",
+        "--credit",
+        "shared,difference",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let table = stdout(&out);
+    for line in [
+        "physics steps / s",
+        "parallel speed-up",
+        "one training iteration,     shared",
+        "training run (40 episodes), difference",
+        "x shared)",
+        "decisions per decision played",
+    ] {
+        assert!(table.contains(line), "missing {line:?} in\n{table}");
+    }
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    for key in [
+        "physics_steps_per_sec_1t",
+        "physics_steps_per_sec_all",
+        "realtime_factor_1t",
+        "parallel_speedup",
+        "difference_resimulated_per_decision",
+    ] {
+        let x = v[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{key} is a number"));
+        assert!(x.is_finite() && x > 0.0, "{key} = {x}");
+    }
+    assert!(v["threads"].as_u64().unwrap() >= 1);
+    let runs = v["train_run_seconds"].as_array().unwrap();
+    let names: Vec<&str> = runs.iter().map(|r| r[0].as_str().unwrap()).collect();
+    assert_eq!(names, ["shared", "difference"]);
+}
+
+#[test]
+fn bench_refuses_an_unwritable_json_path_before_measuring() {
+    let out = fleetcredit(&[
+        "bench",
+        "--scenario",
+        "warehouse2",
+        "--json",
+        "/nonexistent-dir/bench.json",
+    ]);
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(err.contains("/nonexistent-dir/bench.json"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(stdout(&out).is_empty(), "nothing was measured");
+}
