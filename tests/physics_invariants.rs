@@ -5,7 +5,8 @@ mod common;
 
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
 use fleetcredit::rollout::run_episode_with;
-use fleetcredit::sim::Task;
+use fleetcredit::sim::{Statics, Task};
+use std::sync::Arc;
 
 const SEEDS: [u64; 3] = [1, 2, 3];
 
@@ -23,15 +24,13 @@ fn fast_robots_keep_ccd_and_stay_out_of_solids() {
     let dir = common::TempDir::new("fast-robots");
     let text = common::warehouse8_toml().replace("max_speed_mps = 1.5", "max_speed_mps = 4.0");
     assert!(text.contains("max_speed_mps = 4.0"));
-    let path = dir.write("fast.toml", &text);
-    let scenario = fleetcredit::scenario::Scenario::load(path.to_str().unwrap()).unwrap();
-    let statics = std::sync::Arc::new(fleetcredit::sim::Statics::new(scenario));
+    let statics = common::statics(dir.write("fast.toml", &text).to_str().unwrap());
     assert!(statics.initial_physics.ccd_enabled());
     assert_robots_stay_out_of_solids(&statics);
 }
 
 /// Heuristic and random fleets (the random one drives into every corner) on several seeds.
-fn assert_robots_stay_out_of_solids(statics: &std::sync::Arc<fleetcredit::sim::Statics>) {
+fn assert_robots_stay_out_of_solids(statics: &Arc<Statics>) {
     for kind in [ScriptedKind::Heuristic, ScriptedKind::Random] {
         for seed in SEEDS {
             let mut worst = 0.0f32;

@@ -7,10 +7,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::Arc;
 
-/// The static part of a bundled scenario.
+/// The static part of a bundled scenario (a name) or of a scenario file (a path).
 pub fn statics(name: &str) -> Arc<Statics> {
     Arc::new(Statics::new(
-        Scenario::load(name).expect("bundled scenario loads"),
+        Scenario::load(name).expect("the scenario loads"),
     ))
 }
 
