@@ -5,9 +5,11 @@ pub mod nav;
 pub mod orders;
 pub mod physics;
 pub mod robot;
+mod statics;
 pub mod world;
 
 pub use grid::NavGrid;
 pub use orders::{Order, OrderBook, OrderCounts, OrderStage};
 pub use robot::{Phase, Robot, RobotTally, Task};
-pub use world::{Command, Event, Statics, TickOutcome, World};
+pub use statics::Statics;
+pub use world::{Command, Event, TickOutcome, World};

@@ -1,0 +1,365 @@
+//! The warehouse world: physics, robots, batteries, orders and claims, advanced one physics
+//! tick at a time. `World` is the whole state (Clone = a branch for counterfactuals); the
+//! parts that never change during an episode live in the shared [`Statics`].
+//!
+//! This file holds the state, the tick and what observations read; `tasks.rs` the task logic
+//! and the order stream, `traffic.rs` steering and the rules between robots.
+
+mod tasks;
+mod traffic;
+
+use super::Statics;
+use super::nav::Nav;
+use super::orders::OrderBook;
+use super::physics::{PhysicsScratch, PhysicsState};
+use super::robot::{Robot, RobotTally, Task};
+use crate::scenario::{Cell, CellKind, ScenarioConfig};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use std::sync::Arc;
+
+/// A fleet-level macro-action given to a free robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Command {
+    /// Claim the nearest unclaimed pending order and deliver it.
+    Pick,
+    /// Go to the nearest free pad (waiting where it stands until one frees up), charge to
+    /// full, then sit for the park period.
+    Charge,
+    /// Stay idle where it stands for the park period (the no-op).
+    Park,
+}
+
+/// Something that happened during a tick.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum Event {
+    OrderCreated { order: usize, face: Cell },
+    OrderRejected,
+    OrderCompleted { order: usize, robot: usize },
+    RobotStranded { robot: usize },
+}
+
+/// What one tick added to the team's account.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TickOutcome {
+    pub completed: usize,
+    pub energy: f64,
+    pub stranded: usize,
+}
+
+impl TickOutcome {
+    pub fn add(&mut self, other: TickOutcome) {
+        self.completed += other.completed;
+        self.energy += other.energy;
+        self.stranded += other.stranded;
+    }
+}
+
+/// The whole simulated warehouse.
+#[derive(Clone)]
+pub struct World {
+    statics: Arc<Statics>,
+    physics: PhysicsState,
+    scratch: PhysicsScratch,
+    pub robots: Vec<Robot>,
+    pub orders: OrderBook,
+    /// Robot holding each charging pad.
+    pad_claims: Vec<Option<usize>>,
+    /// Robots heading to or dropping at each drop point.
+    drop_claims: Vec<u32>,
+    /// Drives order arrivals only, so a counterfactual branch sees the same stream.
+    order_rng: ChaCha8Rng,
+    tick: u64,
+    /// Seconds during which at least one order waited unclaimed.
+    pending_s: f64,
+    /// Scratch: each robot's velocity command of the current tick.
+    commanded: Vec<(f32, f32)>,
+}
+
+impl World {
+    /// A fresh episode: robots at their starts with random initial charge, no orders yet.
+    pub fn new(statics: Arc<Statics>, seed: u64) -> World {
+        let mut order_rng = ChaCha8Rng::seed_from_u64(seed);
+        let cfg = statics.config();
+        let layout = &statics.scenario.layout;
+        let robots = (0..cfg.robots.count)
+            .map(|id| {
+                let frac =
+                    order_rng.random_range(cfg.battery.initial_min..=cfg.battery.initial_max);
+                Robot {
+                    id,
+                    battery: frac * cfg.battery.capacity,
+                    task: Task::Free,
+                    heading: 0.0,
+                    nav: Nav::default(),
+                    tally: RobotTally::default(),
+                    stuck_s: 0.0,
+                    longest_stuck_s: 0.0,
+                    stalled_s: 0.0,
+                    world_from_robot: layout.robot_starts[id].center(),
+                }
+            })
+            .collect();
+        let first_arrival = tasks::exponential(&mut order_rng, cfg.orders.arrival_rate_per_s);
+        let mut world = World {
+            physics: statics.initial_physics.clone(),
+            scratch: PhysicsScratch::new(),
+            robots,
+            orders: OrderBook::new(first_arrival),
+            pad_claims: vec![None; layout.charging_pads.len()],
+            drop_claims: vec![0; layout.drop_points.len()],
+            order_rng,
+            tick: 0,
+            pending_s: 0.0,
+            commanded: Vec::new(),
+            statics,
+        };
+        let mut events = Vec::new();
+        for _ in 0..world.config().orders.initial_pending {
+            world.place_order(0.0, &mut events);
+        }
+        world
+    }
+
+    pub fn statics(&self) -> &Arc<Statics> {
+        &self.statics
+    }
+
+    pub fn config(&self) -> &ScenarioConfig {
+        self.statics.config()
+    }
+
+    /// The rapier state (for benchmarks and diagnostics).
+    pub fn physics(&self) -> &PhysicsState {
+        &self.physics
+    }
+
+    /// Simulated seconds since the episode started.
+    pub fn time_s(&self) -> f64 {
+        self.tick as f64 * self.config().physics_dt_s
+    }
+
+    /// Physics ticks since the episode started.
+    pub fn tick_count(&self) -> u64 {
+        self.tick
+    }
+
+    /// Seconds so far during which at least one order waited unclaimed.
+    pub fn pending_s(&self) -> f64 {
+        self.pending_s
+    }
+
+    /// Whether the episode's time is up.
+    pub fn is_over(&self) -> bool {
+        self.tick >= self.statics.episode_ticks
+    }
+
+    /// The walkable cell a robot stands in (its centre's cell, or the nearest walkable one).
+    pub fn robot_cell(&self, id: usize) -> Cell {
+        let layout = &self.statics.scenario.layout;
+        let (x, y) = self.robots[id].world_from_robot;
+        let here = layout.cell_at(x, y);
+        if let Some(c) = here.filter(|c| layout.kind(*c).is_walkable()) {
+            return c;
+        }
+        let mut best = layout.robot_starts[id];
+        let mut best_d = f32::MAX;
+        let (col, row) = (x.floor() as isize, y.floor() as isize);
+        for dr in -1..=1 {
+            for dc in -1..=1 {
+                if layout.is_walkable(col + dc, row + dr) {
+                    let c = Cell {
+                        col: (col + dc) as usize,
+                        row: (row + dr) as usize,
+                    };
+                    let (cx, cy) = c.center();
+                    let d = (cx - x).powi(2) + (cy - y).powi(2);
+                    if d < best_d {
+                        (best, best_d) = (c, d);
+                    }
+                }
+            }
+        }
+        best
+    }
+
+    fn occupied_by_other(&self, cell: Cell, me: usize) -> bool {
+        (0..self.robots.len()).any(|j| j != me && self.robot_cell(j) == cell)
+    }
+
+    /// The nearest pad nobody holds or stands on, by path length from robot `id`.
+    fn free_pad(&self, id: usize) -> Option<usize> {
+        let pads = &self.statics.scenario.layout.charging_pads;
+        let from = self.robot_cell(id);
+        (0..pads.len())
+            .filter(|&p| self.pad_claims[p].is_none() && !self.occupied_by_other(pads[p], id))
+            .filter_map(|p| Some((self.statics.grid.distance_m(from, pads[p])?, p)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, p)| p)
+    }
+
+    /// Advances the world by one physics tick.
+    pub fn tick(&mut self, events: &mut Vec<Event>) -> TickOutcome {
+        // One reference count per tick, lent to the helpers below: clones of the shared
+        // `Arc` in every robot's helper contended on one cache line across rollout threads.
+        let statics = Arc::clone(&self.statics);
+        let statics = &*statics;
+        let cfg = statics.config();
+        let dt = cfg.physics_dt_s;
+        let now = self.time_s();
+        while self.orders.next_arrival_s <= now {
+            self.arrive_order(now, events);
+        }
+        // Robots waiting for a pad take free ones in id order.
+        for id in 0..self.robots.len() {
+            if self.robots[id].task == Task::AwaitPad
+                && let Some(pad) = self.free_pad(id)
+            {
+                self.head_to_pad(id, pad);
+            }
+        }
+
+        let mut commanded = std::mem::take(&mut self.commanded);
+        commanded.clear();
+        for id in 0..self.robots.len() {
+            // The navigation's wish; the safety field may slow the wheels below it, and the
+            // shortfall is what counts as being blocked.
+            let (vx, vy) = self.steer(statics, id, now);
+            let slow = self.safety_factor(id, vx, vy);
+            self.physics.command_velocity(id, vx * slow, vy * slow);
+            commanded.push((vx, vy));
+        }
+        self.physics.step(&mut self.scratch);
+        self.tick += 1;
+        let after = self.time_s();
+
+        let mut out = TickOutcome::default();
+        let orders_waiting = !self.orders.pending.is_empty();
+        if orders_waiting {
+            self.pending_s += dt;
+        }
+        for (id, &(vx, vy)) in commanded.iter().enumerate() {
+            let previous = self.robots[id].world_from_robot;
+            let world_from_robot = self.physics.robot_position(id);
+            let robot = &mut self.robots[id];
+            robot.world_from_robot = world_from_robot;
+            if robot.task == Task::Stranded {
+                continue;
+            }
+            let (dx, dy) = (
+                world_from_robot.0 - previous.0,
+                world_from_robot.1 - previous.1,
+            );
+            let moved = ((dx * dx + dy * dy) as f64).sqrt();
+            robot.tally.metres += moved;
+            let drain =
+                (moved * cfg.battery.drain_per_m + dt * cfg.battery.drain_per_s).min(robot.battery);
+            robot.battery -= drain;
+            robot.tally.energy += drain;
+            out.energy += drain;
+
+            let speed = (vx * vx + vy * vy).sqrt();
+            if speed > 1e-3 {
+                let progress = (dx * vx + dy * vy) / speed;
+                if progress < 0.25 * speed * dt as f32 {
+                    robot.stuck_s += dt;
+                    robot.stalled_s += dt;
+                    robot.tally.blocked_s += dt;
+                    robot.longest_stuck_s = robot.longest_stuck_s.max(robot.stuck_s);
+                } else {
+                    robot.stuck_s = 0.0;
+                    robot.stalled_s = 0.0;
+                }
+            } else if robot.nav.goal.is_none() {
+                robot.stuck_s = 0.0;
+            }
+
+            if robot.battery <= 1e-9 {
+                robot.battery = 0.0;
+                self.strand(id, after);
+                out.stranded += 1;
+                events.push(Event::RobotStranded { robot: id });
+                continue;
+            }
+            self.advance_task(statics, id, after, &mut out, events);
+            self.tally_time(id, orders_waiting, dt);
+        }
+        self.commanded = commanded;
+        out
+    }
+
+    fn tally_time(&mut self, id: usize, orders_waiting: bool, dt: f64) {
+        let cell = self.robot_cell(id);
+        let on_pad = self.statics.scenario.layout.kind(cell) == CellKind::ChargingPad;
+        let full = self.robots[id].battery >= self.config().battery.capacity - 1e-9;
+        let robot = &mut self.robots[id];
+        // Waiting for a pad below full battery is part of charging, not idleness.
+        let idle = match robot.task {
+            Task::Free | Task::Parked { .. } | Task::DockDwell { .. } => true,
+            Task::AwaitPad => full,
+            _ => false,
+        };
+        if idle && orders_waiting {
+            robot.tally.idle_s += dt;
+        }
+        if on_pad {
+            robot.tally.dock_s += dt;
+            if full {
+                robot.tally.dock_full_s += dt;
+            }
+        }
+    }
+
+    /// How far robot `id`'s footprint reaches into walls, racks or the pack station (metres,
+    /// 0 when clear), measured against the map, not against rapier's own contacts.
+    pub fn solid_penetration_m(&self, id: usize) -> f32 {
+        let layout = &self.statics.scenario.layout;
+        let radius = self.config().robots.radius_m as f32;
+        let (x, y) = self.robots[id].world_from_robot;
+        let (col, row) = (x.floor() as isize, y.floor() as isize);
+        let mut worst = 0.0f32;
+        for dr in -1..=1 {
+            for dc in -1..=1 {
+                let (c, r) = (col + dc, row + dr);
+                if layout.is_walkable(c, r) {
+                    continue;
+                }
+                // Distance from the robot centre to the solid cell's box.
+                let nx = x.clamp(c as f32, c as f32 + 1.0);
+                let ny = y.clamp(r as f32, r as f32 + 1.0);
+                let d = ((x - nx).powi(2) + (y - ny).powi(2)).sqrt();
+                worst = worst.max(radius - d);
+            }
+        }
+        worst
+    }
+
+    /// Pads nobody holds.
+    pub fn free_pad_count(&self) -> usize {
+        self.pad_claims.iter().filter(|c| c.is_none()).count()
+    }
+
+    /// Path length (m) from robot `id` to the nearest unclaimed order's face.
+    pub fn nearest_order_m(&self, id: usize) -> Option<f32> {
+        let from = self.robot_cell(id);
+        self.orders
+            .pending
+            .iter()
+            .filter_map(|&o| {
+                self.statics
+                    .grid
+                    .distance_m(from, self.orders.orders[o].face)
+            })
+            .min_by(f32::total_cmp)
+    }
+
+    /// Path length (m) from robot `id` to the nearest free pad.
+    pub fn nearest_free_pad_m(&self, id: usize) -> Option<f32> {
+        let pad = self.free_pad(id)?;
+        self.statics.grid.distance_m(
+            self.robot_cell(id),
+            self.statics.scenario.layout.charging_pads[pad],
+        )
+    }
+}

@@ -1,0 +1,222 @@
+//! Task logic: commands, arrivals at goals, timers and charging, stranding, and the order
+//! stream.
+
+use super::{Command, Event, TickOutcome, World};
+use crate::sim::Statics;
+use crate::sim::robot::Task;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+impl World {
+    /// Whether robot `id` may be given `cmd` now.
+    pub fn can(&self, id: usize, cmd: Command) -> bool {
+        let robot = &self.robots[id];
+        if robot.task != Task::Free {
+            return false;
+        }
+        match cmd {
+            Command::Pick => !self.orders.pending.is_empty(),
+            Command::Charge => true,
+            Command::Park => true,
+        }
+    }
+
+    /// Gives a free robot a macro-action. Returns false (and changes nothing) if it is not
+    /// available; see [`World::can`].
+    pub fn command(&mut self, id: usize, cmd: Command) -> bool {
+        if !self.can(id, cmd) {
+            return false;
+        }
+        let now = self.time_s();
+        let from = self.robot_cell(id);
+        match cmd {
+            Command::Pick => {
+                let grid = &self.statics.grid;
+                let order = self
+                    .orders
+                    .pending
+                    .iter()
+                    .filter_map(|&o| Some((grid.distance_m(from, self.orders.orders[o].face)?, o)))
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .map(|(_, o)| o);
+                let Some(order) = order else { return false };
+                self.orders.claim(order, id, now);
+                let face = self.orders.orders[order].face;
+                let robot = &mut self.robots[id];
+                robot.task = Task::ToPick { order };
+                robot.nav.set_goal(face);
+            }
+            Command::Charge => match self.free_pad(id) {
+                Some(pad) => self.head_to_pad(id, pad),
+                // Every pad taken: wait where it stands for the first one to free up.
+                None => self.robots[id].task = Task::AwaitPad,
+            },
+            Command::Park => {
+                let robot = &mut self.robots[id];
+                robot.task = Task::Parked {
+                    until_s: now + self.statics.config().robots.park_s,
+                };
+                robot.nav.clear();
+            }
+        }
+        true
+    }
+
+    pub(super) fn head_to_pad(&mut self, id: usize, pad: usize) {
+        self.pad_claims[pad] = Some(id);
+        let cell = self.statics.scenario.layout.charging_pads[pad];
+        let robot = &mut self.robots[id];
+        robot.task = Task::ToPad { pad };
+        robot.nav.set_goal(cell);
+    }
+
+    /// One Poisson arrival: at a random pick face (the next free face if that one has an open
+    /// order or a robot on it), unless the queue is full. The RNG is drawn the same way
+    /// either way, so branches of a world share their order stream.
+    pub(super) fn arrive_order(&mut self, now: f64, events: &mut Vec<Event>) {
+        let rate = self.config().orders.arrival_rate_per_s;
+        self.orders.next_arrival_s += exponential(&mut self.order_rng, rate);
+        self.place_order(now, events);
+    }
+
+    pub(super) fn place_order(&mut self, now: f64, events: &mut Vec<Event>) {
+        let faces = &self.statics.scenario.layout.pick_faces;
+        let start = self.order_rng.random_range(0..faces.len());
+        if self.orders.pending.len() >= self.config().orders.max_pending {
+            self.orders.rejected += 1;
+            events.push(Event::OrderRejected);
+            return;
+        }
+        let free_face = (0..faces.len())
+            .map(|k| faces[(start + k) % faces.len()])
+            .find(|&f| {
+                !self.orders.face_has_open_order(f)
+                    && !(0..self.robots.len()).any(|j| self.robot_cell(j) == f)
+            });
+        match free_face {
+            Some(face) => {
+                let order = self.orders.create(face, now);
+                events.push(Event::OrderCreated { order, face });
+            }
+            None => {
+                self.orders.rejected += 1;
+                events.push(Event::OrderRejected);
+            }
+        }
+    }
+
+    /// Robot `id` reached its drive's goal.
+    pub(super) fn arrive(&mut self, id: usize, now: f64) {
+        let cfg = self.statics.config();
+        let robot = &mut self.robots[id];
+        robot.nav.clear();
+        robot.stuck_s = 0.0;
+        robot.stalled_s = 0.0;
+        robot.task = match robot.task {
+            Task::ToPick { order } => Task::Picking {
+                order,
+                until_s: now + cfg.orders.pick_s,
+            },
+            Task::ToDrop { order, drop } => Task::Dropping {
+                order,
+                drop,
+                until_s: now + cfg.orders.drop_s,
+            },
+            Task::ToPad { pad } => Task::Charging { pad },
+            other => other,
+        };
+    }
+
+    /// Timers and charging after a physics tick.
+    pub(super) fn advance_task(
+        &mut self,
+        statics: &Statics,
+        id: usize,
+        now: f64,
+        out: &mut TickOutcome,
+        events: &mut Vec<Event>,
+    ) {
+        let cfg = statics.config();
+        let layout = &statics.scenario.layout;
+        match self.robots[id].task {
+            Task::Picking { order, until_s } if now >= until_s - 1e-9 => {
+                self.orders.orders[order].picked_s = Some(now);
+                let from = self.robot_cell(id);
+                let drop = (0..layout.drop_points.len())
+                    .filter_map(|d| {
+                        let busy = self.drop_claims[d] > 0
+                            || self.occupied_by_other(layout.drop_points[d], id);
+                        Some((
+                            busy,
+                            statics.grid.distance_m(from, layout.drop_points[d])?,
+                            d,
+                        ))
+                    })
+                    .min_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)))
+                    .map(|(_, _, d)| d)
+                    .expect("check_usable guarantees a reachable drop point");
+                self.drop_claims[drop] += 1;
+                let robot = &mut self.robots[id];
+                robot.task = Task::ToDrop { order, drop };
+                robot.nav.set_goal(layout.drop_points[drop]);
+            }
+            Task::Dropping {
+                order,
+                drop,
+                until_s,
+            } if now >= until_s - 1e-9 => {
+                self.orders.complete(order, now);
+                self.drop_claims[drop] -= 1;
+                let robot = &mut self.robots[id];
+                robot.tally.deliveries += 1;
+                robot.task = Task::Free;
+                out.completed += 1;
+                events.push(Event::OrderCompleted { order, robot: id });
+            }
+            Task::Charging { pad } => {
+                let robot = &mut self.robots[id];
+                robot.battery = (robot.battery + cfg.battery.charge_per_s * cfg.physics_dt_s)
+                    .min(cfg.battery.capacity);
+                if robot.battery >= cfg.battery.capacity {
+                    robot.task = Task::DockDwell {
+                        pad,
+                        until_s: now + cfg.robots.park_s,
+                    };
+                }
+            }
+            Task::DockDwell { pad, until_s } if now >= until_s - 1e-9 => {
+                self.pad_claims[pad] = None;
+                self.robots[id].task = Task::Free;
+            }
+            Task::Parked { until_s } if now >= until_s - 1e-9 => self.robots[id].task = Task::Free,
+            _ => {}
+        }
+    }
+
+    /// Robot `id` ran out of battery: it releases what it held and stays where it is.
+    pub(super) fn strand(&mut self, id: usize, now: f64) {
+        let task = self.robots[id].task;
+        if let Some(pad) = task.pad() {
+            self.pad_claims[pad] = None;
+        }
+        match task {
+            // Not yet picked: the order goes back to the queue.
+            Task::ToPick { order } | Task::Picking { order, .. } => self.orders.unclaim(order),
+            Task::ToDrop { drop, .. } | Task::Dropping { drop, .. } => self.drop_claims[drop] -= 1,
+            _ => {}
+        }
+        let robot = &mut self.robots[id];
+        robot.task = Task::Stranded;
+        robot.nav.clear();
+        robot.tally.stranded_at_s = Some(now);
+    }
+}
+
+/// An exponential inter-arrival time (infinite for a zero rate).
+pub(super) fn exponential(rng: &mut ChaCha8Rng, rate: f64) -> f64 {
+    if rate <= 0.0 {
+        return f64::INFINITY;
+    }
+    let u: f64 = rng.random();
+    -(1.0 - u).ln() / rate
+}
