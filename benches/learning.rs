@@ -2,12 +2,12 @@
 //! samples, and one training iteration (one batch: rollouts, credit, actor step) per module.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use fleetcredit::credit::CriticSettings;
 use fleetcredit::credit::critic::Critic;
+use fleetcredit::credit::{CreditKind, CriticSettings};
 use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
-use fleetcredit::experiment::{train_module, train_settings};
 use fleetcredit::scenario::Scenario;
 use fleetcredit::sim::Statics;
+use fleetcredit::train::{TrainSettings, train_warehouse};
 use nalgebra::DMatrix;
 use std::sync::Arc;
 
@@ -38,11 +38,11 @@ fn learning(c: &mut Criterion) {
     }
     let mut group = c.benchmark_group("train_iteration/warehouse8");
     group.sample_size(10);
-    for module in ["shared", "coma", "difference"] {
-        let mut s = train_settings(&statics, &statics.config().training, 1);
+    for module in [CreditKind::Shared, CreditKind::Coma, CreditKind::Difference] {
+        let mut s = TrainSettings::new(&statics, &statics.config().training, 1);
         s.episodes = s.batch_episodes;
-        group.bench_function(module, |b| {
-            b.iter(|| train_module(&statics, module, &s, |_, _| {}).expect("known module"))
+        group.bench_function(module.name(), |b| {
+            b.iter(|| train_warehouse(&statics, module, &s, |_, _| {}))
         });
     }
     group.finish();

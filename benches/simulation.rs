@@ -4,9 +4,9 @@
 //! heuristic episode (the steady-state cost per tick is its time / 3000).
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
-use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
-use fleetcredit::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
-use fleetcredit::rollout::run_episode;
+use fleetcredit::env::WarehouseEnv;
+use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
+use fleetcredit::rollout::{Rollout, run_episode};
 use fleetcredit::scenario::Scenario;
 use fleetcredit::sim::Statics;
 use fleetcredit::sim::physics::PhysicsScratch;
@@ -21,12 +21,9 @@ fn mid_episode(scenario: &str, decisions: u32) -> (WarehouseEnv, ScriptedPolicy)
     ));
     let mut env = WarehouseEnv::new(statics, 1);
     let policy = ScriptedPolicy::new(ScriptedKind::Heuristic);
-    let (mut actions, mut events) = (Vec::new(), Vec::new());
-    for step in 0..decisions {
-        policy.act(&env, step, 1, &mut actions);
-        env.step(&actions, &mut events)
-            .expect("heuristic actions are available");
-    }
+    Rollout::new(&policy, 1)
+        .horizon(decisions as usize)
+        .run(&mut env, &mut ());
     (env, policy)
 }
 
@@ -73,10 +70,12 @@ fn simulation(c: &mut Criterion) {
     });
     c.bench_function("warehouse8/decision_epoch", |b| {
         b.iter_batched_ref(
-            || (env.clone(), Vec::new(), Vec::new()),
-            |(env, actions, events)| {
-                policy.act(env, 60, 1, actions);
-                env.step(actions, events).expect("available")
+            || env.clone(),
+            |env| {
+                Rollout::new(&policy, 1)
+                    .from_step(60)
+                    .horizon(1)
+                    .run(env, &mut ())
             },
             BatchSize::SmallInput,
         )

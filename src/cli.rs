@@ -1,18 +1,22 @@
 //! The command line: flags (clap derive) and the jobs they run. The binary only parses,
 //! calls [`run`], and prints errors.
 
-use crate::credit::{MODULES, UnknownModule};
+use crate::credit::CreditKind;
+use crate::effort::{self, ScalingRow};
 use crate::error::ScenarioError;
-use crate::experiment::{
-    POLICY_FORMAT, PolicyFile, batch_figures, credit_of_episode, evaluate, mean_sd, sweep_cell,
-    train_module, train_settings,
-};
-use crate::learn::TrainError;
+use crate::jobs::bench::bench;
+use crate::jobs::compare::{Compare, Progress, batch_figures};
+use crate::jobs::sweep::run_sweep;
+use crate::jobs::{evaluate, evaluation_seeds};
+use crate::policy::store::{PolicyFile, PolicyFileError};
 use crate::policy::{ScriptedKind, ScriptedPolicy};
-use crate::record::{FleetEpisode, RecordError, Recorder};
-use crate::report::{FleetReport, RunReport, comparison_table};
-use crate::scenario::{Scenario, TrainingConfig};
+use crate::record::{EpisodeCapture, RecordError, Recorder};
+use crate::report::{RunReport, comparison_table};
+use crate::rollout::Batch;
+use crate::scenario::{EffortConfig, ScalingConfig, Scenario, ScenarioKind, TrainingConfig};
 use crate::sim::Statics;
+use crate::stats::mean_sd;
+use crate::train::{TrainError, Trained, UpdateLog};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::fs::File;
@@ -54,8 +58,13 @@ pub struct BenchArgs {
     pub scenario: String,
 
     /// Modules whose training iteration and training run are timed, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "shared,coma,difference")]
-    pub credit: Vec<String>,
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "shared,coma,difference"
+    )]
+    pub credit: Vec<CreditKind>,
 
     /// Repeats per measurement (the median is reported).
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
@@ -75,8 +84,8 @@ pub struct ScenarioArgs {
 
     /// Credit modules to train, comma-separated (shared, shared-td, difference, coma);
     /// defaults to the scenario's `[training] credit`.
-    #[arg(long, value_delimiter = ',', value_name = "MODULES")]
-    pub credit: Vec<String>,
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "MODULES")]
+    pub credit: Vec<CreditKind>,
 
     /// Evaluation episodes per fleet (overrides `[training] eval_episodes`; with --policy,
     /// the episodes to run).
@@ -177,14 +186,14 @@ pub enum CliError {
     Scenario(#[from] ScenarioError),
     #[error("--loiter {id}: the scenario has robots 0..{count}")]
     NoSuchRobot { id: usize, count: usize },
-    #[error("--credit: {0}")]
-    UnknownModule(#[from] UnknownModule),
     #[error("--{flag} {value}: must be a finite number > 0")]
     BadValue { flag: &'static str, value: f64 },
     #[error(
         "{scenario} is an effort game: --policy, --record, --save-policy and --load-policy apply to warehouse scenarios"
     )]
     NotForEffortGame { scenario: String },
+    #[error("{scenario} is an effort game: sweep and bench run on warehouse scenarios")]
+    NotAWarehouse { scenario: String },
     #[error("--budgets: a budget must be at least 1 episode")]
     ZeroBudget,
     #[error("cannot write {}", .path.display())]
@@ -193,16 +202,8 @@ pub enum CliError {
         #[source]
         source: std::io::Error,
     },
-    #[error("cannot read the policy file {}", .path.display())]
-    PolicyRead {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{}: not a fleetcredit policy file ({message})", .path.display())]
-    PolicyCorrupt { path: PathBuf, message: String },
-    #[error("{}: {message}", .path.display())]
-    PolicyMismatch { path: PathBuf, message: String },
+    #[error(transparent)]
+    Policy(#[from] PolicyFileError),
     #[error("training stopped early (the results above cover what was computed): {0}")]
     Training(#[from] TrainError),
     #[error(transparent)]
@@ -211,25 +212,35 @@ pub enum CliError {
 
 /// Runs the job the flags ask for, printing the report to stdout.
 pub fn run(cli: &Cli) -> Result<(), CliError> {
-    let kind = scenario_kind(&cli.run.scenario.scenario);
     match &cli.command {
         Some(Command::Sweep(args)) => sweep(args),
-        Some(Command::Bench(args)) => bench(args),
-        None if kind == "effort" => effort_job(&cli.run),
-        None if kind == "effort-scaling" => scaling_job(&cli.run),
-        None if cli.run.policy.is_some() => scripted(&cli.run),
-        None => main_job(&cli.run),
+        Some(Command::Bench(args)) => bench_job(args),
+        None => match crate::scenario::load(&cli.run.scenario.scenario)? {
+            ScenarioKind::Warehouse(scenario) if cli.run.policy.is_some() => {
+                scripted(&cli.run, *scenario)
+            }
+            ScenarioKind::Warehouse(scenario) => main_job(&cli.run, *scenario),
+            ScenarioKind::Effort(config) => effort_job(&cli.run, &config),
+            ScenarioKind::EffortScaling(config) => scaling_job(&cli.run, &config),
+        },
     }
 }
 
-/// The scenario, its `[training]` table with the command line's overrides, and the modules.
-fn load(args: &ScenarioArgs) -> Result<(Arc<Statics>, TrainingConfig), CliError> {
-    let scenario = Scenario::load(&args.scenario)?;
+/// The warehouse scenario a sweep or bench names.
+fn warehouse(name: &str) -> Result<Scenario, CliError> {
+    match crate::scenario::load(name)? {
+        ScenarioKind::Warehouse(scenario) => Ok(*scenario),
+        ScenarioKind::Effort(c) => Err(CliError::NotAWarehouse { scenario: c.name }),
+        ScenarioKind::EffortScaling(c) => Err(CliError::NotAWarehouse { scenario: c.name }),
+    }
+}
+
+/// The scenario's `[training]` table with the command line's overrides.
+fn training_config(scenario: &Scenario, args: &ScenarioArgs) -> Result<TrainingConfig, CliError> {
     let mut t = scenario.config.training.clone();
     if !args.credit.is_empty() {
         t.credit = args.credit.clone();
     }
-    check_modules(&t.credit)?;
     if let Some(n) = args.train_episodes {
         t.episodes = n as usize;
     }
@@ -257,20 +268,7 @@ fn load(args: &ScenarioArgs) -> Result<(Arc<Statics>, TrainingConfig), CliError>
             *slot = v;
         }
     }
-    Ok((Arc::new(Statics::new(scenario)), t))
-}
-
-/// Every name must be a known credit module.
-fn check_modules(names: &[String]) -> Result<(), CliError> {
-    match names.iter().find(|m| !MODULES.contains(&m.as_str())) {
-        Some(name) => Err(UnknownModule(name.clone()).into()),
-        None => Ok(()),
-    }
-}
-
-/// Evaluation episode k uses seed + k.
-fn evaluation_seeds(seed: u64, episodes: usize) -> Vec<u64> {
-    (0..episodes as u64).map(|k| seed + k).collect()
+    Ok(t)
 }
 
 /// Creates `path` now, so a bad path fails before any work.
@@ -279,6 +277,12 @@ fn open_output(path: &Path) -> Result<File, CliError> {
         path: path.to_path_buf(),
         source,
     })
+}
+
+/// Opens an optional output path now.
+fn open_optional(path: Option<&PathBuf>) -> Result<Option<(PathBuf, File)>, CliError> {
+    path.map(|p| open_output(p).map(|f| (p.clone(), f)))
+        .transpose()
 }
 
 fn write_json(
@@ -295,123 +299,6 @@ fn write_json(
         })
 }
 
-fn scripted(args: &RunArgs) -> Result<(), CliError> {
-    let (statics, _) = load(&args.scenario)?;
-    let count = statics.config().robots.count;
-    if let Some(&id) = args.loiter.iter().find(|&&id| id >= count) {
-        return Err(CliError::NoSuchRobot { id, count });
-    }
-    let mut json = args
-        .json
-        .as_ref()
-        .map(|p| open_output(p).map(|f| (p.clone(), f)))
-        .transpose()?;
-    let seed = args.seed.unwrap_or(statics.config().seed);
-    let episodes = args.scenario.episodes.unwrap_or(1) as usize;
-    let seeds = evaluation_seeds(seed, episodes);
-    let policy = ScriptedPolicy {
-        kind: args.policy.expect("scripted runs have a policy"),
-        loiter: args.loiter.clone(),
-    };
-    let mut recorder = open_recorder(args)?;
-    let fleet = evaluate(&statics, &policy, &seeds, true);
-    let name = statics.config().name.clone();
-    println!("scenario {name}, seed {seed}");
-    print!("{}", fleet.table());
-    let flags = flagged(&fleet);
-    let report = RunReport {
-        scenario: name,
-        seed,
-        episodes,
-        fleets: vec![fleet],
-    };
-    if let Some((path, file)) = json.as_mut() {
-        write_json(file, path, &report)?;
-    }
-    if let Some(r) = recorder.as_mut() {
-        let root = match policy.kind {
-            ScriptedKind::Heuristic => "heuristic",
-            ScriptedKind::Random => "random",
-        };
-        r.episode(
-            &statics,
-            &FleetEpisode {
-                root,
-                policy: &policy,
-                seed,
-                flagged: flags,
-                credit: None,
-            },
-        );
-    }
-    finish_recorder(recorder)
-}
-
-fn policy_path(dir: &Path, module: &str) -> PathBuf {
-    dir.join(format!("{module}.json"))
-}
-
-/// Reads a stored fleet and checks it fits the scenario.
-fn load_policy(dir: &Path, module: &str, statics: &Arc<Statics>) -> Result<PolicyFile, CliError> {
-    let path = policy_path(dir, module);
-    let text = std::fs::read_to_string(&path).map_err(|source| CliError::PolicyRead {
-        path: path.clone(),
-        source,
-    })?;
-    let file: PolicyFile = serde_json::from_str(&text).map_err(|e| CliError::PolicyCorrupt {
-        path: path.clone(),
-        message: e.to_string(),
-    })?;
-    let mismatch = |message: String| CliError::PolicyMismatch {
-        path: path.clone(),
-        message,
-    };
-    if file.format != POLICY_FORMAT {
-        return Err(mismatch(format!(
-            "format {} (this build reads {POLICY_FORMAT})",
-            file.format
-        )));
-    }
-    let robots = statics.config().robots.count;
-    if file.fleet.n_agents != robots {
-        return Err(mismatch(format!(
-            "trained for {} robots, the scenario has {robots}",
-            file.fleet.n_agents
-        )));
-    }
-    let env = crate::env::WarehouseEnv::new(Arc::clone(statics), 0);
-    use crate::env::MultiAgentEnv;
-    let expected_actors = if file.fleet.shared { 1 } else { robots };
-    let shapes_ok = file.fleet.obs_dim == env.obs_dim()
-        && file.fleet.n_actions == env.n_actions()
-        && file.fleet.actors.len() == expected_actors
-        && file.fleet.actors.iter().all(|a| {
-            let sizes = &a.net.sizes;
-            let n: Option<usize> = sizes.windows(2).try_fold(0usize, |acc, w| {
-                w[0].checked_mul(w[1])?.checked_add(w[1])?.checked_add(acc)
-            });
-            sizes.first() == Some(&env.obs_dim())
-                && sizes.last() == Some(&env.n_actions())
-                && n == Some(a.net.params.len())
-        });
-    if !shapes_ok {
-        return Err(mismatch(
-            "the actors' shapes do not match this scenario's observations and actions".into(),
-        ));
-    }
-    Ok(file)
-}
-
-/// The detector's flags of a fleet report, for the recording.
-fn flagged(report: &FleetReport) -> Vec<(usize, f64, Option<f64>)> {
-    report
-        .robots
-        .iter()
-        .filter(|r| r.freeloader)
-        .map(|r| (r.id, r.idle_fraction, r.knockout_marginal))
-        .collect()
-}
-
 fn open_recorder(args: &RunArgs) -> Result<Option<Recorder>, CliError> {
     Ok(args.record.as_deref().map(Recorder::to_file).transpose()?)
 }
@@ -421,24 +308,142 @@ fn finish_recorder(recorder: Option<Recorder>) -> Result<(), CliError> {
     Ok(recorder.map(Recorder::finish).transpose().map(|_| ())?)
 }
 
-fn main_job(args: &RunArgs) -> Result<(), CliError> {
-    let (statics, t) = load(&args.scenario)?;
+fn scripted(args: &RunArgs, scenario: Scenario) -> Result<(), CliError> {
+    let statics = Arc::new(Statics::new(scenario));
+    let count = statics.config().robots.count;
+    if let Some(&id) = args.loiter.iter().find(|&&id| id >= count) {
+        return Err(CliError::NoSuchRobot { id, count });
+    }
+    let mut json = open_optional(args.json.as_ref())?;
+    let seed = args.seed.unwrap_or(statics.config().seed);
+    let episodes = args.scenario.episodes.unwrap_or(1) as usize;
+    let seeds = evaluation_seeds(seed, episodes);
+    let kind = args.policy.expect("scripted runs have a policy");
+    let policy = ScriptedPolicy {
+        kind,
+        loiter: args.loiter.clone(),
+    };
+    let mut recorder = open_recorder(args)?;
+    let env = crate::env::WarehouseEnv::new(Arc::clone(&statics), seeds[0]);
+    let mut capture = recorder.is_some().then(|| EpisodeCapture::new(&env));
+    let detection = crate::detect::detect(&statics, &policy, &seeds, true, &mut capture);
+    let fleet =
+        crate::report::FleetReport::new(&crate::policy::FleetPolicy::name(&policy), &detection);
     let name = statics.config().name.clone();
-    let mut json = args
-        .json
-        .as_ref()
-        .map(|p| open_output(p).map(|f| (p.clone(), f)))
-        .transpose()?;
+    println!("scenario {name}, seed {seed}");
+    print!("{}", fleet.table());
+    let report = RunReport {
+        scenario: name,
+        seed,
+        episodes,
+        fleets: vec![fleet],
+    };
+    if let Some((path, file)) = json.as_mut() {
+        write_json(file, path, &report)?;
+    }
+    if let (Some(r), Some(capture)) = (recorder.as_mut(), &capture) {
+        let root = match kind {
+            ScriptedKind::Heuristic => "heuristic",
+            ScriptedKind::Random => "random",
+        };
+        r.episode(
+            &statics.scenario.layout,
+            root,
+            capture,
+            &detection.flags(),
+            None,
+        );
+    }
+    finish_recorder(recorder)
+}
+
+/// The main job's progress: a bar per module, training curves into the recording, and each
+/// trained fleet stored as soon as it is trained.
+struct MainProgress<'a> {
+    statics: &'a Statics,
+    scenario: String,
+    bar: Option<ProgressBar>,
+    recorder: Option<&'a mut Recorder>,
+    save_dir: Option<&'a Path>,
+    save_failed: Option<CliError>,
+}
+
+impl Progress for MainProgress<'_> {
+    fn training_started(&mut self, module: CreditKind, episodes: usize) {
+        let bar = ProgressBar::new(episodes as u64).with_style(
+            ProgressStyle::with_template("{prefix:>10} [{bar:30}] {pos}/{len} episodes {msg}")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        bar.set_prefix(module.name());
+        self.bar = Some(bar);
+    }
+
+    fn update(
+        &mut self,
+        module: CreditKind,
+        log: &UpdateLog,
+        batch: &Batch<crate::env::WarehouseEnv>,
+    ) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(log.episodes as u64);
+            bar.set_message(format!("return {:.1}", log.mean_return));
+        }
+        if let Some(r) = self.recorder.as_mut() {
+            let (orders_per_hour, freeloaders) = batch_figures(self.statics, batch);
+            r.training_point(
+                module.name(),
+                log.episodes,
+                log.mean_return,
+                orders_per_hour,
+                freeloaders,
+            );
+        }
+    }
+
+    fn trained(&mut self, module: CreditKind, trained: &Trained) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+        if let Some(dir) = self.save_dir {
+            let file = PolicyFile {
+                format: crate::policy::store::POLICY_FORMAT,
+                scenario: self.scenario.clone(),
+                module,
+                fleet: trained.fleet.clone(),
+            };
+            if let Err(e) = file.write(&PolicyFile::path(dir, module)) {
+                // Keep going: the results are still worth reporting.
+                let e = CliError::from(e);
+                eprintln!("warning: {e}");
+                self.save_failed.get_or_insert(e);
+            }
+        }
+        if let Some(e) = &trained.error {
+            eprintln!("warning: {e}; evaluating the fleet as trained so far");
+        }
+    }
+}
+
+fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliError> {
+    let t = training_config(&scenario, &args.scenario)?;
+    let statics = Arc::new(Statics::new(scenario));
+    let name = statics.config().name.clone();
+    let mut json = open_optional(args.json.as_ref())?;
     // Every output and every stored fleet is checked before any work; the policy folder is
     // created last, so a failed check leaves nothing behind.
     let mut recorder = open_recorder(args)?;
-    let mut loaded = match &args.load_policy {
-        Some(dir) => t
-            .credit
-            .iter()
-            .map(|m| load_policy(dir, m, &statics).map(|f| Some(f.fleet)))
-            .collect::<Result<Vec<_>, _>>()?,
-        None => vec![None; t.credit.len()],
+    let stored = match &args.load_policy {
+        Some(dir) => {
+            let env = crate::env::WarehouseEnv::new(Arc::clone(&statics), 0);
+            Some(
+                t.credit
+                    .iter()
+                    .map(|&m| PolicyFile::read(&PolicyFile::path(dir, m), &env).map(|f| f.fleet))
+                    .collect::<Result<Vec<_>, _>>()?,
+            )
+        }
+        None => None,
     };
     if let Some(dir) = &args.save_policy {
         std::fs::create_dir_all(dir).map_err(|source| CliError::Output {
@@ -447,124 +452,56 @@ fn main_job(args: &RunArgs) -> Result<(), CliError> {
         })?;
     }
     let seed = args.seed.unwrap_or(statics.config().seed);
-    let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
-    let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic);
-    let mut fleets = vec![evaluate(&statics, &heuristic, &eval_seeds, true)];
-    let mut trained_fleets = Vec::new();
-    let mut stopped = None;
-    let mut save_failed = None;
-    let settings = train_settings(&statics, &t, seed);
-    for (k, module) in t.credit.iter().enumerate() {
-        let (fleet, seconds, credit) = match loaded[k].take() {
-            Some(fleet) => (fleet, None, None),
-            None => {
-                let bar = ProgressBar::new(settings.episodes as u64).with_style(
-                    ProgressStyle::with_template(
-                        "{prefix:>10} [{bar:30}] {pos}/{len} episodes {msg}",
-                    )
-                    .expect("valid template")
-                    .progress_chars("=> "),
-                );
-                bar.set_prefix(module.clone());
-                let (trained, credit) = train_module(&statics, module, &settings, |log, batch| {
-                    bar.set_position(log.episodes as u64);
-                    bar.set_message(format!("return {:.1}", log.mean_return));
-                    if let Some(r) = recorder.as_mut() {
-                        let (orders_per_hour, freeloaders) = batch_figures(&statics, batch);
-                        r.training_point(
-                            module,
-                            log.episodes,
-                            log.mean_return,
-                            orders_per_hour,
-                            freeloaders,
-                        );
-                    }
-                })?;
-                bar.finish_and_clear();
-                if let Some(dir) = &args.save_policy {
-                    let path = policy_path(dir, module);
-                    let file = PolicyFile {
-                        format: POLICY_FORMAT,
-                        scenario: name.clone(),
-                        module: module.clone(),
-                        fleet: trained.fleet.clone(),
-                    };
-                    let text = serde_json::to_string(&file).expect("a fleet serialises");
-                    if let Err(source) = std::fs::write(&path, text) {
-                        // Keep going: the results are still worth reporting.
-                        let e = CliError::Output { path, source };
-                        eprintln!("warning: {e}");
-                        save_failed.get_or_insert(e);
-                    }
-                }
-                if let Some(e) = &trained.error {
-                    eprintln!("warning: {e}; evaluating the fleet as trained so far");
-                    stopped.get_or_insert(e.clone());
-                }
-                (
-                    trained.fleet,
-                    Some((trained.seconds, trained.error)),
-                    Some(credit),
-                )
-            }
-        };
-        let mut report = evaluate(&statics, &fleet, &eval_seeds, true);
-        if let Some((secs, error)) = seconds {
-            report.train_seconds = Some(secs);
-            report.train_error = error.map(|e| e.to_string());
-        }
-        fleets.push(report);
-        trained_fleets.push((fleet, credit));
+    let mut progress = MainProgress {
+        statics: &statics,
+        scenario: name.clone(),
+        bar: None,
+        recorder: recorder.as_mut(),
+        save_dir: args.save_policy.as_deref(),
+        save_failed: None,
+    };
+    let comparison = Compare {
+        statics: &statics,
+        training: &t,
+        seed,
+        stored,
+        capture: args.record.is_some(),
     }
+    .run(&mut progress);
+    let save_failed = progress.save_failed.take();
+    drop(progress);
+    let report = &comparison.report;
     println!(
         "scenario {name}, seed {seed}, {} evaluation episodes per fleet",
-        eval_seeds.len()
+        report.episodes
     );
-    for fleet in &fleets {
+    for fleet in &report.fleets {
         print!("{}", fleet.table());
     }
     print!(
         "{}",
-        comparison_table(&fleets, statics.config().detector.idle_threshold)
+        comparison_table(&report.fleets, statics.config().detector.idle_threshold)
     );
-    let report = RunReport {
-        scenario: name,
-        seed,
-        episodes: eval_seeds.len(),
-        fleets,
-    };
     if let Some((path, file)) = json.as_mut() {
-        write_json(file, path, &report)?;
+        write_json(file, path, report)?;
     }
-    // The recording comes last and re-simulates: it cannot change the results above.
+    // The recording comes last: it shows the captured evaluation episodes.
     if let Some(r) = recorder.as_mut() {
-        r.episode(
-            &statics,
-            &FleetEpisode {
-                root: "heuristic",
-                policy: &heuristic,
-                seed: eval_seeds[0],
-                flagged: flagged(&report.fleets[0]),
-                credit: None,
-            },
-        );
-        for (k, (fleet, credit)) in trained_fleets.iter_mut().enumerate() {
-            let signal = credit.as_mut().and_then(|m| {
-                credit_of_episode(&statics, m.as_mut(), fleet, &settings, eval_seeds[0])
-                    .inspect_err(|e| {
-                        eprintln!("warning: no credit signal recorded for {}: {e}", fleet.name)
-                    })
-                    .ok()
-            });
+        for c in &comparison.captured {
+            let credit = match &c.credit {
+                Some(Err(e)) => {
+                    eprintln!("warning: no credit signal recorded for {}: {e}", c.root);
+                    None
+                }
+                Some(Ok(signal)) => Some(signal.as_slice()),
+                None => None,
+            };
             r.episode(
-                &statics,
-                &FleetEpisode {
-                    root: &t.credit[k],
-                    policy: fleet,
-                    seed: eval_seeds[0],
-                    flagged: flagged(&report.fleets[k + 1]),
-                    credit: signal,
-                },
+                &statics.scenario.layout,
+                &c.root,
+                &c.episode,
+                &c.flags,
+                credit,
             );
         }
     }
@@ -572,22 +509,20 @@ fn main_job(args: &RunArgs) -> Result<(), CliError> {
     if let Some(e) = save_failed {
         return Err(e);
     }
-    match stopped {
+    match comparison.stopped {
         Some(e) => Err(e.into()),
         None => Ok(()),
     }
 }
 
 fn sweep(args: &SweepArgs) -> Result<(), CliError> {
-    let (statics, t) = load(&args.scenario)?;
+    let scenario = warehouse(&args.scenario.scenario)?;
+    let t = training_config(&scenario, &args.scenario)?;
+    let statics = Arc::new(Statics::new(scenario));
     if args.budgets.contains(&0) {
         return Err(CliError::ZeroBudget);
     }
-    let mut csv = args
-        .csv
-        .as_ref()
-        .map(|p| open_output(p).map(|f| (p.clone(), f)))
-        .transpose()?;
+    let mut csv = open_optional(args.csv.as_ref())?;
     let seed = statics.config().seed;
     let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
     let heuristic = evaluate(
@@ -607,46 +542,47 @@ fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         "{:>10} {:>8} {:>22} {:>24} {:>16}",
         "module", "episodes", "freeloaders mean (sd)", "orders/hour mean (sd)", "train s (mean)"
     );
+    let csv_error = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| CliError::Output { path, source }
+    };
     if let Some((path, file)) = csv.as_mut() {
         writeln!(
             file,
             "module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds"
         )
-        .map_err(|source| CliError::Output {
-            path: path.clone(),
-            source,
-        })?;
+        .map_err(csv_error(path))?;
     }
     let mut stopped = None;
-    for &budget in &args.budgets {
-        for module in &t.credit {
-            let mut cell = Vec::new();
-            for s in 1..=args.seeds {
-                let (row, trained) = sweep_cell(&statics, &t, module, budget, s, &eval_seeds)?;
-                if let Some(e) = trained.error {
-                    eprintln!("warning: {e}");
-                    stopped.get_or_insert(e);
-                }
-                if let Some((path, file)) = csv.as_mut() {
-                    writeln!(
-                        file,
-                        "{},{},{},{},{:.2},{:.3},{:.3}",
-                        row.module,
-                        row.episodes,
-                        row.seed,
-                        row.freeloaders,
-                        row.orders_per_hour,
-                        row.team_return,
-                        row.train_seconds
-                    )
-                    .and_then(|_| file.flush())
-                    .map_err(|source| CliError::Output {
-                        path: path.clone(),
-                        source,
-                    })?;
-                }
-                cell.push(row);
+    run_sweep(
+        &statics,
+        &t,
+        &args.budgets,
+        args.seeds,
+        &eval_seeds,
+        |row, trained| {
+            if let Some(e) = &trained.error {
+                eprintln!("warning: {e}");
+                stopped.get_or_insert(e.clone());
             }
+            if let Some((path, file)) = csv.as_mut() {
+                writeln!(
+                    file,
+                    "{},{},{},{},{:.2},{:.3},{:.3}",
+                    row.module,
+                    row.episodes,
+                    row.seed,
+                    row.freeloaders,
+                    row.orders_per_hour,
+                    row.team_return,
+                    row.train_seconds
+                )
+                .and_then(|_| file.flush())
+                .map_err(csv_error(path))?;
+            }
+            Ok::<(), CliError>(())
+        },
+        |module, budget, cell| {
             let (fl, fl_sd) = mean_sd(
                 &cell
                     .iter()
@@ -660,24 +596,19 @@ fn sweep(args: &SweepArgs) -> Result<(), CliError> {
                 "{module:>10} {budget:>8} {:>15.2} ({fl_sd:.2}) {:>17.1} ({oph_sd:>5.1}) {secs:>16.2}",
                 fl, oph
             );
-        }
-    }
+        },
+    )?;
     match stopped {
         Some(e) => Err(e.into()),
         None => Ok(()),
     }
 }
 
-fn bench(args: &BenchArgs) -> Result<(), CliError> {
-    let scenario = Scenario::load(&args.scenario)?;
-    check_modules(&args.credit)?;
-    let mut json = args
-        .json
-        .as_ref()
-        .map(|p| open_output(p).map(|f| (p.clone(), f)))
-        .transpose()?;
+fn bench_job(args: &BenchArgs) -> Result<(), CliError> {
+    let scenario = warehouse(&args.scenario)?;
+    let mut json = open_optional(args.json.as_ref())?;
     let statics = Arc::new(Statics::new(scenario));
-    let report = crate::bench::bench(&statics, &args.credit, args.repeats as usize);
+    let report = bench(&statics, &args.credit, args.repeats as usize);
     print!("{}", report.table());
     if let Some((path, file)) = json.as_mut() {
         write_json(file, path, &report)?;
@@ -685,19 +616,8 @@ fn bench(args: &BenchArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// The named scenario's `kind`; unreadable files count as warehouses, whose loader then
-/// reports what is wrong.
-fn scenario_kind(name: &str) -> String {
-    crate::scenario::find(name).map_or_else(
-        |_| "warehouse".into(),
-        |(_, text)| crate::scenario::kind_of(&text),
-    )
-}
-
 /// The chapter's team-size study: CSV, SVG and a summary table.
-fn scaling_job(args: &RunArgs) -> Result<(), CliError> {
-    let (path, text) = crate::scenario::find(&args.scenario.scenario)?;
-    let config = crate::chapter::ScalingConfig::from_toml(&text, &path)?;
+fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), CliError> {
     let csv_path = args.out.join(format!("{}.csv", config.name));
     let svg_path = args.out.join(format!("{}.svg", config.name));
     let mut csv = open_output(&csv_path)?;
@@ -707,13 +627,13 @@ fn scaling_job(args: &RunArgs) -> Result<(), CliError> {
         move |source| CliError::Output { path, source }
     };
     writeln!(csv, "method,n,steps,seed,p_agent0,p_others").map_err(io(&csv_path))?;
-    let rows = crate::chapter::scaling_study(&config, |r| {
+    let rows = effort::scaling_study(config, |r: &ScalingRow| {
         let _ = writeln!(
             csv,
             "{},{},{},{},{:.6},{:.6}",
             r.method, r.n, r.steps, r.seed, r.p_agent0, r.p_others
         );
-    })?;
+    });
     csv.flush().map_err(io(&csv_path))?;
     println!("{} (mean (sd) over {} seeds)", config.name, config.seeds);
     println!(
@@ -725,7 +645,7 @@ fn scaling_job(args: &RunArgs) -> Result<(), CliError> {
             for &steps in &config.steps {
                 let cell: Vec<_> = rows
                     .iter()
-                    .filter(|r| &r.method == method && r.n == n && r.steps == steps)
+                    .filter(|r| r.method == *method && r.n == n && r.steps == steps)
                     .collect();
                 let (a, asd) = mean_sd(&cell.iter().map(|r| r.p_agent0).collect::<Vec<_>>());
                 let (o, osd) = mean_sd(&cell.iter().map(|r| r.p_others).collect::<Vec<_>>());
@@ -735,32 +655,26 @@ fn scaling_job(args: &RunArgs) -> Result<(), CliError> {
             }
         }
     }
-    svg.write_all(crate::chapter::scaling_svg(&config, &rows).as_bytes())
+    svg.write_all(effort::scaling_svg(config, &rows).as_bytes())
         .map_err(io(&svg_path))?;
     println!("wrote {} and {}", csv_path.display(), svg_path.display());
     Ok(())
 }
 
 /// The source chapter's effort game: P(effort) per agent for every method.
-fn effort_job(args: &RunArgs) -> Result<(), CliError> {
-    let (path, text) = crate::scenario::find(&args.scenario.scenario)?;
-    let config = crate::chapter::EffortConfig::from_toml(&text, &path)?;
+fn effort_job(args: &RunArgs, config: &EffortConfig) -> Result<(), CliError> {
     if args.policy.is_some()
         || args.record.is_some()
         || args.save_policy.is_some()
         || args.load_policy.is_some()
     {
         return Err(CliError::NotForEffortGame {
-            scenario: config.name,
+            scenario: config.name.clone(),
         });
     }
-    let mut json = args
-        .json
-        .as_ref()
-        .map(|p| open_output(p).map(|f| (p.clone(), f)))
-        .transpose()?;
+    let mut json = open_optional(args.json.as_ref())?;
     let seed = args.seed.unwrap_or(config.seed);
-    let methods = crate::chapter::run_all(&config, seed)?;
+    let methods = effort::run_all(config, seed);
     let net: Vec<String> = config
         .game
         .values
@@ -793,7 +707,7 @@ fn effort_job(args: &RunArgs) -> Result<(), CliError> {
         struct EffortReport<'a> {
             scenario: &'a str,
             seed: u64,
-            methods: &'a [crate::chapter::MethodResult],
+            methods: &'a [effort::MethodResult],
         }
         write_json(
             file,

@@ -1,40 +1,129 @@
-//! The freeloader detector.
+//! The freeloader detector, and the one place its rule is written.
 //!
-//! Over evaluation episodes, per robot: deliveries, the idle fraction (share of the time
-//! orders were pending that the robot spent free, parked, or on a pad at full battery), the
-//! dock dwell at full battery, and the knockout marginal: the team return with the robot as
-//! it is minus the team return with the robot parked all episode, on the same seeds (common
-//! random numbers: same order stream, same dice for everyone else). A robot is a freeloader
-//! when its idle fraction is above `[detector] idle_threshold`.
+//! Over evaluation episodes, per robot: the idle fraction (share of the time orders were
+//! pending that the robot spent free, parked, or on a pad at full battery) and the knockout
+//! marginal: the team return with the robot as it is minus the team return with the robot
+//! parked all episode, on the same seeds (common random numbers: same order stream, same
+//! dice for everyone else). A robot is a freeloader when its idle fraction is above
+//! `[detector] idle_threshold`.
 
 use crate::env::WarehouseEnv;
 use crate::policy::{FleetPolicy, Knockout};
-use crate::report::FleetReport;
-use crate::rollout::{EpisodeSummary, run_episode};
+use crate::rollout::{EpisodeSummary, Observer, run_episode, run_episode_observed};
 use crate::sim::Statics;
 use rayon::prelude::*;
 use std::sync::Arc;
 
+/// The detector's rule.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Detector {
+    /// A robot idle for more than this share of the time orders were pending is a freeloader.
+    pub idle_threshold: f64,
+}
+
+impl Detector {
+    /// The scenario's detector.
+    pub fn of(statics: &Statics) -> Detector {
+        Detector {
+            idle_threshold: statics.config().detector.idle_threshold,
+        }
+    }
+
+    /// Whether a robot with this idle fraction is a freeloader.
+    pub fn is_freeloader(&self, idle_fraction: f64) -> bool {
+        idle_fraction > self.idle_threshold
+    }
+
+    /// Judges a fleet from its episodes (and, if measured, its knockout marginals).
+    pub fn judge(
+        &self,
+        episodes: Vec<EpisodeSummary>,
+        knockout_marginal: Option<Vec<f64>>,
+    ) -> Detection {
+        let robots = episodes.first().map_or(0, |e| e.robots.len());
+        let idle_fraction: Vec<f64> = (0..robots).map(|id| idle_fraction(&episodes, id)).collect();
+        let freeloaders = (0..robots)
+            .filter(|&id| self.is_freeloader(idle_fraction[id]))
+            .collect();
+        Detection {
+            episodes,
+            idle_fraction,
+            knockout_marginal,
+            freeloaders,
+        }
+    }
+}
+
+/// Robot `id`'s idle fraction, averaged over episodes (0 in an episode where no order ever
+/// waited).
+pub fn idle_fraction(episodes: &[EpisodeSummary], id: usize) -> f64 {
+    episodes
+        .iter()
+        .map(|e| {
+            if e.pending_s > 0.0 {
+                e.robots[id].idle_s / e.pending_s
+            } else {
+                0.0
+            }
+        })
+        .sum::<f64>()
+        / episodes.len() as f64
+}
+
+/// A robot the detector flagged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Flag {
+    pub robot: usize,
+    pub idle_fraction: f64,
+    pub knockout_marginal: Option<f64>,
+}
+
 /// What the detector saw of one fleet.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Detection {
     /// The evaluated episodes, as the fleet is.
     pub episodes: Vec<EpisodeSummary>,
+    /// Per robot, averaged over the episodes.
+    pub idle_fraction: Vec<f64>,
     /// Per robot: mean team return as is minus with that robot parked all episode.
     pub knockout_marginal: Option<Vec<f64>>,
-    pub threshold: f64,
+    /// The robots above the threshold, by id.
+    pub freeloaders: Vec<usize>,
 }
 
-/// Evaluates `policy` on `seeds` and, if `knockout`, each robot's knockout marginal.
+impl Detection {
+    /// The flagged robots with their idle fraction and knockout marginal.
+    pub fn flags(&self) -> Vec<Flag> {
+        self.freeloaders
+            .iter()
+            .map(|&robot| Flag {
+                robot,
+                idle_fraction: self.idle_fraction[robot],
+                knockout_marginal: self.knockout_marginal.as_ref().map(|k| k[robot]),
+            })
+            .collect()
+    }
+}
+
+/// Evaluates `policy` on `seeds` and, if `knockout`, each robot's knockout marginal;
+/// `first_episode` watches the episode of `seeds[0]` (the one a recording shows).
 pub fn detect(
     statics: &Arc<Statics>,
     policy: &dyn FleetPolicy<WarehouseEnv>,
     seeds: &[u64],
     knockout: bool,
+    first_episode: &mut (impl Observer<WarehouseEnv> + Send),
 ) -> Detection {
-    let episodes: Vec<EpisodeSummary> = seeds
-        .par_iter()
-        .map(|&s| run_episode(statics, policy, s))
-        .collect();
+    let (first, rest) = rayon::join(
+        || run_episode_observed(statics, policy, seeds[0], first_episode),
+        || {
+            seeds[1..]
+                .par_iter()
+                .map(|&s| run_episode(statics, policy, s))
+                .collect::<Vec<_>>()
+        },
+    );
+    let episodes: Vec<EpisodeSummary> = std::iter::once(first).chain(rest).collect();
     let knockout_marginal = knockout.then(|| {
         let robots = statics.config().robots.count;
         let jobs: Vec<(usize, usize)> = (0..robots)
@@ -63,27 +152,5 @@ pub fn detect(
             })
             .collect()
     });
-    Detection {
-        episodes,
-        knockout_marginal,
-        threshold: statics.config().detector.idle_threshold,
-    }
-}
-
-impl Detection {
-    /// The fleet's report with each robot's flag and knockout marginal.
-    pub fn report(&self, name: &str) -> FleetReport {
-        let mut report = FleetReport::from_episodes(name, &self.episodes);
-        for r in &mut report.robots {
-            r.freeloader = r.idle_fraction > self.threshold;
-            r.knockout_marginal = self.knockout_marginal.as_ref().map(|k| k[r.id]);
-        }
-        report.freeloaders = report
-            .robots
-            .iter()
-            .filter(|r| r.freeloader)
-            .map(|r| r.id)
-            .collect();
-        report
-    }
+    Detector::of(statics).judge(episodes, knockout_marginal)
 }

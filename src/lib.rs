@@ -1,30 +1,34 @@
 //! fleetcredit: a testbed for multi-agent credit assignment in a simulated warehouse fleet.
 //!
-//! Modules follow the flow of an experiment; see ARCHITECTURE.md for the map.
-//! - [`scenario`]: scenario files and layout maps, loaded and checked.
+//! Modules follow the flow of an experiment, and each imports only those above it in this
+//! list (see ARCHITECTURE.md for the map):
+//! - [`scenario`]: scenario files and layout maps, loaded once and checked.
 //! - [`sim`]: the rapier2d warehouse (navigation, robots, batteries, orders).
 //! - [`env`]: the multi-agent environment interface over the simulation.
-//! - [`policy`]: scripted fleets (heuristic, random, forced loiterers).
-//! - [`rollout`]: running episodes and summarising them.
-//! - [`record`]: rerun recordings.
-//! - [`report`]: tables and JSON.
-//! - [`chapter`]: the source chapter's effort game, reproduced.
-//! - [`experiment`]: training, evaluation and sweeps as the command line runs them.
-//! - [`bench`]: the `bench` command.
+//! - [`nn`]: the small MLP and Adam that actors and critics are made of.
+//! - [`policy`]: fleet policies (scripted and learned actors), their dice, stored fleets.
+//! - [`rollout`]: the one episode loop and what observes it (summaries, training batches).
+//! - [`credit`]: credit modules, one file each, behind one trait and one enum.
+//! - [`train`]: the one learner every module shares.
+//! - [`detect`]: the freeloader detector.
+//! - [`report`]: tables and JSON; [`record`]: rerun recordings; [`stats`]: summaries.
+//! - [`effort`]: the source chapter's effort game, its learner and the team-size study.
+//! - [`jobs`]: the experiments the command line runs, as library calls.
 //! - [`cli`]: the command line.
 
-pub mod bench;
-pub mod chapter;
 pub mod cli;
 pub mod credit;
 pub mod detect;
+pub mod effort;
 pub mod env;
 pub mod error;
-pub mod experiment;
-pub mod learn;
+pub mod jobs;
+pub mod nn;
 pub mod policy;
 pub mod record;
 pub mod report;
 pub mod rollout;
 pub mod scenario;
 pub mod sim;
+pub mod stats;
+pub mod train;

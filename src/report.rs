@@ -1,5 +1,6 @@
 //! Reports: per-robot and team figures averaged over episodes, as a text table and as JSON.
 
+use crate::detect::Detection;
 use crate::rollout::EpisodeSummary;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -74,8 +75,9 @@ pub struct RunReport {
 }
 
 impl FleetReport {
-    /// Averages episode summaries (at least one).
-    pub fn from_episodes(name: &str, episodes: &[EpisodeSummary]) -> FleetReport {
+    /// Averages the detector's episodes (at least one) and takes its verdict on each robot.
+    pub fn new(name: &str, detection: &Detection) -> FleetReport {
+        let episodes = &detection.episodes;
         assert!(
             !episodes.is_empty(),
             "a fleet report needs at least one episode"
@@ -88,13 +90,7 @@ impl FleetReport {
                 deliveries: mean(&|e| e.robots[id].deliveries as f64),
                 metres: mean(&|e| e.robots[id].metres),
                 energy: mean(&|e| e.robots[id].energy),
-                idle_fraction: mean(&|e| {
-                    if e.pending_s > 0.0 {
-                        e.robots[id].idle_s / e.pending_s
-                    } else {
-                        0.0
-                    }
-                }),
+                idle_fraction: detection.idle_fraction[id],
                 dock_fraction: mean(&|e| e.robots[id].dock_s / e.episode_s),
                 dock_full_fraction: mean(&|e| e.robots[id].dock_full_s / e.episode_s),
                 stranded: mean(&|e| e.robots[id].stranded_at_s.is_some() as u8 as f64),
@@ -103,8 +99,8 @@ impl FleetReport {
                     .iter()
                     .map(|e| e.longest_stuck_s[id])
                     .fold(0.0, f64::max),
-                freeloader: false,
-                knockout_marginal: None,
+                freeloader: detection.freeloaders.contains(&id),
+                knockout_marginal: detection.knockout_marginal.as_ref().map(|k| k[id]),
             })
             .collect();
         FleetReport {
@@ -115,7 +111,7 @@ impl FleetReport {
             orders_completed: mean(&|e| e.orders.completed as f64),
             orders_rejected: mean(&|e| e.orders.rejected as f64),
             robots,
-            freeloaders: Vec::new(),
+            freeloaders: detection.freeloaders.clone(),
             train_seconds: None,
             train_error: None,
             per_episode: episodes

@@ -18,18 +18,12 @@ fn detector_flags_exactly_the_forced_loiterers() {
                 kind: ScriptedKind::Heuristic,
                 loiter: loiter.clone(),
             };
-            let detection = detect(&statics, &policy, &[seed, seed + 100], true);
-            let report = detection.report("calibration");
+            let detection = detect(&statics, &policy, &[seed, seed + 100], true, &mut ());
             loiter.sort();
             assert_eq!(
-                report.freeloaders,
-                loiter,
+                detection.freeloaders, loiter,
                 "seed {seed}, k {k}: idle {:?}",
-                report
-                    .robots
-                    .iter()
-                    .map(|r| r.idle_fraction)
-                    .collect::<Vec<_>>()
+                detection.idle_fraction
             );
             let marginal = detection.knockout_marginal.as_ref().unwrap();
             let worst_worker = (0..8)

@@ -2,8 +2,10 @@
 
 mod common;
 
-use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
-use fleetcredit::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
+use fleetcredit::env::{MultiAgentEnv, Transition, WarehouseEnv};
+use fleetcredit::policy::{Decision, ScriptedKind, ScriptedPolicy};
+use fleetcredit::rollout::{Observer, Rollout};
+use fleetcredit::sim::Event;
 
 #[test]
 fn same_seed_gives_an_identical_report_and_other_seeds_differ() {
@@ -32,34 +34,48 @@ fn same_seed_gives_an_identical_report_and_other_seeds_differ() {
     assert_ne!(a.1, c.1, "different seeds gave the same report");
 }
 
+/// Steps a clone of the world beside the episode loop with the same joint actions and
+/// checks it stays identical.
+struct Twin {
+    branch: WarehouseEnv,
+    events: Vec<Event>,
+    compared: usize,
+}
+
+impl Observer<WarehouseEnv> for Twin {
+    fn after_step(&mut self, env: &WarehouseEnv, d: &Decision, t: &Transition, events: &[Event]) {
+        self.events.clear();
+        let b = self.branch.step(&d.actions, &mut self.events).unwrap();
+        assert_eq!(*t, b);
+        assert_eq!(
+            env.world().robots,
+            self.branch.world().robots,
+            "robots diverged"
+        );
+        assert_eq!(
+            env.world().orders,
+            self.branch.world().orders,
+            "orders diverged"
+        );
+        assert_eq!(events, &self.events[..], "events diverged");
+        self.compared += 1;
+    }
+}
+
 #[test]
 fn a_cloned_world_stepped_with_the_same_actions_stays_identical() {
     let statics = common::statics("warehouse8");
     let mut env = WarehouseEnv::new(statics, 3);
     let policy = ScriptedPolicy::new(ScriptedKind::Random);
-    let mut actions = Vec::new();
-    let mut events = Vec::new();
     // Branch mid-episode, with robots in motion and contacts warm.
-    let mut step = 0;
-    for _ in 0..60 {
-        policy.act(&env, step, 9, &mut actions);
-        step += 1;
-        env.step(&actions, &mut events).unwrap();
-    }
-    events.clear();
-    let mut branch = env.clone();
-    let mut branch_events = Vec::new();
-    let mut compared = 0;
-    while !env.is_done() {
-        policy.act(&env, step, 9, &mut actions);
-        step += 1;
-        let a = env.step(&actions, &mut events).unwrap();
-        let b = branch.step(&actions, &mut branch_events).unwrap();
-        assert_eq!(a, b);
-        assert_eq!(env.world().robots, branch.world().robots, "robots diverged");
-        assert_eq!(env.world().orders, branch.world().orders, "orders diverged");
-        compared += 1;
-    }
-    assert_eq!(events, branch_events);
-    assert!(compared > 200);
+    Rollout::new(&policy, 9).horizon(60).run(&mut env, &mut ());
+    let mut twin = Twin {
+        branch: env.clone(),
+        events: Vec::new(),
+        compared: 0,
+    };
+    Rollout::new(&policy, 9)
+        .from_step(60)
+        .run(&mut env, &mut twin);
+    assert!(env.is_done() && twin.compared > 200);
 }

@@ -3,10 +3,12 @@
 
 mod common;
 
-use fleetcredit::credit::{self, CreditContext, CriticSettings, difference::branch_return};
+use fleetcredit::credit::{
+    self, CreditContext, CreditKind, CriticSettings, difference::branch_return,
+};
 use fleetcredit::env::{ActionMask, EnvError, MultiAgentEnv, Transition, WarehouseEnv};
-use fleetcredit::learn::{ActorFleet, collect_batch};
-use fleetcredit::rollout::sample_seed;
+use fleetcredit::policy::{ActorFleet, sample_seed};
+use fleetcredit::rollout::collect_batch;
 use std::sync::Arc;
 
 /// A tiny cooperative game: each agent works (action 0) or idles (action 1, the no-op).
@@ -94,7 +96,7 @@ fn difference_reward_equals_the_hand_computed_marginal_on_a_tiny_game() {
     let fleet = ActorFleet::new(&game, 0, false, "uniform", 1);
     let seeds: Vec<(u64, u64)> = (0..4).map(|k| (k, sample_seed(k))).collect();
     let batch = collect_batch(&game, &fleet, &seeds, true);
-    let mut module = credit::build("difference", &game, settings()).unwrap();
+    let mut module = credit::build(CreditKind::Difference, &game, settings());
     let ctx = CreditContext {
         fleet: &fleet,
         gamma: 0.9,
@@ -141,7 +143,7 @@ fn difference_reward_on_the_warehouse_matches_an_explicit_re_simulation_of_both_
         update: 0,
         fit_critic: true,
     };
-    let mut module = credit::build("difference", &env, settings()).unwrap();
+    let mut module = credit::build(CreditKind::Difference, &env, settings());
     let adv = module.advantages(&batch, &ctx).unwrap();
     let ep = &batch.episodes[0];
     let n = batch.n_agents;
@@ -209,7 +211,7 @@ fn coma_critic_learns_each_agents_own_marginal_on_the_tiny_game() {
         grad_clip: 10.0,
         seed: 2,
     };
-    let mut module = credit::build("coma", &game, settings).unwrap();
+    let mut module = credit::build(CreditKind::Coma, &game, settings);
     let mut work_advantage = [0.0f64; 2];
     let mut count = [0usize; 2];
     for update in 0..150 {

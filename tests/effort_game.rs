@@ -1,21 +1,26 @@
 //! The source chapter's effort game, reproduced honestly.
 
-use fleetcredit::chapter::{Baseline, EffortConfig, chapter_learner, module_learner};
-use fleetcredit::env::effort::{EFFORT, NOOP};
-use fleetcredit::env::{EffortGame, MultiAgentEnv};
+use fleetcredit::credit::CreditKind;
+use fleetcredit::effort::{
+    Baseline, EFFORT, EffortGame, NOOP, chapter_learner, module_learner, scaling_study,
+};
+use fleetcredit::env::MultiAgentEnv;
+use fleetcredit::scenario::{EffortConfig, ScalingConfig, ScenarioKind, StudyMethod};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 fn effort4() -> EffortConfig {
-    let (path, text) = fleetcredit::scenario::find("effort4").unwrap();
-    EffortConfig::from_toml(&text, &path).unwrap()
+    match fleetcredit::scenario::load("effort4").unwrap() {
+        ScenarioKind::Effort(c) => c,
+        other => panic!("effort4 is an effort game, not {other:?}"),
+    }
 }
 
 #[test]
 fn the_chapters_learner_never_moves_its_logits() {
     let c = effort4();
     let p = chapter_learner(
-        &c.game(),
+        &EffortGame::from_config(&c.game),
         c.training.steps,
         c.training.lr,
         Baseline::ChapterMeanOverAgents,
@@ -31,21 +36,21 @@ fn the_chapters_learner_never_moves_its_logits() {
 fn an_honest_shared_baseline_learns_the_four_agent_game() {
     let c = effort4();
     let p = chapter_learner(
-        &c.game(),
+        &EffortGame::from_config(&c.game),
         c.training.steps,
         c.training.lr,
         Baseline::RunningMean,
         0,
     );
     assert!(p[0] > 0.9, "running-mean baseline: {p:?}");
-    let p = module_learner(&c, "shared", 0).unwrap();
+    let p = module_learner(&c, CreditKind::Shared, 0);
     assert!(p[0] > 0.9, "shared module: {p:?}");
 }
 
 #[test]
 fn the_difference_learner_separates_the_useful_agent_from_the_freeloaders() {
     let c = effort4();
-    let p = module_learner(&c, "difference", 0).unwrap();
+    let p = module_learner(&c, CreditKind::Difference, 0);
     assert!(p[0] > 0.99, "{p:?}");
     assert!(p[1..].iter().all(|&x| x < 0.05), "{p:?}");
 }
@@ -116,20 +121,23 @@ fn the_effort_job_prints_every_method_and_writes_p_effort() {
 #[test]
 fn with_128_agents_and_500_plays_shared_freeloaders_work_more_than_difference_ones() {
     let (path, text) = fleetcredit::scenario::find("effort-scaling").unwrap();
-    let mut config = fleetcredit::chapter::ScalingConfig::from_toml(&text, &path).unwrap();
+    let mut config = ScalingConfig::from_toml(&text, &path).unwrap();
     config.agents = vec![128];
     config.steps = vec![500];
-    config.methods = vec!["shared".into(), "difference".into()];
-    let rows = fleetcredit::chapter::scaling_study(&config, |_| {}).unwrap();
-    let mean = |m: &str| {
+    config.methods = vec![
+        StudyMethod::Module(CreditKind::Shared),
+        StudyMethod::Module(CreditKind::Difference),
+    ];
+    let rows = scaling_study(&config, |_| {});
+    let mean = |m: CreditKind| {
         let ps: Vec<f64> = rows
             .iter()
-            .filter(|r| r.method == m)
+            .filter(|r| r.method == StudyMethod::Module(m))
             .map(|r| r.p_others)
             .collect();
         ps.iter().sum::<f64>() / ps.len() as f64
     };
-    let (shared, difference) = (mean("shared"), mean("difference"));
+    let (shared, difference) = (mean(CreditKind::Shared), mean(CreditKind::Difference));
     assert!(
         shared > difference,
         "freeloaders' P(effort): shared {shared:.4}, difference {difference:.4}"

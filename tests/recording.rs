@@ -4,12 +4,17 @@
 mod common;
 
 use common::{TempDir, fleetcredit, stderr};
+use fleetcredit::credit::CreditKind;
 use fleetcredit::detect::detect;
-use fleetcredit::experiment::{credit_of_episode, train_module, train_settings};
+use fleetcredit::env::WarehouseEnv;
+use fleetcredit::jobs::compare::{Compare, Progress};
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
-use fleetcredit::record::{FleetEpisode, Recorder, StateCode};
+use fleetcredit::record::{EpisodeCapture, Recorder, StateCode};
+use fleetcredit::rollout::Batch;
+use fleetcredit::train::UpdateLog;
 use rerun::log::{Chunk, LogMsg};
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 /// Rows per entity path, and the values of every Scalars entity, in the recording.
 struct Decoded {
@@ -41,6 +46,51 @@ fn decode(messages: Vec<LogMsg>) -> Decoded {
     Decoded { rows, scalars }
 }
 
+/// Training curves into the recording, as the main job draws them.
+struct Curves<'a>(&'a mut Recorder);
+
+impl Progress for Curves<'_> {
+    fn update(&mut self, module: CreditKind, log: &UpdateLog, _: &Batch<WarehouseEnv>) {
+        self.0
+            .training_point(module.name(), log.episodes, log.mean_return, 0.0, 0.0)
+    }
+}
+
+#[test]
+fn the_recorded_episode_is_the_evaluated_one() {
+    // The capture watches the evaluation itself: its last completed count and its rewards are
+    // the report's first episode.
+    let statics = common::statics("warehouse8");
+    let mut training = statics.config().training.clone();
+    training.credit = vec![CreditKind::Shared];
+    training.episodes = 4;
+    training.eval_episodes = 2;
+    let comparison = Compare {
+        statics: &statics,
+        training: &training,
+        seed: 3,
+        stored: None,
+        capture: true,
+    }
+    .run(&mut ());
+    assert_eq!(comparison.captured.len(), 2);
+    for (fleet, captured) in comparison.report.fleets.iter().zip(&comparison.captured) {
+        let first = &fleet.per_episode[0];
+        let team = &captured.episode.team;
+        assert_eq!(first.seed, 3);
+        assert_eq!(
+            team.completed.last().copied(),
+            Some(first.orders_completed as f64),
+            "{}",
+            fleet.name
+        );
+        let total: f64 = team.reward.iter().sum();
+        assert!((total - first.team_return).abs() < 1e-9, "{}", fleet.name);
+        let flagged: Vec<usize> = captured.flags.iter().map(|f| f.robot).collect();
+        assert_eq!(flagged, fleet.freeloaders);
+    }
+}
+
 #[test]
 fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robots() {
     let statics = common::statics("warehouse8");
@@ -48,49 +98,38 @@ fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robo
     let steps = statics.episode_ticks as usize;
     let (mut recorder, storage) = Recorder::in_memory();
 
-    // A scripted fleet with two forced loiterers, as the detector sees it.
+    // A scripted fleet with two forced loiterers, captured while the detector evaluates it.
     let loiter = ScriptedPolicy {
         kind: ScriptedKind::Heuristic,
         loiter: vec![2, 5],
     };
-    let report = detect(&statics, &loiter, &[1], true).report("loiter");
-    assert_eq!(report.freeloaders, vec![2, 5]);
-    let flagged = report
-        .robots
-        .iter()
-        .filter(|r| r.freeloader)
-        .map(|r| (r.id, r.idle_fraction, r.knockout_marginal))
-        .collect();
-    recorder.episode(
-        &statics,
-        &FleetEpisode {
-            root: "loiter",
-            policy: &loiter,
-            seed: 1,
-            flagged,
-            credit: None,
-        },
-    );
+    let mut capture = Some(EpisodeCapture::new(&WarehouseEnv::new(
+        Arc::clone(&statics),
+        1,
+    )));
+    let detection = detect(&statics, &loiter, &[1], true, &mut capture);
+    assert_eq!(detection.freeloaders, vec![2, 5]);
+    let layout = &statics.scenario.layout;
+    let capture = capture.unwrap();
+    recorder.episode(layout, "loiter", &capture, &detection.flags(), None);
 
-    // A (briefly) trained COMA fleet with its credit signal.
-    let mut settings = train_settings(&statics, &statics.config().training, 1);
-    settings.episodes = 4;
-    let (trained, mut module) = train_module(&statics, "coma", &settings, |log, _| {
-        recorder.training_point("coma", log.episodes, log.mean_return, 0.0, 0.0)
-    })
-    .unwrap();
-    let credit =
-        credit_of_episode(&statics, module.as_mut(), &trained.fleet, &settings, 1).unwrap();
-    recorder.episode(
-        &statics,
-        &FleetEpisode {
-            root: "coma",
-            policy: &trained.fleet,
-            seed: 1,
-            flagged: vec![],
-            credit: Some(credit),
-        },
-    );
+    // A (briefly) trained COMA fleet with its credit signal, as the main job records it.
+    let mut training = statics.config().training.clone();
+    training.credit = vec![CreditKind::Coma];
+    training.episodes = 4;
+    training.eval_episodes = 1;
+    let comparison = Compare {
+        statics: &statics,
+        training: &training,
+        seed: 1,
+        stored: None,
+        capture: true,
+    }
+    .run(&mut Curves(&mut recorder));
+    let coma = &comparison.captured[1];
+    assert_eq!(coma.root, "coma");
+    let credit = coma.credit.as_ref().unwrap().as_ref().unwrap();
+    recorder.episode(layout, "coma", &coma.episode, &coma.flags, Some(credit));
     recorder.finish().expect("an in-memory recording finishes");
     let decoded = decode(storage.take());
 

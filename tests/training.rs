@@ -4,9 +4,11 @@
 
 mod common;
 
-use fleetcredit::experiment::{evaluate, train_module, train_settings};
+use fleetcredit::credit::CreditKind;
+use fleetcredit::jobs::evaluate;
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
 use fleetcredit::sim::Statics;
+use fleetcredit::train::{TrainSettings, train_warehouse};
 use std::sync::Arc;
 
 const SEEDS: [u64; 3] = [1, 2, 3];
@@ -20,15 +22,13 @@ fn eval_seeds(statics: &Statics) -> Vec<u64> {
 }
 
 /// (freeloaders, orders/hour) of `module` trained with each seed.
-fn train_and_evaluate(statics: &Arc<Statics>, module: &str) -> Vec<(Vec<usize>, f64)> {
+fn train_and_evaluate(statics: &Arc<Statics>, module: CreditKind) -> Vec<(Vec<usize>, f64)> {
     let seeds = eval_seeds(statics);
     SEEDS
         .iter()
         .map(|&seed| {
-            let settings = train_settings(statics, &statics.config().training, seed);
-            let trained = train_module(statics, module, &settings, |_, _| {})
-                .unwrap()
-                .0;
+            let settings = TrainSettings::new(statics, &statics.config().training, seed);
+            let trained = train_warehouse(statics, module, &settings, |_, _| {}).0;
             assert!(
                 trained.error.is_none(),
                 "{module} seed {seed}: {:?}",
@@ -50,7 +50,7 @@ fn heuristic_orders_per_hour(statics: &Arc<Statics>) -> f64 {
     .orders_per_hour
 }
 
-fn assert_no_idle_robots(module: &str) {
+fn assert_no_idle_robots(module: CreditKind) {
     let statics = common::statics("warehouse8");
     let heuristic = heuristic_orders_per_hour(&statics);
     let runs = train_and_evaluate(&statics, module);
@@ -69,18 +69,18 @@ fn assert_no_idle_robots(module: &str) {
 
 #[test]
 fn no_idle_robots_after_training_coma() {
-    assert_no_idle_robots("coma");
+    assert_no_idle_robots(CreditKind::Coma);
 }
 
 #[test]
 fn no_idle_robots_after_training_difference() {
-    assert_no_idle_robots("difference");
+    assert_no_idle_robots(CreditKind::Difference);
 }
 
 #[test]
 fn shared_reward_leaves_freeloaders() {
     let statics = common::statics("warehouse8");
-    let runs = train_and_evaluate(&statics, "shared");
+    let runs = train_and_evaluate(&statics, CreditKind::Shared);
     let mean = runs.iter().map(|r| r.0.len()).sum::<usize>() as f64 / runs.len() as f64;
     assert!(
         mean >= 1.0,
@@ -91,15 +91,11 @@ fn shared_reward_leaves_freeloaders() {
 #[test]
 fn training_twice_with_one_seed_gives_identical_weights() {
     let statics = common::statics("warehouse8");
-    for module in ["shared", "coma"] {
-        let mut settings = train_settings(&statics, &statics.config().training, 7);
+    for module in [CreditKind::Shared, CreditKind::Coma] {
+        let mut settings = TrainSettings::new(&statics, &statics.config().training, 7);
         settings.episodes = 12;
-        let a = train_module(&statics, module, &settings, |_, _| {})
-            .unwrap()
-            .0;
-        let b = train_module(&statics, module, &settings, |_, _| {})
-            .unwrap()
-            .0;
+        let a = train_warehouse(&statics, module, &settings, |_, _| {}).0;
+        let b = train_warehouse(&statics, module, &settings, |_, _| {}).0;
         assert_eq!(a.fleet, b.fleet, "{module}: two runs with one seed differ");
         assert!(
             a.fleet
@@ -109,9 +105,7 @@ fn training_twice_with_one_seed_gives_identical_weights() {
             "{module}: training changed nothing"
         );
         settings.seed = 8;
-        let c = train_module(&statics, module, &settings, |_, _| {})
-            .unwrap()
-            .0;
+        let c = train_warehouse(&statics, module, &settings, |_, _| {}).0;
         assert_ne!(
             a.fleet, c.fleet,
             "{module}: another seed gave the same weights"

@@ -12,9 +12,9 @@
 //!   G_t = r_t + gamma * ((1 - lambda) * Q_target(s_{t+1}, u_{t+1})[u_i(t+1)] + lambda * G_{t+1}).
 
 use super::critic::{Critic, lambda_returns};
-use super::{Advantages, CreditContext, CreditError, CreditModule, CriticSettings};
+use super::{Advantages, CreditContext, CreditError, CreditKind, CreditModule, CriticSettings};
 use crate::env::MultiAgentEnv;
-use crate::learn::Batch;
+use crate::rollout::Batch;
 use nalgebra::DMatrix;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -61,8 +61,8 @@ impl Coma {
 }
 
 impl<E: MultiAgentEnv> CreditModule<E> for Coma {
-    fn name(&self) -> &'static str {
-        "coma"
+    fn kind(&self) -> CreditKind {
+        CreditKind::Coma
     }
 
     fn advantages(
@@ -183,7 +183,7 @@ mod tests {
 
     #[test]
     fn the_critic_input_hides_the_robots_own_action_and_names_the_robot() {
-        use crate::learn::{Batch, Episode};
+        use crate::rollout::{Batch, Episode};
         let ep = Episode {
             seed: 0,
             sample_seed: 0,

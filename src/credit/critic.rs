@@ -2,7 +2,7 @@
 //! standardised by running statistics, and TD(lambda) returns.
 
 use super::{CreditError, CriticSettings};
-use crate::learn::mlp::{Adam, Mlp, clip_grad_norm};
+use crate::nn::{Adam, Mlp, clip_grad_norm};
 use nalgebra::DMatrix;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;

@@ -13,10 +13,10 @@
 //! D_i = 0 without simulation. Cost: one H-decision rollout per (decision, robot) choice
 //! that was not the no-op.
 
-use super::{Advantages, CreditContext, CreditError, CreditModule};
+use super::{Advantages, CreditContext, CreditError, CreditKind, CreditModule};
 use crate::env::MultiAgentEnv;
-use crate::learn::{ActorFleet, Batch};
-use crate::policy::FleetPolicy;
+use crate::policy::ActorFleet;
+use crate::rollout::{Batch, DiscountedReturn, Rollout};
 use rayon::prelude::*;
 
 pub struct Difference;
@@ -32,25 +32,13 @@ pub fn branch_return<E: MultiAgentEnv>(
     horizon: usize,
     gamma: f64,
 ) -> f64 {
-    let mut events = Vec::new();
-    let mut actions = first.to_vec();
-    let mut total = 0.0;
-    let mut discount = 1.0;
-    for k in 0..horizon {
-        if branch.is_done() {
-            break;
-        }
-        if k > 0 {
-            fleet.act(&branch, step + k as u32, sample_seed, &mut actions);
-        }
-        events.clear();
-        let t = branch
-            .step(&actions, &mut events)
-            .expect("branch actions are available");
-        total += discount * t.reward;
-        discount *= gamma;
-    }
-    total
+    let mut g = DiscountedReturn::new(gamma);
+    Rollout::new(fleet, sample_seed)
+        .from_step(step)
+        .horizon(horizon)
+        .first_actions(first)
+        .run(&mut branch, &mut g);
+    g.total
 }
 
 /// The (episode, decision, robot) choices that need a counterfactual branch: every real
@@ -73,8 +61,8 @@ pub fn branch_decisions<E: MultiAgentEnv>(batch: &Batch<E>, horizon: usize) -> u
 }
 
 impl<E: MultiAgentEnv> CreditModule<E> for Difference {
-    fn name(&self) -> &'static str {
-        "difference"
+    fn kind(&self) -> CreditKind {
+        CreditKind::Difference
     }
 
     fn needs_snapshots(&self) -> bool {

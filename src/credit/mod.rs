@@ -1,23 +1,23 @@
 //! Credit modules: each turns the one shared team reward of a batch into a per-robot,
 //! per-decision advantage for the actor update. A module owns its critic, if it has one.
 //!
-//! Adding a module is one file implementing [`CreditModule`] and one line in [`build`]; the
-//! learner does not change.
+//! Adding a module is one file implementing [`CreditModule`] and one variant of
+//! [`CreditKind`]; the compiler then asks for its arm in [`build`] and wherever else a module
+//! must be known. The learner does not change.
 
 mod coma;
 pub mod critic;
 pub mod difference;
 mod shared;
 
+pub use crate::scenario::CreditKind;
 pub use coma::Coma;
 pub use difference::Difference;
 pub use shared::Shared;
 
 use crate::env::MultiAgentEnv;
-use crate::learn::{ActorFleet, Batch};
-
-/// The names [`build`] knows, in the order reports list them.
-pub const MODULES: [&str; 4] = ["shared", "shared-td", "difference", "coma"];
+use crate::policy::ActorFleet;
+use crate::rollout::Batch;
 
 /// What a module may need besides the batch.
 pub struct CreditContext<'a> {
@@ -46,7 +46,7 @@ pub type Advantages = Vec<Vec<f32>>;
 
 /// A way of assigning the team's credit to its members.
 pub trait CreditModule<E: MultiAgentEnv>: Send {
-    fn name(&self) -> &'static str;
+    fn kind(&self) -> CreditKind;
 
     /// Whether episodes must carry environment snapshots (modules that re-simulate).
     fn needs_snapshots(&self) -> bool {
@@ -71,22 +71,16 @@ pub struct CriticSettings {
     pub seed: u64,
 }
 
-/// An unknown module name.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("unknown credit module '{0}' (known: shared, shared-td, difference, coma)")]
-pub struct UnknownModule(pub String);
-
-/// Builds the module called `name` for environments shaped like `env`.
+/// Builds the module `kind` for environments shaped like `env`.
 pub fn build<E: MultiAgentEnv + 'static>(
-    name: &str,
+    kind: CreditKind,
     env: &E,
     critic: CriticSettings,
-) -> Result<Box<dyn CreditModule<E>>, UnknownModule> {
-    match name {
-        "shared" => Ok(Box::new(Shared::new(env, critic, false))),
-        "shared-td" => Ok(Box::new(Shared::new(env, critic, true))),
-        "difference" => Ok(Box::new(Difference)),
-        "coma" => Ok(Box::new(Coma::new(env, critic))),
-        other => Err(UnknownModule(other.to_string())),
+) -> Box<dyn CreditModule<E>> {
+    match kind {
+        CreditKind::Shared => Box::new(Shared::new(env, critic, false)),
+        CreditKind::SharedTd => Box::new(Shared::new(env, critic, true)),
+        CreditKind::Difference => Box::new(Difference),
+        CreditKind::Coma => Box::new(Coma::new(env, critic)),
     }
 }

@@ -14,9 +14,9 @@
 //! `shared` and the counterfactual modules a TD critic closes.
 
 use super::critic::{Critic, lambda_returns};
-use super::{Advantages, CreditContext, CreditError, CreditModule, CriticSettings};
+use super::{Advantages, CreditContext, CreditError, CreditKind, CreditModule, CriticSettings};
 use crate::env::MultiAgentEnv;
-use crate::learn::Batch;
+use crate::rollout::Batch;
 use nalgebra::DMatrix;
 
 pub struct Shared {
@@ -36,8 +36,12 @@ impl Shared {
 }
 
 impl<E: MultiAgentEnv> CreditModule<E> for Shared {
-    fn name(&self) -> &'static str {
-        if self.td { "shared-td" } else { "shared" }
+    fn kind(&self) -> CreditKind {
+        if self.td {
+            CreditKind::SharedTd
+        } else {
+            CreditKind::Shared
+        }
     }
 
     fn advantages(

@@ -4,10 +4,8 @@
 //! available actions (a mask, as PyMARL's `avail_actions`). The environment is `Clone`, so a
 //! credit module can branch it at any decision and re-simulate a counterfactual.
 
-pub mod effort;
 mod warehouse;
 
-pub use effort::EffortGame;
 pub use warehouse::{WarehouseAction, WarehouseEnv};
 
 /// The set of actions an agent may take now, as a bit mask over action indices.
@@ -93,5 +91,20 @@ pub trait MultiAgentEnv: Clone + Send + Sync {
         actions: &[usize],
         events: &mut Vec<Self::Event>,
     ) -> Result<Transition, EnvError>;
+    /// Like [`MultiAgentEnv::step`], calling `on_tick` after every tick of the simulation
+    /// inside the step (once, after the step, for environments without ticks).
+    fn step_with(
+        &mut self,
+        actions: &[usize],
+        events: &mut Vec<Self::Event>,
+        mut on_tick: impl FnMut(&Self),
+    ) -> Result<Transition, EnvError>
+    where
+        Self: Sized,
+    {
+        let t = self.step(actions, events)?;
+        on_tick(self);
+        Ok(t)
+    }
     fn is_done(&self) -> bool;
 }

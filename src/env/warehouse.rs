@@ -58,56 +58,6 @@ impl WarehouseEnv {
     pub fn world(&self) -> &World {
         &self.world
     }
-
-    /// Like [`MultiAgentEnv::step`], calling `on_tick` after every physics tick (for
-    /// invariant checks and recordings).
-    pub fn step_with(
-        &mut self,
-        actions: &[usize],
-        events: &mut Vec<Event>,
-        mut on_tick: impl FnMut(&World),
-    ) -> Result<Transition, EnvError> {
-        let n = self.n_agents();
-        if actions.len() != n {
-            return Err(EnvError::WrongActionCount {
-                expected: n,
-                got: actions.len(),
-            });
-        }
-        if self.world.is_over() {
-            return Err(EnvError::EpisodeOver);
-        }
-        for (agent, &action) in actions.iter().enumerate() {
-            if !self.available_actions(agent).contains(action) {
-                return Err(EnvError::UnavailableAction { agent, action });
-            }
-        }
-        // Commands go out in id order. A robot whose Pick or Charge was taken by a robot
-        // before it (the last order, the last pad) stays free and decides again next step.
-        for (agent, &action) in actions.iter().enumerate() {
-            if let Some(cmd) =
-                WarehouseAction::from_index(action).and_then(WarehouseAction::command)
-            {
-                self.world.command(agent, cmd);
-            }
-        }
-        let mut total = TickOutcome::default();
-        for _ in 0..self.world.statics().ticks_per_decision {
-            if self.world.is_over() {
-                break;
-            }
-            total.add(self.world.tick(events));
-            on_tick(&self.world);
-        }
-        let r = &self.world.config().reward;
-        let reward = total.completed as f64 * r.order_value
-            - total.energy * r.energy_cost
-            - total.stranded as f64 * r.stranded_penalty;
-        Ok(Transition {
-            reward,
-            done: self.world.is_over(),
-        })
-    }
 }
 
 impl MultiAgentEnv for WarehouseEnv {
@@ -209,6 +159,55 @@ impl MultiAgentEnv for WarehouseEnv {
 
     fn step(&mut self, actions: &[usize], events: &mut Vec<Event>) -> Result<Transition, EnvError> {
         self.step_with(actions, events, |_| {})
+    }
+
+    /// Calls `on_tick` after every physics tick.
+    fn step_with(
+        &mut self,
+        actions: &[usize],
+        events: &mut Vec<Event>,
+        mut on_tick: impl FnMut(&Self),
+    ) -> Result<Transition, EnvError> {
+        let n = self.n_agents();
+        if actions.len() != n {
+            return Err(EnvError::WrongActionCount {
+                expected: n,
+                got: actions.len(),
+            });
+        }
+        if self.world.is_over() {
+            return Err(EnvError::EpisodeOver);
+        }
+        for (agent, &action) in actions.iter().enumerate() {
+            if !self.available_actions(agent).contains(action) {
+                return Err(EnvError::UnavailableAction { agent, action });
+            }
+        }
+        // Commands go out in id order. A robot whose Pick or Charge was taken by a robot
+        // before it (the last order, the last pad) stays free and decides again next step.
+        for (agent, &action) in actions.iter().enumerate() {
+            if let Some(cmd) =
+                WarehouseAction::from_index(action).and_then(WarehouseAction::command)
+            {
+                self.world.command(agent, cmd);
+            }
+        }
+        let mut total = TickOutcome::default();
+        for _ in 0..self.world.statics().ticks_per_decision {
+            if self.world.is_over() {
+                break;
+            }
+            total.add(self.world.tick(events));
+            on_tick(self);
+        }
+        let r = &self.world.config().reward;
+        let reward = total.completed as f64 * r.order_value
+            - total.energy * r.energy_cost
+            - total.stranded as f64 * r.stranded_penalty;
+        Ok(Transition {
+            reward,
+            done: self.world.is_over(),
+        })
     }
 
     fn is_done(&self) -> bool {

@@ -1,23 +1,91 @@
-//! Fleet policies: anything that picks one action per agent at a decision.
+//! Fleet policies: anything that picks one action per agent at a decision, and the dice they
+//! draw from.
 //!
 //! Stochastic policies draw their dice from [`uniform`], a pure function of (episode sample
 //! seed, decision index, agent). A policy is then a pure function of the environment's state
 //! and that index, so re-simulating a branch of an episode replays the same dice: the common
 //! random numbers the difference reward and the knockout marginal rely on.
 
+mod actor;
 mod scripted;
+pub mod store;
 
+pub use actor::{Actor, ActorFleet, masked_softmax};
 pub use scripted::{ScriptedKind, ScriptedPolicy};
 
 use crate::env::{ActionMask, MultiAgentEnv};
+
+/// One synchronous decision of the fleet, as the episode loop hands it to a policy: the
+/// decision index, the dice, every agent's available actions, and the policy's answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Decision {
+    /// Decision index within the episode.
+    pub step: u32,
+    /// The episode's dice (see [`uniform`]).
+    pub sample_seed: u64,
+    /// Each agent's available actions.
+    pub masks: Vec<ActionMask>,
+    /// The policy's answer: one available action per agent.
+    pub actions: Vec<usize>,
+    /// When present, policies with probabilities also write what a learner records.
+    pub detail: Option<PolicyDetail>,
+}
+
+/// What a learned policy computed for a decision: a training batch records it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicyDetail {
+    /// `n_agents x n_actions`: each agent's pi (one-hot where it had no choice).
+    pub probs: Vec<f32>,
+    /// `n_agents x obs_dim`: the observation each agent chose from (zeros where it had no
+    /// choice).
+    pub obs: Vec<f32>,
+}
+
+impl Decision {
+    /// A decision buffer for episodes whose dice are `sample_seed`; `detail` asks policies for
+    /// their probabilities and observations.
+    pub fn new<E: MultiAgentEnv>(env: &E, sample_seed: u64, detail: bool) -> Decision {
+        let n = env.n_agents();
+        Decision {
+            step: 0,
+            sample_seed,
+            masks: Vec::with_capacity(n),
+            actions: Vec::with_capacity(n),
+            detail: detail.then(|| PolicyDetail {
+                probs: vec![0.0; n * env.n_actions()],
+                obs: vec![0.0; n * env.obs_dim()],
+            }),
+        }
+    }
+
+    /// Sets the decision index and reads every agent's mask from `env`.
+    pub fn begin<E: MultiAgentEnv>(&mut self, env: &E, step: u32) {
+        self.step = step;
+        self.masks.clear();
+        self.masks
+            .extend((0..env.n_agents()).map(|i| env.available_actions(i)));
+        self.actions.clear();
+    }
+
+    /// The dice of `agent` at this decision.
+    pub fn uniform(&self, agent: usize) -> f32 {
+        uniform(self.sample_seed, self.step, agent)
+    }
+}
 
 /// A policy for the whole fleet.
 pub trait FleetPolicy<E: MultiAgentEnv>: Sync {
     /// A name for reports.
     fn name(&self) -> String;
-    /// One available action per agent for decision `step` of the episode whose dice are
-    /// `sample_seed`.
-    fn act(&self, env: &E, step: u32, sample_seed: u64, actions: &mut Vec<usize>);
+    /// Pushes one available action per agent onto `decision.actions` (empty on entry), given
+    /// `decision.masks`.
+    fn act(&self, env: &E, decision: &mut Decision);
+}
+
+/// The seed of a policy's own dice for the episode of world seed `seed` (kept apart from the
+/// world's order stream).
+pub fn sample_seed(seed: u64) -> u64 {
+    seed ^ 0x9E37_79B9_7F4A_7C15
 }
 
 /// A uniform number in [0, 1) for (seed, decision, agent): SplitMix64 of the three.
@@ -58,11 +126,11 @@ impl<E: MultiAgentEnv> FleetPolicy<E> for Knockout<'_, E> {
         format!("{} with robot {} parked", self.inner.name(), self.robot)
     }
 
-    fn act(&self, env: &E, step: u32, sample_seed: u64, actions: &mut Vec<usize>) {
-        self.inner.act(env, step, sample_seed, actions);
+    fn act(&self, env: &E, decision: &mut Decision) {
+        self.inner.act(env, decision);
         let noop = env.noop_action();
-        if env.available_actions(self.robot).contains(noop) {
-            actions[self.robot] = noop;
+        if decision.masks[self.robot].contains(noop) {
+            decision.actions[self.robot] = noop;
         }
     }
 }

@@ -1,8 +1,8 @@
 //! Scripted fleet policies for reference and calibration: `heuristic`, `random`, and forced
 //! loiterers that sit at the dock (to calibrate the freeloader detector).
 
-use super::{FleetPolicy, uniform};
-use crate::env::{MultiAgentEnv, WarehouseAction, WarehouseEnv};
+use super::{Decision, FleetPolicy};
+use crate::env::{WarehouseAction, WarehouseEnv};
 use serde::Serialize;
 
 /// Which scripted policy drives the robots that are not forced to loiter.
@@ -49,13 +49,11 @@ impl FleetPolicy<WarehouseEnv> for ScriptedPolicy {
         }
     }
 
-    fn act(&self, env: &WarehouseEnv, step: u32, sample_seed: u64, actions: &mut Vec<usize>) {
-        actions.clear();
+    fn act(&self, env: &WarehouseEnv, decision: &mut Decision) {
         let world = env.world();
         let charge_below = world.config().heuristic.charge_below;
         let capacity = world.config().battery.capacity;
-        for agent in 0..env.n_agents() {
-            let mask = env.available_actions(agent);
+        for (agent, &mask) in decision.masks.iter().enumerate() {
             let has = |a: WarehouseAction| mask.contains(a as usize);
             let action = if !mask.is_choice() {
                 mask.iter().next().expect("a mask is never empty")
@@ -82,13 +80,13 @@ impl FleetPolicy<WarehouseEnv> for ScriptedPolicy {
                         }
                     }
                     ScriptedKind::Random => {
-                        let u = uniform(sample_seed, step, agent);
+                        let u = decision.uniform(agent);
                         let k = ((u * mask.count() as f32) as usize).min(mask.count() - 1);
                         mask.iter().nth(k).expect("k < count")
                     }
                 }
             };
-            actions.push(action);
+            decision.actions.push(action);
         }
     }
 }

@@ -1,9 +1,9 @@
 //! Built without the `record` feature: `--record` is refused with a clear error.
 
-use super::FleetEpisode;
-use crate::sim::Statics;
+use super::EpisodeCapture;
+use crate::detect::Flag;
+use crate::scenario::Layout;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 /// A recording could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -26,7 +26,14 @@ impl Recorder {
         match *self {}
     }
 
-    pub fn episode(&mut self, _: &Arc<Statics>, _: &FleetEpisode) {
+    pub fn episode(
+        &mut self,
+        _: &Layout,
+        _: &str,
+        _: &EpisodeCapture,
+        _: &[Flag],
+        _: Option<&[f32]>,
+    ) {
         match *self {}
     }
 

@@ -1,5 +1,10 @@
 //! rerun recordings (`--record PATH.rrd`) for viewing a run afterwards.
 //!
+//! An evaluated episode is captured while it is evaluated ([`EpisodeCapture`], an observer of
+//! the episode loop), so the recording shows the episode the report describes. The capture
+//! is plain data; the [`Recorder`] sends it, with the detector's flags and the module's
+//! credit, once the report is made.
+//!
 //! Entity paths (also in the README):
 //! - `<fleet>/world/{walls,racks,pack_station,pick_faces,drop_points,charging_pads}`: static
 //!   Boxes2D with labels, so every fleet root is a complete 2D view;
@@ -15,27 +20,14 @@
 //! Episodes use the `sim_time` timeline (seconds). The world frame is the map's: x east, y
 //! down, metres, as the 2D view draws it.
 
-use crate::env::WarehouseEnv;
-use crate::policy::FleetPolicy;
-
+mod capture;
 #[cfg(not(feature = "record"))]
 mod disabled;
 #[cfg(feature = "record")]
 mod with_rerun;
 
+pub use capture::{EpisodeCapture, StateCode};
 #[cfg(not(feature = "record"))]
 pub use disabled::{RecordError, Recorder};
 #[cfg(feature = "record")]
-pub use with_rerun::{RecordError, Recorder, StateCode};
-
-/// What the recorder should show of one evaluated fleet.
-pub struct FleetEpisode<'a> {
-    /// Root entity path: the fleet's name.
-    pub root: &'a str,
-    pub policy: &'a dyn FleetPolicy<WarehouseEnv>,
-    pub seed: u64,
-    /// Robots the detector flagged, with their idle fraction and knockout marginal.
-    pub flagged: Vec<(usize, f64, Option<f64>)>,
-    /// The credit signal per decision and robot (`t * n + i`), for trained fleets.
-    pub credit: Option<Vec<f32>>,
-}
+pub use with_rerun::{RecordError, Recorder};

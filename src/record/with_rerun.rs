@@ -1,55 +1,15 @@
 //! The recorder, on the rerun SDK.
 
-use super::FleetEpisode;
-use crate::env::{MultiAgentEnv, WarehouseEnv};
-use crate::rollout::sample_seed;
+use super::{EpisodeCapture, StateCode};
+use crate::detect::Flag;
 use crate::scenario::{CellKind, Layout};
-use crate::sim::{Event, Phase, Statics, Task, World};
 use rerun::log::TimeColumn;
 use rerun::{Arrows2D, Boxes2D, Color, LineStrips2D, Points2D, RecordingStream, Scalars, TextLog};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
-/// The robot state as recorded in `<fleet>/robots/<id>/state` and shown by colour.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u8)]
-pub enum StateCode {
-    Idle = 0,
-    ToPick = 1,
-    Carrying = 2,
-    Charging = 3,
-    Parked = 4,
-    Stranded = 5,
-    /// Any state of a robot the detector flagged.
-    Freeloader = 6,
-}
-
-impl StateCode {
-    fn of(task: &Task, flagged: bool) -> StateCode {
-        if flagged {
-            return StateCode::Freeloader;
-        }
-        match task.phase() {
-            Phase::Free => StateCode::Idle,
-            Phase::ToPick => StateCode::ToPick,
-            Phase::Carrying => StateCode::Carrying,
-            Phase::Charging => StateCode::Charging,
-            Phase::Parked => StateCode::Parked,
-            Phase::Stranded => StateCode::Stranded,
-        }
-    }
-
-    fn color(self) -> Color {
-        match self {
-            StateCode::Idle => Color::from_rgb(150, 150, 150),
-            StateCode::ToPick => Color::from_rgb(60, 120, 230),
-            StateCode::Carrying => Color::from_rgb(240, 150, 30),
-            StateCode::Charging => Color::from_rgb(40, 180, 80),
-            StateCode::Parked => Color::from_rgb(110, 110, 110),
-            StateCode::Stranded => Color::from_rgb(30, 30, 30),
-            StateCode::Freeloader => Color::from_rgb(230, 30, 40),
-        }
-    }
+fn color(code: StateCode) -> Color {
+    let [r, g, b] = code.rgb();
+    Color::from_rgb(r, g, b)
 }
 
 /// A recording could not be made or finished.
@@ -188,115 +148,39 @@ impl Recorder {
         }
     }
 
-    /// Records one episode of a fleet under its root; the episode is re-simulated from its
-    /// seed with the same dice as the evaluation, so it is the evaluated episode. Rows are
-    /// gathered per entity and sent as columns at the end (one message per entity).
-    pub fn episode(&mut self, statics: &Arc<Statics>, fleet: &FleetEpisode) {
-        let root = fleet.root;
-        self.layout(root, &statics.scenario.layout);
-        let mut env = WarehouseEnv::new(Arc::clone(statics), fleet.seed);
-        let dice = sample_seed(fleet.seed);
-        let n = env.n_agents();
-        let flagged: Vec<usize> = fleet.flagged.iter().map(|f| f.0).collect();
-        let radius = statics.config().robots.radius_m as f32;
-        let mut poses: Vec<PoseColumns> = (0..n).map(|_| PoseColumns::default()).collect();
-        let mut robots: Vec<DecisionColumns> = (0..n).map(|_| DecisionColumns::default()).collect();
-        let mut team = TeamColumns::default();
-        let (mut actions, mut events) = (Vec::new(), Vec::new());
-        let mut step = 0u32;
-        let mut completed = 0usize;
-        while !env.is_done() {
-            let world = env.world();
-            let now = world.time_s();
-            for robot in &world.robots {
-                let code = StateCode::of(&robot.task, flagged.contains(&robot.id));
-                let r = &mut robots[robot.id];
-                r.times.push(now);
-                r.battery.push(robot.battery);
-                r.state.push(code as u8 as f64);
-                r.paths.push(
-                    std::iter::once(robot.world_from_robot)
-                        .chain(
-                            robot
-                                .nav
-                                .path
-                                .iter()
-                                .skip(robot.nav.next)
-                                .map(|c| c.center()),
-                        )
-                        .collect(),
-                );
-                r.path_colors.push(code.color());
-                if let Some(credit) = &fleet.credit
-                    && env.available_actions(robot.id).is_choice()
-                {
-                    r.credit_times.push(now);
-                    r.credit.push(credit[step as usize * n + robot.id] as f64);
-                }
-            }
-            team.times.push(now);
-            team.pending.push(
-                world
-                    .orders
-                    .pending
-                    .iter()
-                    .map(|&o| world.orders.orders[o].face.center())
-                    .collect(),
-            );
-            fleet.policy.act(&env, step, dice, &mut actions);
-            events.clear();
-            let t = env
-                .step_with(&actions, &mut events, |w| {
-                    for robot in &w.robots {
-                        poses[robot.id].push(w, robot, flagged.contains(&robot.id), radius);
-                    }
-                })
-                .expect("fleet policies choose only available actions");
-            let after = env.world().time_s();
-            for e in &events {
-                let text = match e {
-                    Event::OrderCompleted { order, robot } => {
-                        Some(format!("order {order} completed by robot {robot}"))
-                    }
-                    Event::RobotStranded { robot } => {
-                        Some(format!("robot {robot} stranded: battery empty"))
-                    }
-                    _ => None,
-                };
-                if let Some(text) = text {
-                    team.events.push((after, text, "INFO"));
-                }
-                completed += matches!(e, Event::OrderCompleted { .. }) as usize;
-            }
-            team.reward_times.push(after);
-            team.reward.push(t.reward);
-            team.completed.push(completed as f64);
-            step += 1;
-        }
-        let end = env.world().time_s();
-        for &(id, idle, knockout) in &fleet.flagged {
-            let marginal =
-                knockout.map_or(String::new(), |k| format!(", knockout marginal {k:+.2}"));
-            let text = format!(
-                "robot {id} flagged as a freeloader: idle {:.0}% of the time orders were pending{marginal}",
-                100.0 * idle
-            );
-            team.events.push((end, text, "WARN"));
-        }
-        let result = self.send_episode(root, &poses, &robots, &team);
+    /// Records one captured episode of a fleet under `root`, with the detector's flags and,
+    /// for trained fleets, the module's credit signal per decision and robot (`t * n + i`).
+    pub fn episode(
+        &mut self,
+        layout: &Layout,
+        root: &str,
+        capture: &EpisodeCapture,
+        flags: &[Flag],
+        credit: Option<&[f32]>,
+    ) {
+        self.layout(root, layout);
+        let result = self.send_episode(root, capture, flags, credit);
         self.check(result);
     }
 
+    /// Rows are sent as columns, one message per entity.
     fn send_episode(
         &self,
         root: &str,
-        poses: &[PoseColumns],
-        robots: &[DecisionColumns],
-        team: &TeamColumns,
+        capture: &EpisodeCapture,
+        flags: &[Flag],
+        credit: Option<&[f32]>,
     ) -> rerun::RecordingStreamResult<()> {
         let rec = &self.rec;
+        let n = capture.robots.len();
         let time = |t: &[f64]| [TimeColumn::new_duration_secs("sim_time", t.iter().copied())];
-        for (id, (pose, r)) in poses.iter().zip(robots).enumerate() {
+        for (id, (pose, r)) in capture.poses.iter().zip(&capture.robots).enumerate() {
+            let flagged = flags.iter().any(|f| f.robot == id);
+            let shown = |codes: &[StateCode]| -> Vec<StateCode> {
+                codes.iter().map(|c| c.shown(flagged)).collect()
+            };
+            let pose_states = shown(&pose.states);
+            let decision_states = shown(&r.states);
             let base = format!("{root}/robots/{id}");
             let labels = vec![id.to_string(); pose.times.len()];
             rec.send_columns(
@@ -305,7 +189,7 @@ impl Recorder {
                 serialized(
                     LineStrips2D::update_fields()
                         .with_strips(pose.footprints.iter().map(|f| f.to_vec()))
-                        .with_colors(pose.colors.iter().copied())
+                        .with_colors(pose_states.iter().map(|&c| color(c)))
                         .with_labels(labels)
                         .columns_of_unit_batches(),
                 )?,
@@ -317,7 +201,7 @@ impl Recorder {
                     Arrows2D::update_fields()
                         .with_vectors(pose.headings.iter().copied())
                         .with_origins(pose.origins.iter().copied())
-                        .with_colors(pose.colors.iter().copied())
+                        .with_colors(pose_states.iter().map(|&c| color(c)))
                         .columns_of_unit_batches(),
                 )?,
             )?;
@@ -327,14 +211,23 @@ impl Recorder {
                 serialized(
                     LineStrips2D::update_fields()
                         .with_strips(r.paths.iter().cloned())
-                        .with_colors(r.path_colors.iter().copied())
+                        .with_colors(decision_states.iter().map(|&c| color(c)))
                         .columns_of_unit_batches(),
                 )?,
             )?;
+            let state: Vec<f64> = decision_states.iter().map(|&c| c as u8 as f64).collect();
+            let (credit_times, credit_values): (Vec<f64>, Vec<f64>) = match credit {
+                Some(credit) => r
+                    .choices
+                    .iter()
+                    .map(|&(t, step)| (t, credit[step * n + id] as f64))
+                    .unzip(),
+                None => (Vec::new(), Vec::new()),
+            };
             for (leaf, times, values) in [
                 ("battery", &r.times, &r.battery),
-                ("state", &r.times, &r.state),
-                ("credit", &r.credit_times, &r.credit),
+                ("state", &r.times, &state),
+                ("credit", &credit_times, &credit_values),
             ] {
                 if !values.is_empty() {
                     rec.send_columns(
@@ -349,6 +242,7 @@ impl Recorder {
                 }
             }
         }
+        let team = &capture.team;
         let lengths: Vec<usize> = team.pending.iter().map(Vec::len).collect();
         rec.send_columns(
             format!("{root}/orders/pending"),
@@ -370,14 +264,30 @@ impl Recorder {
                 )?,
             )?;
         }
-        let event_times: Vec<f64> = team.events.iter().map(|e| e.0).collect();
+        let mut events: Vec<(f64, String, &str)> = team
+            .events
+            .iter()
+            .map(|(t, text)| (*t, text.clone(), "INFO"))
+            .collect();
+        for f in flags {
+            let marginal = f
+                .knockout_marginal
+                .map_or(String::new(), |k| format!(", knockout marginal {k:+.2}"));
+            let text = format!(
+                "robot {} flagged as a freeloader: idle {:.0}% of the time orders were pending{marginal}",
+                f.robot,
+                100.0 * f.idle_fraction
+            );
+            events.push((capture.end_s, text, "WARN"));
+        }
+        let event_times: Vec<f64> = events.iter().map(|e| e.0).collect();
         rec.send_columns(
             format!("{root}/events"),
             time(&event_times),
             serialized(
                 TextLog::update_fields()
-                    .with_many_text(team.events.iter().map(|e| e.1.clone()))
-                    .with_many_level(team.events.iter().map(|e| e.2))
+                    .with_many_text(events.iter().map(|e| e.1.clone()))
+                    .with_many_level(events.iter().map(|e| e.2))
                     .columns_of_unit_batches(),
             )?,
         )?;
@@ -400,59 +310,4 @@ impl Recorder {
 /// Serialisation errors as recording errors.
 fn serialized<T>(r: Result<T, rerun::SerializationError>) -> rerun::RecordingStreamResult<T> {
     r.map_err(rerun::RecordingStreamError::from)
-}
-
-/// Every physics tick of one robot: its footprint (a closed square turned by the heading)
-/// and heading arrow, coloured by state.
-#[derive(Default)]
-struct PoseColumns {
-    times: Vec<f64>,
-    footprints: Vec<[(f32, f32); 5]>,
-    headings: Vec<(f32, f32)>,
-    origins: Vec<(f32, f32)>,
-    colors: Vec<Color>,
-}
-
-impl PoseColumns {
-    fn push(&mut self, world: &World, robot: &crate::sim::Robot, flagged: bool, radius: f32) {
-        let (x, y) = robot.world_from_robot;
-        let (c, s) = (robot.heading.cos(), robot.heading.sin());
-        // world_from_robot applied to the footprint's corners in the robot frame.
-        let corner = |u: f32, v: f32| (x + radius * (c * u - s * v), y + radius * (s * u + c * v));
-        self.times.push(world.time_s());
-        self.footprints.push([
-            corner(1.0, 1.0),
-            corner(-1.0, 1.0),
-            corner(-1.0, -1.0),
-            corner(1.0, -1.0),
-            corner(1.0, 1.0),
-        ]);
-        self.headings.push((c * 0.5, s * 0.5));
-        self.origins.push((x, y));
-        self.colors
-            .push(StateCode::of(&robot.task, flagged).color());
-    }
-}
-
-/// Every decision of one robot.
-#[derive(Default)]
-struct DecisionColumns {
-    times: Vec<f64>,
-    battery: Vec<f64>,
-    state: Vec<f64>,
-    paths: Vec<Vec<(f32, f32)>>,
-    path_colors: Vec<Color>,
-    credit_times: Vec<f64>,
-    credit: Vec<f64>,
-}
-
-/// The team's rows.
-#[derive(Default)]
-struct TeamColumns {
-    times: Vec<f64>,
-    pending: Vec<Vec<(f32, f32)>>,
-    reward_times: Vec<f64>,
-    reward: Vec<f64>,
-    completed: Vec<f64>,
-    events: Vec<(f64, String, &'static str)>,
 }

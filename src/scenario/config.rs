@@ -9,6 +9,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioConfig {
+    /// `"warehouse"` when given (the default kind; see [`crate::scenario::ScenarioKind`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<String>,
     /// Name of the scenario, used in reports.
     pub name: String,
     /// Layout map, relative to the scenario file's folder.
@@ -85,6 +88,75 @@ pub struct RewardConfig {
     pub stranded_penalty: f64,
 }
 
+/// The credit modules a scenario can name (`[training] credit`, `--credit`), in the order
+/// reports list them. A new module is a variant here and a file in `credit/`; the compiler
+/// then asks for it in `credit::build` and wherever else a module must be known.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Serialize,
+    Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum CreditKind {
+    /// The team return minus a learned state value.
+    Shared,
+    /// `shared` with a TD(lambda) return (a sensitivity check).
+    SharedTd,
+    /// The exact difference reward, by re-simulation.
+    Difference,
+    /// COMA's counterfactual baseline from a centralized critic.
+    Coma,
+}
+
+impl CreditKind {
+    /// Every module, in the order reports list them.
+    pub const ALL: [CreditKind; 4] = [
+        CreditKind::Shared,
+        CreditKind::SharedTd,
+        CreditKind::Difference,
+        CreditKind::Coma,
+    ];
+
+    /// The name in scenario files, on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            CreditKind::Shared => "shared",
+            CreditKind::SharedTd => "shared-td",
+            CreditKind::Difference => "difference",
+            CreditKind::Coma => "coma",
+        }
+    }
+}
+
+impl std::fmt::Display for CreditKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+/// A name that is no credit module.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("unknown credit module '{0}' (known: shared, shared-td, difference, coma)")]
+pub struct UnknownCreditKind(pub String);
+
+impl std::str::FromStr for CreditKind {
+    type Err = UnknownCreditKind;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        CreditKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| UnknownCreditKind(s.to_string()))
+    }
+}
+
 /// The scripted `heuristic` policy.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -104,7 +176,7 @@ impl Default for HeuristicConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct TrainingConfig {
     /// Credit modules trained by the main job.
-    pub credit: Vec<String>,
+    pub credit: Vec<CreditKind>,
     /// Training episodes per module.
     pub episodes: usize,
     /// Episodes rolled out per update.
@@ -130,7 +202,7 @@ pub struct TrainingConfig {
 impl Default for TrainingConfig {
     fn default() -> Self {
         Self {
-            credit: vec!["shared".into(), "coma".into()],
+            credit: vec![CreditKind::Shared, CreditKind::Coma],
             episodes: 200,
             batch_episodes: 8,
             lr_actor: 5e-3,
@@ -294,19 +366,6 @@ impl ScenarioConfig {
         non_negative("reward.stranded_penalty", self.reward.stranded_penalty)?;
         unit("heuristic.charge_below", self.heuristic.charge_below)?;
         let t = &self.training;
-        if let Some(m) = t
-            .credit
-            .iter()
-            .find(|m| !crate::credit::MODULES.contains(&m.as_str()))
-        {
-            return Err(RangeViolation {
-                field: "training.credit",
-                message: format!(
-                    "names an unknown module '{m}' (known: {})",
-                    crate::credit::MODULES.join(", ")
-                ),
-            });
-        }
         at_least_one("training.episodes", t.episodes)?;
         at_least_one("training.batch_episodes", t.batch_episodes)?;
         at_least_one("training.eval_episodes", t.eval_episodes)?;

@@ -1,12 +1,16 @@
-//! Scenarios: a TOML file of parameters plus an ASCII layout, loaded and checked together.
+//! Scenarios: a TOML file read once into one of the scenario kinds ([`ScenarioKind`]): a
+//! warehouse (parameters plus an ASCII layout, loaded and checked together) or one of the
+//! effort game's kinds.
 
 mod config;
+mod effort;
 mod layout;
 
 pub use config::{
-    BatteryConfig, DetectorConfig, HeuristicConfig, OrderConfig, RangeViolation, RewardConfig,
-    RobotConfig, ScenarioConfig, TrainingConfig,
+    BatteryConfig, CreditKind, DetectorConfig, HeuristicConfig, OrderConfig, RangeViolation,
+    RewardConfig, RobotConfig, ScenarioConfig, TrainingConfig, UnknownCreditKind,
 };
+pub use effort::{EffortConfig, EffortTraining, GameConfig, ScalingConfig, StudyMethod};
 pub use layout::{Cell, CellKind, Layout, LayoutProblem};
 
 use crate::error::ScenarioError;
@@ -21,12 +25,62 @@ pub struct Scenario {
     pub path: PathBuf,
 }
 
+/// A scenario file of any kind, by its `kind` key.
+#[derive(Debug, Clone)]
+pub enum ScenarioKind {
+    /// `kind = "warehouse"`, or no `kind`: the robot fleet.
+    Warehouse(Box<Scenario>),
+    /// `kind = "effort"`: the source chapter's effort game.
+    Effort(EffortConfig),
+    /// `kind = "effort-scaling"`: the chapter's team-size study.
+    EffortScaling(ScalingConfig),
+}
+
+/// The kinds a scenario file may name.
+const KINDS: &str = "warehouse, effort, effort-scaling";
+
+/// Loads `name_or_path` (an existing file path, or a name looked up as
+/// `scenarios/NAME.toml` in the working directory and then in this crate's folder), reading
+/// the file once, into the kind it names.
+pub fn load(name_or_path: &str) -> Result<ScenarioKind, ScenarioError> {
+    let (path, text) = find(name_or_path)?;
+    let table: toml::Table = parse_toml(&text, &path)?;
+    match table.get("kind") {
+        None => Ok(ScenarioKind::Warehouse(Box::new(Scenario::from_toml(
+            &text, &path,
+        )?))),
+        Some(toml::Value::String(k)) if k == "warehouse" => Ok(ScenarioKind::Warehouse(Box::new(
+            Scenario::from_toml(&text, &path)?,
+        ))),
+        Some(toml::Value::String(k)) if k == "effort" => {
+            Ok(ScenarioKind::Effort(EffortConfig::from_toml(&text, &path)?))
+        }
+        Some(toml::Value::String(k)) if k == "effort-scaling" => Ok(ScenarioKind::EffortScaling(
+            ScalingConfig::from_toml(&text, &path)?,
+        )),
+        Some(other) => Err(ScenarioError::Invalid {
+            path,
+            field: "kind".into(),
+            message: format!("must be one of {KINDS} (got {other})"),
+        }),
+    }
+}
+
 impl Scenario {
-    /// Loads `name_or_path`: an existing file path, or a name looked up as
-    /// `scenarios/NAME.toml` in the working directory and then in this crate's folder.
+    /// Loads the warehouse scenario `name_or_path` (see [`load`]); a scenario of another kind
+    /// is an error.
     pub fn load(name_or_path: &str) -> Result<Scenario, ScenarioError> {
-        let (path, text) = find(name_or_path)?;
-        Self::from_toml(&text, &path)
+        match load(name_or_path)? {
+            ScenarioKind::Warehouse(s) => Ok(*s),
+            ScenarioKind::Effort(EffortConfig { name, .. })
+            | ScenarioKind::EffortScaling(ScalingConfig { name, .. }) => {
+                Err(ScenarioError::Invalid {
+                    path: resolve(name_or_path)?,
+                    field: "kind".into(),
+                    message: format!("'{name}' is an effort game, not a warehouse"),
+                })
+            }
+        }
     }
 
     /// Parses and checks scenario text; `path` locates the layout and names the file in errors.
@@ -67,15 +121,6 @@ pub fn find(name_or_path: &str) -> Result<(PathBuf, String), ScenarioError> {
     let path = resolve(name_or_path)?;
     let text = read(&path)?;
     Ok((path, text))
-}
-
-/// The scenario's `kind` key (`warehouse` when absent or unreadable: the warehouse parser
-/// then reports what is wrong).
-pub fn kind_of(text: &str) -> String {
-    toml::from_str::<toml::Table>(text)
-        .ok()
-        .and_then(|t| t.get("kind").and_then(|k| k.as_str()).map(str::to_string))
-        .unwrap_or_else(|| "warehouse".to_string())
 }
 
 /// Deserialises TOML, locating errors by line and column in `path`.

@@ -1,8 +1,8 @@
 //! Decentralized actors: one masked-softmax policy per robot over its own observation.
 
-use super::mlp::Mlp;
+use super::{Decision, FleetPolicy, sample_masked};
 use crate::env::{ActionMask, MultiAgentEnv};
-use crate::policy::{FleetPolicy, sample_masked, uniform};
+use crate::nn::Mlp;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -91,16 +91,15 @@ impl ActorFleet {
         &self.actors[self.actor_index(agent)]
     }
 
-    /// Agent `agent`'s action at decision `step` given its mask, writing its pi into `probs`
-    /// and, if it has a choice, its observation into `obs` (else zeros).
+    /// Agent `agent`'s action given its mask and dice `u`, writing its pi into `probs` and, if
+    /// it has a choice, its observation into `obs` (else zeros).
     #[allow(clippy::too_many_arguments)]
     fn choose<E: MultiAgentEnv>(
         &self,
         env: &E,
         agent: usize,
         mask: ActionMask,
-        step: u32,
-        sample_seed: u64,
+        u: f32,
         logits: &mut Vec<f32>,
         obs: &mut [f32],
         probs: &mut [f32],
@@ -108,7 +107,7 @@ impl ActorFleet {
         if mask.is_choice() {
             env.observe(agent, obs);
             self.actor(agent).probs(obs, mask, logits, probs);
-            sample_masked(probs, mask, uniform(sample_seed, step, agent))
+            sample_masked(probs, mask, u)
         } else {
             // No choice: the observation is not needed (and left zero).
             obs.iter_mut().for_each(|v| *v = 0.0);
@@ -120,29 +119,6 @@ impl ActorFleet {
             only
         }
     }
-
-    /// Actions for every agent at decision `step` given the agents' masks, also writing each
-    /// agent's pi into `probs` (`n_agents x n_actions`) and, for agents with a choice, its
-    /// observation into `obs` (zeros for the others).
-    #[allow(clippy::too_many_arguments)]
-    pub fn act_recording<E: MultiAgentEnv>(
-        &self,
-        env: &E,
-        masks: &[ActionMask],
-        step: u32,
-        sample_seed: u64,
-        actions: &mut Vec<usize>,
-        obs: &mut [f32],
-        probs: &mut [f32],
-    ) {
-        actions.clear();
-        let mut logits = Vec::with_capacity(self.n_actions);
-        for (agent, &mask) in masks.iter().enumerate() {
-            let o = &mut obs[agent * self.obs_dim..(agent + 1) * self.obs_dim];
-            let p = &mut probs[agent * self.n_actions..(agent + 1) * self.n_actions];
-            actions.push(self.choose(env, agent, mask, step, sample_seed, &mut logits, o, p));
-        }
-    }
 }
 
 impl<E: MultiAgentEnv> FleetPolicy<E> for ActorFleet {
@@ -150,26 +126,32 @@ impl<E: MultiAgentEnv> FleetPolicy<E> for ActorFleet {
         self.name.clone()
     }
 
-    fn act(&self, env: &E, step: u32, sample_seed: u64, actions: &mut Vec<usize>) {
-        // One agent's buffers, reused: this runs at every decision of every re-simulation.
-        let (mut logits, mut obs, mut probs) = (
-            Vec::new(),
-            vec![0.0; self.obs_dim],
-            vec![0.0; self.n_actions],
-        );
-        actions.clear();
-        for agent in 0..env.n_agents() {
-            let mask = env.available_actions(agent);
-            actions.push(self.choose(
-                env,
-                agent,
-                mask,
-                step,
-                sample_seed,
-                &mut logits,
-                &mut obs,
-                &mut probs,
-            ));
+    /// Samples every agent's action; with `decision.detail`, also writes every agent's pi and
+    /// observation there.
+    fn act(&self, env: &E, decision: &mut Decision) {
+        let mut logits = Vec::with_capacity(self.n_actions);
+        let (d, a) = (self.obs_dim, self.n_actions);
+        match decision.detail.as_mut() {
+            Some(detail) => {
+                for (agent, &mask) in decision.masks.iter().enumerate() {
+                    let u = super::uniform(decision.sample_seed, decision.step, agent);
+                    let obs = &mut detail.obs[agent * d..(agent + 1) * d];
+                    let probs = &mut detail.probs[agent * a..(agent + 1) * a];
+                    let action = self.choose(env, agent, mask, u, &mut logits, obs, probs);
+                    decision.actions.push(action);
+                }
+            }
+            None => {
+                // One agent's buffers, reused: this runs at every decision of every
+                // re-simulation.
+                let (mut obs, mut probs) = (vec![0.0; d], vec![0.0; a]);
+                for (agent, &mask) in decision.masks.iter().enumerate() {
+                    let u = super::uniform(decision.sample_seed, decision.step, agent);
+                    let action =
+                        self.choose(env, agent, mask, u, &mut logits, &mut obs, &mut probs);
+                    decision.actions.push(action);
+                }
+            }
         }
     }
 }

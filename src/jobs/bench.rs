@@ -3,11 +3,12 @@
 //! run at the scenario's budget. Medians of repeats, all measured in one run so ratios
 //! compare like with like.
 
+use crate::credit::CreditKind;
 use crate::credit::difference::branch_decisions;
-use crate::experiment::{train_module, train_settings};
 use crate::policy::{ScriptedKind, ScriptedPolicy};
 use crate::rollout::run_episode;
 use crate::sim::Statics;
+use crate::train::{TrainSettings, train_warehouse};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::sync::Arc;
@@ -31,13 +32,13 @@ pub struct BenchReport {
     pub parallel_speedup: f64,
     /// Median wall time of one training iteration (one batch: rollouts, credit, actor step),
     /// the first of a run, from the untrained actors.
-    pub train_iteration_seconds: Vec<(String, f64)>,
+    pub train_iteration_seconds: Vec<(CreditKind, f64)>,
     /// The scenario's training budget (`[training] episodes`).
     pub train_budget_episodes: usize,
     /// Median wall time of one whole training run at that budget. Later iterations cost
     /// more than the first for `difference`: trained robots park less, so more of their
     /// choices need a counterfactual branch.
-    pub train_run_seconds: Vec<(String, f64)>,
+    pub train_run_seconds: Vec<(CreditKind, f64)>,
     /// Over the difference module's training runs: decisions re-simulated for its
     /// counterfactual branches per decision played. Its cost over `shared` is about this
     /// ratio. `None` when `difference` was not measured.
@@ -78,7 +79,7 @@ fn rollouts(
 }
 
 /// Runs the benchmark on `statics` for the given modules.
-pub fn bench(statics: &Arc<Statics>, modules: &[String], repeats: usize) -> BenchReport {
+pub fn bench(statics: &Arc<Statics>, modules: &[CreditKind], repeats: usize) -> BenchReport {
     let threads = rayon::current_num_threads();
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
@@ -97,18 +98,18 @@ pub fn bench(statics: &Arc<Statics>, modules: &[String], repeats: usize) -> Benc
     // Decisions played and decisions a difference update would re-simulate, over the
     // batches of the timed runs (counting them costs microseconds a batch).
     let (mut played, mut resimulated) = (0usize, 0usize);
-    let mut time_training = |episodes: Option<usize>| -> Vec<(String, f64)> {
+    let mut time_training = |episodes: Option<usize>| -> Vec<(CreditKind, f64)> {
         modules
             .iter()
-            .map(|m| {
-                let mut settings = train_settings(statics, t, 1);
+            .map(|&m| {
+                let mut settings = TrainSettings::new(statics, t, 1);
                 settings.episodes = episodes.unwrap_or(settings.batch_episodes);
                 let horizon = settings.horizon;
                 let times = (0..repeats)
                     .map(|_| {
                         let started = Instant::now();
-                        let _ = train_module(statics, m, &settings, |_, batch| {
-                            if m == "difference" && episodes.is_some() {
+                        let _ = train_warehouse(statics, m, &settings, |_, batch| {
+                            if m == CreditKind::Difference && episodes.is_some() {
                                 played += batch.episodes.iter().map(|e| e.len).sum::<usize>();
                                 resimulated += branch_decisions(batch, horizon);
                             }
@@ -116,7 +117,7 @@ pub fn bench(statics: &Arc<Statics>, modules: &[String], repeats: usize) -> Benc
                         started.elapsed().as_secs_f64()
                     })
                     .collect();
-                (m.clone(), median(times))
+                (m, median(times))
             })
             .collect()
     };
@@ -168,10 +169,10 @@ impl BenchReport {
             "decisions / s", self.decisions_per_sec_1t, self.decisions_per_sec_all
         );
         s += &format!("parallel speed-up: {:.2}x\n", self.parallel_speedup);
-        let shared = |figures: &[(String, f64)]| {
+        let shared = |figures: &[(CreditKind, f64)]| {
             figures
                 .iter()
-                .find(|(m, _)| m == "shared")
+                .find(|(m, _)| *m == CreditKind::Shared)
                 .map(|&(_, secs)| secs)
         };
         for (what, figures) in [
@@ -187,7 +188,7 @@ impl BenchReport {
             let base = shared(figures);
             for (m, secs) in figures.iter() {
                 s += &format!("{what:>28}, {m:>10}: {secs:7.3} s");
-                if let Some(base) = base.filter(|_| m != "shared") {
+                if let Some(base) = base.filter(|_| *m != CreditKind::Shared) {
                     s += &format!("  ({:.1}x shared)", secs / base);
                 }
                 s += "\n";

@@ -4,7 +4,8 @@
 //! One decision per episode. The noise is drawn from the episode's seed alone, so a
 //! counterfactual branch sees the same noise (common random numbers).
 
-use super::{ActionMask, EnvError, MultiAgentEnv, Transition};
+use crate::env::{ActionMask, EnvError, MultiAgentEnv, Transition};
+use crate::scenario::GameConfig;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -34,6 +35,11 @@ impl EffortGame {
             noise: 0.0,
             done: false,
         }
+    }
+
+    /// The game a scenario's `[game]` table describes.
+    pub fn from_config(game: &GameConfig) -> EffortGame {
+        EffortGame::new(game.values.clone(), game.cost, game.noise_sd)
     }
 
     /// The team reward without noise of a joint action.

@@ -10,13 +10,15 @@
 //!
 //! Only step 2 differs between modules.
 
-use super::actor::{ActorFleet, masked_softmax};
-use super::batch::{Batch, collect_batch};
-use super::mlp::{Adam, clip_grad_norm};
-use crate::credit::{CreditContext, CreditError, CreditModule, CriticSettings};
-use crate::env::MultiAgentEnv;
-use crate::rollout::sample_seed;
+use crate::credit::{self, CreditContext, CreditError, CreditKind, CreditModule, CriticSettings};
+use crate::env::{MultiAgentEnv, WarehouseEnv};
+use crate::nn::{Adam, clip_grad_norm};
+use crate::policy::{ActorFleet, masked_softmax, sample_seed};
+use crate::rollout::{Batch, collect_batch};
+use crate::scenario::TrainingConfig;
+use crate::sim::Statics;
 use nalgebra::DMatrix;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Learner hyperparameters (every module trains with the same ones).
@@ -38,6 +40,38 @@ pub struct TrainSettings {
     /// One actor for all robots instead of one each.
     pub share_actor: bool,
     pub critic: CriticSettings,
+}
+
+impl TrainSettings {
+    /// Learner settings from a warehouse scenario's `[training]` table and a training seed.
+    pub fn new(statics: &Statics, t: &TrainingConfig, seed: u64) -> TrainSettings {
+        let cfg = statics.config();
+        TrainSettings {
+            episodes: t.episodes,
+            batch_episodes: t.batch_episodes,
+            lr_actor: t.lr_actor,
+            entropy: t.entropy,
+            grad_clip: t.grad_clip,
+            gamma: t.gamma,
+            lambda: t.lambda,
+            // Whole decisions, at least one, at most an episode's.
+            horizon: (t.difference_horizon_s / cfg.decision_interval_s)
+                .round()
+                .clamp(
+                    1.0,
+                    statics.episode_ticks.div_ceil(statics.ticks_per_decision) as f64,
+                ) as usize,
+            seed,
+            actor_hidden: t.actor_hidden,
+            share_actor: t.share_actor,
+            critic: CriticSettings {
+                hidden: t.critic_hidden,
+                lr: t.lr_critic,
+                grad_clip: t.grad_clip,
+                seed,
+            },
+        }
+    }
 }
 
 /// World seed of training episode `k` of training seed `seed`: at least 2^24, so it never
@@ -63,13 +97,13 @@ pub struct UpdateLog {
 pub enum TrainError {
     #[error("module '{module}', update {update}: {source}")]
     Credit {
-        module: String,
+        module: CreditKind,
         update: usize,
         #[source]
         source: CreditError,
     },
     #[error("module '{module}', update {update}: the actor loss is not finite")]
-    ActorLoss { module: String, update: usize },
+    ActorLoss { module: CreditKind, update: usize },
 }
 
 /// The result of training: the actors as far as training got, and why it stopped early.
@@ -93,7 +127,7 @@ pub fn train<E: MultiAgentEnv>(
         template,
         s.actor_hidden,
         s.share_actor,
-        module.name(),
+        module.kind().name(),
         s.seed,
     );
     let mut optimizers: Vec<Adam> = fleet
@@ -127,7 +161,7 @@ pub fn train<E: MultiAgentEnv>(
             Ok(a) => a,
             Err(source) => {
                 error = Some(TrainError::Credit {
-                    module: module.name().into(),
+                    module: module.kind(),
                     update,
                     source,
                 });
@@ -139,7 +173,7 @@ pub fn train<E: MultiAgentEnv>(
         let Some(actor_loss) = step_actors(&mut fleet, &mut optimizers, &batch, &advantages, s)
         else {
             error = Some(TrainError::ActorLoss {
-                module: module.name().into(),
+                module: module.kind(),
                 update,
             });
             break;
@@ -166,6 +200,22 @@ pub fn train<E: MultiAgentEnv>(
         seconds: started.elapsed().as_secs_f64(),
         error,
     }
+}
+
+/// Trains a warehouse fleet with the credit module `kind`; `on_update` sees every update's
+/// log and batch. Returns the module too (its critic as trained).
+pub fn train_warehouse(
+    statics: &Arc<Statics>,
+    kind: CreditKind,
+    settings: &TrainSettings,
+    mut on_update: impl FnMut(&UpdateLog, &Batch<WarehouseEnv>),
+) -> (Trained, Box<dyn CreditModule<WarehouseEnv>>) {
+    let env = WarehouseEnv::new(Arc::clone(statics), 0);
+    let mut credit = credit::build(kind, &env, settings.critic);
+    let trained = train(&env, credit.as_mut(), settings, |log, batch, _| {
+        on_update(log, batch)
+    });
+    (trained, credit)
 }
 
 /// One policy-gradient step for every actor; returns the mean loss over actors, or `None`

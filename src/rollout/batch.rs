@@ -1,7 +1,9 @@
-//! On-policy experience: whole episodes recorded decision by decision, rolled out in parallel.
+//! On-policy experience: whole episodes recorded decision by decision (an [`Observer`] of the
+//! episode loop), rolled out in parallel.
 
-use super::actor::ActorFleet;
-use crate::env::{ActionMask, MultiAgentEnv};
+use super::episode::{Observer, Rollout};
+use crate::env::{ActionMask, MultiAgentEnv, Transition};
+use crate::policy::{ActorFleet, Decision};
 use rayon::prelude::*;
 
 /// One recorded episode. Per-decision arrays are flat, decision-major then agent-major.
@@ -41,6 +43,20 @@ pub struct Batch<E> {
 }
 
 impl<E> Batch<E> {
+    /// A batch of `episodes` of environments shaped like `env`.
+    pub fn new(env: &E, episodes: Vec<Episode<E>>) -> Batch<E>
+    where
+        E: MultiAgentEnv,
+    {
+        Batch {
+            episodes,
+            n_agents: env.n_agents(),
+            n_actions: env.n_actions(),
+            obs_dim: env.obs_dim(),
+            state_dim: env.state_dim(),
+        }
+    }
+
     pub fn obs(&self, e: usize, t: usize, agent: usize) -> &[f32] {
         let start = (t * self.n_agents + agent) * self.obs_dim;
         &self.episodes[e].obs[start..start + self.obs_dim]
@@ -87,6 +103,77 @@ impl<E> Batch<E> {
     }
 }
 
+/// Records an episode decision by decision for the learner.
+pub struct EpisodeRecorder<E> {
+    episode: Episode<E>,
+    keep_snapshots: bool,
+    state: Vec<f32>,
+}
+
+impl<E: MultiAgentEnv> EpisodeRecorder<E> {
+    /// A recorder for the episode of world seed `seed` and dice `sample_seed` of `env`;
+    /// `keep_snapshots` keeps the environment before every decision where some agent chose.
+    pub fn new(env: &E, seed: u64, sample_seed: u64, keep_snapshots: bool) -> Self {
+        Self {
+            episode: Episode {
+                seed,
+                sample_seed,
+                len: 0,
+                obs: Vec::new(),
+                states: Vec::new(),
+                actions: Vec::new(),
+                masks: Vec::new(),
+                probs: Vec::new(),
+                rewards: Vec::new(),
+                snapshots: Vec::new(),
+                final_env: env.clone(),
+            },
+            keep_snapshots,
+            state: vec![0.0; env.state_dim()],
+        }
+    }
+
+    /// The recorded episode (whole, when the loop ran to the episode's end).
+    pub fn finish(self) -> Episode<E> {
+        self.episode
+    }
+}
+
+impl<E: MultiAgentEnv> Observer<E> for EpisodeRecorder<E> {
+    fn wants_detail(&self) -> bool {
+        true
+    }
+
+    fn before_decision(&mut self, env: &E, decision: &Decision) {
+        env.global_state(&mut self.state);
+        self.episode.states.extend_from_slice(&self.state);
+        let any_choice = decision.masks.iter().any(|m| m.is_choice());
+        self.episode
+            .snapshots
+            .push((self.keep_snapshots && any_choice).then(|| env.clone()));
+    }
+
+    fn after_step(&mut self, env: &E, decision: &Decision, t: &Transition, _: &[E::Event]) {
+        let ep = &mut self.episode;
+        let detail = decision
+            .detail
+            .as_ref()
+            .expect("the recorder asks the policy for its detail");
+        ep.obs.extend_from_slice(&detail.obs);
+        ep.probs.extend_from_slice(&detail.probs);
+        ep.actions.extend_from_slice(&decision.actions);
+        ep.masks.extend_from_slice(&decision.masks);
+        ep.rewards.push(t.reward);
+        ep.len += 1;
+        if env.is_done() {
+            // The final state, for bootstrapping critics, and the environment at the end.
+            env.global_state(&mut self.state);
+            ep.states.extend_from_slice(&self.state);
+            ep.final_env = env.clone();
+        }
+    }
+}
+
 /// Rolls out one episode of `fleet` from `template` reset to `seed`.
 pub fn collect_episode<E: MultiAgentEnv>(
     template: &E,
@@ -97,65 +184,9 @@ pub fn collect_episode<E: MultiAgentEnv>(
 ) -> Episode<E> {
     let mut env = template.clone();
     env.reset(seed);
-    let (n, obs_dim, n_actions, state_dim) = (
-        env.n_agents(),
-        env.obs_dim(),
-        env.n_actions(),
-        env.state_dim(),
-    );
-    let mut ep = Episode {
-        seed,
-        sample_seed,
-        len: 0,
-        obs: Vec::new(),
-        states: Vec::new(),
-        actions: Vec::new(),
-        masks: Vec::new(),
-        probs: Vec::new(),
-        rewards: Vec::new(),
-        snapshots: Vec::new(),
-        final_env: template.clone(),
-    };
-    let mut actions = Vec::with_capacity(n);
-    let mut events = Vec::new();
-    let (mut obs, mut probs, mut state) = (
-        vec![0.0; n * obs_dim],
-        vec![0.0; n * n_actions],
-        vec![0.0; state_dim],
-    );
-    let mut step = 0u32;
-    while !env.is_done() {
-        env.global_state(&mut state);
-        ep.states.extend_from_slice(&state);
-        let masks: Vec<ActionMask> = (0..n).map(|i| env.available_actions(i)).collect();
-        let any_choice = masks.iter().any(|m| m.is_choice());
-        ep.snapshots
-            .push((keep_snapshots && any_choice).then(|| env.clone()));
-        fleet.act_recording(
-            &env,
-            &masks,
-            step,
-            sample_seed,
-            &mut actions,
-            &mut obs,
-            &mut probs,
-        );
-        ep.obs.extend_from_slice(&obs);
-        ep.probs.extend_from_slice(&probs);
-        ep.actions.extend_from_slice(&actions);
-        ep.masks.extend_from_slice(&masks);
-        events.clear();
-        let t = env
-            .step(&actions, &mut events)
-            .expect("actors sample only available actions");
-        ep.rewards.push(t.reward);
-        step += 1;
-    }
-    env.global_state(&mut state);
-    ep.states.extend_from_slice(&state);
-    ep.len = step as usize;
-    ep.final_env = env;
-    ep
+    let mut recorder = EpisodeRecorder::new(template, seed, sample_seed, keep_snapshots);
+    Rollout::new(fleet, sample_seed).run(&mut env, &mut recorder);
+    recorder.finish()
 }
 
 /// Rolls out one episode per seed in parallel; the result is in seed order whatever the
@@ -170,11 +201,5 @@ pub fn collect_batch<E: MultiAgentEnv>(
         .par_iter()
         .map(|&(seed, dice)| collect_episode(template, fleet, seed, dice, keep_snapshots))
         .collect();
-    Batch {
-        episodes,
-        n_agents: template.n_agents(),
-        n_actions: template.n_actions(),
-        obs_dim: template.obs_dim(),
-        state_dim: template.state_dim(),
-    }
+    Batch::new(template, episodes)
 }

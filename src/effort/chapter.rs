@@ -1,0 +1,141 @@
+//! The source chapter's learner (its Code 30.8.1) exactly as written, an honest running-mean
+//! baseline beside it, and the testbed's credit modules on the same game.
+//!
+//! The chapter's naive learner computes `advantage = np.full(n, r)` and then subtracts
+//! `advantage.mean()`: every entry is the same number, so the advantage is identically zero,
+//! its logits never move, and its P(effort) = 0.5 is an artifact, not the lazy-agent effect.
+
+use super::game::{EFFORT, EffortGame, standard_normal};
+use crate::credit::{self, CreditKind, CriticSettings};
+use crate::env::ActionMask;
+use crate::scenario::EffortConfig;
+use crate::train::{TrainSettings, train};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+/// The baseline of the chapter-style REINFORCE learner.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Baseline {
+    /// The chapter as written: `advantage - advantage.mean()` over agents of one shared
+    /// number, identically zero.
+    ChapterMeanOverAgents,
+    /// An honest baseline: a running mean of the team reward.
+    RunningMean,
+}
+
+/// The chapter's learner (Code 30.8.1): a logit per agent, REINFORCE with
+/// grad log pi = a - p, plain SGD. Returns P(effort) per agent after `steps` plays.
+pub fn chapter_learner(
+    game: &EffortGame,
+    steps: usize,
+    lr: f64,
+    baseline: Baseline,
+    seed: u64,
+) -> Vec<f64> {
+    let n = game.values.len();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut theta = vec![0.0f64; n];
+    let mut running = 0.0;
+    let sigmoid = |x: f64| 1.0 / (1.0 + (-x).exp());
+    for step in 0..steps {
+        let p: Vec<f64> = theta.iter().map(|&t| sigmoid(t)).collect();
+        let a: Vec<f64> = p
+            .iter()
+            .map(|&pi| (rng.random::<f64>() < pi) as u8 as f64)
+            .collect();
+        let actions: Vec<usize> = a
+            .iter()
+            .map(|&x| if x > 0.5 { EFFORT } else { 1 })
+            .collect();
+        let r = game.base_reward(&actions) + game.noise_sd * standard_normal(&mut rng);
+        let advantage: Vec<f64> = match baseline {
+            // advantage = np.full(n, r); advantage - advantage.mean()
+            Baseline::ChapterMeanOverAgents => {
+                let full = vec![r; n];
+                let mean = full.iter().sum::<f64>() / n as f64;
+                full.iter().map(|x| x - mean).collect()
+            }
+            Baseline::RunningMean => {
+                let adv = vec![r - running; n];
+                running += (r - running) / (step + 1).min(100) as f64;
+                adv
+            }
+        };
+        for i in 0..n {
+            theta[i] += lr * advantage[i] * (a[i] - p[i]);
+        }
+    }
+    theta.iter().map(|&t| sigmoid(t)).collect()
+}
+
+/// One method's result.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MethodResult {
+    pub name: String,
+    pub p_effort: Vec<f64>,
+}
+
+/// Trains the testbed's credit module `module` on the game (the same trainer as the
+/// warehouse, one play per update) and returns P(effort) per agent.
+pub fn module_learner(config: &EffortConfig, module: CreditKind, seed: u64) -> Vec<f64> {
+    let game = EffortGame::from_config(&config.game);
+    let t = &config.training;
+    let critic = CriticSettings {
+        hidden: t.critic_hidden,
+        lr: t.lr_critic,
+        grad_clip: 10.0,
+        seed,
+    };
+    let mut credit = credit::build(module, &game, critic);
+    let settings = TrainSettings {
+        episodes: t.steps,
+        batch_episodes: 1,
+        lr_actor: t.lr,
+        entropy: 0.0,
+        grad_clip: 10.0,
+        gamma: 0.99,
+        lambda: 0.8,
+        horizon: 1,
+        seed,
+        actor_hidden: 0,
+        share_actor: false,
+        critic,
+    };
+    let trained = train(&game, credit.as_mut(), &settings, |_, _, _| {});
+    let mut logits = Vec::new();
+    (0..game.values.len())
+        .map(|i| {
+            let mut p = [0.0f32; 2];
+            trained
+                .fleet
+                .actor(i)
+                .probs(&[0.0], ActionMask::only(0).with(1), &mut logits, &mut p);
+            p[EFFORT] as f64
+        })
+        .collect()
+}
+
+/// Every method on the game: the chapter's learner as written, the honest shared baseline,
+/// and the testbed's shared, difference and COMA modules.
+pub fn run_all(config: &EffortConfig, seed: u64) -> Vec<MethodResult> {
+    let game = EffortGame::from_config(&config.game);
+    let t = &config.training;
+    let mut out = vec![
+        MethodResult {
+            name: "chapter (advantage minus its mean over agents)".into(),
+            p_effort: chapter_learner(&game, t.steps, t.lr, Baseline::ChapterMeanOverAgents, seed),
+        },
+        MethodResult {
+            name: "chapter learner, running-mean baseline".into(),
+            p_effort: chapter_learner(&game, t.steps, t.lr, Baseline::RunningMean, seed),
+        },
+    ];
+    for module in [CreditKind::Shared, CreditKind::Difference, CreditKind::Coma] {
+        out.push(MethodResult {
+            name: module.name().into(),
+            p_effort: module_learner(config, module, seed),
+        });
+    }
+    out
+}

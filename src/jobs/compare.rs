@@ -1,0 +1,233 @@
+//! The main job: train a fleet with each credit module, evaluate every trained fleet and the
+//! scripted heuristic on the same evaluation seeds with the freeloader detector, compare.
+
+use super::evaluation_seeds;
+use crate::credit::{CreditContext, CreditError, CreditKind, CreditModule};
+use crate::detect::{Detector, Flag, detect};
+use crate::env::WarehouseEnv;
+use crate::policy::{ActorFleet, FleetPolicy, ScriptedKind, ScriptedPolicy, sample_seed};
+use crate::record::EpisodeCapture;
+use crate::report::{FleetReport, RunReport};
+use crate::rollout::{Batch, EpisodeRecorder, EpisodeSummary};
+use crate::scenario::TrainingConfig;
+use crate::sim::Statics;
+use crate::train::{TrainError, TrainSettings, Trained, UpdateLog, train_warehouse};
+use std::sync::Arc;
+
+/// What to compare.
+pub struct Compare<'a> {
+    pub statics: &'a Arc<Statics>,
+    /// The `[training]` table with the command line's overrides; `credit` names the modules.
+    pub training: &'a TrainingConfig,
+    /// Evaluation episode k uses seed + k; training derives its own seeds from it.
+    pub seed: u64,
+    /// Stored fleets to evaluate instead of training, one per module of `training.credit`.
+    pub stored: Option<Vec<ActorFleet>>,
+    /// Capture every fleet's first evaluation episode (and trained fleets' credit signal on
+    /// it) for a recording.
+    pub capture: bool,
+}
+
+/// What the job tells its caller as it goes. Every hook defaults to nothing.
+pub trait Progress {
+    fn training_started(&mut self, _module: CreditKind, _episodes: usize) {}
+    fn update(&mut self, _module: CreditKind, _log: &UpdateLog, _batch: &Batch<WarehouseEnv>) {}
+    /// A module finished training, as far as it got (the place to store the fleet).
+    fn trained(&mut self, _module: CreditKind, _trained: &Trained) {}
+}
+
+impl Progress for () {}
+
+/// A fleet's first evaluation episode, as a recording shows it.
+pub struct Captured {
+    /// The fleet's root entity path.
+    pub root: String,
+    pub episode: EpisodeCapture,
+    pub flags: Vec<Flag>,
+    /// The module's credit signal per decision and robot (trained fleets).
+    pub credit: Option<Result<Vec<f32>, CreditError>>,
+}
+
+/// The job's result.
+pub struct Comparison {
+    /// The heuristic first, then each module's fleet.
+    pub report: RunReport,
+    /// Empty unless [`Compare::capture`].
+    pub captured: Vec<Captured>,
+    /// The first module whose training stopped early (its fleet was evaluated as trained so
+    /// far).
+    pub stopped: Option<TrainError>,
+}
+
+impl Compare<'_> {
+    pub fn run(mut self, progress: &mut impl Progress) -> Comparison {
+        let statics = self.statics;
+        let t = self.training;
+        let eval_seeds = evaluation_seeds(self.seed, t.eval_episodes);
+        let settings = TrainSettings::new(statics, t, self.seed);
+        let mut captured = Vec::new();
+        let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic);
+        let (report, capture) = self.evaluate(&heuristic, &eval_seeds);
+        let mut fleets = vec![report];
+        if let Some(episode) = capture {
+            captured.push(Captured {
+                root: "heuristic".into(),
+                flags: flags(&fleets[0]),
+                episode,
+                credit: None,
+            });
+        }
+        let mut stored = self.stored.take().map(Vec::into_iter);
+        let mut stopped = None;
+        for &module in &t.credit {
+            let (fleet, mut trained) = match stored.as_mut().and_then(Iterator::next) {
+                Some(fleet) => (fleet, None),
+                None => {
+                    progress.training_started(module, settings.episodes);
+                    let (trained, credit) =
+                        train_warehouse(statics, module, &settings, |log, batch| {
+                            progress.update(module, log, batch)
+                        });
+                    progress.trained(module, &trained);
+                    if let Some(e) = &trained.error {
+                        stopped.get_or_insert(e.clone());
+                    }
+                    (trained.fleet.clone(), Some((trained, credit)))
+                }
+            };
+            let (mut report, capture) = match &mut trained {
+                Some((_, credit)) => {
+                    self.evaluate_trained(&fleet, credit.as_mut(), &settings, &eval_seeds)
+                }
+                None => {
+                    let (report, capture) = self.evaluate(&fleet, &eval_seeds);
+                    (report, capture.map(|c| (c, None)))
+                }
+            };
+            if let Some((trained, _)) = &trained {
+                report.train_seconds = Some(trained.seconds);
+                report.train_error = trained.error.as_ref().map(|e| e.to_string());
+            }
+            if let Some((episode, credit)) = capture {
+                captured.push(Captured {
+                    root: module.name().into(),
+                    flags: flags(&report),
+                    episode,
+                    credit,
+                });
+            }
+            fleets.push(report);
+        }
+        Comparison {
+            report: RunReport {
+                scenario: statics.config().name.clone(),
+                seed: self.seed,
+                episodes: eval_seeds.len(),
+                fleets,
+            },
+            captured,
+            stopped,
+        }
+    }
+
+    /// A fleet's report (knockout marginals included) and, if capturing, its first episode.
+    fn evaluate(
+        &self,
+        policy: &dyn FleetPolicy<WarehouseEnv>,
+        seeds: &[u64],
+    ) -> (FleetReport, Option<EpisodeCapture>) {
+        let env = WarehouseEnv::new(Arc::clone(self.statics), seeds[0]);
+        let mut capture = self.capture.then(|| EpisodeCapture::new(&env));
+        let detection = detect(self.statics, policy, seeds, true, &mut capture);
+        (FleetReport::new(&policy.name(), &detection), capture)
+    }
+
+    /// As [`Compare::evaluate`], and when capturing, the module's credit signal on the
+    /// captured episode, from the same run of it.
+    #[allow(clippy::type_complexity)]
+    fn evaluate_trained(
+        &self,
+        fleet: &ActorFleet,
+        module: &mut dyn CreditModule<WarehouseEnv>,
+        settings: &TrainSettings,
+        seeds: &[u64],
+    ) -> (
+        FleetReport,
+        Option<(EpisodeCapture, Option<Result<Vec<f32>, CreditError>>)>,
+    ) {
+        let env = WarehouseEnv::new(Arc::clone(self.statics), seeds[0]);
+        let mut observers = self.capture.then(|| {
+            (
+                EpisodeCapture::new(&env),
+                EpisodeRecorder::new(
+                    &env,
+                    seeds[0],
+                    sample_seed(seeds[0]),
+                    module.needs_snapshots(),
+                ),
+            )
+        });
+        let detection = detect(self.statics, fleet, seeds, true, &mut observers);
+        let report = FleetReport::new(&fleet.name, &detection);
+        let capture = observers.map(|(capture, recorder)| {
+            let batch = Batch::new(&env, vec![recorder.finish()]);
+            (
+                capture,
+                Some(credit_signal(module, fleet, settings, &batch)),
+            )
+        });
+        (report, capture)
+    }
+}
+
+/// The detector's flags of a fleet report.
+fn flags(report: &FleetReport) -> Vec<Flag> {
+    report
+        .robots
+        .iter()
+        .filter(|r| r.freeloader)
+        .map(|r| Flag {
+            robot: r.id,
+            idle_fraction: r.idle_fraction,
+            knockout_marginal: r.knockout_marginal,
+        })
+        .collect()
+}
+
+/// The credit signal a trained module gives each robot at each decision of a one-episode
+/// batch (`t * n + i`), its critic left as trained.
+pub fn credit_signal(
+    module: &mut dyn CreditModule<WarehouseEnv>,
+    fleet: &ActorFleet,
+    settings: &TrainSettings,
+    batch: &Batch<WarehouseEnv>,
+) -> Result<Vec<f32>, CreditError> {
+    let ctx = CreditContext {
+        fleet,
+        gamma: settings.gamma,
+        lambda: settings.lambda,
+        horizon: settings.horizon,
+        update: usize::MAX,
+        fit_critic: false,
+    };
+    Ok(module.advantages(batch, &ctx)?.remove(0))
+}
+
+/// Orders/hour and freeloader count of a batch of training episodes (training curves).
+pub fn batch_figures(statics: &Statics, batch: &Batch<WarehouseEnv>) -> (f64, f64) {
+    let summaries: Vec<EpisodeSummary> = batch
+        .episodes
+        .iter()
+        .map(|ep| {
+            EpisodeSummary::of_world(
+                ep.final_env.world(),
+                ep.seed,
+                ep.rewards.iter().sum(),
+                ep.len,
+            )
+        })
+        .collect();
+    let detection = Detector::of(statics).judge(summaries, None);
+    let report = FleetReport::new("training", &detection);
+    (report.orders_per_hour, detection.freeloaders.len() as f64)
+}

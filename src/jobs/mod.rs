@@ -1,0 +1,34 @@
+//! The experiments the command line runs, as library calls with progress callbacks, so tests
+//! and bindings run the same code: the main comparison ([`compare`]), the budget sweep
+//! ([`sweep`]) and the benchmark ([`bench`]). The effort game's jobs are in
+//! [`crate::effort`].
+
+pub mod bench;
+pub mod compare;
+pub mod sweep;
+
+use crate::detect::detect;
+use crate::env::WarehouseEnv;
+use crate::policy::FleetPolicy;
+use crate::report::FleetReport;
+use crate::sim::Statics;
+use std::sync::Arc;
+
+/// Evaluation episode k uses seed + k.
+pub fn evaluation_seeds(seed: u64, episodes: usize) -> Vec<u64> {
+    (0..episodes as u64).map(|k| seed + k).collect()
+}
+
+/// Evaluates a fleet on `seeds` with the freeloader detector (knockout marginals included
+/// if `knockout`).
+pub fn evaluate(
+    statics: &Arc<Statics>,
+    policy: &dyn FleetPolicy<WarehouseEnv>,
+    seeds: &[u64],
+    knockout: bool,
+) -> FleetReport {
+    FleetReport::new(
+        &policy.name(),
+        &detect(statics, policy, seeds, knockout, &mut ()),
+    )
+}

@@ -1,0 +1,105 @@
+//! Stored fleets: `DIR/MODULE.json`, read back with its shape checked against the scenario.
+
+use super::ActorFleet;
+use crate::env::MultiAgentEnv;
+use crate::scenario::CreditKind;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Format version of [`PolicyFile`].
+pub const POLICY_FORMAT: u32 = 1;
+
+/// A stored fleet: the actors and what they were trained for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PolicyFile {
+    pub format: u32,
+    pub scenario: String,
+    pub module: CreditKind,
+    pub fleet: ActorFleet,
+}
+
+/// A policy file could not be read, does not fit, or could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum PolicyFileError {
+    #[error("cannot read the policy file {}", .path.display())]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: not a fleetcredit policy file ({message})", .path.display())]
+    Corrupt { path: PathBuf, message: String },
+    #[error("{}: {message}", .path.display())]
+    Mismatch { path: PathBuf, message: String },
+    #[error("cannot write {}", .path.display())]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl PolicyFile {
+    /// Where module `module`'s fleet is stored in `dir`.
+    pub fn path(dir: &Path, module: CreditKind) -> PathBuf {
+        dir.join(format!("{}.json", module.name()))
+    }
+
+    /// Reads a stored fleet and checks that it fits environments shaped like `env`.
+    pub fn read<E: MultiAgentEnv>(path: &Path, env: &E) -> Result<PolicyFile, PolicyFileError> {
+        let text = std::fs::read_to_string(path).map_err(|source| PolicyFileError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let file: PolicyFile =
+            serde_json::from_str(&text).map_err(|e| PolicyFileError::Corrupt {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })?;
+        let mismatch = |message: String| PolicyFileError::Mismatch {
+            path: path.to_path_buf(),
+            message,
+        };
+        if file.format != POLICY_FORMAT {
+            return Err(mismatch(format!(
+                "format {} (this build reads {POLICY_FORMAT})",
+                file.format
+            )));
+        }
+        let robots = env.n_agents();
+        if file.fleet.n_agents != robots {
+            return Err(mismatch(format!(
+                "trained for {} robots, the scenario has {robots}",
+                file.fleet.n_agents
+            )));
+        }
+        let expected_actors = if file.fleet.shared { 1 } else { robots };
+        let shapes_ok = file.fleet.obs_dim == env.obs_dim()
+            && file.fleet.n_actions == env.n_actions()
+            && file.fleet.actors.len() == expected_actors
+            && file.fleet.actors.iter().all(|a| {
+                let sizes = &a.net.sizes;
+                let n: Option<usize> = sizes.windows(2).try_fold(0usize, |acc, w| {
+                    w[0].checked_mul(w[1])?.checked_add(w[1])?.checked_add(acc)
+                });
+                sizes.first() == Some(&env.obs_dim())
+                    && sizes.last() == Some(&env.n_actions())
+                    && n == Some(a.net.params.len())
+            });
+        if !shapes_ok {
+            return Err(mismatch(
+                "the actors' shapes do not match this scenario's observations and actions".into(),
+            ));
+        }
+        Ok(file)
+    }
+
+    /// Writes the file.
+    pub fn write(&self, path: &Path) -> Result<(), PolicyFileError> {
+        let text = serde_json::to_string(self).expect("a fleet serialises");
+        std::fs::write(path, text).map_err(|source| PolicyFileError::Write {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+}
