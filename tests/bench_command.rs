@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{TempDir, fleetcredit, stderr, stdout};
+use common::{TempDir, fails, fleetcredit, stderr, stdout};
 
 #[test]
 fn bench_prints_and_writes_every_figure() {
@@ -53,16 +53,12 @@ fn bench_prints_and_writes_every_figure() {
 
 #[test]
 fn bench_refuses_an_unwritable_json_path_before_measuring() {
-    let out = fleetcredit(&[
+    let err = fails(&[
         "bench",
         "--scenario",
         "warehouse2",
         "--json",
         "/nonexistent-dir/bench.json",
     ]);
-    assert!(!out.status.success());
-    let err = stderr(&out);
     assert!(err.contains("/nonexistent-dir/bench.json"), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    assert!(stdout(&out).is_empty(), "nothing was measured");
 }

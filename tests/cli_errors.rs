@@ -3,20 +3,7 @@
 
 mod common;
 
-use common::{TempDir, fleetcredit, stderr, warehouse8_toml};
-
-/// Runs the binary and returns its stderr, asserting a clean failure.
-fn fails(args: &[&str]) -> String {
-    let out = fleetcredit(args);
-    let err = stderr(&out);
-    assert!(
-        !out.status.success(),
-        "expected failure for {args:?}, stdout:\n{}",
-        common::stdout(&out)
-    );
-    assert!(!err.contains("panicked"), "panic for {args:?}:\n{err}");
-    err
-}
+use common::{TempDir, fails, fleetcredit, stderr, warehouse8_toml};
 
 /// A scenario that is warehouse8 with one line replaced.
 fn scenario_with(dir: &TempDir, find: &str, replace: &str) -> String {
@@ -28,6 +15,20 @@ fn scenario_with(dir: &TempDir, find: &str, replace: &str) -> String {
     dir.write("scenario.toml", &text.replacen(find, replace, 1))
         .display()
         .to_string()
+}
+
+/// The error of warehouse8 with one line replaced.
+fn fails_with_line(tag: &str, find: &str, replace: &str) -> String {
+    let dir = TempDir::new(tag);
+    let path = scenario_with(&dir, find, replace);
+    fails(&["--scenario", &path])
+}
+
+/// The error of warehouse8 on another map, with one robot.
+fn fails_on_map(tag: &str, map: &str) -> String {
+    let dir = TempDir::new(tag);
+    let path = scenario_on_map(&dir, map);
+    fails(&["--scenario", &path])
 }
 
 /// A scenario that is warehouse8 on another map.
@@ -50,9 +51,7 @@ fn scenario_on_map(dir: &TempDir, map: &str) -> String {
 
 #[test]
 fn malformed_toml_names_line_and_column() {
-    let dir = TempDir::new("malformed");
-    let path = scenario_with(&dir, "episode_s = 300.0", "episode_s = = 300.0");
-    let err = fails(&["--scenario", &path]);
+    let err = fails_with_line("malformed", "episode_s = 300.0", "episode_s = = 300.0");
     let line = warehouse8_toml()
         .lines()
         .position(|l| l.starts_with("episode_s"))
@@ -75,16 +74,16 @@ fn unknown_key_is_named() {
 
 #[test]
 fn zero_robots_is_out_of_range() {
-    let dir = TempDir::new("zero-robots");
-    let path = scenario_with(&dir, "count = 8", "count = 0");
-    assert!(fails(&["--scenario", &path]).contains("robots.count"));
+    assert!(fails_with_line("zero-robots", "count = 8", "count = 0").contains("robots.count"));
 }
 
 #[test]
 fn negative_speed_is_out_of_range() {
-    let dir = TempDir::new("negative-speed");
-    let path = scenario_with(&dir, "max_speed_mps = 1.5", "max_speed_mps = -1.5");
-    let err = fails(&["--scenario", &path]);
+    let err = fails_with_line(
+        "negative-speed",
+        "max_speed_mps = 1.5",
+        "max_speed_mps = -1.5",
+    );
     assert!(
         err.contains("robots.max_speed_mps") && err.contains("-1.5"),
         "{err}"
@@ -93,16 +92,14 @@ fn negative_speed_is_out_of_range() {
 
 #[test]
 fn negative_pick_time_is_out_of_range() {
-    let dir = TempDir::new("negative-pick");
-    let path = scenario_with(&dir, "pick_s = 3.0", "pick_s = -3.0");
-    assert!(fails(&["--scenario", &path]).contains("orders.pick_s"));
+    assert!(
+        fails_with_line("negative-pick", "pick_s = 3.0", "pick_s = -3.0").contains("orders.pick_s")
+    );
 }
 
 #[test]
 fn more_robots_than_start_cells() {
-    let dir = TempDir::new("too-many-robots");
-    let path = scenario_with(&dir, "count = 8", "count = 40");
-    let err = fails(&["--scenario", &path]);
+    let err = fails_with_line("too-many-robots", "count = 8", "count = 40");
     assert!(
         err.contains("40 robots") && err.contains("start cells"),
         "{err}"
@@ -111,24 +108,21 @@ fn more_robots_than_start_cells() {
 
 #[test]
 fn layout_without_charging_pads() {
-    let dir = TempDir::new("no-pads");
-    let path = scenario_on_map(&dir, "#####\n#SPR#\n#.D.#\n#####\n");
-    assert!(fails(&["--scenario", &path]).contains("no charging pad"));
+    assert!(fails_on_map("no-pads", "#####\n#SPR#\n#.D.#\n#####\n").contains("no charging pad"));
 }
 
 #[test]
 fn layout_without_drop_points() {
-    let dir = TempDir::new("no-drops");
-    let path = scenario_on_map(&dir, "#####\n#SPR#\n#.C.#\n#####\n");
-    assert!(fails(&["--scenario", &path]).contains("no pack-station drop point"));
+    assert!(
+        fails_on_map("no-drops", "#####\n#SPR#\n#.C.#\n#####\n")
+            .contains("no pack-station drop point")
+    );
 }
 
 #[test]
 fn pick_face_unreachable_from_the_dock_is_located() {
-    let dir = TempDir::new("unreachable");
     // The pick face on map line 3 is walled in.
-    let path = scenario_on_map(&dir, "#######\n#SC.#P#\n#D..###\n#######\n");
-    let err = fails(&["--scenario", &path]);
+    let err = fails_on_map("unreachable", "#######\n#SC.#P#\n#D..###\n#######\n");
     assert!(
         err.contains("map.txt:2:6") && err.contains("unreachable"),
         "{err}"
@@ -137,9 +131,7 @@ fn pick_face_unreachable_from_the_dock_is_located() {
 
 #[test]
 fn unknown_map_character_is_located() {
-    let dir = TempDir::new("bad-char");
-    let path = scenario_on_map(&dir, "#####\n#SCx#\n#PD.#\n#####\n");
-    let err = fails(&["--scenario", &path]);
+    let err = fails_on_map("bad-char", "#####\n#SCx#\n#PD.#\n#####\n");
     assert!(err.contains("map.txt:2:4") && err.contains("'x'"), "{err}");
 }
 

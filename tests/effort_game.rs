@@ -16,16 +16,15 @@ fn effort4() -> EffortConfig {
     }
 }
 
+/// The chapter's learner on effort4 with `baseline`, seed 0.
+fn chapter(c: &EffortConfig, baseline: Baseline) -> Vec<f64> {
+    let game = EffortGame::from_config(&c.game);
+    chapter_learner(&game, c.training.steps, c.training.lr, baseline, 0)
+}
+
 #[test]
 fn the_chapters_learner_never_moves_its_logits() {
-    let c = effort4();
-    let p = chapter_learner(
-        &EffortGame::from_config(&c.game),
-        c.training.steps,
-        c.training.lr,
-        Baseline::ChapterMeanOverAgents,
-        0,
-    );
+    let p = chapter(&effort4(), Baseline::ChapterMeanOverAgents);
     assert!(
         p.iter().all(|&x| x == 0.5),
         "{p:?}: the advantage minus its own mean is identically zero"
@@ -35,13 +34,7 @@ fn the_chapters_learner_never_moves_its_logits() {
 #[test]
 fn an_honest_shared_baseline_learns_the_four_agent_game() {
     let c = effort4();
-    let p = chapter_learner(
-        &EffortGame::from_config(&c.game),
-        c.training.steps,
-        c.training.lr,
-        Baseline::RunningMean,
-        0,
-    );
+    let p = chapter(&c, Baseline::RunningMean);
     assert!(p[0] > 0.9, "running-mean baseline: {p:?}");
     let p = module_learner(&c, CreditKind::Shared, 0);
     assert!(p[0] > 0.9, "shared module: {p:?}");

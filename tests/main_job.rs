@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{TempDir, fleetcredit, stderr, stdout, warehouse8_toml};
+use common::{TempDir, fails, fleetcredit, stderr, stdout, warehouse8_toml};
 use serde_json::Value;
 
 /// A quick main job: 8 training episodes per module, 1 evaluation episode.
@@ -94,20 +94,16 @@ fn a_saved_fleet_loads_back_and_evaluates_the_same() {
 fn a_corrupt_policy_file_is_a_clear_error() {
     let dir = TempDir::new("corrupt-policy");
     dir.write("coma.json", "{\"format\": 1, \"fleet\": [1, 2");
-    let out = quick(&[
+    let err = fails(&[
         "--credit",
         "coma",
         "--load-policy",
         dir.path().to_str().unwrap(),
     ]);
-    assert!(!out.status.success());
-    let err = stderr(&out);
     assert!(
         err.contains("coma.json") && err.contains("not a fleetcredit policy file"),
         "{err}"
     );
-    assert!(!err.contains("panicked"));
-    assert!(stdout(&out).is_empty(), "nothing ran");
 }
 
 #[test]
@@ -125,7 +121,7 @@ fn a_policy_for_another_robot_count_is_refused() {
         "four.toml",
         &warehouse8_toml().replacen("count = 8", "count = 4", 1),
     );
-    let out = fleetcredit(&[
+    let err = fails(&[
         "--scenario",
         four.to_str().unwrap(),
         "--credit",
@@ -133,8 +129,6 @@ fn a_policy_for_another_robot_count_is_refused() {
         "--load-policy",
         policies.to_str().unwrap(),
     ]);
-    assert!(!out.status.success());
-    let err = stderr(&out);
     assert!(
         err.contains("trained for 8 robots, the scenario has 4"),
         "{err}"

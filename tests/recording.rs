@@ -3,11 +3,11 @@
 
 mod common;
 
-use common::{TempDir, fleetcredit, stderr};
+use common::{TempDir, fails, fleetcredit, stderr};
 use fleetcredit::credit::CreditKind;
 use fleetcredit::detect::detect;
 use fleetcredit::env::WarehouseEnv;
-use fleetcredit::jobs::compare::{Compare, Progress};
+use fleetcredit::jobs::compare::{Compare, Comparison, Progress};
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
 use fleetcredit::record::{EpisodeCapture, Recorder, StateCode};
 use fleetcredit::rollout::Batch;
@@ -46,6 +46,28 @@ fn decode(messages: Vec<LogMsg>) -> Decoded {
     Decoded { rows, scalars }
 }
 
+/// The main job on warehouse8 for one module, briefly trained, capturing the episodes.
+fn compare(
+    module: CreditKind,
+    eval_episodes: usize,
+    seed: u64,
+    progress: &mut impl Progress,
+) -> Comparison {
+    let statics = common::statics("warehouse8");
+    let mut training = statics.config().training.clone();
+    training.credit = vec![module];
+    training.episodes = 4;
+    training.eval_episodes = eval_episodes;
+    Compare {
+        statics: &statics,
+        training: &training,
+        seed,
+        stored: None,
+        capture: true,
+    }
+    .run(progress)
+}
+
 /// Training curves into the recording, as the main job draws them.
 struct Curves<'a>(&'a mut Recorder);
 
@@ -60,19 +82,7 @@ impl Progress for Curves<'_> {
 fn the_recorded_episode_is_the_evaluated_one() {
     // The capture watches the evaluation itself: its last completed count and its rewards are
     // the report's first episode.
-    let statics = common::statics("warehouse8");
-    let mut training = statics.config().training.clone();
-    training.credit = vec![CreditKind::Shared];
-    training.episodes = 4;
-    training.eval_episodes = 2;
-    let comparison = Compare {
-        statics: &statics,
-        training: &training,
-        seed: 3,
-        stored: None,
-        capture: true,
-    }
-    .run(&mut ());
+    let comparison = compare(CreditKind::Shared, 2, 3, &mut ());
     assert_eq!(comparison.captured.len(), 2);
     for (fleet, captured) in comparison.report.fleets.iter().zip(&comparison.captured) {
         let first = &fleet.per_episode[0];
@@ -114,18 +124,7 @@ fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robo
     recorder.episode(layout, "loiter", &capture, &detection.flags(), None);
 
     // A (briefly) trained COMA fleet with its credit signal, as the main job records it.
-    let mut training = statics.config().training.clone();
-    training.credit = vec![CreditKind::Coma];
-    training.episodes = 4;
-    training.eval_episodes = 1;
-    let comparison = Compare {
-        statics: &statics,
-        training: &training,
-        seed: 1,
-        stored: None,
-        capture: true,
-    }
-    .run(&mut Curves(&mut recorder));
+    let comparison = compare(CreditKind::Coma, 1, 1, &mut Curves(&mut recorder));
     let coma = &comparison.captured[1];
     assert_eq!(coma.root, "coma");
     let credit = coma.credit.as_ref().unwrap().as_ref().unwrap();
@@ -249,19 +248,16 @@ fn recording_does_not_change_the_report() {
 fn an_unwritable_recording_path_fails_before_anything_runs() {
     let dir = TempDir::new("bad-rrd");
     let policies = dir.path().join("policies");
-    let out = fleetcredit(&[
+    let err = fails(&[
         "--record",
         "/no-such-dir/run.rrd",
         "--save-policy",
         policies.to_str().unwrap(),
     ]);
-    assert!(!out.status.success());
-    let err = stderr(&out);
     assert!(
         err.contains("cannot record to /no-such-dir/run.rrd"),
         "{err}"
     );
-    assert!(common::stdout(&out).is_empty());
     assert!(
         !policies.exists(),
         "the recording path is checked before anything is written or trained"

@@ -100,30 +100,15 @@ impl Recorder {
     /// The static layout under `<root>/world`.
     fn layout(&mut self, root: &str, layout: &Layout) {
         let kinds = [
-            ("walls", CellKind::Wall, Color::from_rgb(70, 70, 80)),
-            ("racks", CellKind::Rack, Color::from_rgb(140, 100, 60)),
-            (
-                "pack_station",
-                CellKind::PackStation,
-                Color::from_rgb(90, 60, 150),
-            ),
-            (
-                "pick_faces",
-                CellKind::PickFace,
-                Color::from_rgb(200, 190, 150),
-            ),
-            (
-                "drop_points",
-                CellKind::DropPoint,
-                Color::from_rgb(150, 110, 220),
-            ),
-            (
-                "charging_pads",
-                CellKind::ChargingPad,
-                Color::from_rgb(60, 200, 120),
-            ),
+            ("walls", CellKind::Wall, [70, 70, 80]),
+            ("racks", CellKind::Rack, [140, 100, 60]),
+            ("pack_station", CellKind::PackStation, [90, 60, 150]),
+            ("pick_faces", CellKind::PickFace, [200, 190, 150]),
+            ("drop_points", CellKind::DropPoint, [150, 110, 220]),
+            ("charging_pads", CellKind::ChargingPad, [60, 200, 120]),
         ];
-        for (name, kind, color) in kinds {
+        for (name, kind, [r, g, b]) in kinds {
+            let color = Color::from_rgb(r, g, b);
             let cells: Vec<(f32, f32)> = (0..layout.height)
                 .flat_map(|row| {
                     (0..layout.width).map(move |col| crate::scenario::Cell { col, row })
@@ -230,15 +215,7 @@ impl Recorder {
                 ("credit", &credit_times, &credit_values),
             ] {
                 if !values.is_empty() {
-                    rec.send_columns(
-                        format!("{base}/{leaf}"),
-                        time(times),
-                        serialized(
-                            Scalars::update_fields()
-                                .with_scalars(values.iter().copied())
-                                .columns_of_unit_batches(),
-                        )?,
-                    )?;
+                    send_scalars(rec, format!("{base}/{leaf}"), times, values)?;
                 }
             }
         }
@@ -254,14 +231,11 @@ impl Recorder {
             )?,
         )?;
         for (leaf, values) in [("reward", &team.reward), ("completed", &team.completed)] {
-            rec.send_columns(
+            send_scalars(
+                rec,
                 format!("{root}/team/{leaf}"),
-                time(&team.reward_times),
-                serialized(
-                    Scalars::update_fields()
-                        .with_scalars(values.iter().copied())
-                        .columns_of_unit_batches(),
-                )?,
+                &team.reward_times,
+                values,
             )?;
         }
         let mut events: Vec<(f64, String, &str)> = team
@@ -305,6 +279,27 @@ impl Recorder {
             (None, Ok(())) => Ok(()),
         }
     }
+}
+
+/// One scalar series on `sim_time`, one message.
+fn send_scalars(
+    rec: &RecordingStream,
+    path: String,
+    times: &[f64],
+    values: &[f64],
+) -> rerun::RecordingStreamResult<()> {
+    rec.send_columns(
+        path,
+        [TimeColumn::new_duration_secs(
+            "sim_time",
+            times.iter().copied(),
+        )],
+        serialized(
+            Scalars::update_fields()
+                .with_scalars(values.iter().copied())
+                .columns_of_unit_batches(),
+        )?,
+    )
 }
 
 /// Serialisation errors as recording errors.

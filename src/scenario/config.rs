@@ -246,45 +246,27 @@ pub struct RangeViolation {
 impl ScenarioConfig {
     /// Checks every numeric range; returns the first violation.
     pub fn validate(&self) -> Result<(), RangeViolation> {
-        fn positive(field: &'static str, v: f64) -> Result<(), RangeViolation> {
-            if v.is_finite() && v > 0.0 {
+        fn check(field: &'static str, v: f64, ok: bool, rule: &str) -> Result<(), RangeViolation> {
+            if ok {
                 Ok(())
             } else {
                 Err(RangeViolation {
                     field,
-                    message: format!("must be a finite number > 0 (got {v})"),
+                    message: format!("must be {rule} (got {v})"),
                 })
             }
+        }
+        fn positive(field: &'static str, v: f64) -> Result<(), RangeViolation> {
+            check(field, v, v.is_finite() && v > 0.0, "a finite number > 0")
         }
         fn non_negative(field: &'static str, v: f64) -> Result<(), RangeViolation> {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(RangeViolation {
-                    field,
-                    message: format!("must be a finite number >= 0 (got {v})"),
-                })
-            }
+            check(field, v, v.is_finite() && v >= 0.0, "a finite number >= 0")
         }
         fn unit(field: &'static str, v: f64) -> Result<(), RangeViolation> {
-            if (0.0..=1.0).contains(&v) {
-                Ok(())
-            } else {
-                Err(RangeViolation {
-                    field,
-                    message: format!("must be in [0, 1] (got {v})"),
-                })
-            }
+            check(field, v, (0.0..=1.0).contains(&v), "in [0, 1]")
         }
         fn at_least_one(field: &'static str, v: usize) -> Result<(), RangeViolation> {
-            if v >= 1 {
-                Ok(())
-            } else {
-                Err(RangeViolation {
-                    field,
-                    message: "must be at least 1 (got 0)".into(),
-                })
-            }
+            check(field, v as f64, v >= 1, "at least 1")
         }
         if self.seed > u32::MAX as u64 {
             return Err(RangeViolation {

@@ -23,6 +23,21 @@ pub fn fleetcredit(args: &[&str]) -> Output {
         .expect("the binary runs")
 }
 
+/// Runs the binary and returns its stderr, asserting a clean failure: a non-zero exit, no
+/// panic, and nothing on stdout.
+pub fn fails(args: &[&str]) -> String {
+    let out = fleetcredit(args);
+    let err = stderr(&out);
+    assert!(
+        !out.status.success(),
+        "expected failure for {args:?}, stdout:\n{}",
+        stdout(&out)
+    );
+    assert!(!err.contains("panicked"), "panic for {args:?}:\n{err}");
+    assert!(stdout(&out).is_empty(), "{args:?} printed results");
+    err
+}
+
 pub fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }

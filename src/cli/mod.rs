@@ -1,0 +1,305 @@
+//! The command line: flags (clap derive), the outputs they name, what is printed, and the
+//! errors. The jobs themselves are library calls ([`crate::jobs`], [`crate::effort`]);
+//! `warehouse.rs` and `effort.rs` run them for each scenario kind. The binary only parses,
+//! calls [`run`], and prints errors.
+
+mod effort;
+mod warehouse;
+
+use crate::credit::CreditKind;
+use crate::error::ScenarioError;
+use crate::policy::ScriptedKind;
+use crate::policy::store::PolicyFileError;
+use crate::record::{RecordError, Recorder};
+use crate::scenario::{Scenario, ScenarioKind, TrainingConfig};
+use crate::train::TrainError;
+use clap::{Args, Parser, Subcommand};
+use effort::{effort_job, scaling_job};
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use warehouse::{bench_job, main_job, scripted, sweep};
+
+/// fleetcredit: a warehouse robot fleet on rapier2d for testing multi-agent credit assignment.
+///
+/// Without --policy, trains a fleet with each credit module (the scenario's `[training]
+/// credit` list, or --credit), evaluates every trained fleet and the heuristic reference on the
+/// same evaluation seeds with the freeloader detector, and prints one comparison. With
+/// --policy, runs that scripted fleet instead.
+#[derive(Debug, Parser)]
+#[command(name = "fleetcredit", version, args_conflicts_with_subcommands = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Sweep the training budget: for each module, budget and training seed, train and count
+    /// freeloaders and orders/hour on the evaluation seeds; print mean and spread, write a CSV.
+    Sweep(SweepArgs),
+    /// Measure heuristic rollouts on one thread and on all threads (physics steps, simulated
+    /// seconds and decisions per second), and per module one training iteration and one whole
+    /// training run at the scenario's budget.
+    Bench(BenchArgs),
+}
+
+/// `fleetcredit bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Scenario to measure: a NAME found as scenarios/NAME.toml, or a path.
+    #[arg(long, default_value = "warehouse8")]
+    pub scenario: String,
+
+    /// Modules whose training iteration and training run are timed, comma-separated.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "shared,coma,difference"
+    )]
+    pub credit: Vec<CreditKind>,
+
+    /// Repeats per measurement (the median is reported).
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
+    pub repeats: u64,
+
+    /// Write the figures to this JSON file (checked before anything runs).
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<PathBuf>,
+}
+
+/// Flags shared by every job.
+#[derive(Debug, Args)]
+pub struct ScenarioArgs {
+    /// Scenario to run: a NAME found as scenarios/NAME.toml, or a path to a scenario file.
+    #[arg(long, default_value = "warehouse8")]
+    pub scenario: String,
+
+    /// Credit modules to train, comma-separated (shared, shared-td, difference, coma);
+    /// defaults to the scenario's `[training] credit`.
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "MODULES")]
+    pub credit: Vec<CreditKind>,
+
+    /// Evaluation episodes per fleet (overrides `[training] eval_episodes`; with --policy,
+    /// the episodes to run).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub episodes: Option<u64>,
+
+    /// Training episodes per module (overrides `[training] episodes`).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub train_episodes: Option<u64>,
+
+    /// Episodes rolled out per update (overrides `[training] batch_episodes`).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub batch_episodes: Option<u64>,
+
+    /// Actor learning rate (overrides `[training] lr_actor`).
+    #[arg(long)]
+    pub lr_actor: Option<f64>,
+
+    /// Critic learning rate (overrides `[training] lr_critic`).
+    #[arg(long)]
+    pub lr_critic: Option<f64>,
+
+    /// Entropy bonus (overrides `[training] entropy`).
+    #[arg(long)]
+    pub entropy: Option<f64>,
+
+    /// Re-simulation horizon of the difference reward, simulated seconds, rounded to whole
+    /// decisions (at least one, at most an episode's); overrides
+    /// `[training] difference_horizon_s`.
+    #[arg(long, value_name = "SECONDS")]
+    pub difference_horizon: Option<f64>,
+}
+
+/// The main job and scripted runs.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+
+    /// Run this scripted fleet instead of training.
+    #[arg(long, value_enum)]
+    pub policy: Option<ScriptedKind>,
+
+    /// Seed: evaluation episode k uses seed + k, and training derives its own seeds from it.
+    /// Defaults to the scenario's seed. At most 2^32 - 1.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(..=u32::MAX as u64))]
+    pub seed: Option<u64>,
+
+    /// Write a machine-readable report to this file (checked before anything runs).
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<PathBuf>,
+
+    /// With --policy: force these robots (comma-separated ids, e.g. 2,5) to loiter at the dock.
+    #[arg(long, value_delimiter = ',', value_name = "IDS", requires = "policy")]
+    pub loiter: Vec<usize>,
+
+    /// Save each trained fleet as DIR/MODULE.json.
+    #[arg(long, value_name = "DIR")]
+    pub save_policy: Option<PathBuf>,
+
+    /// Record the run for the rerun viewer: training curves and one evaluation episode per
+    /// fleet (checked before anything runs).
+    #[arg(long, value_name = "PATH.rrd")]
+    pub record: Option<PathBuf>,
+
+    /// Folder for the team-size study's CSV and SVG (scenarios of kind effort-scaling).
+    #[arg(long, value_name = "DIR", default_value = "results")]
+    pub out: PathBuf,
+
+    /// Evaluate fleets stored in DIR (MODULE.json for each module) instead of training.
+    #[arg(long, value_name = "DIR", conflicts_with = "save_policy")]
+    pub load_policy: Option<PathBuf>,
+}
+
+/// `fleetcredit sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+
+    /// Training budgets (episodes), comma-separated.
+    #[arg(long, value_delimiter = ',', required = true, value_name = "EPISODES")]
+    pub budgets: Vec<usize>,
+
+    /// Training seeds 1..=N for every (module, budget).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+    pub seeds: u64,
+
+    /// Write one row per (module, budget, seed) to this CSV file.
+    #[arg(long, value_name = "PATH")]
+    pub csv: Option<PathBuf>,
+}
+
+/// Everything the command line can fail on.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error("--loiter {id}: the scenario has robots 0..{count}")]
+    NoSuchRobot { id: usize, count: usize },
+    #[error("--{flag} {value}: must be a finite number > 0")]
+    BadValue { flag: &'static str, value: f64 },
+    #[error(
+        "{scenario} is an effort game: --policy, --record, --save-policy and --load-policy apply to warehouse scenarios"
+    )]
+    NotForEffortGame { scenario: String },
+    #[error("{scenario} is an effort game: sweep and bench run on warehouse scenarios")]
+    NotAWarehouse { scenario: String },
+    #[error("--budgets: a budget must be at least 1 episode")]
+    ZeroBudget,
+    #[error("cannot write {}", .path.display())]
+    Output {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Policy(#[from] PolicyFileError),
+    #[error("training stopped early (the results above cover what was computed): {0}")]
+    Training(#[from] TrainError),
+    #[error(transparent)]
+    Record(#[from] RecordError),
+}
+
+/// Runs the job the flags ask for, printing the report to stdout.
+pub fn run(cli: &Cli) -> Result<(), CliError> {
+    match &cli.command {
+        Some(Command::Sweep(args)) => sweep(args),
+        Some(Command::Bench(args)) => bench_job(args),
+        None => match crate::scenario::load(&cli.run.scenario.scenario)? {
+            ScenarioKind::Warehouse(scenario) if cli.run.policy.is_some() => {
+                scripted(&cli.run, *scenario)
+            }
+            ScenarioKind::Warehouse(scenario) => main_job(&cli.run, *scenario),
+            ScenarioKind::Effort(config) => effort_job(&cli.run, &config),
+            ScenarioKind::EffortScaling(config) => scaling_job(&cli.run, &config),
+        },
+    }
+}
+
+/// The warehouse scenario a sweep or bench names.
+fn warehouse(name: &str) -> Result<Scenario, CliError> {
+    match crate::scenario::load(name)? {
+        ScenarioKind::Warehouse(scenario) => Ok(*scenario),
+        ScenarioKind::Effort(c) => Err(CliError::NotAWarehouse { scenario: c.name }),
+        ScenarioKind::EffortScaling(c) => Err(CliError::NotAWarehouse { scenario: c.name }),
+    }
+}
+
+/// The scenario's `[training]` table with the command line's overrides.
+fn training_config(scenario: &Scenario, args: &ScenarioArgs) -> Result<TrainingConfig, CliError> {
+    let mut t = scenario.config.training.clone();
+    if !args.credit.is_empty() {
+        t.credit = args.credit.clone();
+    }
+    if let Some(n) = args.train_episodes {
+        t.episodes = n as usize;
+    }
+    if let Some(n) = args.batch_episodes {
+        t.batch_episodes = n as usize;
+    }
+    if let Some(n) = args.episodes {
+        t.eval_episodes = n as usize;
+    }
+    for (flag, value, slot) in [
+        ("lr-actor", args.lr_actor, &mut t.lr_actor),
+        ("lr-critic", args.lr_critic, &mut t.lr_critic),
+        ("entropy", args.entropy, &mut t.entropy),
+        (
+            "difference-horizon",
+            args.difference_horizon,
+            &mut t.difference_horizon_s,
+        ),
+    ] {
+        if let Some(v) = value {
+            let ok = v.is_finite() && (v > 0.0 || (flag == "entropy" && v == 0.0));
+            if !ok {
+                return Err(CliError::BadValue { flag, value: v });
+            }
+            *slot = v;
+        }
+    }
+    Ok(t)
+}
+
+/// Creates `path` now, so a bad path fails before any work.
+fn open_output(path: &Path) -> Result<File, CliError> {
+    File::create(path).map_err(|source| CliError::Output {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Opens an optional output path now.
+fn open_optional(path: Option<&PathBuf>) -> Result<Option<(PathBuf, File)>, CliError> {
+    path.map(|p| open_output(p).map(|f| (p.clone(), f)))
+        .transpose()
+}
+
+fn write_json(
+    file: &mut File,
+    path: &Path,
+    report: &impl serde::Serialize,
+) -> Result<(), CliError> {
+    serde_json::to_writer_pretty(&mut *file, report)
+        .map_err(std::io::Error::from)
+        .and_then(|_| file.write_all(b"\n"))
+        .map_err(|source| CliError::Output {
+            path: path.to_path_buf(),
+            source,
+        })
+}
+
+fn open_recorder(args: &RunArgs) -> Result<Option<Recorder>, CliError> {
+    Ok(args.record.as_deref().map(Recorder::to_file).transpose()?)
+}
+
+/// Finishes a recording after the results are out: its error, if any, is reported then.
+fn finish_recorder(recorder: Option<Recorder>) -> Result<(), CliError> {
+    Ok(recorder.map(Recorder::finish).transpose().map(|_| ())?)
+}

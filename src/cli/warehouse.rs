@@ -1,0 +1,331 @@
+//! The warehouse jobs as the command line runs them: a scripted fleet, the main comparison,
+//! the budget sweep and the benchmark.
+
+use super::{
+    BenchArgs, CliError, RunArgs, SweepArgs, finish_recorder, open_optional, open_recorder,
+    training_config, warehouse, write_json,
+};
+use crate::credit::CreditKind;
+use crate::detect::detect;
+use crate::env::WarehouseEnv;
+use crate::jobs::bench::bench;
+use crate::jobs::compare::{Compare, Progress, batch_figures};
+use crate::jobs::sweep::run_sweep;
+use crate::jobs::{evaluate, evaluation_seeds};
+use crate::policy::store::{POLICY_FORMAT, PolicyFile};
+use crate::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
+use crate::record::{EpisodeCapture, Recorder};
+use crate::report::{FleetReport, RunReport, comparison_table};
+use crate::rollout::Batch;
+use crate::scenario::Scenario;
+use crate::sim::Statics;
+use crate::stats::mean_sd;
+use crate::train::{Trained, UpdateLog};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::Write;
+use std::path::Path;
+use std::sync::Arc;
+
+pub(super) fn scripted(args: &RunArgs, scenario: Scenario) -> Result<(), CliError> {
+    // The training flags are checked even though a scripted run does not train.
+    training_config(&scenario, &args.scenario)?;
+    let statics = Arc::new(Statics::new(scenario));
+    let count = statics.config().robots.count;
+    if let Some(&id) = args.loiter.iter().find(|&&id| id >= count) {
+        return Err(CliError::NoSuchRobot { id, count });
+    }
+    let mut json = open_optional(args.json.as_ref())?;
+    let seed = args.seed.unwrap_or(statics.config().seed);
+    let episodes = args.scenario.episodes.unwrap_or(1) as usize;
+    let seeds = evaluation_seeds(seed, episodes);
+    let kind = args.policy.expect("scripted runs have a policy");
+    let policy = ScriptedPolicy {
+        kind,
+        loiter: args.loiter.clone(),
+    };
+    let mut recorder = open_recorder(args)?;
+    let env = WarehouseEnv::new(Arc::clone(&statics), seeds[0]);
+    let mut capture = recorder.is_some().then(|| EpisodeCapture::new(&env));
+    let detection = detect(&statics, &policy, &seeds, true, &mut capture);
+    let fleet = FleetReport::new(&policy.name(), &detection);
+    let name = statics.config().name.clone();
+    println!("scenario {name}, seed {seed}");
+    print!("{}", fleet.table());
+    let report = RunReport {
+        scenario: name,
+        seed,
+        episodes,
+        fleets: vec![fleet],
+    };
+    if let Some((path, file)) = json.as_mut() {
+        write_json(file, path, &report)?;
+    }
+    if let (Some(r), Some(capture)) = (recorder.as_mut(), &capture) {
+        let root = match kind {
+            ScriptedKind::Heuristic => "heuristic",
+            ScriptedKind::Random => "random",
+        };
+        r.episode(
+            &statics.scenario.layout,
+            root,
+            capture,
+            &detection.flags(),
+            None,
+        );
+    }
+    finish_recorder(recorder)
+}
+
+/// The main job's progress: a bar per module, training curves into the recording, and each
+/// trained fleet stored as soon as it is trained.
+struct MainProgress<'a> {
+    statics: &'a Statics,
+    scenario: String,
+    bar: Option<ProgressBar>,
+    recorder: Option<&'a mut Recorder>,
+    save_dir: Option<&'a Path>,
+    save_failed: Option<CliError>,
+}
+
+impl Progress for MainProgress<'_> {
+    fn training_started(&mut self, module: CreditKind, episodes: usize) {
+        let bar = ProgressBar::new(episodes as u64).with_style(
+            ProgressStyle::with_template("{prefix:>10} [{bar:30}] {pos}/{len} episodes {msg}")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        bar.set_prefix(module.name());
+        self.bar = Some(bar);
+    }
+
+    fn update(&mut self, module: CreditKind, log: &UpdateLog, batch: &Batch<WarehouseEnv>) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(log.episodes as u64);
+            bar.set_message(format!("return {:.1}", log.mean_return));
+        }
+        if let Some(r) = self.recorder.as_mut() {
+            let (orders_per_hour, freeloaders) = batch_figures(self.statics, batch);
+            r.training_point(
+                module.name(),
+                log.episodes,
+                log.mean_return,
+                orders_per_hour,
+                freeloaders,
+            );
+        }
+    }
+
+    fn trained(&mut self, module: CreditKind, trained: &Trained) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+        if let Some(dir) = self.save_dir {
+            let file = PolicyFile {
+                format: POLICY_FORMAT,
+                scenario: self.scenario.clone(),
+                module,
+                fleet: trained.fleet.clone(),
+            };
+            if let Err(e) = file.write(&PolicyFile::path(dir, module)) {
+                // Keep going: the results are still worth reporting.
+                let e = CliError::from(e);
+                eprintln!("warning: {e}");
+                self.save_failed.get_or_insert(e);
+            }
+        }
+        if let Some(e) = &trained.error {
+            eprintln!("warning: {e}; evaluating the fleet as trained so far");
+        }
+    }
+}
+
+pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliError> {
+    let t = training_config(&scenario, &args.scenario)?;
+    let statics = Arc::new(Statics::new(scenario));
+    let name = statics.config().name.clone();
+    let mut json = open_optional(args.json.as_ref())?;
+    // Every output and every stored fleet is checked before any work; the policy folder is
+    // created last, so a failed check leaves nothing behind.
+    let mut recorder = open_recorder(args)?;
+    let stored = match &args.load_policy {
+        Some(dir) => {
+            let env = WarehouseEnv::new(Arc::clone(&statics), 0);
+            Some(
+                t.credit
+                    .iter()
+                    .map(|&m| PolicyFile::read(&PolicyFile::path(dir, m), &env).map(|f| f.fleet))
+                    .collect::<Result<Vec<_>, _>>()?,
+            )
+        }
+        None => None,
+    };
+    if let Some(dir) = &args.save_policy {
+        std::fs::create_dir_all(dir).map_err(|source| CliError::Output {
+            path: dir.clone(),
+            source,
+        })?;
+    }
+    let seed = args.seed.unwrap_or(statics.config().seed);
+    let mut progress = MainProgress {
+        statics: &statics,
+        scenario: name.clone(),
+        bar: None,
+        recorder: recorder.as_mut(),
+        save_dir: args.save_policy.as_deref(),
+        save_failed: None,
+    };
+    let comparison = Compare {
+        statics: &statics,
+        training: &t,
+        seed,
+        stored,
+        capture: args.record.is_some(),
+    }
+    .run(&mut progress);
+    let save_failed = progress.save_failed.take();
+    drop(progress);
+    let report = &comparison.report;
+    println!(
+        "scenario {name}, seed {seed}, {} evaluation episodes per fleet",
+        report.episodes
+    );
+    for fleet in &report.fleets {
+        print!("{}", fleet.table());
+    }
+    print!(
+        "{}",
+        comparison_table(&report.fleets, statics.config().detector.idle_threshold)
+    );
+    if let Some((path, file)) = json.as_mut() {
+        write_json(file, path, report)?;
+    }
+    // The recording comes last: it shows the captured evaluation episodes.
+    if let Some(r) = recorder.as_mut() {
+        for c in &comparison.captured {
+            let credit = match &c.credit {
+                Some(Err(e)) => {
+                    eprintln!("warning: no credit signal recorded for {}: {e}", c.root);
+                    None
+                }
+                Some(Ok(signal)) => Some(signal.as_slice()),
+                None => None,
+            };
+            r.episode(
+                &statics.scenario.layout,
+                &c.root,
+                &c.episode,
+                &c.flags,
+                credit,
+            );
+        }
+    }
+    finish_recorder(recorder)?;
+    if let Some(e) = save_failed {
+        return Err(e);
+    }
+    match comparison.stopped {
+        Some(e) => Err(e.into()),
+        None => Ok(()),
+    }
+}
+
+pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
+    let scenario = warehouse(&args.scenario.scenario)?;
+    let t = training_config(&scenario, &args.scenario)?;
+    let statics = Arc::new(Statics::new(scenario));
+    if args.budgets.contains(&0) {
+        return Err(CliError::ZeroBudget);
+    }
+    let mut csv = open_optional(args.csv.as_ref())?;
+    let seed = statics.config().seed;
+    let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
+    let heuristic = evaluate(
+        &statics,
+        &ScriptedPolicy::new(ScriptedKind::Heuristic),
+        &eval_seeds,
+        false,
+    );
+    println!(
+        "scenario {}, {} evaluation episodes per fleet; heuristic: {:.1} orders/hour, {} freeloaders",
+        statics.config().name,
+        eval_seeds.len(),
+        heuristic.orders_per_hour,
+        heuristic.freeloaders.len()
+    );
+    println!(
+        "{:>10} {:>8} {:>22} {:>24} {:>16}",
+        "module", "episodes", "freeloaders mean (sd)", "orders/hour mean (sd)", "train s (mean)"
+    );
+    let csv_error = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| CliError::Output { path, source }
+    };
+    if let Some((path, file)) = csv.as_mut() {
+        writeln!(
+            file,
+            "module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds"
+        )
+        .map_err(csv_error(path))?;
+    }
+    let mut stopped = None;
+    run_sweep(
+        &statics,
+        &t,
+        &args.budgets,
+        args.seeds,
+        &eval_seeds,
+        |row, trained| {
+            if let Some(e) = &trained.error {
+                eprintln!("warning: {e}");
+                stopped.get_or_insert(e.clone());
+            }
+            if let Some((path, file)) = csv.as_mut() {
+                writeln!(
+                    file,
+                    "{},{},{},{},{:.2},{:.3},{:.3}",
+                    row.module,
+                    row.episodes,
+                    row.seed,
+                    row.freeloaders,
+                    row.orders_per_hour,
+                    row.team_return,
+                    row.train_seconds
+                )
+                .and_then(|_| file.flush())
+                .map_err(csv_error(path))?;
+            }
+            Ok::<(), CliError>(())
+        },
+        |module, budget, cell| {
+            let (fl, fl_sd) = mean_sd(
+                &cell
+                    .iter()
+                    .map(|r| r.freeloaders as f64)
+                    .collect::<Vec<_>>(),
+            );
+            let (oph, oph_sd) =
+                mean_sd(&cell.iter().map(|r| r.orders_per_hour).collect::<Vec<_>>());
+            let (secs, _) = mean_sd(&cell.iter().map(|r| r.train_seconds).collect::<Vec<_>>());
+            println!(
+                "{module:>10} {budget:>8} {:>15.2} ({fl_sd:.2}) {:>17.1} ({oph_sd:>5.1}) {secs:>16.2}",
+                fl, oph
+            );
+        },
+    )?;
+    match stopped {
+        Some(e) => Err(e.into()),
+        None => Ok(()),
+    }
+}
+
+pub(super) fn bench_job(args: &BenchArgs) -> Result<(), CliError> {
+    let scenario = warehouse(&args.scenario)?;
+    let mut json = open_optional(args.json.as_ref())?;
+    let statics = Arc::new(Statics::new(scenario));
+    let report = bench(&statics, &args.credit, args.repeats as usize);
+    print!("{}", report.table());
+    if let Some((path, file)) = json.as_mut() {
+        write_json(file, path, &report)?;
+    }
+    Ok(())
+}
