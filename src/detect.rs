@@ -8,6 +8,7 @@
 //! `[detector] idle_threshold`.
 
 use crate::env::WarehouseEnv;
+use crate::interrupt::{self, Interrupted};
 use crate::policy::{FleetPolicy, Knockout};
 use crate::rollout::{EpisodeSummary, Observer, run_episode, run_episode_observed};
 use crate::sim::Statics;
@@ -105,26 +106,32 @@ impl Detection {
     }
 }
 
-/// Evaluates `policy` on `seeds` and, if `knockout`, each robot's knockout marginal;
-/// `first_episode` watches the episode of `seeds[0]` (the one a recording shows).
+/// Evaluates `policy` on `seeds` (at least one) and, if `knockout`, each robot's knockout
+/// marginal; `first_episode` watches the episode of `seeds[0]` (the one a recording shows).
+/// Stops between episodes when an interrupt is requested.
 pub fn detect(
     statics: &Arc<Statics>,
     policy: &dyn FleetPolicy<WarehouseEnv>,
     seeds: &[u64],
     knockout: bool,
     first_episode: &mut (impl Observer<WarehouseEnv> + Send),
-) -> Detection {
+) -> Result<Detection, Interrupted> {
+    let episode = |policy: &dyn FleetPolicy<WarehouseEnv>, seed: u64| {
+        interrupt::check()?;
+        Ok(run_episode(statics, policy, seed))
+    };
     let (first, rest) = rayon::join(
         || run_episode_observed(statics, policy, seeds[0], first_episode),
         || {
             seeds[1..]
                 .par_iter()
-                .map(|&s| run_episode(statics, policy, s))
-                .collect::<Vec<_>>()
+                .map(|&s| episode(policy, s))
+                .collect::<Result<Vec<_>, _>>()
         },
     );
-    let episodes: Vec<EpisodeSummary> = std::iter::once(first).chain(rest).collect();
-    let knockout_marginal = knockout.then(|| {
+    let episodes: Vec<EpisodeSummary> = std::iter::once(first).chain(rest?).collect();
+    interrupt::check()?;
+    let knockout_marginal = if knockout {
         let robots = statics.config().robots.count;
         let jobs: Vec<(usize, usize)> = (0..robots)
             .flat_map(|r| (0..seeds.len()).map(move |k| (r, k)))
@@ -132,25 +139,25 @@ pub fn detect(
         let knocked: Vec<f64> = jobs
             .par_iter()
             .map(|&(robot, k)| {
-                run_episode(
-                    statics,
-                    &Knockout {
-                        inner: policy,
-                        robot,
-                    },
-                    seeds[k],
-                )
-                .team_return
+                let knocked_out = Knockout {
+                    inner: policy,
+                    robot,
+                };
+                episode(&knocked_out, seeds[k]).map(|e| e.team_return)
             })
-            .collect();
-        (0..robots)
-            .map(|r| {
-                (0..seeds.len())
-                    .map(|k| episodes[k].team_return - knocked[r * seeds.len() + k])
-                    .sum::<f64>()
-                    / seeds.len() as f64
-            })
-            .collect()
-    });
-    Detector::of(statics).judge(episodes, knockout_marginal)
+            .collect::<Result<_, _>>()?;
+        Some(
+            (0..robots)
+                .map(|r| {
+                    (0..seeds.len())
+                        .map(|k| episodes[k].team_return - knocked[r * seeds.len() + k])
+                        .sum::<f64>()
+                        / seeds.len() as f64
+                })
+                .collect(),
+        )
+    } else {
+        None
+    };
+    Ok(Detector::of(statics).judge(episodes, knockout_marginal))
 }

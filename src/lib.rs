@@ -2,6 +2,8 @@
 //!
 //! Modules follow the flow of an experiment, and each imports only those above it in this
 //! list (see ARCHITECTURE.md for the map):
+//! - [`files`], [`interrupt`], [`stats`]: bounded reads and atomic writes, the interrupt
+//!   request, summaries (used at every level).
 //! - [`scenario`]: scenario files and layout maps, loaded once and checked.
 //! - [`sim`]: the rapier2d warehouse (navigation, robots, batteries, orders).
 //! - [`env`]: the multi-agent environment interface over the simulation.
@@ -11,7 +13,7 @@
 //! - [`credit`]: credit modules, one file each, behind one trait and one enum.
 //! - [`train`]: the one learner every module shares.
 //! - [`detect`]: the freeloader detector.
-//! - [`report`]: tables and JSON; [`record`]: rerun recordings; [`stats`]: summaries.
+//! - [`report`]: tables and JSON; [`record`]: rerun recordings.
 //! - [`effort`]: the source chapter's effort game, its learner and the team-size study.
 //! - [`jobs`]: the experiments the command line runs, as library calls.
 //! - [`cli`]: the command line.
@@ -22,6 +24,8 @@ pub mod detect;
 pub mod effort;
 pub mod env;
 pub mod error;
+pub mod files;
+pub mod interrupt;
 pub mod jobs;
 pub mod nn;
 pub mod policy;

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 /// The network: layer sizes and flat parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Mlp {
     /// `[inputs, hidden..., outputs]`.
     pub sizes: Vec<usize>,

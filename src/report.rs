@@ -72,6 +72,9 @@ pub struct RunReport {
     pub seed: u64,
     pub episodes: usize,
     pub fleets: Vec<FleetReport>,
+    /// An interrupt stopped the run: `fleets` are those finished before it.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub partial: bool,
 }
 
 impl FleetReport {

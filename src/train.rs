@@ -95,15 +95,18 @@ pub struct UpdateLog {
 /// Training stopped early.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TrainError {
-    #[error("module '{module}', update {update}: {source}")]
+    #[error("module '{module}', update {update}: {cause}")]
     Credit {
         module: CreditKind,
         update: usize,
-        #[source]
-        source: CreditError,
+        cause: CreditError,
     },
-    #[error("module '{module}', update {update}: the actor loss is not finite")]
+    #[error(
+        "module '{module}', update {update}: the actor update is not finite (loss, gradient or weights)"
+    )]
     ActorLoss { module: CreditKind, update: usize },
+    #[error("module '{module}', update {update}: interrupted")]
+    Interrupted { module: CreditKind, update: usize },
 }
 
 /// The result of training: the actors as far as training got, and why it stopped early.
@@ -140,6 +143,13 @@ pub fn train<E: MultiAgentEnv>(
     let mut update = 0;
     let mut error = None;
     while done < s.episodes {
+        if crate::interrupt::requested() {
+            error = Some(TrainError::Interrupted {
+                module: module.kind(),
+                update,
+            });
+            break;
+        }
         let count = s.batch_episodes.min(s.episodes - done);
         let seeds: Vec<(u64, u64)> = (done..done + count)
             .map(|k| {
@@ -159,17 +169,17 @@ pub fn train<E: MultiAgentEnv>(
         };
         let advantages = match module.advantages(&batch, &ctx) {
             Ok(a) => a,
-            Err(source) => {
+            Err(cause) => {
                 error = Some(TrainError::Credit {
                     module: module.kind(),
                     update,
-                    source,
+                    cause,
                 });
                 break;
             }
         };
-        // Nothing is stepped unless every actor's loss and gradient are finite, so a fleet
-        // that stops early is the last finite one.
+        // Nothing is kept unless every actor's loss, gradient and new weights are finite, so
+        // a fleet that stops early is the last finite one.
         let Some(actor_loss) = step_actors(&mut fleet, &mut optimizers, &batch, &advantages, s)
         else {
             error = Some(TrainError::ActorLoss {
@@ -287,10 +297,20 @@ fn step_actors<E>(
         grads.push(Some(grad));
         losses += loss;
     }
+    // Training stops at a non-finite step, so only the actors need restoring.
+    let before = fleet.clone();
     for ((actor, optimizer), grad) in fleet.actors.iter_mut().zip(optimizers).zip(grads) {
         if let Some(grad) = grad {
             optimizer.step(&mut actor.net.params, &grad);
         }
+    }
+    if fleet
+        .actors
+        .iter()
+        .any(|a| a.net.params.iter().any(|p| !p.is_finite()))
+    {
+        *fleet = before;
+        return None;
     }
     Some(losses / fleet.actors.len() as f64)
 }

@@ -122,9 +122,10 @@ fn layout_without_drop_points() {
 #[test]
 fn pick_face_unreachable_from_the_dock_is_located() {
     // The pick face on map line 3 is walled in.
+    // The robot, at line 2 column 2, reaches the pad and the drop point but no pick face.
     let err = fails_on_map("unreachable", "#######\n#SC.#P#\n#D..###\n#######\n");
     assert!(
-        err.contains("map.txt:2:6") && err.contains("unreachable"),
+        err.contains("map.txt:2:2") && err.contains("a pick face is unreachable"),
         "{err}"
     );
 }
@@ -182,7 +183,10 @@ fn wrong_flag_and_wrong_value_are_usage_errors() {
 #[test]
 fn zero_difference_horizon_is_refused() {
     let err = fails(&["--credit", "difference", "--difference-horizon", "0"]);
-    assert!(err.contains("--difference-horizon 0"), "{err}");
+    assert!(
+        err.contains("--difference-horizon") && err.contains("(got 0)"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -229,4 +233,148 @@ fn unwritable_report_path_fails_before_running() {
         !policies.exists(),
         "the report path is checked before anything is written or trained"
     );
+}
+
+// Issue 11, by class. Each of these panicked, hung, aborted or ran on in silence before.
+
+#[test]
+fn a_start_region_without_a_drop_point_is_refused_at_the_robots_start() {
+    // One row: the robot reaches a pick face and a pad but no drop point.
+    let err = fails_on_map("region-no-drop", "SPC#CD\n");
+    assert!(
+        err.contains("map.txt:1:1") && err.contains("robot 0") && err.contains("drop point"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_region_no_robot_can_work_in_is_refused() {
+    // The robot's side has a pad only; the pick face and the drop point are beyond a wall.
+    let err = fails_on_map("region-no-work", "SC#CPD\n");
+    assert!(
+        err.contains("robot 0") && err.contains("pick face is unreachable"),
+        "{err}"
+    );
+    // Orders at a face that no robot can reach would never be served.
+    let err = fails_on_map("region-unserved", "SCPD#PD\n");
+    assert!(
+        err.contains("map.txt:1:6") && err.contains("no robot"),
+        "{err}"
+    );
+}
+
+#[test]
+fn counts_beyond_their_bound_name_the_flag_or_key_and_the_bound() {
+    for (flag, value) in [
+        ("--episodes", "18446744073709551615"),
+        ("--train-episodes", "1000000000000"),
+        ("--batch-episodes", "18446744073709551615"),
+    ] {
+        let err = fails(&[flag, value]);
+        assert!(
+            err.contains(flag) && err.contains(value) && err.contains(']'),
+            "{flag}: {err}"
+        );
+    }
+    for (find, replace, key) in [
+        (
+            "critic_hidden = 64",
+            "critic_hidden = 65536",
+            "training.critic_hidden",
+        ),
+        (
+            "actor_hidden = 0 ",
+            "actor_hidden = 2147483648 ",
+            "training.actor_hidden",
+        ),
+        (
+            "episodes = 40",
+            "episodes = 1000000000000",
+            "training.episodes",
+        ),
+    ] {
+        let err = fails_with_line("big-count", find, replace);
+        assert!(
+            err.contains(key) && err.contains("whole number in ["),
+            "{key}: {err}"
+        );
+    }
+}
+
+#[test]
+fn values_without_meaning_for_the_simulation_are_refused() {
+    for (find, replace, key) in [
+        (
+            "arrival_rate_per_s = 0.35",
+            "arrival_rate_per_s = 1e9",
+            "orders.arrival_rate_per_s",
+        ),
+        ("episode_s = 300.0", "episode_s = 65536.0", "episode_s"),
+        ("physics_dt_s = 0.1", "physics_dt_s = 1e-5", "physics_dt_s"),
+        (
+            "max_speed_mps = 1.5",
+            "max_speed_mps = 1e30",
+            "robots.max_speed_mps",
+        ),
+        (
+            "order_value = 1.0",
+            "order_value = 1.7e308",
+            "reward.order_value",
+        ),
+        (
+            "initial_pending = 6",
+            "initial_pending = 9000000000000000000",
+            "orders.initial_pending",
+        ),
+        (
+            "max_pending = 12",
+            "max_pending = 9000000000000000000",
+            "orders.max_pending",
+        ),
+    ] {
+        let err = fails_with_line("meaningless", find, replace);
+        assert!(err.contains(key), "{replace}: {err}");
+    }
+    let err = fails(&["--lr-actor", "1e30"]);
+    assert!(
+        err.contains("--lr-actor") && err.contains("(0, 1]"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_layout_that_is_not_a_regular_file_is_refused_without_reading_it() {
+    let dir = TempDir::new("special-layout");
+    let fifo = dir.path().join("fifo.txt");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    assert!(made.is_ok_and(|s| s.success()), "mkfifo");
+    for layout in ["/dev/zero", fifo.to_str().unwrap()] {
+        let text = warehouse8_toml();
+        let line = text.lines().find(|l| l.starts_with("layout =")).unwrap();
+        let path = dir.write(
+            "scenario.toml",
+            &text.replace(line, &format!("layout = {layout:?}")),
+        );
+        let started = std::time::Instant::now();
+        let err = fails(&["--scenario", path.to_str().unwrap()]);
+        assert!(err.contains("not a regular file"), "{err}");
+        assert!(started.elapsed().as_secs() < 20, "it returned at once");
+    }
+}
+
+#[test]
+fn duplicates_are_refused_and_messages_say_their_cause_once() {
+    let err = fails(&["--credit", "shared,shared"]);
+    assert!(err.contains("--credit") && err.contains("twice"), "{err}");
+    let err = fails(&["--policy", "heuristic", "--loiter", "2,2"]);
+    assert!(err.contains("--loiter") && err.contains("twice"), "{err}");
+    let err = fails(&["--entropy=-1"]);
+    assert!(
+        err.contains("--entropy") && err.contains("[0, 100]"),
+        "{err}"
+    );
+    let err = fails(&["--scenario", "warehouse-nope"]);
+    assert_eq!(err.matches("not found").count(), 1, "{err}");
+    let err = fails(&["--credit", "telepathy"]);
+    assert_eq!(err.matches("telepathy").count(), 1, "{err}");
 }

@@ -18,7 +18,7 @@ fn detector_flags_exactly_the_forced_loiterers() {
                 kind: ScriptedKind::Heuristic,
                 loiter: loiter.clone(),
             };
-            let detection = detect(&statics, &policy, &[seed, seed + 100], true, &mut ());
+            let detection = detect(&statics, &policy, &[seed, seed + 100], true, &mut ()).unwrap();
             loiter.sort();
             assert_eq!(
                 detection.freeloaders, loiter,

@@ -121,7 +121,7 @@ fn with_128_agents_and_500_plays_shared_freeloaders_work_more_than_difference_on
         StudyMethod::Module(CreditKind::Shared),
         StudyMethod::Module(CreditKind::Difference),
     ];
-    let rows = scaling_study(&config, |_| {});
+    let rows = scaling_study(&config, |_| {}).unwrap();
     let mean = |m: CreditKind| {
         let ps: Vec<f64> = rows
             .iter()

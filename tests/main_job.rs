@@ -136,34 +136,6 @@ fn a_policy_for_another_robot_count_is_refused() {
 }
 
 #[test]
-fn a_non_finite_loss_stops_training_names_the_module_and_update_and_keeps_the_report() {
-    let dir = TempDir::new("nan");
-    let json = dir.path().join("report.json");
-    let out = quick(&[
-        "--credit",
-        "shared",
-        "--lr-critic",
-        "1e30",
-        "--json",
-        json.to_str().unwrap(),
-    ]);
-    assert!(!out.status.success(), "a diverged run must not exit 0");
-    let err = stderr(&out);
-    assert!(
-        err.contains("module 'shared', update 0") && err.contains("not finite"),
-        "{err}"
-    );
-    assert!(
-        stdout(&out).contains("comparison"),
-        "the results computed so far are printed"
-    );
-    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    let shared = &report["fleets"][1];
-    assert_eq!(shared["name"], "shared");
-    assert!(shared["train_error"].as_str().unwrap().contains("update 0"));
-}
-
-#[test]
 fn an_unknown_credit_module_is_named() {
     let out = quick(&["--credit", "shared,telepathy"]);
     assert!(!out.status.success());

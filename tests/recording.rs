@@ -117,7 +117,7 @@ fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robo
         Arc::clone(&statics),
         1,
     )));
-    let detection = detect(&statics, &loiter, &[1], true, &mut capture);
+    let detection = detect(&statics, &loiter, &[1], true, &mut capture).unwrap();
     assert_eq!(detection.freeloaders, vec![2, 5]);
     let layout = &statics.scenario.layout;
     let capture = capture.unwrap();

@@ -4,11 +4,12 @@
 
 mod common;
 
-use fleetcredit::credit::CreditKind;
+use fleetcredit::credit::{self, CreditKind, CriticSettings};
+use fleetcredit::env::{ActionMask, EnvError, MultiAgentEnv, Transition};
 use fleetcredit::jobs::evaluate;
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
 use fleetcredit::sim::Statics;
-use fleetcredit::train::{TrainSettings, train_warehouse};
+use fleetcredit::train::{TrainSettings, train, train_warehouse};
 use std::sync::Arc;
 
 const SEEDS: [u64; 3] = [1, 2, 3];
@@ -34,7 +35,7 @@ fn train_and_evaluate(statics: &Arc<Statics>, module: CreditKind) -> Vec<(Vec<us
                 "{module} seed {seed}: {:?}",
                 trained.error
             );
-            let report = evaluate(statics, &trained.fleet, &seeds, false);
+            let report = evaluate(statics, &trained.fleet, &seeds, false).unwrap();
             (report.freeloaders, report.orders_per_hour)
         })
         .collect()
@@ -47,6 +48,7 @@ fn heuristic_orders_per_hour(statics: &Arc<Statics>) -> f64 {
         &eval_seeds(statics),
         false,
     )
+    .unwrap()
     .orders_per_hour
 }
 
@@ -109,6 +111,106 @@ fn training_twice_with_one_seed_gives_identical_weights() {
         assert_ne!(
             a.fleet, c.fleet,
             "{module}: another seed gave the same weights"
+        );
+    }
+}
+
+/// A one-decision game whose reward turns NaN from training episode 4 on (the low bits of
+/// the training episode's world seed count episodes).
+#[derive(Clone)]
+struct Poisoned {
+    seed: u64,
+    done: bool,
+}
+
+impl MultiAgentEnv for Poisoned {
+    type Event = ();
+    fn n_agents(&self) -> usize {
+        2
+    }
+    fn n_actions(&self) -> usize {
+        2
+    }
+    fn obs_dim(&self) -> usize {
+        1
+    }
+    fn state_dim(&self) -> usize {
+        1
+    }
+    fn noop_action(&self) -> usize {
+        1
+    }
+    fn action_name(&self, a: usize) -> &'static str {
+        ["work", "idle"][a]
+    }
+    fn reset(&mut self, seed: u64) {
+        (self.seed, self.done) = (seed, false);
+    }
+    fn observe(&self, _: usize, out: &mut [f32]) {
+        out[0] = 1.0;
+    }
+    fn global_state(&self, out: &mut [f32]) {
+        out[0] = 1.0;
+    }
+    fn available_actions(&self, _: usize) -> ActionMask {
+        ActionMask::only(0).with(1)
+    }
+    fn step(&mut self, actions: &[usize], _: &mut Vec<()>) -> Result<Transition, EnvError> {
+        self.done = true;
+        let worked = actions.iter().filter(|&&a| a == 0).count() as f64;
+        let poisoned = self.seed & 0xFF_FFFF >= 4;
+        Ok(Transition {
+            reward: if poisoned { f64::NAN } else { worked },
+            done: true,
+        })
+    }
+    fn is_done(&self) -> bool {
+        self.done
+    }
+}
+
+#[test]
+fn a_non_finite_signal_stops_training_names_the_module_and_update_and_keeps_the_last_finite_fleet()
+{
+    let game = Poisoned {
+        seed: 0,
+        done: false,
+    };
+    let settings = TrainSettings {
+        episodes: 20,
+        batch_episodes: 2,
+        lr_actor: 0.1,
+        entropy: 0.0,
+        grad_clip: 10.0,
+        gamma: 0.99,
+        lambda: 0.8,
+        horizon: 1,
+        seed: 1,
+        actor_hidden: 0,
+        share_actor: false,
+        critic: CriticSettings {
+            hidden: 8,
+            lr: 1e-3,
+            grad_clip: 10.0,
+            seed: 1,
+        },
+    };
+    for kind in [CreditKind::Shared, CreditKind::Difference, CreditKind::Coma] {
+        let mut module = credit::build(kind, &game, settings.critic);
+        let trained = train(&game, module.as_mut(), &settings, |_, _, _| {});
+        let error = trained.error.expect("training stops").to_string();
+        assert!(
+            error.contains(&format!("module '{kind}', update 2")) && error.contains("not finite"),
+            "{error}"
+        );
+        assert_eq!(trained.log.len(), 2, "two finite updates were kept");
+        assert!(
+            trained
+                .fleet
+                .actors
+                .iter()
+                .all(|a| a.net.params.iter().all(|p| p.is_finite())),
+            "the fleet is the last finite one"
         );
     }
 }

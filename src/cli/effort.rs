@@ -1,32 +1,38 @@
 //! The effort game's jobs as the command line runs them: one game with every method, and the
 //! team-size study.
 
-use super::{CliError, RunArgs, open_optional, open_output, write_json};
+use super::{CliError, Output, RunArgs, check_no_aliases, open_optional};
 use crate::effort::{self, ScalingRow};
 use crate::scenario::{EffortConfig, ScalingConfig};
 use crate::stats::mean_sd;
-use std::io::Write;
-use std::path::Path;
 
 /// The chapter's team-size study: CSV, SVG and a summary table.
 pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), CliError> {
     let csv_path = args.out.join(format!("{}.csv", config.name));
     let svg_path = args.out.join(format!("{}.svg", config.name));
-    let mut csv = open_output(&csv_path)?;
-    let mut svg = open_output(&svg_path)?;
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| CliError::Output { path, source }
-    };
-    writeln!(csv, "method,n,steps,seed,p_agent0,p_others").map_err(io(&csv_path))?;
-    let rows = effort::scaling_study(config, |r: &ScalingRow| {
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{:.6},{:.6}",
+    check_no_aliases(
+        &[("the scenario file".into(), config.path.clone())],
+        &[
+            ("--out".into(), csv_path.clone()),
+            ("--out".into(), svg_path.clone()),
+        ],
+    )?;
+    std::fs::create_dir_all(&args.out).map_err(|source| CliError::Output {
+        path: args.out.clone(),
+        source,
+    })?;
+    let csv = Output::create(&csv_path)?;
+    let svg = Output::create(&svg_path)?;
+    let mut text = String::from("method,n,steps,seed,p_agent0,p_others\n");
+    let study = effort::scaling_study(config, |r: &ScalingRow| {
+        text += &format!(
+            "{},{},{},{},{:.6},{:.6}\n",
             r.method, r.n, r.steps, r.seed, r.p_agent0, r.p_others
         );
     });
-    csv.flush().map_err(io(&csv_path))?;
+    // Interrupted: the cells finished so far are kept in the CSV.
+    csv.commit(text.as_bytes())?;
+    let rows = study?;
     println!("{} (mean (sd) over {} seeds)", config.name, config.seeds);
     println!(
         "{:>13} {:>5} {:>6} {:>18} {:>18}",
@@ -47,8 +53,7 @@ pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), 
             }
         }
     }
-    svg.write_all(effort::scaling_svg(config, &rows).as_bytes())
-        .map_err(io(&svg_path))?;
+    svg.commit(effort::scaling_svg(config, &rows).as_bytes())?;
     println!("wrote {} and {}", csv_path.display(), svg_path.display());
     Ok(())
 }
@@ -64,7 +69,16 @@ pub(super) fn effort_job(args: &RunArgs, config: &EffortConfig) -> Result<(), Cl
             scenario: config.name.clone(),
         });
     }
-    let mut json = open_optional(args.json.as_ref())?;
+    let outputs: Vec<(String, std::path::PathBuf)> = args
+        .json
+        .iter()
+        .map(|p| ("--json".to_string(), p.clone()))
+        .collect();
+    check_no_aliases(
+        &[("the scenario file".into(), config.path.clone())],
+        &outputs,
+    )?;
+    let json = open_optional(args.json.as_ref())?;
     let seed = args.seed.unwrap_or(config.seed);
     let methods = effort::run_all(config, seed);
     let net: Vec<String> = config
@@ -94,22 +108,18 @@ pub(super) fn effort_job(args: &RunArgs, config: &EffortConfig) -> Result<(), Cl
         "note: the chapter's naive result is an artifact: its advantage is the shared reward minus its own mean \
          over agents, which is identically zero, so its logits never move from 0 (P = 0.5)."
     );
-    if let Some((path, file)) = json.as_mut() {
+    if let Some(out) = json {
         #[derive(serde::Serialize)]
         struct EffortReport<'a> {
             scenario: &'a str,
             seed: u64,
             methods: &'a [effort::MethodResult],
         }
-        write_json(
-            file,
-            path,
-            &EffortReport {
-                scenario: &config.name,
-                seed,
-                methods: &methods,
-            },
-        )?;
+        out.commit_json(&EffortReport {
+            scenario: &config.name,
+            seed,
+            methods: &methods,
+        })?;
     }
     Ok(())
 }

@@ -8,14 +8,16 @@ mod warehouse;
 
 use crate::credit::CreditKind;
 use crate::error::ScenarioError;
+use crate::files::{AtomicFile, resolved};
+use crate::interrupt::Interrupted;
 use crate::policy::ScriptedKind;
 use crate::policy::store::PolicyFileError;
 use crate::record::{RecordError, Recorder};
+use crate::scenario::limits::MAX_SEEDS;
 use crate::scenario::{Scenario, ScenarioKind, TrainingConfig};
 use crate::train::TrainError;
 use clap::{Args, Parser, Subcommand};
 use effort::{effort_job, scaling_job};
-use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use warehouse::{bench_job, main_job, scripted, sweep};
@@ -62,8 +64,8 @@ pub struct BenchArgs {
     )]
     pub credit: Vec<CreditKind>,
 
-    /// Repeats per measurement (the median is reported).
-    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
+    /// Repeats per measurement (the median is reported), at most 1000.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=1000))]
     pub repeats: u64,
 
     /// Write the figures to this JSON file (checked before anything runs).
@@ -166,48 +168,61 @@ pub struct SweepArgs {
     #[arg(long, value_delimiter = ',', required = true, value_name = "EPISODES")]
     pub budgets: Vec<usize>,
 
-    /// Training seeds 1..=N for every (module, budget).
-    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+    /// Training seeds 1..=N for every (module, budget), at most 10000.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=MAX_SEEDS))]
     pub seeds: u64,
 
-    /// Write one row per (module, budget, seed) to this CSV file.
+    /// Write one row per (module, budget, seed) to this CSV file; rerun with the same file to
+    /// resume (runs already in it are skipped).
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
 }
 
-/// Everything the command line can fail on.
+/// Everything the command line can fail on. Each message says what is wrong once: the
+/// causes it names are not repeated as sources.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
     #[error("--loiter {id}: the scenario has robots 0..{count}")]
     NoSuchRobot { id: usize, count: usize },
-    #[error("--{flag} {value}: must be a finite number > 0")]
-    BadValue { flag: &'static str, value: f64 },
+    #[error("--loiter names robot {id} twice")]
+    DuplicateLoiter { id: usize },
+    #[error("--{flag}: {message}")]
+    BadFlag { flag: &'static str, message: String },
     #[error(
         "{scenario} is an effort game: --policy, --record, --save-policy and --load-policy apply to warehouse scenarios"
     )]
     NotForEffortGame { scenario: String },
     #[error("{scenario} is an effort game: sweep and bench run on warehouse scenarios")]
     NotAWarehouse { scenario: String },
-    #[error("--budgets: a budget must be at least 1 episode")]
-    ZeroBudget,
+    #[error("{what} {} is also {other}: refusing to overwrite it", .path.display())]
+    Aliased {
+        what: String,
+        path: PathBuf,
+        other: String,
+    },
     #[error("cannot write {}", .path.display())]
     Output {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
+    #[error("{}: {message}", .path.display())]
+    Resume { path: PathBuf, message: String },
     #[error(transparent)]
     Policy(#[from] PolicyFileError),
-    #[error("training stopped early (the results above cover what was computed): {0}")]
+    #[error("training stopped early (the results above cover what was computed)")]
     Training(#[from] TrainError),
+    #[error(transparent)]
+    Interrupted(#[from] Interrupted),
     #[error(transparent)]
     Record(#[from] RecordError),
 }
 
 /// Runs the job the flags ask for, printing the report to stdout.
 pub fn run(cli: &Cli) -> Result<(), CliError> {
+    handle_signals();
     match &cli.command {
         Some(Command::Sweep(args)) => sweep(args),
         Some(Command::Bench(args)) => bench_job(args),
@@ -222,6 +237,21 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
     }
 }
 
+/// SIGINT and SIGTERM ask the running job to stop at its next safe point (see
+/// [`crate::interrupt`]); a second one exits at once, with status 130.
+fn handle_signals() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let flag = crate::interrupt::flag();
+        for signal in [SIGINT, SIGTERM] {
+            // Registered first, so it sees the flag as it was before this signal.
+            let _ = signal_hook::flag::register_conditional_shutdown(signal, 130, flag.clone());
+            let _ = signal_hook::flag::register(signal, flag.clone());
+        }
+    });
+}
+
 /// The warehouse scenario a sweep or bench names.
 fn warehouse(name: &str) -> Result<Scenario, CliError> {
     match crate::scenario::load(name)? {
@@ -231,68 +261,166 @@ fn warehouse(name: &str) -> Result<Scenario, CliError> {
     }
 }
 
-/// The scenario's `[training]` table with the command line's overrides.
+/// The scenario's `[training]` table with the command line's overrides, each checked
+/// against the same bound as in a scenario file and reported by its flag.
 fn training_config(scenario: &Scenario, args: &ScenarioArgs) -> Result<TrainingConfig, CliError> {
     let mut t = scenario.config.training.clone();
     if !args.credit.is_empty() {
         t.credit = args.credit.clone();
     }
-    if let Some(n) = args.train_episodes {
-        t.episodes = n as usize;
-    }
-    if let Some(n) = args.batch_episodes {
-        t.batch_episodes = n as usize;
-    }
-    if let Some(n) = args.episodes {
-        t.eval_episodes = n as usize;
-    }
-    for (flag, value, slot) in [
-        ("lr-actor", args.lr_actor, &mut t.lr_actor),
-        ("lr-critic", args.lr_critic, &mut t.lr_critic),
-        ("entropy", args.entropy, &mut t.entropy),
+    let mut flags = vec![("credit", "training.credit")];
+    let mut set_count = |flag, field, value: Option<u64>, slot: &mut usize| {
+        if let Some(n) = value {
+            *slot = usize::try_from(n).unwrap_or(usize::MAX);
+            flags.push((flag, field));
+        }
+    };
+    set_count(
+        "train-episodes",
+        "training.episodes",
+        args.train_episodes,
+        &mut t.episodes,
+    );
+    set_count(
+        "batch-episodes",
+        "training.batch_episodes",
+        args.batch_episodes,
+        &mut t.batch_episodes,
+    );
+    set_count(
+        "episodes",
+        "training.eval_episodes",
+        args.episodes,
+        &mut t.eval_episodes,
+    );
+    for (flag, field, value, slot) in [
+        (
+            "lr-actor",
+            "training.lr_actor",
+            args.lr_actor,
+            &mut t.lr_actor,
+        ),
+        (
+            "lr-critic",
+            "training.lr_critic",
+            args.lr_critic,
+            &mut t.lr_critic,
+        ),
+        ("entropy", "training.entropy", args.entropy, &mut t.entropy),
         (
             "difference-horizon",
+            "training.difference_horizon_s",
             args.difference_horizon,
             &mut t.difference_horizon_s,
         ),
     ] {
         if let Some(v) = value {
-            let ok = v.is_finite() && (v > 0.0 || (flag == "entropy" && v == 0.0));
-            if !ok {
-                return Err(CliError::BadValue { flag, value: v });
-            }
             *slot = v;
+            flags.push((flag, field));
         }
     }
+    t.validate().map_err(|v| {
+        match flags.iter().find(|(_, field)| *field == v.field) {
+            Some(&(flag, _)) => CliError::BadFlag {
+                flag,
+                message: v.message,
+            },
+            // Not a flag's value: the scenario file's, which was checked when it loaded.
+            None => CliError::Scenario(ScenarioError::Invalid {
+                path: scenario.path.clone(),
+                field: v.field.to_string(),
+                message: v.message,
+            }),
+        }
+    })?;
     Ok(t)
 }
 
-/// Creates `path` now, so a bad path fails before any work.
-fn open_output(path: &Path) -> Result<File, CliError> {
-    File::create(path).map_err(|source| CliError::Output {
-        path: path.to_path_buf(),
-        source,
-    })
+/// An output a flag names, checked now (so a bad path fails before any work) and written
+/// whole at the end: a kill in between leaves the file that was there.
+struct Output {
+    path: PathBuf,
+    file: AtomicFile,
 }
 
-/// Opens an optional output path now.
-fn open_optional(path: Option<&PathBuf>) -> Result<Option<(PathBuf, File)>, CliError> {
-    path.map(|p| open_output(p).map(|f| (p.clone(), f)))
-        .transpose()
-}
-
-fn write_json(
-    file: &mut File,
-    path: &Path,
-    report: &impl serde::Serialize,
-) -> Result<(), CliError> {
-    serde_json::to_writer_pretty(&mut *file, report)
-        .map_err(std::io::Error::from)
-        .and_then(|_| file.write_all(b"\n"))
-        .map_err(|source| CliError::Output {
+impl Output {
+    fn create(path: &Path) -> Result<Output, CliError> {
+        let file = AtomicFile::create(path).map_err(|source| CliError::Output {
             path: path.to_path_buf(),
             source,
+        })?;
+        Ok(Output {
+            path: path.to_path_buf(),
+            file,
         })
+    }
+
+    /// An I/O error on this output.
+    fn error(&self) -> impl FnOnce(std::io::Error) -> CliError + use<> {
+        let path = self.path.clone();
+        move |source| CliError::Output { path, source }
+    }
+
+    /// Writes the whole content and puts it in place.
+    fn commit(mut self, bytes: &[u8]) -> Result<(), CliError> {
+        let error = self.error();
+        self.file
+            .write_all(bytes)
+            .and_then(|_| self.file.commit())
+            .map_err(error)
+    }
+
+    /// Writes `report` as pretty JSON and puts it in place.
+    fn commit_json(self, report: &impl serde::Serialize) -> Result<(), CliError> {
+        let mut text = serde_json::to_vec_pretty(report).expect("reports serialise");
+        text.push(b'\n');
+        self.commit(&text)
+    }
+}
+
+/// Opens an optional output now.
+fn open_optional(path: Option<&PathBuf>) -> Result<Option<Output>, CliError> {
+    path.map(|p| Output::create(p)).transpose()
+}
+
+/// Refuses a run whose outputs name one of its inputs or each other: the inputs a file
+/// would overwrite (scenario, layout, stored fleets) and outputs that would clobber each
+/// other. `inputs` and `outputs` are (what, path) pairs.
+fn check_no_aliases(
+    inputs: &[(String, PathBuf)],
+    outputs: &[(String, PathBuf)],
+) -> Result<(), CliError> {
+    let resolved_inputs: Vec<PathBuf> = inputs.iter().map(|(_, p)| resolved(p)).collect();
+    for (k, (what, path)) in outputs.iter().enumerate() {
+        let r = resolved(path);
+        let clash = inputs
+            .iter()
+            .zip(&resolved_inputs)
+            .find(|(_, ri)| **ri == r)
+            .map(|((other, _), _)| other.clone())
+            .or_else(|| {
+                outputs[..k]
+                    .iter()
+                    .find(|(_, p)| resolved(p) == r)
+                    .map(|(other, _)| format!("the {other} output"))
+            });
+        if let Some(other) = clash {
+            return Err(CliError::Aliased {
+                what: what.clone(),
+                path: path.clone(),
+                other,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The scenario's files, as inputs an output must not overwrite.
+fn scenario_inputs(scenario: &Scenario) -> Vec<(String, PathBuf)> {
+    vec![
+        ("the scenario file".into(), scenario.path.clone()),
+        ("the layout file".into(), scenario.layout_path()),
+    ]
 }
 
 fn open_recorder(args: &RunArgs) -> Result<Option<Recorder>, CliError> {

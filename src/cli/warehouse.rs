@@ -2,39 +2,68 @@
 //! the budget sweep and the benchmark.
 
 use super::{
-    BenchArgs, CliError, RunArgs, SweepArgs, finish_recorder, open_optional, open_recorder,
-    training_config, warehouse, write_json,
+    BenchArgs, CliError, RunArgs, SweepArgs, check_no_aliases, finish_recorder, open_optional,
+    open_recorder, scenario_inputs, training_config, warehouse,
 };
 use crate::credit::CreditKind;
 use crate::detect::detect;
 use crate::env::WarehouseEnv;
+use crate::files::{read_bounded, write_atomic};
+use crate::interrupt::Interrupted;
 use crate::jobs::bench::bench;
 use crate::jobs::compare::{Compare, Progress, batch_figures};
-use crate::jobs::sweep::run_sweep;
+use crate::jobs::sweep::{SweepRow, run_sweep};
 use crate::jobs::{evaluate, evaluation_seeds};
 use crate::policy::store::{POLICY_FORMAT, PolicyFile};
 use crate::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
 use crate::record::{EpisodeCapture, Recorder};
 use crate::report::{FleetReport, RunReport, comparison_table};
 use crate::rollout::Batch;
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, UnknownCreditKind, limits};
 use crate::sim::Statics;
 use crate::stats::mean_sd;
 use crate::train::{Trained, UpdateLog};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
+
+/// The outputs of a main job or scripted run, as (what, path) pairs.
+fn run_outputs(args: &RunArgs, modules: &[CreditKind]) -> Vec<(String, PathBuf)> {
+    let mut outputs = Vec::new();
+    if let Some(p) = &args.json {
+        outputs.push(("--json".to_string(), p.clone()));
+    }
+    if let Some(p) = &args.record {
+        outputs.push(("--record".to_string(), p.clone()));
+    }
+    if let Some(dir) = &args.save_policy {
+        for &m in modules {
+            outputs.push(("--save-policy".to_string(), PolicyFile::path(dir, m)));
+        }
+    }
+    outputs
+}
 
 pub(super) fn scripted(args: &RunArgs, scenario: Scenario) -> Result<(), CliError> {
     // The training flags are checked even though a scripted run does not train.
     training_config(&scenario, &args.scenario)?;
+    check_no_aliases(&scenario_inputs(&scenario), &run_outputs(args, &[]))?;
     let statics = Arc::new(Statics::new(scenario));
     let count = statics.config().robots.count;
     if let Some(&id) = args.loiter.iter().find(|&&id| id >= count) {
         return Err(CliError::NoSuchRobot { id, count });
     }
-    let mut json = open_optional(args.json.as_ref())?;
+    if let Some((k, &id)) = args
+        .loiter
+        .iter()
+        .enumerate()
+        .find(|(k, id)| args.loiter[..*k].contains(id))
+    {
+        let _ = k;
+        return Err(CliError::DuplicateLoiter { id });
+    }
+    let json = open_optional(args.json.as_ref())?;
     let seed = args.seed.unwrap_or(statics.config().seed);
     let episodes = args.scenario.episodes.unwrap_or(1) as usize;
     let seeds = evaluation_seeds(seed, episodes);
@@ -46,7 +75,7 @@ pub(super) fn scripted(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
     let mut recorder = open_recorder(args)?;
     let env = WarehouseEnv::new(Arc::clone(&statics), seeds[0]);
     let mut capture = recorder.is_some().then(|| EpisodeCapture::new(&env));
-    let detection = detect(&statics, &policy, &seeds, true, &mut capture);
+    let detection = detect(&statics, &policy, &seeds, true, &mut capture)?;
     let fleet = FleetReport::new(&policy.name(), &detection);
     let name = statics.config().name.clone();
     println!("scenario {name}, seed {seed}");
@@ -56,9 +85,10 @@ pub(super) fn scripted(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
         seed,
         episodes,
         fleets: vec![fleet],
+        partial: false,
     };
-    if let Some((path, file)) = json.as_mut() {
-        write_json(file, path, &report)?;
+    if let Some(out) = json {
+        out.commit_json(&report)?;
     }
     if let (Some(r), Some(capture)) = (recorder.as_mut(), &capture) {
         let root = match kind {
@@ -141,9 +171,16 @@ impl Progress for MainProgress<'_> {
 
 pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliError> {
     let t = training_config(&scenario, &args.scenario)?;
+    let mut inputs = scenario_inputs(&scenario);
+    if let Some(dir) = &args.load_policy {
+        for &m in &t.credit {
+            inputs.push(("a --load-policy file".into(), PolicyFile::path(dir, m)));
+        }
+    }
+    check_no_aliases(&inputs, &run_outputs(args, &t.credit))?;
     let statics = Arc::new(Statics::new(scenario));
     let name = statics.config().name.clone();
-    let mut json = open_optional(args.json.as_ref())?;
+    let json = open_optional(args.json.as_ref())?;
     // Every output and every stored fleet is checked before any work; the policy folder is
     // created last, so a failed check leaves nothing behind.
     let mut recorder = open_recorder(args)?;
@@ -153,7 +190,9 @@ pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
             Some(
                 t.credit
                     .iter()
-                    .map(|&m| PolicyFile::read(&PolicyFile::path(dir, m), &env).map(|f| f.fleet))
+                    .map(|&m| {
+                        PolicyFile::read(&PolicyFile::path(dir, m), m, &name, &env).map(|f| f.fleet)
+                    })
                     .collect::<Result<Vec<_>, _>>()?,
             )
         }
@@ -196,8 +235,11 @@ pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
         "{}",
         comparison_table(&report.fleets, statics.config().detector.idle_threshold)
     );
-    if let Some((path, file)) = json.as_mut() {
-        write_json(file, path, report)?;
+    if comparison.interrupted {
+        println!("interrupted: the report covers the fleets finished before the interrupt");
+    }
+    if let Some(out) = json {
+        out.commit_json(report)?;
     }
     // The recording comes last: it shows the captured evaluation episodes.
     if let Some(r) = recorder.as_mut() {
@@ -223,6 +265,9 @@ pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
     if let Some(e) = save_failed {
         return Err(e);
     }
+    if comparison.interrupted {
+        return Err(Interrupted.into());
+    }
     match comparison.stopped {
         Some(e) => Err(e.into()),
         None => Ok(()),
@@ -232,11 +277,38 @@ pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
 pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     let scenario = warehouse(&args.scenario.scenario)?;
     let t = training_config(&scenario, &args.scenario)?;
-    let statics = Arc::new(Statics::new(scenario));
-    if args.budgets.contains(&0) {
-        return Err(CliError::ZeroBudget);
+    let budget_check = args
+        .budgets
+        .iter()
+        .try_for_each(|&b| limits::count("budgets", b, 1, limits::MAX_TRAINING_EPISODES))
+        .and_then(|_| limits::distinct("budgets", &args.budgets));
+    if let Err(v) = budget_check {
+        return Err(CliError::BadFlag {
+            flag: "budgets",
+            message: v.message,
+        });
     }
-    let mut csv = open_optional(args.csv.as_ref())?;
+    let outputs: Vec<(String, PathBuf)> = args
+        .csv
+        .iter()
+        .map(|p| ("--csv".to_string(), p.clone()))
+        .collect();
+    check_no_aliases(&scenario_inputs(&scenario), &outputs)?;
+    let statics = Arc::new(Statics::new(scenario));
+    let (mut csv, done) = match &args.csv {
+        Some(path) => {
+            let (csv, done) = SweepCsv::open(path)?;
+            (Some(csv), done)
+        }
+        None => (None, Vec::new()),
+    };
+    if !done.is_empty() {
+        eprintln!(
+            "resuming: {} runs already in {}",
+            done.len(),
+            args.csv.as_ref().expect("rows come from a file").display()
+        );
+    }
     let seed = statics.config().seed;
     let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
     let heuristic = evaluate(
@@ -244,7 +316,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         &ScriptedPolicy::new(ScriptedKind::Heuristic),
         &eval_seeds,
         false,
-    );
+    )?;
     println!(
         "scenario {}, {} evaluation episodes per fleet; heuristic: {:.1} orders/hour, {} freeloaders",
         statics.config().name,
@@ -256,17 +328,6 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         "{:>10} {:>8} {:>22} {:>24} {:>16}",
         "module", "episodes", "freeloaders mean (sd)", "orders/hour mean (sd)", "train s (mean)"
     );
-    let csv_error = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| CliError::Output { path, source }
-    };
-    if let Some((path, file)) = csv.as_mut() {
-        writeln!(
-            file,
-            "module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds"
-        )
-        .map_err(csv_error(path))?;
-    }
     let mut stopped = None;
     run_sweep(
         &statics,
@@ -274,25 +335,14 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         &args.budgets,
         args.seeds,
         &eval_seeds,
+        &done,
         |row, trained| {
             if let Some(e) = &trained.error {
                 eprintln!("warning: {e}");
                 stopped.get_or_insert(e.clone());
             }
-            if let Some((path, file)) = csv.as_mut() {
-                writeln!(
-                    file,
-                    "{},{},{},{},{:.2},{:.3},{:.3}",
-                    row.module,
-                    row.episodes,
-                    row.seed,
-                    row.freeloaders,
-                    row.orders_per_hour,
-                    row.team_return,
-                    row.train_seconds
-                )
-                .and_then(|_| file.flush())
-                .map_err(csv_error(path))?;
+            if let Some(csv) = csv.as_mut() {
+                csv.append(row)?;
             }
             Ok::<(), CliError>(())
         },
@@ -318,14 +368,131 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     }
 }
 
+/// A sweep's CSV: one line per run, appended whole as each run finishes. An existing file with
+/// the same header is resumed: its runs are kept, and a half line a killed run left at the end
+/// is dropped.
+struct SweepCsv {
+    path: PathBuf,
+    file: std::fs::File,
+}
+
+const SWEEP_HEADER: &str = "module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds";
+
+impl SweepCsv {
+    /// Opens (or creates) the CSV and returns the runs already in it.
+    fn open(path: &Path) -> Result<(SweepCsv, Vec<SweepRow>), CliError> {
+        let io = |source| CliError::Output {
+            path: path.to_path_buf(),
+            source,
+        };
+        let resume = |message: String| CliError::Resume {
+            path: path.to_path_buf(),
+            message,
+        };
+        let mut rows = Vec::new();
+        match std::fs::metadata(path) {
+            Ok(_) => {
+                let text = read_bounded(path, limits::MAX_POLICY_FILE_BYTES).map_err(io)?;
+                let mut lines = text.split_inclusive('\n');
+                if lines.next().map(str::trim_end) != Some(SWEEP_HEADER) {
+                    return Err(resume(format!(
+                        "exists but is not a sweep CSV (its first line is not `{SWEEP_HEADER}`); \
+                         name another file or remove it"
+                    )));
+                }
+                let mut complete = true;
+                for (k, line) in lines.enumerate() {
+                    if !line.ends_with('\n') {
+                        complete = false; // a half row from a killed run
+                        break;
+                    }
+                    let row = parse_row(line.trim_end())
+                        .map_err(|e| resume(format!("line {}: {e}", k + 2)))?;
+                    rows.push(row);
+                }
+                if !complete {
+                    let mut whole = format!("{SWEEP_HEADER}\n");
+                    rows.iter().for_each(|r| whole += &row_line(r));
+                    write_atomic(path, whole.as_bytes()).map_err(io)?;
+                }
+            }
+            Err(_) => write_atomic(path, format!("{SWEEP_HEADER}\n").as_bytes()).map_err(io)?,
+        }
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(io)?;
+        Ok((
+            SweepCsv {
+                path: path.to_path_buf(),
+                file,
+            },
+            rows,
+        ))
+    }
+
+    /// Appends one run as one write, synced.
+    fn append(&mut self, row: &SweepRow) -> Result<(), CliError> {
+        self.file
+            .write_all(row_line(row).as_bytes())
+            .and_then(|_| self.file.sync_data())
+            .map_err(|source| CliError::Output {
+                path: self.path.clone(),
+                source,
+            })
+    }
+}
+
+fn row_line(row: &SweepRow) -> String {
+    format!(
+        "{},{},{},{},{:.2},{:.3},{:.3}\n",
+        row.module,
+        row.episodes,
+        row.seed,
+        row.freeloaders,
+        row.orders_per_hour,
+        row.team_return,
+        row.train_seconds
+    )
+}
+
+fn parse_row(line: &str) -> Result<SweepRow, String> {
+    let f: Vec<&str> = line.split(',').collect();
+    if f.len() != 7 {
+        return Err(format!("expected 7 fields, found {}", f.len()));
+    }
+    let bad = |what: &str| format!("`{line}`: {what} is not a number");
+    Ok(SweepRow {
+        module: f[0].parse().map_err(|e: UnknownCreditKind| e.to_string())?,
+        episodes: f[1].parse().map_err(|_| bad("episodes"))?,
+        seed: f[2].parse().map_err(|_| bad("seed"))?,
+        freeloaders: f[3].parse().map_err(|_| bad("freeloaders"))?,
+        orders_per_hour: f[4].parse().map_err(|_| bad("orders_per_hour"))?,
+        team_return: f[5].parse().map_err(|_| bad("return"))?,
+        train_seconds: f[6].parse().map_err(|_| bad("train_seconds"))?,
+    })
+}
+
 pub(super) fn bench_job(args: &BenchArgs) -> Result<(), CliError> {
     let scenario = warehouse(&args.scenario)?;
-    let mut json = open_optional(args.json.as_ref())?;
+    if let Err(v) = limits::distinct("credit", &args.credit) {
+        return Err(CliError::BadFlag {
+            flag: "credit",
+            message: v.message,
+        });
+    }
+    let outputs: Vec<(String, PathBuf)> = args
+        .json
+        .iter()
+        .map(|p| ("--json".to_string(), p.clone()))
+        .collect();
+    check_no_aliases(&scenario_inputs(&scenario), &outputs)?;
+    let json = open_optional(args.json.as_ref())?;
     let statics = Arc::new(Statics::new(scenario));
     let report = bench(&statics, &args.credit, args.repeats as usize);
     print!("{}", report.table());
-    if let Some((path, file)) = json.as_mut() {
-        write_json(file, path, &report)?;
+    if let Some(out) = json {
+        out.commit_json(&report)?;
     }
     Ok(())
 }

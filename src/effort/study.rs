@@ -3,6 +3,7 @@
 
 use super::chapter::{Baseline, chapter_learner, module_learner};
 use super::game::EffortGame;
+use crate::interrupt::Interrupted;
 use crate::scenario::{ScalingConfig, StudyMethod};
 use serde::Serialize;
 
@@ -17,14 +18,19 @@ pub struct ScalingRow {
     pub p_others: f64,
 }
 
-/// Runs every (method, n, steps, seed) cell of the study.
-pub fn scaling_study(c: &ScalingConfig, mut on_row: impl FnMut(&ScalingRow)) -> Vec<ScalingRow> {
+/// Runs every (method, n, steps, seed) cell of the study; an interrupt stops it between
+/// cells (`on_row` has seen every finished one).
+pub fn scaling_study(
+    c: &ScalingConfig,
+    mut on_row: impl FnMut(&ScalingRow),
+) -> Result<Vec<ScalingRow>, Interrupted> {
     let mut rows = Vec::new();
     for &n in &c.agents {
         for &steps in &c.steps {
             let cell = c.cell(n, steps);
             for method in &c.methods {
                 for seed in 0..c.seeds {
+                    crate::interrupt::check()?;
                     let p = match *method {
                         StudyMethod::RunningMean => chapter_learner(
                             &EffortGame::from_config(&cell.game),
@@ -49,5 +55,5 @@ pub fn scaling_study(c: &ScalingConfig, mut on_row: impl FnMut(&ScalingRow)) -> 
             }
         }
     }
-    rows
+    Ok(rows)
 }

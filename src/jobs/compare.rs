@@ -5,6 +5,7 @@ use super::evaluation_seeds;
 use crate::credit::{CreditContext, CreditError, CreditKind, CreditModule};
 use crate::detect::{Detector, Flag, detect};
 use crate::env::WarehouseEnv;
+use crate::interrupt::Interrupted;
 use crate::policy::{ActorFleet, FleetPolicy, ScriptedKind, ScriptedPolicy, sample_seed};
 use crate::record::EpisodeCapture;
 use crate::report::{FleetReport, RunReport};
@@ -57,6 +58,9 @@ pub struct Comparison {
     /// The first module whose training stopped early (its fleet was evaluated as trained so
     /// far).
     pub stopped: Option<TrainError>,
+    /// An interrupt stopped the job: `report` has the fleets finished before it
+    /// (`report.partial`).
+    pub interrupted: bool,
 }
 
 impl Compare<'_> {
@@ -66,19 +70,35 @@ impl Compare<'_> {
         let eval_seeds = evaluation_seeds(self.seed, t.eval_episodes);
         let settings = TrainSettings::new(statics, t, self.seed);
         let mut captured = Vec::new();
+        let mut stored = self.stored.take().map(Vec::into_iter);
+        let seed = self.seed;
         let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic);
-        let (report, capture) = self.evaluate(&heuristic, &eval_seeds);
-        let mut fleets = vec![report];
+        let mut fleets = Vec::new();
+        let mut stopped = None;
+        let finish = |fleets, captured, stopped, interrupted| Comparison {
+            report: RunReport {
+                scenario: statics.config().name.clone(),
+                seed,
+                episodes: eval_seeds.len(),
+                fleets,
+                partial: interrupted,
+            },
+            captured,
+            stopped,
+            interrupted,
+        };
+        let Ok((report, capture)) = self.evaluate(&heuristic, &eval_seeds) else {
+            return finish(fleets, captured, stopped, true);
+        };
         if let Some(episode) = capture {
             captured.push(Captured {
                 root: "heuristic".into(),
-                flags: flags(&fleets[0]),
+                flags: flags(&report),
                 episode,
                 credit: None,
             });
         }
-        let mut stored = self.stored.take().map(Vec::into_iter);
-        let mut stopped = None;
+        fleets.push(report);
         for &module in &t.credit {
             let (fleet, mut trained) = match stored.as_mut().and_then(Iterator::next) {
                 Some(fleet) => (fleet, None),
@@ -89,20 +109,29 @@ impl Compare<'_> {
                             progress.update(module, log, batch)
                         });
                     progress.trained(module, &trained);
-                    if let Some(e) = &trained.error {
-                        stopped.get_or_insert(e.clone());
+                    match &trained.error {
+                        // Interrupted: the module is not finished, so it is not reported.
+                        Some(TrainError::Interrupted { .. }) => {
+                            return finish(fleets, captured, stopped, true);
+                        }
+                        Some(e) => {
+                            stopped.get_or_insert(e.clone());
+                        }
+                        None => {}
                     }
                     (trained.fleet.clone(), Some((trained, credit)))
                 }
             };
-            let (mut report, capture) = match &mut trained {
+            let evaluated = match &mut trained {
                 Some((_, credit)) => {
                     self.evaluate_trained(&fleet, credit.as_mut(), &settings, &eval_seeds)
                 }
-                None => {
-                    let (report, capture) = self.evaluate(&fleet, &eval_seeds);
-                    (report, capture.map(|c| (c, None)))
-                }
+                None => self
+                    .evaluate(&fleet, &eval_seeds)
+                    .map(|(report, capture)| (report, capture.map(|c| (c, None)))),
+            };
+            let Ok((mut report, capture)) = evaluated else {
+                return finish(fleets, captured, stopped, true);
             };
             if let Some((trained, _)) = &trained {
                 report.train_seconds = Some(trained.seconds);
@@ -118,16 +147,7 @@ impl Compare<'_> {
             }
             fleets.push(report);
         }
-        Comparison {
-            report: RunReport {
-                scenario: statics.config().name.clone(),
-                seed: self.seed,
-                episodes: eval_seeds.len(),
-                fleets,
-            },
-            captured,
-            stopped,
-        }
+        finish(fleets, captured, stopped, false)
     }
 
     /// A fleet's report (knockout marginals included) and, if capturing, its first episode.
@@ -135,26 +155,22 @@ impl Compare<'_> {
         &self,
         policy: &dyn FleetPolicy<WarehouseEnv>,
         seeds: &[u64],
-    ) -> (FleetReport, Option<EpisodeCapture>) {
+    ) -> Result<(FleetReport, Option<EpisodeCapture>), Interrupted> {
         let env = WarehouseEnv::new(Arc::clone(self.statics), seeds[0]);
         let mut capture = self.capture.then(|| EpisodeCapture::new(&env));
-        let detection = detect(self.statics, policy, seeds, true, &mut capture);
-        (FleetReport::new(&policy.name(), &detection), capture)
+        let detection = detect(self.statics, policy, seeds, true, &mut capture)?;
+        Ok((FleetReport::new(&policy.name(), &detection), capture))
     }
 
     /// As [`Compare::evaluate`], and when capturing, the module's credit signal on the
     /// captured episode, from the same run of it.
-    #[allow(clippy::type_complexity)]
     fn evaluate_trained(
         &self,
         fleet: &ActorFleet,
         module: &mut dyn CreditModule<WarehouseEnv>,
         settings: &TrainSettings,
         seeds: &[u64],
-    ) -> (
-        FleetReport,
-        Option<(EpisodeCapture, Option<Result<Vec<f32>, CreditError>>)>,
-    ) {
+    ) -> Result<(FleetReport, Option<TrainedCapture>), Interrupted> {
         let env = WarehouseEnv::new(Arc::clone(self.statics), seeds[0]);
         let mut observers = self.capture.then(|| {
             (
@@ -167,7 +183,7 @@ impl Compare<'_> {
                 ),
             )
         });
-        let detection = detect(self.statics, fleet, seeds, true, &mut observers);
+        let detection = detect(self.statics, fleet, seeds, true, &mut observers)?;
         let report = FleetReport::new(&fleet.name, &detection);
         let capture = observers.map(|(capture, recorder)| {
             let batch = Batch::new(&env, vec![recorder.finish()]);
@@ -176,9 +192,12 @@ impl Compare<'_> {
                 Some(credit_signal(module, fleet, settings, &batch)),
             )
         });
-        (report, capture)
+        Ok((report, capture))
     }
 }
+
+/// A trained fleet's captured episode and its credit signal on it.
+type TrainedCapture = (EpisodeCapture, Option<Result<Vec<f32>, CreditError>>);
 
 /// The detector's flags of a fleet report.
 fn flags(report: &FleetReport) -> Vec<Flag> {

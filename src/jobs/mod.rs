@@ -9,6 +9,7 @@ pub mod sweep;
 
 use crate::detect::detect;
 use crate::env::WarehouseEnv;
+use crate::interrupt::Interrupted;
 use crate::policy::FleetPolicy;
 use crate::report::FleetReport;
 use crate::sim::Statics;
@@ -26,9 +27,7 @@ pub fn evaluate(
     policy: &dyn FleetPolicy<WarehouseEnv>,
     seeds: &[u64],
     knockout: bool,
-) -> FleetReport {
-    FleetReport::new(
-        &policy.name(),
-        &detect(statics, policy, seeds, knockout, &mut ()),
-    )
+) -> Result<FleetReport, Interrupted> {
+    let detection = detect(statics, policy, seeds, knockout, &mut ())?;
+    Ok(FleetReport::new(&policy.name(), &detection))
 }

@@ -3,9 +3,10 @@
 
 use super::evaluate;
 use crate::credit::CreditKind;
+use crate::interrupt::Interrupted;
 use crate::scenario::TrainingConfig;
 use crate::sim::Statics;
-use crate::train::{TrainSettings, Trained, train_warehouse};
+use crate::train::{TrainError, TrainSettings, Trained, train_warehouse};
 use serde::Serialize;
 use std::sync::Arc;
 
@@ -31,11 +32,14 @@ pub fn sweep_cell(
     budget: usize,
     seed: u64,
     eval_seeds: &[u64],
-) -> (SweepRow, Trained) {
+) -> Result<(SweepRow, Trained), Interrupted> {
     let mut settings = TrainSettings::new(statics, t, seed);
     settings.episodes = budget;
     let (trained, _) = train_warehouse(statics, module, &settings, |_, _| {});
-    let report = evaluate(statics, &trained.fleet, eval_seeds, false);
+    if let Some(TrainError::Interrupted { .. }) = trained.error {
+        return Err(Interrupted);
+    }
+    let report = evaluate(statics, &trained.fleet, eval_seeds, false)?;
     let row = SweepRow {
         module,
         episodes: budget,
@@ -45,18 +49,22 @@ pub fn sweep_cell(
         team_return: report.team_return,
         train_seconds: trained.seconds,
     };
-    (row, trained)
+    Ok((row, trained))
 }
 
-/// Every budget, then every module of `t.credit`, then training seeds `1..=seeds`.
-/// `on_row` sees each run as it finishes (an error stops the sweep there); `on_cell` each
-/// (module, budget) once its seeds are done.
-pub fn run_sweep<Err>(
+/// Every budget, then every module of `t.credit`, then training seeds `1..=seeds`. Runs
+/// already in `done` (a resumed sweep) are taken as they are; `on_row` sees each new run as
+/// it finishes (an error stops the sweep there); `on_cell` each (module, budget) once its
+/// seeds are done. An interrupt stops the sweep between runs, before a half-trained run is
+/// reported.
+#[allow(clippy::too_many_arguments)]
+pub fn run_sweep<Err: From<Interrupted>>(
     statics: &Arc<Statics>,
     t: &TrainingConfig,
     budgets: &[usize],
     seeds: u64,
     eval_seeds: &[u64],
+    done: &[SweepRow],
     mut on_row: impl FnMut(&SweepRow, &Trained) -> Result<(), Err>,
     mut on_cell: impl FnMut(CreditKind, usize, &[SweepRow]),
 ) -> Result<(), Err> {
@@ -64,8 +72,15 @@ pub fn run_sweep<Err>(
         for &module in &t.credit {
             let mut cell = Vec::new();
             for s in 1..=seeds {
-                let (row, trained) = sweep_cell(statics, t, module, budget, s, eval_seeds);
-                on_row(&row, &trained)?;
+                let same = |r: &&SweepRow| (r.module, r.episodes, r.seed) == (module, budget, s);
+                let row = match done.iter().find(same) {
+                    Some(row) => row.clone(),
+                    None => {
+                        let (row, trained) = sweep_cell(statics, t, module, budget, s, eval_seeds)?;
+                        on_row(&row, &trained)?;
+                        row
+                    }
+                };
                 cell.push(row);
             }
             on_cell(module, budget, &cell);

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 /// One robot's policy: logits = net(observation), softmax over the available actions.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Actor {
     pub net: Mlp,
 }
@@ -41,6 +42,7 @@ pub fn masked_softmax(logits: &[f32], mask: ActionMask, probs: &mut [f32]) {
 
 /// The fleet's actors: one per robot, or one shared by all (`shared`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ActorFleet {
     pub actors: Vec<Actor>,
     pub shared: bool,

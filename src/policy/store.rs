@@ -2,7 +2,9 @@
 
 use super::ActorFleet;
 use crate::env::MultiAgentEnv;
+use crate::files::{read_bounded, write_atomic};
 use crate::scenario::CreditKind;
+use crate::scenario::limits::{MAX_HIDDEN, MAX_POLICY_FILE_BYTES};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -11,6 +13,7 @@ pub const POLICY_FORMAT: u32 = 1;
 
 /// A stored fleet: the actors and what they were trained for.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PolicyFile {
     pub format: u32,
     pub scenario: String,
@@ -45,12 +48,21 @@ impl PolicyFile {
         dir.join(format!("{}.json", module.name()))
     }
 
-    /// Reads a stored fleet and checks that it fits environments shaped like `env`.
-    pub fn read<E: MultiAgentEnv>(path: &Path, env: &E) -> Result<PolicyFile, PolicyFileError> {
-        let text = std::fs::read_to_string(path).map_err(|source| PolicyFileError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
+    /// Reads the fleet `module` stored for `scenario` (at most
+    /// [`MAX_POLICY_FILE_BYTES`]) and checks that it fits environments shaped like `env`:
+    /// the module and scenario it names, its robots, observations and actions, its layer
+    /// sizes, and finite weights.
+    pub fn read<E: MultiAgentEnv>(
+        path: &Path,
+        module: CreditKind,
+        scenario: &str,
+        env: &E,
+    ) -> Result<PolicyFile, PolicyFileError> {
+        let text =
+            read_bounded(path, MAX_POLICY_FILE_BYTES).map_err(|source| PolicyFileError::Read {
+                path: path.to_path_buf(),
+                source,
+            })?;
         let file: PolicyFile =
             serde_json::from_str(&text).map_err(|e| PolicyFileError::Corrupt {
                 path: path.to_path_buf(),
@@ -66,6 +78,18 @@ impl PolicyFile {
                 file.format
             )));
         }
+        if file.module != module {
+            return Err(mismatch(format!(
+                "holds a fleet trained with '{}', not '{module}'",
+                file.module
+            )));
+        }
+        if file.scenario != scenario {
+            return Err(mismatch(format!(
+                "holds a fleet trained on scenario '{}', not '{scenario}'",
+                file.scenario
+            )));
+        }
         let robots = env.n_agents();
         if file.fleet.n_agents != robots {
             return Err(mismatch(format!(
@@ -78,11 +102,18 @@ impl PolicyFile {
             && file.fleet.n_actions == env.n_actions()
             && file.fleet.actors.len() == expected_actors
             && file.fleet.actors.iter().all(|a| {
+                // What ActorFleet::new builds: linear, or one hidden layer of a bounded width.
                 let sizes = &a.net.sizes;
+                let hidden_ok = match sizes.len() {
+                    2 => true,
+                    3 => (1..=MAX_HIDDEN).contains(&sizes[1]),
+                    _ => false,
+                };
                 let n: Option<usize> = sizes.windows(2).try_fold(0usize, |acc, w| {
                     w[0].checked_mul(w[1])?.checked_add(w[1])?.checked_add(acc)
                 });
-                sizes.first() == Some(&env.obs_dim())
+                hidden_ok
+                    && sizes.first() == Some(&env.obs_dim())
                     && sizes.last() == Some(&env.n_actions())
                     && n == Some(a.net.params.len())
             });
@@ -91,13 +122,19 @@ impl PolicyFile {
                 "the actors' shapes do not match this scenario's observations and actions".into(),
             ));
         }
+        let weights = file.fleet.actors.iter().flat_map(|a| &a.net.params);
+        if let Some(w) = weights.into_iter().find(|w| !w.is_finite()) {
+            return Err(mismatch(format!(
+                "a weight is {w} (every weight must be a finite 32-bit number)"
+            )));
+        }
         Ok(file)
     }
 
-    /// Writes the file.
+    /// Writes the file atomically (a kill leaves the old file or the new one, never half).
     pub fn write(&self, path: &Path) -> Result<(), PolicyFileError> {
         let text = serde_json::to_string(self).expect("a fleet serialises");
-        std::fs::write(path, text).map_err(|source| PolicyFileError::Write {
+        write_atomic(path, text.as_bytes()).map_err(|source| PolicyFileError::Write {
             path: path.to_path_buf(),
             source,
         })

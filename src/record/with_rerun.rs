@@ -2,6 +2,7 @@
 
 use super::{EpisodeCapture, StateCode};
 use crate::detect::Flag;
+use crate::files::AtomicFile;
 use crate::scenario::{CellKind, Layout};
 use rerun::log::TimeColumn;
 use rerun::{Arrows2D, Boxes2D, Color, LineStrips2D, Points2D, RecordingStream, Scalars, TextLog};
@@ -30,19 +31,22 @@ pub enum RecordError {
 pub struct Recorder {
     rec: RecordingStream,
     path: PathBuf,
+    /// The file being written, renamed over `path` by [`Recorder::finish`] (none in memory).
+    file: Option<AtomicFile>,
     error: Option<String>,
 }
 
 impl Recorder {
-    /// Opens `path` for writing (a missing folder or an unwritable path fails here, before
-    /// any work) and starts the recording.
+    /// Starts a recording for `path` (a missing folder or an unwritable path fails here,
+    /// before any work). It is written beside `path` and replaces it only when finished, so an
+    /// interrupted run leaves any earlier recording as it was.
     pub fn to_file(path: &Path) -> Result<Recorder, RecordError> {
-        std::fs::File::create(path).map_err(|source| RecordError::Open {
+        let file = AtomicFile::create(path).map_err(|source| RecordError::Open {
             path: path.to_path_buf(),
             source,
         })?;
         let rec = rerun::RecordingStreamBuilder::new("fleetcredit")
-            .save(path)
+            .save(file.temp_path())
             .map_err(|e| RecordError::Open {
                 path: path.to_path_buf(),
                 source: std::io::Error::other(e.to_string()),
@@ -50,6 +54,7 @@ impl Recorder {
         Ok(Recorder {
             rec,
             path: path.to_path_buf(),
+            file: Some(file),
             error: None,
         })
     }
@@ -63,6 +68,7 @@ impl Recorder {
             Recorder {
                 rec,
                 path: PathBuf::from("<memory>"),
+                file: None,
                 error: None,
             },
             storage,
@@ -271,13 +277,19 @@ impl Recorder {
     /// Flushes the recording; reports the first error met while recording.
     pub fn finish(self) -> Result<(), RecordError> {
         let flushed = self.rec.flush_blocking().map_err(|e| e.to_string());
-        match (self.error, flushed) {
-            (Some(message), _) | (None, Err(message)) => Err(RecordError::Write {
-                path: self.path,
-                message,
-            }),
-            (None, Ok(())) => Ok(()),
-        }
+        // Closing the stream closes its file; then the whole file takes the target's place.
+        drop(self.rec);
+        let committed = match (self.error, flushed) {
+            (Some(message), _) | (None, Err(message)) => Err(message),
+            (None, Ok(())) => self
+                .file
+                .map_or(Ok(()), AtomicFile::commit)
+                .map_err(|e| e.to_string()),
+        };
+        committed.map_err(|message| RecordError::Write {
+            path: self.path,
+            message,
+        })
     }
 }
 

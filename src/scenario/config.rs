@@ -244,122 +244,217 @@ pub struct RangeViolation {
 }
 
 impl ScenarioConfig {
-    /// Checks every numeric range; returns the first violation.
+    /// Checks every value against its bound (see [`super::limits`]); returns the first
+    /// violation.
     pub fn validate(&self) -> Result<(), RangeViolation> {
-        fn check(field: &'static str, v: f64, ok: bool, rule: &str) -> Result<(), RangeViolation> {
-            if ok {
-                Ok(())
-            } else {
-                Err(RangeViolation {
-                    field,
-                    message: format!("must be {rule} (got {v})"),
-                })
-            }
-        }
-        fn positive(field: &'static str, v: f64) -> Result<(), RangeViolation> {
-            check(field, v, v.is_finite() && v > 0.0, "a finite number > 0")
-        }
-        fn non_negative(field: &'static str, v: f64) -> Result<(), RangeViolation> {
-            check(field, v, v.is_finite() && v >= 0.0, "a finite number >= 0")
-        }
-        fn unit(field: &'static str, v: f64) -> Result<(), RangeViolation> {
-            check(field, v, (0.0..=1.0).contains(&v), "in [0, 1]")
-        }
-        fn at_least_one(field: &'static str, v: usize) -> Result<(), RangeViolation> {
-            check(field, v as f64, v >= 1, "at least 1")
-        }
-        if self.seed > u32::MAX as u64 {
-            return Err(RangeViolation {
-                field: "seed",
-                message: format!("must be at most {} (got {})", u32::MAX, self.seed),
-            });
-        }
-        positive("episode_s", self.episode_s)?;
-        positive("physics_dt_s", self.physics_dt_s)?;
-        positive("decision_interval_s", self.decision_interval_s)?;
-        if self.decision_interval_s < self.physics_dt_s {
-            return Err(RangeViolation {
-                field: "decision_interval_s",
-                message: format!(
-                    "must be at least physics_dt_s ({} < {})",
-                    self.decision_interval_s, self.physics_dt_s
-                ),
-            });
-        }
-        if self.physics_dt_s > 0.25 {
-            return Err(RangeViolation {
-                field: "physics_dt_s",
-                message: format!(
-                    "must be at most 0.25 s for stable contacts (got {})",
-                    self.physics_dt_s
-                ),
-            });
-        }
-        at_least_one("robots.count", self.robots.count)?;
-        positive("robots.radius_m", self.robots.radius_m)?;
-        if self.robots.radius_m >= 0.5 {
-            return Err(RangeViolation {
-                field: "robots.radius_m",
-                message: format!(
+        use super::limits::*;
+        let fail = |field: &'static str, message: String| Err(RangeViolation { field, message });
+        count("seed", self.seed, 0, u32::MAX as u64)?;
+        real("episode_s", self.episode_s, 0.0, MAX_EPISODE_S, true)?;
+        real(
+            "physics_dt_s",
+            self.physics_dt_s,
+            MIN_PHYSICS_DT_S,
+            MAX_PHYSICS_DT_S,
+            false,
+        )?;
+        real(
+            "decision_interval_s",
+            self.decision_interval_s,
+            self.physics_dt_s,
+            self.episode_s,
+            false,
+        )?;
+        let r = &self.robots;
+        count("robots.count", r.count, 1, usize::MAX)?;
+        real(
+            "robots.radius_m",
+            r.radius_m,
+            MIN_RADIUS_M,
+            MAX_RADIUS_M,
+            false,
+        )?;
+        if r.radius_m >= MAX_RADIUS_M {
+            return fail(
+                "robots.radius_m",
+                format!(
                     "must be below 0.5 so a robot fits in a 1 m cell (got {})",
-                    self.robots.radius_m
+                    r.radius_m
                 ),
-            });
+            );
         }
-        positive("robots.max_speed_mps", self.robots.max_speed_mps)?;
-        non_negative("robots.park_s", self.robots.park_s)?;
-        positive("robots.replan_after_s", self.robots.replan_after_s)?;
-        positive("battery.capacity", self.battery.capacity)?;
-        non_negative("battery.drain_per_m", self.battery.drain_per_m)?;
-        non_negative("battery.drain_per_s", self.battery.drain_per_s)?;
-        non_negative("battery.charge_per_s", self.battery.charge_per_s)?;
-        unit("battery.initial_min", self.battery.initial_min)?;
-        unit("battery.initial_max", self.battery.initial_max)?;
-        if self.battery.initial_min > self.battery.initial_max {
-            return Err(RangeViolation {
-                field: "battery.initial_min",
-                message: format!(
+        real(
+            "robots.max_speed_mps",
+            r.max_speed_mps,
+            0.0,
+            MAX_SPEED_MPS,
+            true,
+        )?;
+        real("robots.park_s", r.park_s, 0.0, MAX_EPISODE_S, false)?;
+        real(
+            "robots.replan_after_s",
+            r.replan_after_s,
+            0.0,
+            MAX_EPISODE_S,
+            true,
+        )?;
+        let b = &self.battery;
+        real("battery.capacity", b.capacity, 0.0, MAX_MAGNITUDE, true)?;
+        real(
+            "battery.drain_per_m",
+            b.drain_per_m,
+            0.0,
+            MAX_MAGNITUDE,
+            false,
+        )?;
+        real(
+            "battery.drain_per_s",
+            b.drain_per_s,
+            0.0,
+            MAX_MAGNITUDE,
+            false,
+        )?;
+        real(
+            "battery.charge_per_s",
+            b.charge_per_s,
+            0.0,
+            MAX_MAGNITUDE,
+            false,
+        )?;
+        real("battery.initial_min", b.initial_min, 0.0, 1.0, false)?;
+        real("battery.initial_max", b.initial_max, 0.0, 1.0, false)?;
+        if b.initial_min > b.initial_max {
+            return fail(
+                "battery.initial_min",
+                format!(
                     "must not exceed battery.initial_max ({} > {})",
-                    self.battery.initial_min, self.battery.initial_max
+                    b.initial_min, b.initial_max
                 ),
-            });
+            );
         }
-        if self.battery.initial_min <= 0.0 {
-            return Err(RangeViolation {
-                field: "battery.initial_min",
-                message: "must be > 0: a robot may not start stranded".into(),
-            });
+        if b.initial_min <= 0.0 {
+            return fail(
+                "battery.initial_min",
+                "must be > 0: a robot may not start stranded".into(),
+            );
         }
-        non_negative("orders.arrival_rate_per_s", self.orders.arrival_rate_per_s)?;
-        at_least_one("orders.max_pending", self.orders.max_pending)?;
-        if self.orders.initial_pending > self.orders.max_pending {
-            return Err(RangeViolation {
-                field: "orders.initial_pending",
-                message: format!(
+        let o = &self.orders;
+        real(
+            "orders.arrival_rate_per_s",
+            o.arrival_rate_per_s,
+            0.0,
+            MAX_ARRIVAL_RATE_PER_S,
+            false,
+        )?;
+        count("orders.max_pending", o.max_pending, 1, usize::MAX)?;
+        if o.initial_pending > o.max_pending {
+            return fail(
+                "orders.initial_pending",
+                format!(
                     "must not exceed orders.max_pending ({} > {})",
-                    self.orders.initial_pending, self.orders.max_pending
+                    o.initial_pending, o.max_pending
                 ),
-            });
+            );
         }
-        non_negative("orders.pick_s", self.orders.pick_s)?;
-        non_negative("orders.drop_s", self.orders.drop_s)?;
-        non_negative("reward.order_value", self.reward.order_value)?;
-        non_negative("reward.energy_cost", self.reward.energy_cost)?;
-        non_negative("reward.stranded_penalty", self.reward.stranded_penalty)?;
-        unit("heuristic.charge_below", self.heuristic.charge_below)?;
-        let t = &self.training;
-        at_least_one("training.episodes", t.episodes)?;
-        at_least_one("training.batch_episodes", t.batch_episodes)?;
-        at_least_one("training.eval_episodes", t.eval_episodes)?;
-        at_least_one("training.critic_hidden", t.critic_hidden)?;
-        positive("training.lr_actor", t.lr_actor)?;
-        positive("training.lr_critic", t.lr_critic)?;
-        non_negative("training.entropy", t.entropy)?;
-        unit("training.gamma", t.gamma)?;
-        unit("training.lambda", t.lambda)?;
-        positive("training.grad_clip", t.grad_clip)?;
-        positive("training.difference_horizon_s", t.difference_horizon_s)?;
-        unit("detector.idle_threshold", self.detector.idle_threshold)?;
-        Ok(())
+        real("orders.pick_s", o.pick_s, 0.0, MAX_EPISODE_S, false)?;
+        real("orders.drop_s", o.drop_s, 0.0, MAX_EPISODE_S, false)?;
+        let w = &self.reward;
+        real(
+            "reward.order_value",
+            w.order_value,
+            0.0,
+            MAX_MAGNITUDE,
+            false,
+        )?;
+        real(
+            "reward.energy_cost",
+            w.energy_cost,
+            0.0,
+            MAX_MAGNITUDE,
+            false,
+        )?;
+        real(
+            "reward.stranded_penalty",
+            w.stranded_penalty,
+            0.0,
+            MAX_MAGNITUDE,
+            false,
+        )?;
+        real(
+            "heuristic.charge_below",
+            self.heuristic.charge_below,
+            0.0,
+            1.0,
+            false,
+        )?;
+        self.training.validate()?;
+        real(
+            "detector.idle_threshold",
+            self.detector.idle_threshold,
+            0.0,
+            1.0,
+            false,
+        )
+    }
+
+    /// Checks the values that depend on the layout: the order queue holds at most one order
+    /// per pick face.
+    pub fn validate_against(&self, layout: &super::Layout) -> Result<(), RangeViolation> {
+        let faces = layout.pick_faces.len();
+        super::limits::count(
+            "orders.max_pending",
+            self.orders.max_pending,
+            1,
+            faces.max(1),
+        )
+    }
+}
+
+impl TrainingConfig {
+    /// Checks every value against its bound (see [`super::limits`]).
+    pub fn validate(&self) -> Result<(), RangeViolation> {
+        use super::limits::*;
+        distinct("training.credit", &self.credit)?;
+        count("training.episodes", self.episodes, 1, MAX_TRAINING_EPISODES)?;
+        count(
+            "training.batch_episodes",
+            self.batch_episodes,
+            1,
+            MAX_BATCH_EPISODES,
+        )?;
+        count(
+            "training.eval_episodes",
+            self.eval_episodes,
+            1,
+            MAX_EVAL_EPISODES,
+        )?;
+        count("training.critic_hidden", self.critic_hidden, 1, MAX_HIDDEN)?;
+        count("training.actor_hidden", self.actor_hidden, 0, MAX_HIDDEN)?;
+        real(
+            "training.lr_actor",
+            self.lr_actor,
+            0.0,
+            MAX_LEARNING_RATE,
+            true,
+        )?;
+        real(
+            "training.lr_critic",
+            self.lr_critic,
+            0.0,
+            MAX_LEARNING_RATE,
+            true,
+        )?;
+        real("training.entropy", self.entropy, 0.0, MAX_ENTROPY, false)?;
+        real("training.gamma", self.gamma, 0.0, 1.0, false)?;
+        real("training.lambda", self.lambda, 0.0, 1.0, false)?;
+        real(
+            "training.grad_clip",
+            self.grad_clip,
+            0.0,
+            MAX_GRAD_CLIP,
+            true,
+        )?;
+        // Clamped to one episode where it is used.
+        positive("training.difference_horizon_s", self.difference_horizon_s)
     }
 }

@@ -1,7 +1,11 @@
 //! The effort game's scenario kinds: `kind = "effort"` (one game, every method) and
 //! `kind = "effort-scaling"` (the team-size study). Parsed and checked like the warehouse's.
 
-use super::{CreditKind, parse_toml};
+use super::limits::{
+    MAX_AGENTS, MAX_HIDDEN, MAX_LEARNING_RATE, MAX_MAGNITUDE, MAX_PLAYS, MAX_SEEDS, count,
+    distinct, real,
+};
+use super::{CreditKind, RangeViolation, parse_toml};
 use crate::error::ScenarioError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -10,6 +14,9 @@ use std::path::Path;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EffortConfig {
+    /// The file it was loaded from (not a key).
+    #[serde(skip)]
+    pub path: std::path::PathBuf,
     pub kind: String,
     pub name: String,
     #[serde(default)]
@@ -41,48 +48,51 @@ pub struct EffortTraining {
 impl EffortConfig {
     /// Parses and checks an effort-game scenario.
     pub fn from_toml(text: &str, path: &Path) -> Result<EffortConfig, ScenarioError> {
-        let config: EffortConfig = parse_toml(text, path)?;
-        config
-            .validate()
-            .map_err(|(field, message)| ScenarioError::Invalid {
-                path: path.to_path_buf(),
-                field: field.to_string(),
-                message,
-            })?;
+        let mut config: EffortConfig = parse_toml(text, path)?;
+        config.validate().map_err(|v| invalid(path, v))?;
+        config.path = path.to_path_buf();
         Ok(config)
     }
 
-    /// Checks ranges; returns (key, problem) of the first violation.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        if self.game.values.is_empty() {
-            return Err(("game.values", "must name at least one agent".into()));
+    /// Checks every value against its bound (see [`super::limits`]).
+    pub fn validate(&self) -> Result<(), RangeViolation> {
+        count("game.values", self.game.values.len(), 1, MAX_AGENTS)?;
+        for &v in &self.game.values {
+            real("game.values", v, -MAX_MAGNITUDE, MAX_MAGNITUDE, false)?;
         }
-        if let Some(v) = self.game.values.iter().find(|v| !v.is_finite()) {
-            return Err(("game.values", format!("must be finite (got {v})")));
-        }
-        for (key, v) in [
-            ("game.cost", self.game.cost),
-            ("game.noise_sd", self.game.noise_sd),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err((key, format!("must be a finite number >= 0 (got {v})")));
-            }
-        }
-        for (key, v) in [
-            ("training.lr", self.training.lr),
-            ("training.lr_critic", self.training.lr_critic),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err((key, format!("must be a finite number > 0 (got {v})")));
-            }
-        }
-        if self.training.steps == 0 || self.training.critic_hidden == 0 {
-            return Err((
-                "training",
-                "steps and critic_hidden must be at least 1".into(),
-            ));
-        }
-        Ok(())
+        real("game.cost", self.game.cost, 0.0, MAX_MAGNITUDE, false)?;
+        real(
+            "game.noise_sd",
+            self.game.noise_sd,
+            0.0,
+            MAX_MAGNITUDE,
+            false,
+        )?;
+        self.training.validate()
+    }
+}
+
+impl EffortTraining {
+    /// Checks every value against its bound.
+    pub fn validate(&self) -> Result<(), RangeViolation> {
+        count("training.steps", self.steps, 1, MAX_PLAYS)?;
+        real("training.lr", self.lr, 0.0, MAX_LEARNING_RATE, true)?;
+        real(
+            "training.lr_critic",
+            self.lr_critic,
+            0.0,
+            MAX_LEARNING_RATE,
+            true,
+        )?;
+        count("training.critic_hidden", self.critic_hidden, 1, MAX_HIDDEN)
+    }
+}
+
+fn invalid(path: &Path, v: RangeViolation) -> ScenarioError {
+    ScenarioError::Invalid {
+        path: path.to_path_buf(),
+        field: v.field.to_string(),
+        message: v.message,
     }
 }
 
@@ -130,6 +140,9 @@ impl From<StudyMethod> for String {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScalingConfig {
+    /// The file it was loaded from (not a key).
+    #[serde(skip)]
+    pub path: std::path::PathBuf,
     pub kind: String,
     pub name: String,
     /// Team sizes; agent 0 is the useful one.
@@ -152,39 +165,38 @@ pub struct ScalingConfig {
 impl ScalingConfig {
     /// Parses and checks a team-size study.
     pub fn from_toml(text: &str, path: &Path) -> Result<ScalingConfig, ScenarioError> {
-        let c: ScalingConfig = parse_toml(text, path)?;
-        let bad = |field: &str, message: String| ScenarioError::Invalid {
-            path: path.to_path_buf(),
-            field: field.to_string(),
-            message,
-        };
-        if c.agents.iter().any(|&n| n < 2) || c.agents.is_empty() {
-            return Err(bad("agents", "every team needs at least 2 agents".into()));
-        }
-        if c.steps.is_empty() || c.steps.contains(&0) || c.seeds == 0 {
-            return Err(bad("steps", "budgets and seeds must be at least 1".into()));
-        }
-        let game = GameConfig {
-            values: vec![c.useful_value],
-            cost: c.cost,
-            noise_sd: c.noise_sd,
-        };
-        let training = EffortTraining {
-            steps: 1,
-            lr: c.lr,
-            lr_critic: c.lr_critic,
-            critic_hidden: c.critic_hidden,
-        };
-        EffortConfig {
-            kind: "effort".into(),
-            name: c.name.clone(),
-            seed: 0,
-            game,
-            training,
-        }
-        .validate()
-        .map_err(|(f, m)| bad(f, m))?;
+        let mut c: ScalingConfig = parse_toml(text, path)?;
+        c.validate().map_err(|v| invalid(path, v))?;
+        c.path = path.to_path_buf();
         Ok(c)
+    }
+
+    /// Checks every value against its bound (see [`super::limits`]).
+    pub fn validate(&self) -> Result<(), RangeViolation> {
+        count("agents", self.agents.len(), 1, usize::MAX)?;
+        for &n in &self.agents {
+            count("agents", n, 2, MAX_AGENTS)?;
+        }
+        distinct("agents", &self.agents)?;
+        count("steps", self.steps.len(), 1, usize::MAX)?;
+        for &n in &self.steps {
+            count("steps", n, 1, MAX_PLAYS)?;
+        }
+        distinct("steps", &self.steps)?;
+        count("seeds", self.seeds, 1, MAX_SEEDS)?;
+        count("methods", self.methods.len(), 1, usize::MAX)?;
+        distinct("methods", &self.methods)?;
+        for (field, v) in [
+            ("useful_value", self.useful_value),
+            ("freeloader_value", self.freeloader_value),
+        ] {
+            real(field, v, -MAX_MAGNITUDE, MAX_MAGNITUDE, false)?;
+        }
+        real("cost", self.cost, 0.0, MAX_MAGNITUDE, false)?;
+        real("noise_sd", self.noise_sd, 0.0, MAX_MAGNITUDE, false)?;
+        real("lr", self.lr, 0.0, MAX_LEARNING_RATE, true)?;
+        real("lr_critic", self.lr_critic, 0.0, MAX_LEARNING_RATE, true)?;
+        count("critic_hidden", self.critic_hidden, 1, MAX_HIDDEN)
     }
 
     /// The effort game of one cell: agent 0 useful, the others freeloaders.
@@ -192,6 +204,7 @@ impl ScalingConfig {
         let mut values = vec![self.freeloader_value; n];
         values[0] = self.useful_value;
         EffortConfig {
+            path: self.path.clone(),
             kind: "effort".into(),
             name: format!("{}-n{n}", self.name),
             seed: 0,

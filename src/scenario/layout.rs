@@ -281,7 +281,9 @@ impl Layout {
     }
 
     /// Checks that a fleet of `robots` can work here: pads, drop points, pick faces and enough
-    /// start cells exist, and every pick face, drop point and start is reachable from the dock.
+    /// start cells exist; every robot (the first `robots` starts) can reach a pad, a pick face
+    /// and a drop point from its start; and every pick face can be reached by some robot and
+    /// reaches a drop point.
     pub fn check_usable(&self, robots: usize) -> Result<(), LayoutProblem> {
         let whole = |message: String| LayoutProblem {
             line: 0,
@@ -311,22 +313,38 @@ impl Layout {
                 "the layout has {walkable} walkable cells; at most {MAX_WALKABLE_CELLS} are supported (the path table grows with their square)"
             )));
         }
-        let reachable = self.flood_fill(&self.charging_pads);
-        let must_reach = [
-            ("pick face", &self.pick_faces),
-            ("drop point", &self.drop_points),
-            ("robot start", &self.robot_starts),
-        ];
-        for (what, cells) in must_reach {
-            if let Some(cell) = cells
-                .iter()
-                .find(|c| !reachable[c.row * self.width + c.col])
-            {
+        // Every robot must be able to work from where it starts: reach a pad, a pick face
+        // and a drop point. Every pick face that gets orders must be served: some robot must
+        // reach it, and a drop point must be reachable from it.
+        let starts = &self.robot_starts[..robots];
+        for (id, start) in starts.iter().enumerate() {
+            let region = self.flood_fill(std::slice::from_ref(start));
+            let lacks = [
+                ("a charging pad", &self.charging_pads),
+                ("a pick face", &self.pick_faces),
+                ("a drop point", &self.drop_points),
+            ]
+            .into_iter()
+            .find(|(_, cells)| !cells.iter().any(|c| region[c.row * self.width + c.col]));
+            if let Some((what, _)) = lacks {
                 return Err(self.problem_at(
-                    *cell,
-                    format!("{what} at {cell} is unreachable from the charging dock"),
+                    *start,
+                    format!("robot {id} starts at {start}, from where {what} is unreachable"),
                 ));
             }
+        }
+        let served = self.flood_fill(starts);
+        let drained = self.flood_fill(&self.drop_points);
+        for face in &self.pick_faces {
+            let k = face.row * self.width + face.col;
+            let message = match (served[k], drained[k]) {
+                (false, _) => {
+                    format!("the pick face at {face} is unreachable: no robot's start reaches it")
+                }
+                (true, false) => format!("the pick face at {face} reaches no drop point"),
+                (true, true) => continue,
+            };
+            return Err(self.problem_at(*face, message));
         }
         Ok(())
     }

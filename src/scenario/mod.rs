@@ -5,6 +5,7 @@
 mod config;
 mod effort;
 mod layout;
+pub mod limits;
 
 pub use config::{
     BatteryConfig, CreditKind, DetectorConfig, HeuristicConfig, OrderConfig, RangeViolation,
@@ -90,30 +91,60 @@ impl Scenario {
 
     /// Checks a configuration and loads its layout (relative to `path`'s folder).
     pub fn from_config(config: ScenarioConfig, path: &Path) -> Result<Scenario, ScenarioError> {
-        config.validate().map_err(|v| ScenarioError::Invalid {
+        let invalid = |v: RangeViolation| ScenarioError::Invalid {
             path: path.to_path_buf(),
             field: v.field.to_string(),
             message: v.message,
-        })?;
-        let layout_path = path
-            .parent()
-            .unwrap_or_else(|| Path::new("."))
-            .join(&config.layout);
-        let layout_text = read(&layout_path)?;
+        };
+        // The values are checked before the layout is even read.
+        config.validate().map_err(invalid)?;
+        let layout_text = read(&layout_path(path, &config))?;
+        Self::from_config_and_layout(config, &layout_text, path)
+    }
+
+    /// Checks a configuration and the text of its layout (errors name the layout file the
+    /// configuration points to, relative to `path`'s folder). Reads no file.
+    pub fn from_config_and_layout(
+        config: ScenarioConfig,
+        layout_text: &str,
+        path: &Path,
+    ) -> Result<Scenario, ScenarioError> {
+        let invalid = |v: RangeViolation| ScenarioError::Invalid {
+            path: path.to_path_buf(),
+            field: v.field.to_string(),
+            message: v.message,
+        };
+        config.validate().map_err(invalid)?;
+        let layout_path = layout_path(path, &config);
         let located = |p: LayoutProblem| ScenarioError::Layout {
             path: layout_path.clone(),
             line: p.line,
             column: p.column,
             message: p.message,
         };
-        let layout = Layout::parse(&layout_text).map_err(located)?;
+        let layout = Layout::parse(layout_text).map_err(located)?;
         layout.check_usable(config.robots.count).map_err(located)?;
+        config.validate_against(&layout).map_err(invalid)?;
         Ok(Scenario {
             config,
             layout,
             path: path.to_path_buf(),
         })
     }
+}
+
+impl Scenario {
+    /// The layout file, relative to the scenario file's folder.
+    pub fn layout_path(&self) -> PathBuf {
+        layout_path(&self.path, &self.config)
+    }
+}
+
+fn layout_path(scenario: &Path, config: &ScenarioConfig) -> PathBuf {
+    scenario
+        .parent()
+        .unwrap_or_else(|| Path::new("."))
+        .join(&config.layout)
 }
 
 /// Finds a scenario by name or path and reads it.
@@ -142,10 +173,13 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(
     })
 }
 
+/// Reads a scenario or layout file (at most [`limits::MAX_TEXT_FILE_BYTES`], a regular file).
 fn read(path: &Path) -> Result<String, ScenarioError> {
-    std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-        path: path.to_path_buf(),
-        source,
+    crate::files::read_bounded(path, limits::MAX_TEXT_FILE_BYTES).map_err(|source| {
+        ScenarioError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
     })
 }
 

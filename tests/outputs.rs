@@ -1,0 +1,306 @@
+//! No file the user had is lost: outputs that would overwrite an input or each other are
+//! refused up front, outputs appear whole or not at all, an interrupt keeps what was
+//! finished, and a sweep resumes where it stopped.
+
+mod common;
+
+use common::{TempDir, fails, fleetcredit, stderr, warehouse8_toml};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// warehouse8 as a file in `dir`, with its layout path made absolute.
+fn scenario_file(dir: &TempDir) -> String {
+    dir.write("scenario.toml", &warehouse8_toml())
+        .display()
+        .to_string()
+}
+
+#[test]
+fn an_output_naming_an_input_or_another_output_is_refused_and_the_file_is_kept() {
+    let dir = TempDir::new("aliases");
+    let scenario = scenario_file(&dir);
+    let before = std::fs::read_to_string(&scenario).unwrap();
+    let err = fails(&["--scenario", &scenario, "--json", &scenario]);
+    assert!(
+        err.contains("--json") && err.contains("the scenario file"),
+        "{err}"
+    );
+    let err = fails(&[
+        "sweep",
+        "--scenario",
+        &scenario,
+        "--budgets",
+        "2",
+        "--csv",
+        &scenario,
+    ]);
+    assert!(err.contains("--csv"), "{err}");
+    assert_eq!(std::fs::read_to_string(&scenario).unwrap(), before);
+
+    // A --json that is a stored fleet being loaded, and one that a saved fleet would replace.
+    let policies = dir.path().join("policies");
+    let saved = fleetcredit(&[
+        "--credit",
+        "shared",
+        "--train-episodes",
+        "2",
+        "--episodes",
+        "1",
+        "--save-policy",
+        policies.to_str().unwrap(),
+    ]);
+    assert!(saved.status.success(), "{}", stderr(&saved));
+    let stored = policies.join("shared.json");
+    let fleet = std::fs::read_to_string(&stored).unwrap();
+    let err = fails(&[
+        "--credit",
+        "shared",
+        "--load-policy",
+        policies.to_str().unwrap(),
+        "--json",
+        stored.to_str().unwrap(),
+    ]);
+    assert!(err.contains("--load-policy"), "{err}");
+    let err = fails(&[
+        "--credit",
+        "shared",
+        "--save-policy",
+        policies.to_str().unwrap(),
+        "--json",
+        stored.to_str().unwrap(),
+    ]);
+    assert!(err.contains("--save-policy"), "{err}");
+    assert_eq!(std::fs::read_to_string(&stored).unwrap(), fleet);
+}
+
+#[test]
+fn stored_fleets_that_do_not_fit_are_refused() {
+    let dir = TempDir::new("bad-fleets");
+    let policies = dir.path().join("p");
+    let saved = fleetcredit(&[
+        "--credit",
+        "shared",
+        "--train-episodes",
+        "2",
+        "--episodes",
+        "1",
+        "--save-policy",
+        policies.to_str().unwrap(),
+    ]);
+    assert!(saved.status.success(), "{}", stderr(&saved));
+    let text = std::fs::read_to_string(policies.join("shared.json")).unwrap();
+    let load = |module: &str| {
+        fails(&[
+            "--credit",
+            module,
+            "--load-policy",
+            policies.to_str().unwrap(),
+        ])
+    };
+    // Another module's file under this module's name.
+    std::fs::write(policies.join("coma.json"), &text).unwrap();
+    assert!(load("coma").contains("trained with 'shared'"));
+    // Another scenario's fleet.
+    let other = text.replacen(
+        "\"scenario\":\"warehouse8\"",
+        "\"scenario\":\"elsewhere\"",
+        1,
+    );
+    std::fs::write(policies.join("shared.json"), &other).unwrap();
+    assert!(load("shared").contains("scenario 'elsewhere'"));
+    // A key this build does not know.
+    let extra = text.replacen("{\"format\":1,", "{\"format\":1,\"extra\":true,", 1);
+    assert_ne!(extra, text);
+    std::fs::write(policies.join("shared.json"), &extra).unwrap();
+    assert!(load("shared").contains("extra"));
+    // A weight beyond f32.
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["fleet"]["actors"][0]["net"]["params"][0] = serde_json::json!(1e39);
+    std::fs::write(policies.join("shared.json"), v.to_string()).unwrap();
+    assert!(load("shared").contains("finite"));
+}
+
+/// Starts the binary with `args`, its output captured.
+fn spawn(args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_fleetcredit"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary starts")
+}
+
+fn signal(child: &Child, name: &str) {
+    let sent = Command::new("kill")
+        .args([&format!("-{name}"), &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+}
+
+/// Waits at most `limit` for the child to exit.
+fn wait(mut child: Child, limit: Duration) -> (std::process::ExitStatus, String, String) {
+    let started = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            let out = child.wait_with_output().unwrap();
+            return (
+                status,
+                String::from_utf8_lossy(&out.stdout).into_owned(),
+                String::from_utf8_lossy(&out.stderr).into_owned(),
+            );
+        }
+        if started.elapsed() > limit {
+            let _ = child.kill();
+            panic!("the run did not stop within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// A main job long enough to interrupt: 3 modules with a large budget.
+fn long_job(json: &std::path::Path) -> Vec<String> {
+    [
+        "--credit",
+        "shared,coma,difference",
+        "--train-episodes",
+        "100000",
+        "--json",
+        json.to_str().unwrap(),
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+#[test]
+fn an_interrupt_keeps_what_was_finished_and_marks_the_report_partial() {
+    let dir = TempDir::new("sigint");
+    let json = dir.path().join("report.json");
+    std::fs::write(&json, "the previous report").unwrap();
+    let args = long_job(&json);
+    let child = spawn(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(&child, "INT");
+    let (status, stdout, stderr) = wait(child, Duration::from_secs(60));
+    assert!(!status.success(), "an interrupted run exits non-zero");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    assert!(
+        stdout.contains("heuristic"),
+        "the finished fleet is printed: {stdout}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(report["partial"], true);
+    let names: Vec<&str> = report["fleets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["heuristic"],
+        "the module being trained is not reported"
+    );
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "no temporary left"
+    );
+}
+
+#[test]
+fn a_second_signal_exits_at_once_and_a_kill_leaves_the_previous_report() {
+    let dir = TempDir::new("sigkill");
+    let json = dir.path().join("report.json");
+    std::fs::write(&json, "the previous report").unwrap();
+    let args = long_job(&json);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let child = spawn(&args);
+    std::thread::sleep(Duration::from_millis(800));
+    signal(&child, "KILL");
+    wait(child, Duration::from_secs(10));
+    assert_eq!(
+        std::fs::read_to_string(&json).unwrap(),
+        "the previous report"
+    );
+
+    // One update of 64 episodes with re-simulated branches takes seconds: the first signal
+    // waits for its end, the second does not.
+    let slow = [
+        "--credit",
+        "difference",
+        "--batch-episodes",
+        "64",
+        "--train-episodes",
+        "100000",
+    ];
+    let child = spawn(&slow);
+    std::thread::sleep(Duration::from_millis(800));
+    signal(&child, "TERM");
+    std::thread::sleep(Duration::from_millis(100));
+    signal(&child, "TERM");
+    let (status, _, _) = wait(child, Duration::from_secs(5));
+    assert_eq!(status.code(), Some(130), "{status:?}");
+}
+
+#[test]
+fn a_sweep_resumes_from_its_csv_and_never_keeps_a_half_row() {
+    let dir = TempDir::new("resume");
+    let csv = dir.path().join("sweep.csv");
+    let sweep = |csv: &std::path::Path| {
+        fleetcredit(&[
+            "sweep",
+            "--credit",
+            "shared",
+            "--budgets",
+            "2",
+            "--seeds",
+            "2",
+            "--episodes",
+            "1",
+            "--csv",
+            csv.to_str().unwrap(),
+        ])
+    };
+    let first = sweep(&csv);
+    assert!(first.status.success(), "{}", stderr(&first));
+    let full = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = full.lines().collect();
+    assert_eq!(lines.len(), 3, "{full}");
+    // As a kill during the second run leaves it: the first row, and half of the second.
+    let half = format!("{}\n{}\n{}", lines[0], lines[1], &lines[2][..10]);
+    std::fs::write(&csv, &half).unwrap();
+    let resumed = sweep(&csv);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    assert!(
+        stderr(&resumed).contains("resuming: 1 runs"),
+        "{}",
+        stderr(&resumed)
+    );
+    let again = std::fs::read_to_string(&csv).unwrap();
+    let strip = |t: &str| -> Vec<String> {
+        t.lines()
+            .map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string())
+            .collect()
+    };
+    assert_eq!(
+        strip(&again),
+        strip(&full),
+        "the same rows, train seconds aside"
+    );
+    // Nothing left to do: the CSV is unchanged.
+    let done = sweep(&csv);
+    assert!(done.status.success());
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), again);
+    // A file that is not a sweep CSV is not touched.
+    let other = dir.write("notes.csv", "my notes\n");
+    let err = {
+        let out = sweep(&other);
+        assert!(!out.status.success());
+        stderr(&out)
+    };
+    assert!(err.contains("not a sweep CSV"), "{err}");
+    assert_eq!(std::fs::read_to_string(&other).unwrap(), "my notes\n");
+}

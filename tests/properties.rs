@@ -1,0 +1,159 @@
+//! Property tests over random small layouts and random scenario values: whatever the input,
+//! loading it is a clean error or a world whose invariants hold while a random fleet works in
+//! it. Nothing panics, and every run ends within its bounds.
+
+mod common;
+
+use fleetcredit::env::WarehouseEnv;
+use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
+use fleetcredit::rollout::{Observer, Rollout};
+use fleetcredit::scenario::{Scenario, ScenarioConfig, parse_toml};
+use fleetcredit::sim::Statics;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::path::Path;
+use std::sync::Arc;
+
+/// warehouse8's values with a short episode, so each case runs in milliseconds.
+fn base_config() -> ScenarioConfig {
+    let text = common::warehouse8_toml().replace("episode_s = 300.0", "episode_s = 20.0");
+    parse_toml(&text, Path::new("scenario.toml")).expect("warehouse8 parses")
+}
+
+/// A random map of 1-6 lines of 2-11 cells over the whole legend (and a stray character now
+/// and then).
+fn random_map(rng: &mut ChaCha8Rng) -> String {
+    const CELLS: [char; 14] = [
+        '#', '.', '.', '.', '.', 'R', 'P', 'P', '=', 'D', 'C', 'S', 'S', 'x',
+    ];
+    let (rows, cols) = (rng.random_range(1..7), rng.random_range(2..12));
+    (0..rows)
+        .map(|_| {
+            (0..cols)
+                .map(|_| CELLS[rng.random_range(0..CELLS.len())])
+                .collect::<String>()
+                + "\n"
+        })
+        .collect()
+}
+
+/// One of `values`, at random.
+fn pick<T: Copy>(rng: &mut ChaCha8Rng, values: &[T]) -> T {
+    values[rng.random_range(0..values.len())]
+}
+
+/// Checks the world after every tick: batteries in range, orders conserved, robots on the
+/// map and at finite positions.
+struct Invariants {
+    ticks: usize,
+}
+
+impl Observer<WarehouseEnv> for Invariants {
+    fn after_tick(&mut self, env: &WarehouseEnv) {
+        let w = env.world();
+        let cfg = w.config();
+        let layout = &w.statics().scenario.layout;
+        for r in &w.robots {
+            assert!(
+                (0.0..=cfg.battery.capacity).contains(&r.battery),
+                "battery {}",
+                r.battery
+            );
+            let (x, y) = r.world_from_robot;
+            assert!(x.is_finite() && y.is_finite());
+            assert!(
+                (-1.0..=layout.width as f32 + 1.0).contains(&x)
+                    && (-1.0..=layout.height as f32 + 1.0).contains(&y),
+                "robot {} at ({x}, {y}) left the map",
+                r.id
+            );
+        }
+        let c = w.orders.counts();
+        assert_eq!(c.created, c.pending + c.in_progress + c.completed);
+        self.ticks += 1;
+    }
+}
+
+/// Loads `config` on `map` and, if it loads, runs a random fleet for one episode; returns
+/// whether it loaded.
+fn load_and_run(config: ScenarioConfig, map: &str) -> bool {
+    let scenario = match Scenario::from_config_and_layout(config, map, Path::new("s.toml")) {
+        Ok(s) => s,
+        Err(e) => {
+            // A clean error names where the problem is.
+            let text = e.to_string();
+            assert!(text.contains("s.toml") || text.contains("map"), "{text}");
+            return false;
+        }
+    };
+    let statics = Arc::new(Statics::new(scenario));
+    let limit = statics.episode_ticks as usize;
+    let mut env = WarehouseEnv::new(Arc::clone(&statics), 7);
+    let mut check = Invariants { ticks: 0 };
+    let policy = ScriptedPolicy::new(ScriptedKind::Random);
+    Rollout::new(&policy, 7).run(&mut env, &mut check);
+    assert_eq!(
+        check.ticks, limit,
+        "the episode ran to its end and no further"
+    );
+    true
+}
+
+// The cases are drawn from fixed seeds, so a failure names the case that reproduces it.
+// (proptest would turn on regex-syntax's default features and make the test build recompile
+// arrow and rerun; these loops need no dependency.)
+
+#[test]
+fn any_small_map_loads_cleanly_or_runs() {
+    let mut loaded = 0;
+    for case in 0..400u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(case);
+        let map = random_map(&mut rng);
+        let mut config = base_config();
+        config.layout = "map.txt".into();
+        config.robots.count = rng.random_range(1..4);
+        config.orders.max_pending = 1;
+        config.orders.initial_pending = 0;
+        loaded += load_and_run(config, &map) as usize;
+    }
+    assert!(
+        loaded > 10,
+        "only {loaded} random maps loaded: the property saw too few worlds"
+    );
+}
+
+#[test]
+fn any_values_load_cleanly_or_run() {
+    let map = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/layouts/warehouse2.txt"),
+    )
+    .unwrap();
+    let mut loaded = 0;
+    for case in 0..200u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(1_000 + case);
+        let mut config = base_config();
+        config.robots.count = 2;
+        config.decision_interval_s = 1.0;
+        // Each value is one a scenario may hold (the bounds included) four times in five,
+        // else one it may not.
+        let mut draw = |ok: &[f64], bad: &[f64]| {
+            let nasty = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -1.0];
+            match rng.random_range(0..5) {
+                0 if rng.random::<bool>() => pick(&mut rng, bad),
+                0 => pick(&mut rng, &nasty),
+                _ => pick(&mut rng, ok),
+            }
+        };
+        config.robots.max_speed_mps = draw(&[1e-9, 0.5, 1.5, 19.9, 20.0], &[0.0, 21.0, 1e30]);
+        config.physics_dt_s = draw(&[1e-3, 0.05, 0.1, 0.25], &[0.0, 1e-5, 0.3]);
+        config.orders.arrival_rate_per_s = draw(&[0.0, 0.35, 5.0, 1000.0], &[1e9, 1e17]);
+        config.reward.order_value = draw(&[0.0, 1.0, 1e6], &[1e7, 1.7e308]);
+        config.battery.capacity = draw(&[1.0, 100.0, 1e6], &[0.0, 1e300]);
+        config.episode_s = draw(&[1.0, 20.0], &[0.0, 65536.0, 1e300]);
+        let pending = pick(&mut rng, &[0usize, 1, 2, 3, 3, 3, 20, 21, usize::MAX]);
+        config.orders.max_pending = pending.max(1);
+        config.orders.initial_pending = pending;
+        loaded += load_and_run(config, &map) as usize;
+    }
+    assert!(loaded > 10, "only {loaded} cases loaded");
+}
