@@ -8,6 +8,21 @@ use common::{TempDir, fails, fleetcredit, stderr, warehouse8_toml};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// Trains a `shared` fleet briefly and stores it in `dir`.
+fn save_shared(dir: &std::path::Path) {
+    let saved = fleetcredit(&[
+        "--credit",
+        "shared",
+        "--train-episodes",
+        "2",
+        "--episodes",
+        "1",
+        "--save-policy",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(saved.status.success(), "{}", stderr(&saved));
+}
+
 /// warehouse8 as a file in `dir`, with its layout path made absolute.
 fn scenario_file(dir: &TempDir) -> String {
     dir.write("scenario.toml", &warehouse8_toml())
@@ -39,17 +54,7 @@ fn an_output_naming_an_input_or_another_output_is_refused_and_the_file_is_kept()
 
     // A --json that is a stored fleet being loaded, and one that a saved fleet would replace.
     let policies = dir.path().join("policies");
-    let saved = fleetcredit(&[
-        "--credit",
-        "shared",
-        "--train-episodes",
-        "2",
-        "--episodes",
-        "1",
-        "--save-policy",
-        policies.to_str().unwrap(),
-    ]);
-    assert!(saved.status.success(), "{}", stderr(&saved));
+    save_shared(&policies);
     let stored = policies.join("shared.json");
     let fleet = std::fs::read_to_string(&stored).unwrap();
     let err = fails(&[
@@ -77,17 +82,7 @@ fn an_output_naming_an_input_or_another_output_is_refused_and_the_file_is_kept()
 fn stored_fleets_that_do_not_fit_are_refused() {
     let dir = TempDir::new("bad-fleets");
     let policies = dir.path().join("p");
-    let saved = fleetcredit(&[
-        "--credit",
-        "shared",
-        "--train-episodes",
-        "2",
-        "--episodes",
-        "1",
-        "--save-policy",
-        policies.to_str().unwrap(),
-    ]);
-    assert!(saved.status.success(), "{}", stderr(&saved));
+    save_shared(&policies);
     let text = std::fs::read_to_string(policies.join("shared.json")).unwrap();
     let load = |module: &str| {
         fails(&[

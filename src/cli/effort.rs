@@ -1,7 +1,7 @@
 //! The effort game's jobs as the command line runs them: one game with every method, and the
 //! team-size study.
 
-use super::{CliError, Output, RunArgs, check_no_aliases, open_optional};
+use super::{CliError, Output, RunArgs, check_no_aliases, named, open_optional};
 use crate::effort::{self, ScalingRow};
 use crate::scenario::{EffortConfig, ScalingConfig};
 use crate::stats::mean_sd;
@@ -69,14 +69,9 @@ pub(super) fn effort_job(args: &RunArgs, config: &EffortConfig) -> Result<(), Cl
             scenario: config.name.clone(),
         });
     }
-    let outputs: Vec<(String, std::path::PathBuf)> = args
-        .json
-        .iter()
-        .map(|p| ("--json".to_string(), p.clone()))
-        .collect();
     check_no_aliases(
         &[("the scenario file".into(), config.path.clone())],
-        &outputs,
+        &named("--json", args.json.as_ref()),
     )?;
     let json = open_optional(args.json.as_ref())?;
     let seed = args.seed.unwrap_or(config.seed);

@@ -326,11 +326,7 @@ fn training_config(scenario: &Scenario, args: &ScenarioArgs) -> Result<TrainingC
                 message: v.message,
             },
             // Not a flag's value: the scenario file's, which was checked when it loaded.
-            None => CliError::Scenario(ScenarioError::Invalid {
-                path: scenario.path.clone(),
-                field: v.field.to_string(),
-                message: v.message,
-            }),
+            None => CliError::Scenario(v.in_file(&scenario.path)),
         }
     })?;
     Ok(t)
@@ -413,6 +409,24 @@ fn check_no_aliases(
         }
     }
     Ok(())
+}
+
+/// An optional output flag's (what, path) pair, for [`check_no_aliases`].
+fn named(flag: &str, path: Option<&PathBuf>) -> Vec<(String, PathBuf)> {
+    path.map(|p| (flag.to_string(), p.clone()))
+        .into_iter()
+        .collect()
+}
+
+/// A flag's value checked against its bound, the error naming the flag.
+fn flag_check(
+    flag: &'static str,
+    check: Result<(), crate::scenario::RangeViolation>,
+) -> Result<(), CliError> {
+    check.map_err(|v| CliError::BadFlag {
+        flag,
+        message: v.message,
+    })
 }
 
 /// The scenario's files, as inputs an output must not overwrite.

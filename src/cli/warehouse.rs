@@ -2,8 +2,8 @@
 //! the budget sweep and the benchmark.
 
 use super::{
-    BenchArgs, CliError, RunArgs, SweepArgs, check_no_aliases, finish_recorder, open_optional,
-    open_recorder, scenario_inputs, training_config, warehouse,
+    BenchArgs, CliError, RunArgs, SweepArgs, check_no_aliases, finish_recorder, flag_check, named,
+    open_optional, open_recorder, scenario_inputs, training_config, warehouse,
 };
 use crate::credit::CreditKind;
 use crate::detect::detect;
@@ -54,13 +54,12 @@ pub(super) fn scripted(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
     if let Some(&id) = args.loiter.iter().find(|&&id| id >= count) {
         return Err(CliError::NoSuchRobot { id, count });
     }
-    if let Some((k, &id)) = args
+    if let Some((_, &id)) = args
         .loiter
         .iter()
         .enumerate()
         .find(|(k, id)| args.loiter[..*k].contains(id))
     {
-        let _ = k;
         return Err(CliError::DuplicateLoiter { id });
     }
     let json = open_optional(args.json.as_ref())?;
@@ -277,23 +276,17 @@ pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
 pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     let scenario = warehouse(&args.scenario.scenario)?;
     let t = training_config(&scenario, &args.scenario)?;
-    let budget_check = args
-        .budgets
-        .iter()
-        .try_for_each(|&b| limits::count("budgets", b, 1, limits::MAX_TRAINING_EPISODES))
-        .and_then(|_| limits::distinct("budgets", &args.budgets));
-    if let Err(v) = budget_check {
-        return Err(CliError::BadFlag {
-            flag: "budgets",
-            message: v.message,
-        });
-    }
-    let outputs: Vec<(String, PathBuf)> = args
-        .csv
-        .iter()
-        .map(|p| ("--csv".to_string(), p.clone()))
-        .collect();
-    check_no_aliases(&scenario_inputs(&scenario), &outputs)?;
+    flag_check(
+        "budgets",
+        args.budgets
+            .iter()
+            .try_for_each(|&b| limits::count("budgets", b, 1, limits::MAX_TRAINING_EPISODES))
+            .and_then(|_| limits::distinct("budgets", &args.budgets)),
+    )?;
+    check_no_aliases(
+        &scenario_inputs(&scenario),
+        &named("--csv", args.csv.as_ref()),
+    )?;
     let statics = Arc::new(Statics::new(scenario));
     let (mut csv, done) = match &args.csv {
         Some(path) => {
@@ -475,18 +468,11 @@ fn parse_row(line: &str) -> Result<SweepRow, String> {
 
 pub(super) fn bench_job(args: &BenchArgs) -> Result<(), CliError> {
     let scenario = warehouse(&args.scenario)?;
-    if let Err(v) = limits::distinct("credit", &args.credit) {
-        return Err(CliError::BadFlag {
-            flag: "credit",
-            message: v.message,
-        });
-    }
-    let outputs: Vec<(String, PathBuf)> = args
-        .json
-        .iter()
-        .map(|p| ("--json".to_string(), p.clone()))
-        .collect();
-    check_no_aliases(&scenario_inputs(&scenario), &outputs)?;
+    flag_check("credit", limits::distinct("credit", &args.credit))?;
+    check_no_aliases(
+        &scenario_inputs(&scenario),
+        &named("--json", args.json.as_ref()),
+    )?;
     let json = open_optional(args.json.as_ref())?;
     let statics = Arc::new(Statics::new(scenario));
     let report = bench(&statics, &args.credit, args.repeats as usize);

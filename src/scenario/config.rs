@@ -243,6 +243,17 @@ pub struct RangeViolation {
     pub message: String,
 }
 
+impl RangeViolation {
+    /// The error of this violation in the file at `path`.
+    pub fn in_file(self, path: &std::path::Path) -> crate::error::ScenarioError {
+        crate::error::ScenarioError::Invalid {
+            path: path.to_path_buf(),
+            field: self.field.to_string(),
+            message: self.message,
+        }
+    }
+}
+
 impl ScenarioConfig {
     /// Checks every value against its bound (see [`super::limits`]); returns the first
     /// violation.

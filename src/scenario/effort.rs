@@ -49,7 +49,7 @@ impl EffortConfig {
     /// Parses and checks an effort-game scenario.
     pub fn from_toml(text: &str, path: &Path) -> Result<EffortConfig, ScenarioError> {
         let mut config: EffortConfig = parse_toml(text, path)?;
-        config.validate().map_err(|v| invalid(path, v))?;
+        config.validate().map_err(|v| v.in_file(path))?;
         config.path = path.to_path_buf();
         Ok(config)
     }
@@ -85,14 +85,6 @@ impl EffortTraining {
             true,
         )?;
         count("training.critic_hidden", self.critic_hidden, 1, MAX_HIDDEN)
-    }
-}
-
-fn invalid(path: &Path, v: RangeViolation) -> ScenarioError {
-    ScenarioError::Invalid {
-        path: path.to_path_buf(),
-        field: v.field.to_string(),
-        message: v.message,
     }
 }
 
@@ -166,7 +158,7 @@ impl ScalingConfig {
     /// Parses and checks a team-size study.
     pub fn from_toml(text: &str, path: &Path) -> Result<ScalingConfig, ScenarioError> {
         let mut c: ScalingConfig = parse_toml(text, path)?;
-        c.validate().map_err(|v| invalid(path, v))?;
+        c.validate().map_err(|v| v.in_file(path))?;
         c.path = path.to_path_buf();
         Ok(c)
     }

@@ -91,13 +91,8 @@ impl Scenario {
 
     /// Checks a configuration and loads its layout (relative to `path`'s folder).
     pub fn from_config(config: ScenarioConfig, path: &Path) -> Result<Scenario, ScenarioError> {
-        let invalid = |v: RangeViolation| ScenarioError::Invalid {
-            path: path.to_path_buf(),
-            field: v.field.to_string(),
-            message: v.message,
-        };
         // The values are checked before the layout is even read.
-        config.validate().map_err(invalid)?;
+        config.validate().map_err(|v| v.in_file(path))?;
         let layout_text = read(&layout_path(path, &config))?;
         Self::from_config_and_layout(config, &layout_text, path)
     }
@@ -109,11 +104,7 @@ impl Scenario {
         layout_text: &str,
         path: &Path,
     ) -> Result<Scenario, ScenarioError> {
-        let invalid = |v: RangeViolation| ScenarioError::Invalid {
-            path: path.to_path_buf(),
-            field: v.field.to_string(),
-            message: v.message,
-        };
+        let invalid = |v: RangeViolation| v.in_file(path);
         config.validate().map_err(invalid)?;
         let layout_path = layout_path(path, &config);
         let located = |p: LayoutProblem| ScenarioError::Layout {
