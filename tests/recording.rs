@@ -16,19 +16,34 @@ use rerun::log::{Chunk, LogMsg};
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-/// Rows per entity path, and the values of every Scalars entity, in the recording.
+/// Rows per entity path, and the values of every Scalars entity, in the recording; the text
+/// of its blueprints (view names, contents) and the applications it holds.
 struct Decoded {
     rows: BTreeMap<String, usize>,
     scalars: BTreeMap<String, Vec<f64>>,
+    blueprints: String,
+    applications: Vec<String>,
 }
 
 fn decode(messages: Vec<LogMsg>) -> Decoded {
     let scalar_id = rerun::Scalars::descriptor_scalars().component;
     let mut rows = BTreeMap::new();
     let mut scalars: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let mut blueprints = String::new();
+    let mut applications = Vec::new();
     for msg in messages {
-        if let LogMsg::ArrowMsg(_, arrow) = msg {
+        if let LogMsg::SetStoreInfo(info) = &msg {
+            let id = &info.info.store_id;
+            applications.push(format!("{:?} {}", id.kind(), id.application_id()));
+        }
+        if let LogMsg::ArrowMsg(store, arrow) = msg {
             let chunk = Chunk::from_arrow_msg(&arrow).expect("a valid chunk");
+            if store.kind() == rerun::StoreKind::Blueprint {
+                for c in chunk.components().values() {
+                    blueprints += &format!("{:?}\n", c.list_array);
+                }
+                continue;
+            }
             let path = chunk
                 .entity_path()
                 .to_string()
@@ -43,7 +58,12 @@ fn decode(messages: Vec<LogMsg>) -> Decoded {
             }
         }
     }
-    Decoded { rows, scalars }
+    Decoded {
+        rows,
+        scalars,
+        blueprints,
+        applications,
+    }
 }
 
 /// The main job on warehouse8 for one module, briefly trained, capturing the episodes.
@@ -176,6 +196,45 @@ fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robo
             .contains_key(&format!("coma/robots/{id}/credit"))),
         "the credit signal is recorded"
     );
+    // The file opens as a comparison: a blueprint for the episodes naming every fleet's views,
+    // and the training curves in a recording of their own with theirs.
+    for view in [
+        "loiter map",
+        "coma map",
+        "loiter battery",
+        "coma battery",
+        "loiter state",
+        "coma credit",
+        "coma team",
+        "loiter events",
+        "training return",
+        "training orders_per_hour",
+        "training freeloaders",
+    ] {
+        assert!(decoded.blueprints.contains(view), "no view named {view:?}");
+    }
+    assert!(
+        !decoded.blueprints.contains("loiter credit"),
+        "a scripted fleet has no credit"
+    );
+    for app in [
+        "Recording fleetcredit",
+        "Recording fleetcredit-training",
+        "Blueprint fleetcredit",
+    ] {
+        assert!(
+            decoded.applications.iter().any(|a| a == app),
+            "{app} missing from {:?}",
+            decoded.applications
+        );
+    }
+    for id in 0..n {
+        assert!(
+            decoded
+                .rows
+                .contains_key(&format!("coma/robots/{id}/phase"))
+        );
+    }
     for name in ["return", "orders_per_hour", "freeloaders"] {
         assert!(decoded.rows.contains_key(&format!("training/coma/{name}")));
     }

@@ -36,6 +36,19 @@ impl StateCode {
         if flagged { StateCode::Freeloader } else { self }
     }
 
+    /// What the state lane shows.
+    pub fn name(self) -> &'static str {
+        match self {
+            StateCode::Idle => "idle",
+            StateCode::ToPick => "to pick",
+            StateCode::Carrying => "carrying",
+            StateCode::Charging => "charging",
+            StateCode::Parked => "parked",
+            StateCode::Stranded => "stranded",
+            StateCode::Freeloader => "freeloader",
+        }
+    }
+
     /// Display colour (RGB).
     pub fn rgb(self) -> [u8; 3] {
         match self {

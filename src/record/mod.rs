@@ -20,6 +20,8 @@
 //! Episodes use the `sim_time` timeline (seconds). The world frame is the map's: x east, y
 //! down, metres, as the 2D view draws it.
 
+#[cfg(feature = "record")]
+mod blueprint;
 mod capture;
 #[cfg(not(feature = "record"))]
 mod disabled;

@@ -1,11 +1,16 @@
 //! The recorder, on the rerun SDK.
 
+use super::blueprint::{self, RecordedFleet};
 use super::{EpisodeCapture, StateCode};
 use crate::detect::Flag;
 use crate::files::AtomicFile;
 use crate::scenario::{CellKind, Layout};
+use rerun::blueprint::BlueprintActivation;
 use rerun::log::TimeColumn;
-use rerun::{Arrows2D, Boxes2D, Color, LineStrips2D, Points2D, RecordingStream, Scalars, TextLog};
+use rerun::{
+    Arrows2D, Boxes2D, Color, LineStrips2D, Points2D, RecordingStream, Scalars, SeriesLines,
+    StateChange, TextLog,
+};
 use std::path::{Path, PathBuf};
 
 fn color(code: StateCode) -> Color {
@@ -29,7 +34,15 @@ pub enum RecordError {
 /// An open recording. The first logging error is kept and reported by [`Recorder::finish`];
 /// recording never changes what is simulated.
 pub struct Recorder {
+    /// The episodes (application `fleetcredit`, timeline `sim_time`).
     rec: RecordingStream,
+    /// The training curves, a recording of their own (application `fleetcredit-training`,
+    /// timeline `episode`), kept in memory and written into the same file at the end.
+    training: RecordingStream,
+    training_storage: rerun::sink::MemorySinkStorage,
+    /// What the blueprints lay out: the fleets recorded and the modules' curves.
+    fleets: Vec<RecordedFleet>,
+    modules: Vec<String>,
     path: PathBuf,
     /// The file being written, renamed over `path` by [`Recorder::finish`] (none in memory).
     file: Option<AtomicFile>,
@@ -51,12 +64,7 @@ impl Recorder {
                 path: path.to_path_buf(),
                 source: std::io::Error::other(e.to_string()),
             })?;
-        Ok(Recorder {
-            rec,
-            path: path.to_path_buf(),
-            file: Some(file),
-            error: None,
-        })
+        Ok(Recorder::with_streams(rec, path.to_path_buf(), Some(file)))
     }
 
     /// A recording kept in memory (for tests); `take()` the storage after [`Recorder::finish`].
@@ -65,14 +73,26 @@ impl Recorder {
             .memory()
             .expect("an in-memory recording always opens");
         (
-            Recorder {
-                rec,
-                path: PathBuf::from("<memory>"),
-                file: None,
-                error: None,
-            },
+            Recorder::with_streams(rec, PathBuf::from("<memory>"), None),
             storage,
         )
+    }
+
+    fn with_streams(rec: RecordingStream, path: PathBuf, file: Option<AtomicFile>) -> Recorder {
+        let (training, training_storage) =
+            rerun::RecordingStreamBuilder::new("fleetcredit-training")
+                .memory()
+                .expect("an in-memory recording always opens");
+        Recorder {
+            rec,
+            training,
+            training_storage,
+            fleets: Vec::new(),
+            modules: Vec::new(),
+            path,
+            file,
+            error: None,
+        }
     }
 
     fn check(&mut self, r: rerun::RecordingStreamResult<()>) {
@@ -90,14 +110,24 @@ impl Recorder {
         orders_per_hour: f64,
         freeloaders: f64,
     ) {
-        self.rec.set_time_sequence("episode", episodes as i64);
+        if !self.modules.iter().any(|m| m == module) {
+            self.modules.push(module.to_string());
+            for name in ["return", "orders_per_hour", "freeloaders"] {
+                let r = self.training.log_static(
+                    format!("training/{module}/{name}"),
+                    &SeriesLines::new().with_names([module]),
+                );
+                self.check(r);
+            }
+        }
+        self.training.set_time_sequence("episode", episodes as i64);
         for (name, v) in [
             ("return", mean_return),
             ("orders_per_hour", orders_per_hour),
             ("freeloaders", freeloaders),
         ] {
             let r = self
-                .rec
+                .training
                 .log(format!("training/{module}/{name}"), &Scalars::single(v));
             self.check(r);
         }
@@ -152,6 +182,11 @@ impl Recorder {
         self.layout(root, layout);
         let result = self.send_episode(root, capture, flags, credit);
         self.check(result);
+        self.fleets.push(RecordedFleet {
+            root: root.to_string(),
+            robots: capture.robots.len(),
+            credit: credit.is_some(),
+        });
     }
 
     /// Rows are sent as columns, one message per entity.
@@ -173,7 +208,32 @@ impl Recorder {
             let pose_states = shown(&pose.states);
             let decision_states = shown(&r.states);
             let base = format!("{root}/robots/{id}");
-            let labels = vec![id.to_string(); pose.times.len()];
+            let labels = vec![format!("{root} {id}"); pose.times.len()];
+            // Each series is named once, by its robot.
+            for leaf in ["battery", "state", "credit"] {
+                rec.log_static(
+                    format!("{base}/{leaf}"),
+                    &SeriesLines::new().with_names([format!("robot {id}")]),
+                )?;
+            }
+            // The robot's phase as a state lane: a row where it changes.
+            let mut phase_times = Vec::new();
+            let mut phases = Vec::new();
+            for (&t, &code) in r.times.iter().zip(&r.states) {
+                if phases.last() != Some(&code.name()) {
+                    phase_times.push(t);
+                    phases.push(code.name());
+                }
+            }
+            rec.send_columns(
+                format!("{base}/phase"),
+                time(&phase_times),
+                serialized(
+                    StateChange::update_fields()
+                        .with_state(phases)
+                        .columns_of_unit_batches(),
+                )?,
+            )?;
             rec.send_columns(
                 format!("{base}/footprint"),
                 time(&pose.times),
@@ -275,7 +335,26 @@ impl Recorder {
     }
 
     /// Flushes the recording; reports the first error met while recording.
-    pub fn finish(self) -> Result<(), RecordError> {
+    pub fn finish(mut self) -> Result<(), RecordError> {
+        // The layouts the file opens with, then the training curves' own recording.
+        let activation = BlueprintActivation {
+            make_active: true,
+            make_default: true,
+        };
+        if !self.fleets.is_empty() {
+            let r = blueprint::episodes(&self.fleets).send(&self.rec, activation);
+            self.check(r);
+        }
+        if !self.modules.is_empty() {
+            let r = blueprint::training(&self.modules).send(&self.training, activation);
+            self.check(r);
+            if let (Err(e), None) = (self.training.flush_blocking(), &self.error) {
+                self.error = Some(e.to_string());
+            }
+            for msg in self.training_storage.take() {
+                self.rec.record_msg(msg);
+            }
+        }
         let flushed = self.rec.flush_blocking().map_err(|e| e.to_string());
         // Closing the stream closes its file; then the whole file takes the target's place.
         drop(self.rec);

@@ -1,0 +1,113 @@
+//! The layouts a recording opens with (rerun blueprints): the episodes as a side-by-side
+//! comparison of the fleets, and the training curves of every module together.
+
+use rerun::blueprint::components::PlayState;
+use rerun::blueprint::{
+    Blueprint, ContainerLike, Horizontal, Spatial2DView, StateTimelineView, Tabs, TextLogView,
+    TimePanel, TimeSeriesView, Vertical,
+};
+
+/// A fleet the recording shows.
+pub struct RecordedFleet {
+    /// Its root entity path (the fleet's name).
+    pub root: String,
+    pub robots: usize,
+    /// Whether it has a credit signal (a trained fleet).
+    pub credit: bool,
+}
+
+/// The entity paths of one leaf for every robot of a fleet.
+fn per_robot(fleet: &RecordedFleet, leaf: &str) -> Vec<String> {
+    (0..fleet.robots)
+        .map(|id| format!("/{}/robots/{id}/{leaf}", fleet.root))
+        .collect()
+}
+
+/// One view per fleet side by side, each made by `view`.
+fn side_by_side(
+    fleets: &[RecordedFleet],
+    view: impl Fn(&RecordedFleet) -> ContainerLike,
+) -> ContainerLike {
+    Horizontal::new(fleets.iter().map(view)).into()
+}
+
+/// The episodes: the fleets' maps side by side on top; below, tabs for battery, state,
+/// credit, team and events with one view per fleet; paused at the start of `sim_time`.
+pub fn episodes(fleets: &[RecordedFleet]) -> Blueprint {
+    let maps = side_by_side(fleets, |f| {
+        Spatial2DView::new(format!("{} map", f.root))
+            .with_origin(format!("/{}", f.root))
+            .with_contents([format!("/{}/**", f.root)])
+            .into()
+    });
+    let series = |leaf: &'static str| {
+        move |f: &RecordedFleet| -> ContainerLike {
+            TimeSeriesView::new(format!("{} {leaf}", f.root))
+                .with_origin(format!("/{}/robots", f.root))
+                .with_contents(per_robot(f, leaf))
+                .into()
+        }
+    };
+    let trained: Vec<RecordedFleet> = fleets
+        .iter()
+        .filter(|f| f.credit)
+        .map(|f| RecordedFleet {
+            root: f.root.clone(),
+            robots: f.robots,
+            credit: true,
+        })
+        .collect();
+    let mut tabs: Vec<ContainerLike> = vec![
+        side_by_side(fleets, series("battery")),
+        side_by_side(fleets, |f| {
+            StateTimelineView::new(format!("{} state", f.root))
+                .with_origin(format!("/{}/robots", f.root))
+                .with_contents(per_robot(f, "phase"))
+                .into()
+        }),
+    ];
+    if !trained.is_empty() {
+        tabs.push(side_by_side(&trained, series("credit")));
+    }
+    tabs.push(side_by_side(fleets, |f| {
+        TimeSeriesView::new(format!("{} team", f.root))
+            .with_origin(format!("/{}/team", f.root))
+            .with_contents([
+                format!("/{}/team/reward", f.root),
+                format!("/{}/team/completed", f.root),
+            ])
+            .into()
+    }));
+    tabs.push(side_by_side(fleets, |f| {
+        TextLogView::new(format!("{} events", f.root))
+            .with_origin(format!("/{}/events", f.root))
+            .with_contents([format!("/{}/events", f.root)])
+            .into()
+    }));
+    let root = Vertical::new([maps, Tabs::new(tabs).into()]).with_row_shares([3.0, 2.0]);
+    Blueprint::new(root).with_time_panel(
+        TimePanel::new()
+            .with_timeline("sim_time")
+            .with_play_state(PlayState::Paused),
+    )
+}
+
+/// The training curves: one plot per metric with every module's curve, on `episode`.
+pub fn training(modules: &[String]) -> Blueprint {
+    let plots = ["return", "orders_per_hour", "freeloaders"].map(|metric| -> ContainerLike {
+        TimeSeriesView::new(format!("training {metric}"))
+            .with_origin("/training")
+            .with_contents(
+                modules
+                    .iter()
+                    .map(|m| format!("/training/{m}/{metric}"))
+                    .collect::<Vec<_>>(),
+            )
+            .into()
+    });
+    Blueprint::new(Vertical::new(plots)).with_time_panel(
+        TimePanel::new()
+            .with_timeline("episode")
+            .with_play_state(PlayState::Paused),
+    )
+}
