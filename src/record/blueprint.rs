@@ -23,18 +23,21 @@ fn per_robot(fleet: &RecordedFleet, leaf: &str) -> Vec<String> {
         .collect()
 }
 
-/// One view per fleet side by side, each made by `view`.
+/// One view per fleet side by side, each made by `view`, under `name`.
 fn side_by_side(
+    name: &str,
     fleets: &[RecordedFleet],
     view: impl Fn(&RecordedFleet) -> ContainerLike,
 ) -> ContainerLike {
-    Horizontal::new(fleets.iter().map(view)).into()
+    Horizontal::new(fleets.iter().map(view))
+        .with_name(name)
+        .into()
 }
 
 /// The episodes: the fleets' maps side by side on top; below, tabs for battery, state,
 /// credit, team and events with one view per fleet; paused at the start of `sim_time`.
 pub fn episodes(fleets: &[RecordedFleet]) -> Blueprint {
-    let maps = side_by_side(fleets, |f| {
+    let maps = side_by_side("maps", fleets, |f| {
         Spatial2DView::new(format!("{} map", f.root))
             .with_origin(format!("/{}", f.root))
             .with_contents([format!("/{}/**", f.root)])
@@ -58,8 +61,8 @@ pub fn episodes(fleets: &[RecordedFleet]) -> Blueprint {
         })
         .collect();
     let mut tabs: Vec<ContainerLike> = vec![
-        side_by_side(fleets, series("battery")),
-        side_by_side(fleets, |f| {
+        side_by_side("battery", fleets, series("battery")),
+        side_by_side("state", fleets, |f| {
             StateTimelineView::new(format!("{} state", f.root))
                 .with_origin(format!("/{}/robots", f.root))
                 .with_contents(per_robot(f, "phase"))
@@ -67,9 +70,9 @@ pub fn episodes(fleets: &[RecordedFleet]) -> Blueprint {
         }),
     ];
     if !trained.is_empty() {
-        tabs.push(side_by_side(&trained, series("credit")));
+        tabs.push(side_by_side("credit", &trained, series("credit")));
     }
-    tabs.push(side_by_side(fleets, |f| {
+    tabs.push(side_by_side("team", fleets, |f| {
         TimeSeriesView::new(format!("{} team", f.root))
             .with_origin(format!("/{}/team", f.root))
             .with_contents([
@@ -78,7 +81,7 @@ pub fn episodes(fleets: &[RecordedFleet]) -> Blueprint {
             ])
             .into()
     }));
-    tabs.push(side_by_side(fleets, |f| {
+    tabs.push(side_by_side("events", fleets, |f| {
         TextLogView::new(format!("{} events", f.root))
             .with_origin(format!("/{}/events", f.root))
             .with_contents([format!("/{}/events", f.root)])

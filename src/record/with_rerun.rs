@@ -95,6 +95,16 @@ impl Recorder {
         }
     }
 
+    /// Writes what the training recording holds so far into the file.
+    fn forward_training(&mut self) {
+        if let (Err(e), None) = (self.training.flush_blocking(), &self.error) {
+            self.error = Some(e.to_string());
+        }
+        for msg in self.training_storage.take() {
+            self.rec.record_msg(msg);
+        }
+    }
+
     fn check(&mut self, r: rerun::RecordingStreamResult<()>) {
         if let (Err(e), None) = (r, &self.error) {
             self.error = Some(e.to_string());
@@ -179,6 +189,8 @@ impl Recorder {
         flags: &[Flag],
         credit: Option<&[f32]>,
     ) {
+        // The training curves go first, so the file opens on the episodes.
+        self.forward_training();
         self.layout(root, layout);
         let result = self.send_episode(root, capture, flags, credit);
         self.check(result);
@@ -341,19 +353,15 @@ impl Recorder {
             make_active: true,
             make_default: true,
         };
-        if !self.fleets.is_empty() {
-            let r = blueprint::episodes(&self.fleets).send(&self.rec, activation);
-            self.check(r);
-        }
+        // The training recording's layout first: the viewer opens on the last one sent.
         if !self.modules.is_empty() {
             let r = blueprint::training(&self.modules).send(&self.training, activation);
             self.check(r);
-            if let (Err(e), None) = (self.training.flush_blocking(), &self.error) {
-                self.error = Some(e.to_string());
-            }
-            for msg in self.training_storage.take() {
-                self.rec.record_msg(msg);
-            }
+        }
+        self.forward_training();
+        if !self.fleets.is_empty() {
+            let r = blueprint::episodes(&self.fleets).send(&self.rec, activation);
+            self.check(r);
         }
         let flushed = self.rec.flush_blocking().map_err(|e| e.to_string());
         // Closing the stream closes its file; then the whole file takes the target's place.
