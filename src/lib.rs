@@ -13,7 +13,7 @@
 //! - [`credit`]: credit modules, one file each, behind one trait and one enum.
 //! - [`train`]: the one learner every module shares.
 //! - [`detect`]: the freeloader detector.
-//! - [`report`]: tables and JSON; [`record`]: rerun recordings.
+//! - [`report`]: tables and JSON; [`plot`]: SVG figures; [`record`]: rerun recordings.
 //! - [`effort`]: the source chapter's effort game, its learner and the team-size study.
 //! - [`jobs`]: the experiments the command line runs, as library calls.
 //! - [`cli`]: the command line.
@@ -28,6 +28,7 @@ pub mod files;
 pub mod interrupt;
 pub mod jobs;
 pub mod nn;
+pub mod plot;
 pub mod policy;
 pub mod record;
 pub mod report;

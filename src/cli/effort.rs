@@ -53,7 +53,7 @@ pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), 
             }
         }
     }
-    svg.commit(effort::scaling_svg(config, &rows).as_bytes())?;
+    svg.commit(effort::scaling_svg(config, &rows)?.as_bytes())?;
     println!("wrote {} and {}", csv_path.display(), svg_path.display());
     Ok(())
 }

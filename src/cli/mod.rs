@@ -20,7 +20,7 @@ use clap::{Args, Parser, Subcommand};
 use effort::{effort_job, scaling_job};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use warehouse::{bench_job, main_job, scripted, sweep};
+use warehouse::{bench_job, main_job, scripted, sweep, team_size};
 
 /// fleetcredit: a warehouse robot fleet on rapier2d for testing multi-agent credit assignment.
 ///
@@ -46,6 +46,51 @@ pub enum Command {
     /// seconds and decisions per second), and per module one training iteration and one whole
     /// training run at the scenario's budget.
     Bench(BenchArgs),
+    /// The team-size study in the warehouse: a budget sweep of each scenario (one CSV each,
+    /// resumable), then freeloaders and orders/hour per robot against the fleet size.
+    TeamSize(TeamSizeArgs),
+}
+
+/// `fleetcredit team-size`.
+#[derive(Debug, Args)]
+pub struct TeamSizeArgs {
+    /// Warehouse scenarios, smallest fleet first, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "warehouse2,warehouse4,warehouse8,warehouse16"
+    )]
+    pub scenarios: Vec<String>,
+
+    /// Credit modules, comma-separated.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "shared,coma,difference"
+    )]
+    pub credit: Vec<CreditKind>,
+
+    /// Training episodes per module (the same for every fleet size).
+    #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub budget: u64,
+
+    /// Training seeds 1..=N per (scenario, module).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=MAX_SEEDS))]
+    pub seeds: u64,
+
+    /// Folder of the per-scenario CSVs, `scaling_SCENARIO.csv` (created; existing rows are
+    /// kept and skipped).
+    #[arg(long, value_name = "DIR", default_value = "results")]
+    pub out: PathBuf,
+
+    /// The figure, SVG.
+    #[arg(
+        long,
+        value_name = "PATH",
+        default_value = "results/scaling_warehouse.svg"
+    )]
+    pub svg: PathBuf,
 }
 
 /// `fleetcredit bench`.
@@ -176,6 +221,11 @@ pub struct SweepArgs {
     /// resume (runs already in it are skipped).
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
+
+    /// Draw freeloaders and orders/hour against the budget, per module with 95% intervals
+    /// over the training seeds, to this SVG file.
+    #[arg(long, value_name = "PATH")]
+    pub svg: Option<PathBuf>,
 }
 
 /// Everything the command line can fail on. Each message says what is wrong once: the
@@ -218,6 +268,8 @@ pub enum CliError {
     Interrupted(#[from] Interrupted),
     #[error(transparent)]
     Record(#[from] RecordError),
+    #[error(transparent)]
+    Figure(#[from] crate::plot::PlotError),
 }
 
 /// Runs the job the flags ask for, printing the report to stdout.
@@ -226,6 +278,7 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
     match &cli.command {
         Some(Command::Sweep(args)) => sweep(args),
         Some(Command::Bench(args)) => bench_job(args),
+        Some(Command::TeamSize(args)) => team_size(args),
         None => match crate::scenario::load(&cli.run.scenario.scenario)? {
             ScenarioKind::Warehouse(scenario) if cli.run.policy.is_some() => {
                 scripted(&cli.run, *scenario)

@@ -2,8 +2,9 @@
 //! the budget sweep and the benchmark.
 
 use super::{
-    BenchArgs, CliError, RunArgs, SweepArgs, check_no_aliases, finish_recorder, flag_check, named,
-    open_optional, open_recorder, scenario_inputs, training_config, warehouse,
+    BenchArgs, CliError, Output, RunArgs, SweepArgs, TeamSizeArgs, check_no_aliases,
+    finish_recorder, flag_check, named, open_optional, open_recorder, scenario_inputs,
+    training_config, warehouse,
 };
 use crate::credit::CreditKind;
 use crate::detect::detect;
@@ -12,7 +13,7 @@ use crate::files::{read_bounded, write_atomic};
 use crate::interrupt::Interrupted;
 use crate::jobs::bench::bench;
 use crate::jobs::compare::{Compare, Progress, batch_figures};
-use crate::jobs::sweep::{SweepRow, run_sweep};
+use crate::jobs::sweep::{SweepRow, TeamSizePoint, run_sweep, sweep_figure, team_size_figure};
 use crate::jobs::{evaluate, evaluation_seeds};
 use crate::policy::store::{POLICY_FORMAT, PolicyFile};
 use crate::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
@@ -283,10 +284,10 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
             .try_for_each(|&b| limits::count("budgets", b, 1, limits::MAX_TRAINING_EPISODES))
             .and_then(|_| limits::distinct("budgets", &args.budgets)),
     )?;
-    check_no_aliases(
-        &scenario_inputs(&scenario),
-        &named("--csv", args.csv.as_ref()),
-    )?;
+    let mut outputs = named("--csv", args.csv.as_ref());
+    outputs.extend(named("--svg", args.svg.as_ref()));
+    check_no_aliases(&scenario_inputs(&scenario), &outputs)?;
+    let figure = open_optional(args.svg.as_ref())?;
     let statics = Arc::new(Statics::new(scenario));
     let (mut csv, done) = match &args.csv {
         Some(path) => {
@@ -322,6 +323,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         "module", "episodes", "freeloaders mean (sd)", "orders/hour mean (sd)", "train s (mean)"
     );
     let mut stopped = None;
+    let mut all_rows = Vec::new();
     run_sweep(
         &statics,
         &t,
@@ -340,6 +342,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
             Ok::<(), CliError>(())
         },
         |module, budget, cell| {
+            all_rows.extend_from_slice(cell);
             let (fl, fl_sd) = mean_sd(
                 &cell
                     .iter()
@@ -355,10 +358,96 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
             );
         },
     )?;
+    if let Some(out) = figure {
+        let name = &statics.config().name;
+        out.commit(sweep_figure(name, &all_rows, heuristic.orders_per_hour)?.as_bytes())?;
+    }
     match stopped {
         Some(e) => Err(e.into()),
         None => Ok(()),
     }
+}
+
+/// The warehouse team-size study: one budget sweep per scenario, each resumable from its CSV,
+/// then the figure.
+pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
+    flag_check("credit", limits::distinct("credit", &args.credit))?;
+    flag_check("scenarios", limits::distinct("scenarios", &args.scenarios))?;
+    std::fs::create_dir_all(&args.out).map_err(|source| CliError::Output {
+        path: args.out.clone(),
+        source,
+    })?;
+    let mut scenarios = Vec::new();
+    let mut inputs = Vec::new();
+    for name in &args.scenarios {
+        let scenario = warehouse(name)?;
+        inputs.extend(scenario_inputs(&scenario));
+        scenarios.push(scenario);
+    }
+    let mut outputs = vec![("--svg".to_string(), args.svg.clone())];
+    for s in &scenarios {
+        let csv = args.out.join(format!("scaling_{}.csv", s.config.name));
+        outputs.push(("--out".to_string(), csv));
+    }
+    check_no_aliases(&inputs, &outputs)?;
+    let figure = Output::create(&args.svg)?;
+    let mut points = Vec::new();
+    for (scenario, (_, csv_path)) in scenarios.into_iter().zip(&outputs[1..]) {
+        let mut t = scenario.config.training.clone();
+        t.credit = args.credit.clone();
+        let statics = Arc::new(Statics::new(scenario));
+        let (mut csv, done) = SweepCsv::open(csv_path)?;
+        let eval_seeds = evaluation_seeds(statics.config().seed, t.eval_episodes);
+        let heuristic = evaluate(
+            &statics,
+            &ScriptedPolicy::new(ScriptedKind::Heuristic),
+            &eval_seeds,
+            false,
+        )?;
+        let mut rows = Vec::new();
+        run_sweep(
+            &statics,
+            &t,
+            &[args.budget as usize],
+            args.seeds,
+            &eval_seeds,
+            &done,
+            |row, _| csv.append(row),
+            |_, _, cell| rows.extend_from_slice(cell),
+        )?;
+        let robots = statics.config().robots.count;
+        println!(
+            "{}: {robots} robots, heuristic {:.1} orders/hour per robot",
+            statics.config().name,
+            heuristic.orders_per_hour / robots as f64
+        );
+        for &m in &t.credit {
+            let cell: Vec<&SweepRow> = rows.iter().filter(|r| r.module == m).collect();
+            let (fl, fl_sd) = mean_sd(
+                &cell
+                    .iter()
+                    .map(|r| r.freeloaders as f64)
+                    .collect::<Vec<_>>(),
+            );
+            let (oph, oph_sd) = mean_sd(
+                &cell
+                    .iter()
+                    .map(|r| r.orders_per_hour / robots as f64)
+                    .collect::<Vec<_>>(),
+            );
+            println!(
+                "{m:>12}: freeloaders {fl:.2} ({fl_sd:.2}), orders/hour per robot {oph:.1} ({oph_sd:.1})"
+            );
+        }
+        points.push(TeamSizePoint {
+            robots,
+            heuristic_orders_per_hour: heuristic.orders_per_hour,
+            rows,
+        });
+    }
+    figure.commit(team_size_figure(&points)?.as_bytes())?;
+    println!("wrote {}", args.svg.display());
+    Ok(())
 }
 
 /// A sweep's CSV: one line per run, appended whole as each run finishes. An existing file with

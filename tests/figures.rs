@@ -1,0 +1,91 @@
+//! The figures the README shows come from the commands that make their numbers: a sweep's
+//! SVG and the team-size study's, each with its titles, axes and one line per module.
+
+mod common;
+
+use common::{TempDir, fleetcredit, stderr};
+
+fn assert_figure(path: &std::path::Path, texts: &[&str]) {
+    let svg = std::fs::read_to_string(path).unwrap();
+    assert!(svg.starts_with("<svg"), "an SVG document");
+    for text in texts {
+        assert!(
+            svg.contains(text),
+            "{text:?} missing from {}",
+            path.display()
+        );
+    }
+}
+
+#[test]
+fn a_sweep_draws_its_rows() {
+    let dir = TempDir::new("sweep-figure");
+    let (csv, svg) = (dir.path().join("s.csv"), dir.path().join("s.svg"));
+    let out = fleetcredit(&[
+        "sweep",
+        "--credit",
+        "shared,difference",
+        "--budgets",
+        "2,4",
+        "--seeds",
+        "2",
+        "--episodes",
+        "1",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--svg",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_figure(
+        &svg,
+        &[
+            "warehouse8: the budget sweep (2 training seeds per point)",
+            "training episodes per module",
+            "freeloaders (robots)",
+            "orders / hour",
+            "shared",
+            "difference",
+            "heuristic",
+        ],
+    );
+}
+
+#[test]
+fn the_team_size_study_draws_every_fleet_and_resumes_from_its_csvs() {
+    let dir = TempDir::new("team-size");
+    let svg = dir.path().join("t.svg");
+    let run = || {
+        fleetcredit(&[
+            "team-size",
+            "--scenarios",
+            "warehouse2,warehouse4",
+            "--credit",
+            "shared",
+            "--budget",
+            "2",
+            "--seeds",
+            "1",
+            "--out",
+            dir.path().to_str().unwrap(),
+            "--svg",
+            svg.to_str().unwrap(),
+        ])
+    };
+    let first = run();
+    assert!(first.status.success(), "{}", stderr(&first));
+    assert_figure(
+        &svg,
+        &["robots in the fleet", "orders / hour / robot", "shared"],
+    );
+    let csv = dir.path().join("scaling_warehouse4.csv");
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(rows.lines().count(), 2, "{rows}");
+    let again = run();
+    assert!(again.status.success());
+    assert_eq!(
+        std::fs::read_to_string(&csv).unwrap(),
+        rows,
+        "the runs were reused"
+    );
+}
