@@ -107,30 +107,12 @@ fn draw_panel(
         .y_label_area_size(70);
     if figure.log_x {
         let (x0, x1) = (x0 / 1.3, x1 * 1.3);
-        let mut chart = builder.build_cartesian_2d((x0..x1).log_scale(), y0..y1)?;
-        chart
-            .configure_mesh()
-            .light_line_style(LIGHT)
-            .bold_line_style(GRID)
-            .x_desc(&figure.x_label)
-            .y_desc(&panel.y_label)
-            .label_style(("sans-serif", 13))
-            .x_labels(16)
-            .x_label_formatter(&|x| format!("{x:.0}"))
-            .draw()?;
-        draw_series(&mut chart, panel)?;
+        let chart = builder.build_cartesian_2d((x0..x1).log_scale(), y0..y1)?;
+        draw_chart(chart, figure, panel)?;
     } else {
         let span = ((x1 - x0) * 0.05).max(1e-6);
-        let mut chart = builder.build_cartesian_2d(x0 - span..x1 + span, y0..y1)?;
-        chart
-            .configure_mesh()
-            .light_line_style(LIGHT)
-            .bold_line_style(GRID)
-            .x_desc(&figure.x_label)
-            .y_desc(&panel.y_label)
-            .label_style(("sans-serif", 13))
-            .draw()?;
-        draw_series(&mut chart, panel)?;
+        let chart = builder.build_cartesian_2d(x0 - span..x1 + span, y0..y1)?;
+        draw_chart(chart, figure, panel)?;
     }
     legend(panel, area)
 }
@@ -153,6 +135,41 @@ fn legend(panel: &Panel, area: &Area) -> Result<(), DrawingAreaErrorKind<std::io
         ))?;
     }
     Ok(())
+}
+
+/// Whole numbers without decimals (team sizes, budgets), others with two.
+fn tick(x: &f64) -> String {
+    if (x - x.round()).abs() < 1e-9 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:.2}")
+    }
+}
+
+/// The mesh with the figure's axis titles, then the panel's series.
+fn draw_chart<'a, X>(
+    mut chart: ChartContext<
+        'a,
+        SVGBackend<'a>,
+        Cartesian2d<X, plotters::coord::types::RangedCoordf64>,
+    >,
+    figure: &Figure,
+    panel: &Panel,
+) -> Result<(), DrawingAreaErrorKind<std::io::Error>>
+where
+    X: Ranged<ValueType = f64> + plotters::coord::ranged1d::ValueFormatter<f64>,
+{
+    chart
+        .configure_mesh()
+        .light_line_style(LIGHT)
+        .bold_line_style(GRID)
+        .x_desc(&figure.x_label)
+        .y_desc(&panel.y_label)
+        .label_style(("sans-serif", 13))
+        .x_labels(16)
+        .x_label_formatter(&tick)
+        .draw()?;
+    draw_series(&mut chart, panel)
 }
 
 fn draw_series<'a, X>(

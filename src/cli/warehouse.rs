@@ -14,7 +14,7 @@ use crate::interrupt::Interrupted;
 use crate::jobs::bench::bench;
 use crate::jobs::compare::{Compare, Progress, batch_figures};
 use crate::jobs::sweep::{SweepRow, TeamSizePoint, run_sweep, sweep_figure, team_size_figure};
-use crate::jobs::{evaluate, evaluation_seeds};
+use crate::jobs::{evaluate_heuristic, evaluation_seeds};
 use crate::policy::store::{POLICY_FORMAT, PolicyFile};
 use crate::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
 use crate::record::{EpisodeCapture, Recorder};
@@ -305,12 +305,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     }
     let seed = statics.config().seed;
     let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
-    let heuristic = evaluate(
-        &statics,
-        &ScriptedPolicy::new(ScriptedKind::Heuristic),
-        &eval_seeds,
-        false,
-    )?;
+    let heuristic = evaluate_heuristic(&statics, &eval_seeds)?;
     println!(
         "scenario {}, {} evaluation episodes per fleet; heuristic: {:.1} orders/hour, {} freeloaders",
         statics.config().name,
@@ -398,12 +393,7 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
         let statics = Arc::new(Statics::new(scenario));
         let (mut csv, done) = SweepCsv::open(csv_path)?;
         let eval_seeds = evaluation_seeds(statics.config().seed, t.eval_episodes);
-        let heuristic = evaluate(
-            &statics,
-            &ScriptedPolicy::new(ScriptedKind::Heuristic),
-            &eval_seeds,
-            false,
-        )?;
+        let heuristic = evaluate_heuristic(&statics, &eval_seeds)?;
         let mut rows = Vec::new();
         run_sweep(
             &statics,

@@ -31,3 +31,13 @@ pub fn evaluate(
     let detection = detect(statics, policy, seeds, knockout, &mut ())?;
     Ok(FleetReport::new(&policy.name(), &detection))
 }
+
+/// The scripted heuristic fleet on `seeds`, without knockout marginals: the reference a sweep
+/// prints and plots.
+pub fn evaluate_heuristic(
+    statics: &Arc<Statics>,
+    seeds: &[u64],
+) -> Result<FleetReport, Interrupted> {
+    let heuristic = crate::policy::ScriptedPolicy::new(crate::policy::ScriptedKind::Heuristic);
+    evaluate(statics, &heuristic, seeds, false)
+}
