@@ -116,12 +116,37 @@ pub fn detect(
     knockout: bool,
     first_episode: &mut (impl Observer<WarehouseEnv> + Send),
 ) -> Result<Detection, Interrupted> {
+    detect_with_progress(statics, policy, seeds, knockout, first_episode, &|| {})
+}
+
+/// The episodes [`detect`] runs for `seeds`: one per seed, and one per robot and seed for the
+/// knockout marginals.
+pub fn episodes_to_run(robots: usize, seeds: usize, knockout: bool) -> usize {
+    seeds * (1 + if knockout { robots } else { 0 })
+}
+
+/// [`detect`], calling `done` after every episode it runs (from any thread), for a progress
+/// bar.
+pub fn detect_with_progress(
+    statics: &Arc<Statics>,
+    policy: &dyn FleetPolicy<WarehouseEnv>,
+    seeds: &[u64],
+    knockout: bool,
+    first_episode: &mut (impl Observer<WarehouseEnv> + Send),
+    done: &(dyn Fn() + Sync),
+) -> Result<Detection, Interrupted> {
     let episode = |policy: &dyn FleetPolicy<WarehouseEnv>, seed: u64| {
         interrupt::check()?;
-        Ok(run_episode(statics, policy, seed))
+        let summary = run_episode(statics, policy, seed);
+        done();
+        Ok(summary)
     };
     let (first, rest) = rayon::join(
-        || run_episode_observed(statics, policy, seeds[0], first_episode),
+        || {
+            let summary = run_episode_observed(statics, policy, seeds[0], first_episode);
+            done();
+            summary
+        },
         || {
             seeds[1..]
                 .par_iter()

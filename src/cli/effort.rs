@@ -5,6 +5,7 @@ use super::{CliError, Output, RunArgs, check_no_aliases, named, open_optional};
 use crate::effort::{self, ScalingRow};
 use crate::scenario::{EffortConfig, ScalingConfig};
 use crate::stats::mean_sd;
+use indicatif::{ProgressBar, ProgressStyle};
 
 /// The chapter's team-size study: CSV, SVG and a summary table.
 pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), CliError> {
@@ -24,12 +25,21 @@ pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), 
     let csv = Output::create(&csv_path)?;
     let svg = Output::create(&svg_path)?;
     let mut text = String::from("method,n,steps,seed,p_agent0,p_others\n");
+    let cells = config.methods.len() * config.agents.len() * config.steps.len();
+    let bar = ProgressBar::new((cells as u64) * config.seeds).with_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} cells, {elapsed}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(config.name.clone());
     let study = effort::scaling_study(config, |r: &ScalingRow| {
+        bar.inc(1);
         text += &format!(
             "{},{},{},{},{:.6},{:.6}\n",
             r.method, r.n, r.steps, r.seed, r.p_agent0, r.p_others
         );
     });
+    bar.finish_and_clear();
     // Interrupted: the cells finished so far are kept in the CSV.
     csv.commit(text.as_bytes())?;
     let rows = study?;

@@ -7,7 +7,7 @@ use super::{
     training_config, warehouse,
 };
 use crate::credit::CreditKind;
-use crate::detect::detect;
+use crate::detect::{detect_with_progress, episodes_to_run};
 use crate::env::WarehouseEnv;
 use crate::files::{read_bounded, write_atomic};
 use crate::interrupt::Interrupted;
@@ -75,7 +75,18 @@ pub(super) fn scripted(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
     let mut recorder = open_recorder(args)?;
     let env = WarehouseEnv::new(Arc::clone(&statics), seeds[0]);
     let mut capture = recorder.is_some().then(|| EpisodeCapture::new(&env));
-    let detection = detect(&statics, &policy, &seeds, true, &mut capture)?;
+    // A progress bar for runs long enough to want one.
+    let total = episodes_to_run(count, seeds.len(), true);
+    let bar = ProgressBar::new(total as u64).with_style(
+        ProgressStyle::with_template("evaluating [{bar:30}] {pos}/{len} episodes, {elapsed}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    let detection = detect_with_progress(&statics, &policy, &seeds, true, &mut capture, &|| {
+        bar.inc(1)
+    });
+    bar.finish_and_clear();
+    let detection = detection?;
     let fleet = FleetReport::new(&policy.name(), &detection);
     let name = statics.config().name.clone();
     println!("scenario {name}, seed {seed}");
