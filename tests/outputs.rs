@@ -175,7 +175,9 @@ fn an_interrupt_keeps_what_was_finished_and_marks_the_report_partial() {
     std::fs::write(&json, "the previous report").unwrap();
     let args = long_job(&json);
     let child = spawn(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    std::thread::sleep(Duration::from_millis(1500));
+    // Well after the heuristic's evaluation (a fraction of a second), well before the first
+    // module's 100,000 training episodes end.
+    std::thread::sleep(Duration::from_millis(3000));
     signal(&child, "INT");
     let (status, stdout, stderr) = wait(child, Duration::from_secs(60));
     assert!(!status.success(), "an interrupted run exits non-zero");
@@ -232,7 +234,7 @@ fn a_second_signal_exits_at_once_and_a_kill_leaves_the_previous_report() {
         "100000",
     ];
     let child = spawn(&slow);
-    std::thread::sleep(Duration::from_millis(800));
+    std::thread::sleep(Duration::from_millis(2000));
     signal(&child, "TERM");
     std::thread::sleep(Duration::from_millis(100));
     signal(&child, "TERM");
