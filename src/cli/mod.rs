@@ -13,7 +13,7 @@ use crate::interrupt::Interrupted;
 use crate::policy::ScriptedKind;
 use crate::policy::store::PolicyFileError;
 use crate::record::{RecordError, Recorder};
-use crate::scenario::limits::MAX_SEEDS;
+use crate::scenario::limits::{MAX_SEEDS, MAX_TRAINING_EPISODES};
 use crate::scenario::{Scenario, ScenarioKind, TrainingConfig};
 use crate::train::TrainError;
 use clap::{Args, Parser, Subcommand};
@@ -51,6 +51,19 @@ pub enum Command {
     TeamSize(TeamSizeArgs),
 }
 
+/// The modules a benchmark or a study measures.
+#[derive(Debug, Args)]
+pub struct ModuleArgs {
+    /// Credit modules, comma-separated.
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "shared,coma,difference"
+    )]
+    pub credit: Vec<CreditKind>,
+}
+
 /// `fleetcredit team-size`.
 #[derive(Debug, Args)]
 pub struct TeamSizeArgs {
@@ -62,17 +75,11 @@ pub struct TeamSizeArgs {
     )]
     pub scenarios: Vec<String>,
 
-    /// Credit modules, comma-separated.
-    #[arg(
-        long,
-        value_enum,
-        value_delimiter = ',',
-        default_value = "shared,coma,difference"
-    )]
-    pub credit: Vec<CreditKind>,
+    #[command(flatten)]
+    pub modules: ModuleArgs,
 
     /// Training episodes per module (the same for every fleet size).
-    #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(1..=MAX_TRAINING_EPISODES as u64))]
     pub budget: u64,
 
     /// Training seeds 1..=N per (scenario, module).
@@ -100,14 +107,9 @@ pub struct BenchArgs {
     #[arg(long, default_value = "warehouse8")]
     pub scenario: String,
 
-    /// Modules whose training iteration and training run are timed, comma-separated.
-    #[arg(
-        long,
-        value_enum,
-        value_delimiter = ',',
-        default_value = "shared,coma,difference"
-    )]
-    pub credit: Vec<CreditKind>,
+    /// The modules whose training iteration and training run are timed.
+    #[command(flatten)]
+    pub modules: ModuleArgs,
 
     /// Repeats per measurement (the median is reported), at most 1000.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=1000))]

@@ -377,7 +377,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
 /// The warehouse team-size study: one budget sweep per scenario, each resumable from its CSV,
 /// then the figure.
 pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
-    flag_check("credit", limits::distinct("credit", &args.credit))?;
+    flag_check("credit", limits::distinct("credit", &args.modules.credit))?;
     flag_check("scenarios", limits::distinct("scenarios", &args.scenarios))?;
     std::fs::create_dir_all(&args.out).map_err(|source| CliError::Output {
         path: args.out.clone(),
@@ -400,7 +400,7 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
     let mut points = Vec::new();
     for (scenario, (_, csv_path)) in scenarios.into_iter().zip(&outputs[1..]) {
         let mut t = scenario.config.training.clone();
-        t.credit = args.credit.clone();
+        t.credit = args.modules.credit.clone();
         let statics = Arc::new(Statics::new(scenario));
         let (mut csv, done) = SweepCsv::open(csv_path)?;
         let eval_seeds = evaluation_seeds(statics.config().seed, t.eval_episodes);
@@ -558,14 +558,14 @@ fn parse_row(line: &str) -> Result<SweepRow, String> {
 
 pub(super) fn bench_job(args: &BenchArgs) -> Result<(), CliError> {
     let scenario = warehouse(&args.scenario)?;
-    flag_check("credit", limits::distinct("credit", &args.credit))?;
+    flag_check("credit", limits::distinct("credit", &args.modules.credit))?;
     check_no_aliases(
         &scenario_inputs(&scenario),
         &named("--json", args.json.as_ref()),
     )?;
     let json = open_optional(args.json.as_ref())?;
     let statics = Arc::new(Statics::new(scenario));
-    let report = bench(&statics, &args.credit, args.repeats as usize);
+    let report = bench(&statics, &args.modules.credit, args.repeats as usize);
     print!("{}", report.table());
     if let Some(out) = json {
         out.commit_json(&report)?;

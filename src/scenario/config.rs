@@ -334,15 +334,12 @@ impl ScenarioConfig {
         )?;
         real("battery.initial_min", b.initial_min, 0.0, 1.0, false)?;
         real("battery.initial_max", b.initial_max, 0.0, 1.0, false)?;
-        if b.initial_min > b.initial_max {
-            return fail(
-                "battery.initial_min",
-                format!(
-                    "must not exceed battery.initial_max ({} > {})",
-                    b.initial_min, b.initial_max
-                ),
-            );
-        }
+        not_above(
+            "battery.initial_min",
+            b.initial_min,
+            "battery.initial_max",
+            b.initial_max,
+        )?;
         if b.initial_min <= 0.0 {
             return fail(
                 "battery.initial_min",
@@ -358,15 +355,12 @@ impl ScenarioConfig {
             false,
         )?;
         count("orders.max_pending", o.max_pending, 1, usize::MAX)?;
-        if o.initial_pending > o.max_pending {
-            return fail(
-                "orders.initial_pending",
-                format!(
-                    "must not exceed orders.max_pending ({} > {})",
-                    o.initial_pending, o.max_pending
-                ),
-            );
-        }
+        not_above(
+            "orders.initial_pending",
+            o.initial_pending,
+            "orders.max_pending",
+            o.max_pending,
+        )?;
         real("orders.pick_s", o.pick_s, 0.0, MAX_EPISODE_S, false)?;
         real("orders.drop_s", o.drop_s, 0.0, MAX_EPISODE_S, false)?;
         let w = &self.reward;

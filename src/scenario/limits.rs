@@ -93,6 +93,23 @@ pub fn count<T: PartialOrd + std::fmt::Display>(
     }
 }
 
+/// `v` (the value of `field`) must not exceed `bound`, the value of the key `other`.
+pub fn not_above<T: PartialOrd + std::fmt::Display>(
+    field: &'static str,
+    v: T,
+    other: &str,
+    bound: T,
+) -> Result<(), RangeViolation> {
+    if v <= bound {
+        Ok(())
+    } else {
+        Err(RangeViolation {
+            field,
+            message: format!("must not exceed {other} ({v} > {bound})"),
+        })
+    }
+}
+
 /// A list must not name the same entry twice.
 pub fn distinct<T: PartialEq + std::fmt::Display>(
     field: &'static str,
