@@ -60,8 +60,20 @@ pub fn real(
     let bracket = if open_low { '(' } else { '[' };
     Err(RangeViolation {
         field,
-        message: format!("must be a finite number in {bracket}{lo}, {hi}] (got {v})"),
+        message: format!(
+            "must be a finite number in {bracket}{lo}, {hi}] (got {})",
+            readable(v)
+        ),
     })
+}
+
+/// A number as a person would write it: 1e30, not thirty-one digits.
+fn readable(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
 }
 
 /// `v` must be finite and positive (values past what a run can use are clamped where used).
@@ -71,7 +83,7 @@ pub fn positive(field: &'static str, v: f64) -> Result<(), RangeViolation> {
     } else {
         Err(RangeViolation {
             field,
-            message: format!("must be a finite number > 0 (got {v})"),
+            message: format!("must be a finite number > 0 (got {})", readable(v)),
         })
     }
 }

@@ -176,23 +176,29 @@ fn read(path: &Path) -> Result<String, ScenarioError> {
 
 fn resolve(name_or_path: &str) -> Result<PathBuf, ScenarioError> {
     let direct = PathBuf::from(name_or_path);
-    if direct.is_file() {
+    // A path that exists is the scenario, or the reason it cannot be read (a folder, a FIFO).
+    if direct.exists() {
         return Ok(direct);
     }
     let file = format!("{name_or_path}.toml");
-    let searched = vec![
+    let mut searched = vec![direct];
+    for candidate in [
         PathBuf::from("scenarios").join(&file),
         Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("scenarios")
             .join(&file),
-    ];
-    searched
+    ] {
+        if !searched.contains(&candidate) {
+            searched.push(candidate);
+        }
+    }
+    searched[1..]
         .iter()
         .find(|p| p.is_file())
         .cloned()
         .ok_or_else(|| ScenarioError::NotFound {
             name: name_or_path.to_string(),
-            searched: std::iter::once(direct).chain(searched).collect(),
+            searched,
         })
 }
 
