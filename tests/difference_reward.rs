@@ -149,11 +149,13 @@ fn difference_reward_on_the_warehouse_matches_an_explicit_re_simulation_of_both_
     let n = batch.n_agents;
     let mut checked = 0;
     let mut nonzero = 0;
-    for t in 0..ep.len {
-        for i in 0..n {
-            if !batch.mask(0, t, i).is_choice() || checked >= 12 {
-                continue;
-            }
+    // 24 choices spread over the whole episode (late branches end at the episode's end,
+    // before the horizon), both branches re-simulated explicitly.
+    let choices: Vec<(usize, usize)> = batch.choices().map(|(_, t, i)| (t, i)).collect();
+    let stride = (choices.len() / 24).max(1);
+    let last_t = choices.last().map_or(0, |c| c.0);
+    for &(t, i) in choices.iter().step_by(stride) {
+        {
             let snapshot = ep.snapshots[t].clone().unwrap();
             let actual = &ep.actions[t * n..(t + 1) * n];
             let mut parked = actual.to_vec();
@@ -187,8 +189,15 @@ fn difference_reward_on_the_warehouse_matches_an_explicit_re_simulation_of_both_
         }
     }
     assert!(
-        checked >= 12 && nonzero > 0,
+        checked >= 24 && nonzero > 0,
         "checked {checked}, nonzero {nonzero}"
+    );
+    assert!(
+        choices
+            .iter()
+            .step_by(stride)
+            .any(|&(t, _)| t + horizon > last_t),
+        "a checked branch runs into the episode's end"
     );
 }
 
