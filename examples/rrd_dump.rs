@@ -1,7 +1,8 @@
 //! Prints the content of a `.rrd` recording as text: per entity path (sorted), one line per
 //! row with its time points and component values. What differs between two recordings of the
 //! same run is left out (chunk, row and store ids, the wall-clock `log_time` timeline, the
-//! recording's start time, how the SDK happened to batch rows into chunks), so two dumps of
+//! recording's start time, how the SDK happened to batch rows into chunks, including where a
+//! static row lands among the timed ones), so two dumps of
 //! the same run are equal line for line.
 //!
 //! `cargo run --release --example rrd_dump -- run.rrd > run.txt`
@@ -45,7 +46,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
-    for (entity, lines) in rows {
+    for (entity, mut lines) in rows {
+        // Static rows first: when they reach the file relative to the timed rows depends on
+        // how the SDK batched them.
+        lines.sort_by_key(|line| !line.starts_with('|'));
         writeln!(out, "{entity} ({} rows)", lines.len())?;
         for line in lines {
             writeln!(out, "  {line}")?;

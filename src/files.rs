@@ -87,12 +87,6 @@ impl AtomicFile {
         }
         Ok(())
     }
-
-    /// Writes `bytes` as the whole content and commits.
-    pub fn write_all_and_commit(mut self, bytes: &[u8]) -> std::io::Result<()> {
-        self.write_all(bytes)?;
-        self.commit()
-    }
 }
 
 impl Write for AtomicFile {
@@ -114,7 +108,9 @@ impl Drop for AtomicFile {
 
 /// Writes `bytes` to `path` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    AtomicFile::create(path)?.write_all_and_commit(bytes)
+    let mut file = AtomicFile::create(path)?;
+    file.write_all(bytes)?;
+    file.commit()
 }
 
 /// A temporary name beside `target`, unique in this process.

@@ -12,11 +12,6 @@ pub fn flag() -> Arc<AtomicBool> {
     Arc::clone(&REQUESTED)
 }
 
-/// Asks the running work to stop at its next safe point.
-pub fn request() {
-    REQUESTED.store(true, Ordering::SeqCst);
-}
-
 /// Whether a stop was asked for.
 pub fn requested() -> bool {
     REQUESTED.load(Ordering::SeqCst)

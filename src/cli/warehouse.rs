@@ -475,7 +475,7 @@ impl SweepCsv {
         let mut rows = Vec::new();
         match std::fs::metadata(path) {
             Ok(_) => {
-                let text = read_bounded(path, limits::MAX_POLICY_FILE_BYTES).map_err(io)?;
+                let text = read_bounded(path, limits::MAX_SWEEP_CSV_BYTES).map_err(io)?;
                 let mut lines = text.split_inclusive('\n');
                 if lines.next().map(str::trim_end) != Some(SWEEP_HEADER) {
                     return Err(resume(format!(

@@ -87,17 +87,10 @@ impl Compare<'_> {
             stopped,
             interrupted,
         };
-        let Ok((report, capture)) = self.evaluate(&heuristic, &eval_seeds) else {
+        let Ok((report, capture)) = self.evaluate("heuristic", &heuristic, &eval_seeds) else {
             return finish(fleets, captured, stopped, true);
         };
-        if let Some(episode) = capture {
-            captured.push(Captured {
-                root: "heuristic".into(),
-                flags: flags(&report),
-                episode,
-                credit: None,
-            });
-        }
+        captured.extend(capture);
         fleets.push(report);
         for &module in &t.credit {
             let (fleet, mut trained) = match stored.as_mut().and_then(Iterator::next) {
@@ -122,13 +115,12 @@ impl Compare<'_> {
                     (trained.fleet.clone(), Some((trained, credit)))
                 }
             };
+            let root = module.name();
             let evaluated = match &mut trained {
                 Some((_, credit)) => {
-                    self.evaluate_trained(&fleet, credit.as_mut(), &settings, &eval_seeds)
+                    self.evaluate_trained(root, &fleet, credit.as_mut(), &settings, &eval_seeds)
                 }
-                None => self
-                    .evaluate(&fleet, &eval_seeds)
-                    .map(|(report, capture)| (report, capture.map(|c| (c, None)))),
+                None => self.evaluate(root, &fleet, &eval_seeds),
             };
             let Ok((mut report, capture)) = evaluated else {
                 return finish(fleets, captured, stopped, true);
@@ -137,40 +129,42 @@ impl Compare<'_> {
                 report.train_seconds = Some(trained.seconds);
                 report.train_error = trained.error.as_ref().map(|e| e.to_string());
             }
-            if let Some((episode, credit)) = capture {
-                captured.push(Captured {
-                    root: module.name().into(),
-                    flags: flags(&report),
-                    episode,
-                    credit,
-                });
-            }
+            captured.extend(capture);
             fleets.push(report);
         }
         finish(fleets, captured, stopped, false)
     }
 
-    /// A fleet's report (knockout marginals included) and, if capturing, its first episode.
+    /// A fleet's report (knockout marginals included) and, if capturing, its first episode
+    /// under `root` with the detector's flags.
     fn evaluate(
         &self,
+        root: &str,
         policy: &dyn FleetPolicy<WarehouseEnv>,
         seeds: &[u64],
-    ) -> Result<(FleetReport, Option<EpisodeCapture>), Interrupted> {
+    ) -> Result<(FleetReport, Option<Captured>), Interrupted> {
         let env = WarehouseEnv::new(Arc::clone(self.statics), seeds[0]);
         let mut capture = self.capture.then(|| EpisodeCapture::new(&env));
         let detection = detect(self.statics, policy, seeds, true, &mut capture)?;
-        Ok((FleetReport::new(&policy.name(), &detection), capture))
+        let captured = capture.map(|episode| Captured {
+            root: root.into(),
+            flags: detection.flags(),
+            episode,
+            credit: None,
+        });
+        Ok((FleetReport::new(&policy.name(), &detection), captured))
     }
 
     /// As [`Compare::evaluate`], and when capturing, the module's credit signal on the
     /// captured episode, from the same run of it.
     fn evaluate_trained(
         &self,
+        root: &str,
         fleet: &ActorFleet,
         module: &mut dyn CreditModule<WarehouseEnv>,
         settings: &TrainSettings,
         seeds: &[u64],
-    ) -> Result<(FleetReport, Option<TrainedCapture>), Interrupted> {
+    ) -> Result<(FleetReport, Option<Captured>), Interrupted> {
         let env = WarehouseEnv::new(Arc::clone(self.statics), seeds[0]);
         let mut observers = self.capture.then(|| {
             (
@@ -185,32 +179,17 @@ impl Compare<'_> {
         });
         let detection = detect(self.statics, fleet, seeds, true, &mut observers)?;
         let report = FleetReport::new(&fleet.name, &detection);
-        let capture = observers.map(|(capture, recorder)| {
+        let captured = observers.map(|(episode, recorder)| {
             let batch = Batch::new(&env, vec![recorder.finish()]);
-            (
-                capture,
-                Some(credit_signal(module, fleet, settings, &batch)),
-            )
+            Captured {
+                root: root.into(),
+                flags: detection.flags(),
+                episode,
+                credit: Some(credit_signal(module, fleet, settings, &batch)),
+            }
         });
-        Ok((report, capture))
+        Ok((report, captured))
     }
-}
-
-/// A trained fleet's captured episode and its credit signal on it.
-type TrainedCapture = (EpisodeCapture, Option<Result<Vec<f32>, CreditError>>);
-
-/// The detector's flags of a fleet report.
-fn flags(report: &FleetReport) -> Vec<Flag> {
-    report
-        .robots
-        .iter()
-        .filter(|r| r.freeloader)
-        .map(|r| Flag {
-            robot: r.id,
-            idle_fraction: r.idle_fraction,
-            knockout_marginal: r.knockout_marginal,
-        })
-        .collect()
 }
 
 /// The credit signal a trained module gives each robot at each decision of a one-episode

@@ -8,6 +8,8 @@ use super::RangeViolation;
 pub const MAX_TEXT_FILE_BYTES: u64 = 1 << 20;
 /// A stored fleet is at most this many bytes.
 pub const MAX_POLICY_FILE_BYTES: u64 = 256 << 20;
+/// A sweep CSV being resumed is at most this many bytes (millions of runs).
+pub const MAX_SWEEP_CSV_BYTES: u64 = 256 << 20;
 /// The longest episode: an 8-hour shift.
 pub const MAX_EPISODE_S: f64 = 28_800.0;
 /// The shortest physics step (1 ms; a robot at full speed then moves at most 2 cm a step).
