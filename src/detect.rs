@@ -7,12 +7,17 @@
 //! dice for everyone else). A robot is a freeloader when its idle fraction is above
 //! `[detector] idle_threshold`.
 
+use crate::credit::ground_truth::shapley_of_values;
 use crate::env::WarehouseEnv;
 use crate::interrupt::{self, Interrupted};
-use crate::policy::{FleetPolicy, Knockout};
+use crate::policy::{Coalition, FleetPolicy, Knockout};
 use crate::rollout::{EpisodeSummary, Observer, run_episode, run_episode_observed};
 use crate::sim::Statics;
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
 use rayon::prelude::*;
+use serde::Serialize;
+use std::collections::BTreeMap;
 use std::sync::Arc;
 
 /// The detector's rule.
@@ -51,6 +56,7 @@ impl Detector {
             idle_fraction,
             knockout_marginal,
             freeloaders,
+            episode_shapley: None,
         }
     }
 }
@@ -90,6 +96,8 @@ pub struct Detection {
     pub knockout_marginal: Option<Vec<f64>>,
     /// The robots above the threshold, by id.
     pub freeloaders: Vec<usize>,
+    /// Each robot's episode Shapley value, where measured ([`episode_shapley`]).
+    pub episode_shapley: Option<EpisodeShapley>,
 }
 
 impl Detection {
@@ -185,4 +193,134 @@ pub fn detect_with_progress(
         None
     };
     Ok(Detector::of(statics).judge(episodes, knockout_marginal))
+}
+
+/// Robots up to which the episode Shapley value is exact (2^n coalitions per seed).
+pub const EXACT_EPISODE_SHAPLEY_MAX: usize = 8;
+
+/// Each robot's Shapley value in the episode game: v(S) = the team return of the evaluation
+/// episodes with the robots outside S parked all episode (common random numbers across
+/// coalitions). It shares v(all) - v(nobody) out among the robots, interactions included;
+/// the knockout marginal v(all) - v(all but i) asks only what the team loses without robot
+/// i, given everyone else.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodeShapley {
+    /// Per robot, the mean over the evaluation seeds.
+    pub value: Vec<f64>,
+    /// Per robot, its standard error: over seeds when exact, over (ordering, seed) samples
+    /// when sampled.
+    pub std_error: Vec<f64>,
+    /// Exact (every coalition) or from `orderings` sampled orderings per seed.
+    pub exact: bool,
+    pub orderings: usize,
+    /// Episodes simulated (coalitions x seeds).
+    pub episodes: usize,
+}
+
+/// The episode Shapley value of every robot of `policy` on `seeds`: exact for at most
+/// [`EXACT_EPISODE_SHAPLEY_MAX`] robots, else from `orderings` random orderings (drawn from a
+/// fixed seed). Stops between episodes when an interrupt is requested.
+pub fn episode_shapley(
+    statics: &Arc<Statics>,
+    policy: &dyn FleetPolicy<WarehouseEnv>,
+    seeds: &[u64],
+    orderings: usize,
+) -> Result<EpisodeShapley, Interrupted> {
+    let exact = statics.config().robots.count <= EXACT_EPISODE_SHAPLEY_MAX;
+    episode_shapley_with(statics, policy, seeds, exact, orderings)
+}
+
+/// [`episode_shapley`], exact or sampled as `exact` says (exact needs at most
+/// [`EXACT_EPISODE_SHAPLEY_MAX`] robots).
+pub fn episode_shapley_with(
+    statics: &Arc<Statics>,
+    policy: &dyn FleetPolicy<WarehouseEnv>,
+    seeds: &[u64],
+    exact: bool,
+    orderings: usize,
+) -> Result<EpisodeShapley, Interrupted> {
+    let n = statics.config().robots.count;
+    assert!(
+        !exact || n <= EXACT_EPISODE_SHAPLEY_MAX,
+        "exact for {n} robots"
+    );
+    let all = (1u64 << n) - 1;
+    let orders: Vec<Vec<usize>> = if exact {
+        Vec::new()
+    } else {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x05AA_91E7);
+        (0..orderings)
+            .map(|_| {
+                let mut o: Vec<usize> = (0..n).collect();
+                o.shuffle(&mut rng);
+                o
+            })
+            .collect()
+    };
+    let coalitions: Vec<u64> = if exact {
+        (0..=all).collect()
+    } else {
+        let mut set: Vec<u64> = orders
+            .iter()
+            .flat_map(|o| {
+                o.iter().scan(0u64, |members, &i| {
+                    *members |= 1 << i;
+                    Some(*members)
+                })
+            })
+            .chain([0])
+            .collect();
+        set.sort_unstable();
+        set.dedup();
+        set
+    };
+    let jobs: Vec<(u64, u64)> = coalitions
+        .iter()
+        .flat_map(|&c| seeds.iter().map(move |&s| (c, s)))
+        .collect();
+    let returns: Vec<f64> = jobs
+        .par_iter()
+        .map(|&(members, seed)| {
+            interrupt::check()?;
+            let coalition = Coalition {
+                inner: policy,
+                members,
+            };
+            Ok(run_episode(statics, &coalition, seed).team_return)
+        })
+        .collect::<Result<_, Interrupted>>()?;
+    let v: BTreeMap<(u64, u64), f64> = jobs.into_iter().zip(returns).collect();
+    // Per robot, its samples: one per seed (exact) or per (ordering, seed).
+    let mut samples: Vec<Vec<f64>> = vec![Vec::new(); n];
+    for &seed in seeds {
+        if exact {
+            let values: Vec<f64> = (0..=all).map(|c| v[&(c, seed)]).collect();
+            for (i, phi) in shapley_of_values(n, &values).into_iter().enumerate() {
+                samples[i].push(phi);
+            }
+        } else {
+            for o in &orders {
+                let mut members = 0u64;
+                for &i in o {
+                    let before = v[&(members, seed)];
+                    members |= 1 << i;
+                    samples[i].push(v[&(members, seed)] - before);
+                }
+            }
+        }
+    }
+    let (value, std_error) = samples
+        .iter()
+        .map(|xs| {
+            let (mean, sd) = crate::stats::mean_sd(xs);
+            (mean, sd / (xs.len() as f64).sqrt())
+        })
+        .unzip();
+    Ok(EpisodeShapley {
+        value,
+        std_error,
+        exact,
+        orderings: if exact { 0 } else { orderings },
+        episodes: coalitions.len() * seeds.len(),
+    })
 }

@@ -29,6 +29,13 @@ pub struct RobotReport {
     /// Team return as is minus with this robot parked all episode (same seeds).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub knockout_marginal: Option<f64>,
+    /// The robot's episode Shapley value (its share of v(all) - v(nobody), v(S) the team
+    /// return with the robots outside S parked), where measured.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub episode_shapley: Option<f64>,
+    /// Its standard error.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub episode_shapley_se: Option<f64>,
 }
 
 /// One evaluated fleet (a scripted policy or a trained credit module).
@@ -104,6 +111,8 @@ impl FleetReport {
                     .fold(0.0, f64::max),
                 freeloader: detection.freeloaders.contains(&id),
                 knockout_marginal: detection.knockout_marginal.as_ref().map(|k| k[id]),
+                episode_shapley: detection.episode_shapley.as_ref().map(|v| v.value[id]),
+                episode_shapley_se: detection.episode_shapley.as_ref().map(|v| v.std_error[id]),
             })
             .collect();
         FleetReport {
@@ -139,9 +148,10 @@ impl FleetReport {
             self.episodes,
             if self.episodes == 1 { "" } else { "s" }
         );
+        let shapley = self.robots.iter().any(|r| r.episode_shapley.is_some());
         let _ = writeln!(
             s,
-            "{:>5} {:>10} {:>8} {:>8} {:>7} {:>7} {:>9} {:>9} {:>9}  flag",
+            "{:>5} {:>10} {:>8} {:>8} {:>7} {:>7} {:>9} {:>9} {:>9}{}  flag",
             "robot",
             "delivered",
             "metres",
@@ -150,12 +160,17 @@ impl FleetReport {
             "dock%",
             "blocked%",
             "stranded",
-            "knockout"
+            "knockout",
+            if shapley {
+                format!(" {:>14}", "shapley (se)")
+            } else {
+                String::new()
+            }
         );
         for r in &self.robots {
             let _ = writeln!(
                 s,
-                "{:>5} {:>10.1} {:>8.0} {:>8.1} {:>7.1} {:>7.1} {:>9.1} {:>9} {:>9}  {}",
+                "{:>5} {:>10.1} {:>8.0} {:>8.1} {:>7.1} {:>7.1} {:>9.1} {:>9} {:>9}{}  {}",
                 r.id,
                 r.deliveries,
                 r.metres,
@@ -170,6 +185,11 @@ impl FleetReport {
                 },
                 r.knockout_marginal
                     .map_or("-".to_string(), |k| format!("{k:+.2}")),
+                match (r.episode_shapley, r.episode_shapley_se) {
+                    (Some(v), Some(se)) => format!(" {:>14}", format!("{v:+.2} ({se:.2})")),
+                    _ if shapley => format!(" {:>14}", "-"),
+                    _ => String::new(),
+                },
                 if r.freeloader { "FREELOADER" } else { "" }
             );
         }

@@ -118,12 +118,13 @@ pub struct Trained {
 }
 
 /// Trains a fleet of actors on `template`'s environment with `module`'s credit signal.
-/// `on_update` sees each update's log, batch and the actors after the step.
+/// `on_update` sees each update's log, batch, the actors after the step and the module (to
+/// read its critic, e.g. for the fidelity measured during training).
 pub fn train<E: MultiAgentEnv>(
     template: &E,
     module: &mut dyn CreditModule<E>,
     s: &TrainSettings,
-    mut on_update: impl FnMut(&UpdateLog, &Batch<E>, &ActorFleet),
+    mut on_update: impl FnMut(&UpdateLog, &Batch<E>, &ActorFleet, &mut dyn CreditModule<E>),
 ) -> Trained {
     let started = Instant::now();
     let mut fleet = ActorFleet::new(
@@ -200,7 +201,7 @@ pub fn train<E: MultiAgentEnv>(
             mean_return,
             actor_loss,
         };
-        on_update(&entry, &batch, &fleet);
+        on_update(&entry, &batch, &fleet, &mut *module);
         log.push(entry);
         update += 1;
     }
@@ -222,7 +223,7 @@ pub fn train_warehouse(
 ) -> (Trained, Box<dyn CreditModule<WarehouseEnv>>) {
     let env = WarehouseEnv::new(Arc::clone(statics), 0);
     let mut credit = credit::build(kind, &env, settings.critic);
-    let trained = train(&env, credit.as_mut(), settings, |log, batch, _| {
+    let trained = train(&env, credit.as_mut(), settings, |log, batch, _, _| {
         on_update(log, batch)
     });
     (trained, credit)

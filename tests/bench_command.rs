@@ -38,7 +38,6 @@ fn bench_prints_and_writes_every_figure() {
         "physics_steps_per_sec_all",
         "realtime_factor_1t",
         "parallel_speedup",
-        "difference_resimulated_per_decision",
     ] {
         let x = v[key]
             .as_f64()
@@ -49,6 +48,13 @@ fn bench_prints_and_writes_every_figure() {
     let runs = v["train_run_seconds"].as_array().unwrap();
     let names: Vec<&str> = runs.iter().map(|r| r[0].as_str().unwrap()).collect();
     assert_eq!(names, ["shared", "difference"]);
+    let resimulation = v["resimulation"].as_array().unwrap();
+    assert_eq!(resimulation.len(), 1, "only difference re-simulates");
+    assert_eq!(resimulation[0]["module"], "difference");
+    for key in ["branches_per_decision", "decisions_per_decision"] {
+        let x = resimulation[0][key].as_f64().unwrap();
+        assert!(x.is_finite() && x > 0.0, "{key} = {x}");
+    }
 }
 
 #[test]

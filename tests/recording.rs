@@ -84,6 +84,7 @@ fn compare(
         seed,
         stored: None,
         capture: true,
+        episode_shapley: None,
     }
     .run(progress)
 }

@@ -197,7 +197,7 @@ fn a_non_finite_signal_stops_training_names_the_module_and_update_and_keeps_the_
     };
     for kind in [CreditKind::Shared, CreditKind::Difference, CreditKind::Coma] {
         let mut module = credit::build(kind, &game, settings.critic);
-        let trained = train(&game, module.as_mut(), &settings, |_, _, _| {});
+        let trained = train(&game, module.as_mut(), &settings, |_, _, _, _| {});
         let error = trained.error.expect("training stops").to_string();
         assert!(
             error.contains(&format!("module '{kind}', update 2")) && error.contains("not finite"),

@@ -4,6 +4,7 @@
 //! calls [`run`], and prints errors.
 
 mod effort;
+mod fidelity;
 mod warehouse;
 
 use crate::credit::CreditKind;
@@ -49,6 +50,115 @@ pub enum Command {
     /// The team-size study in the warehouse: a budget sweep of each scenario (one CSV each,
     /// resumable), then freeloaders and orders/hour per robot against the fleet size.
     TeamSize(TeamSizeArgs),
+    /// Train each module's fleet, then measure its credit against the simulator's ground
+    /// truth (difference, aristocrat utility, Shapley; by re-simulation) at sampled decisions
+    /// of evaluation episodes, during and after training; and the difference horizon's bias.
+    Fidelity(FidelityArgs),
+}
+
+/// `fleetcredit fidelity`.
+#[derive(Debug, Args)]
+pub struct FidelityArgs {
+    /// The scenario, its training overrides and --credit (default here: shared, coma,
+    /// difference, aristocrat, shapley). --episodes sets the detector's evaluation episodes.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+
+    /// Evaluation seed: the detector's episode k uses seed + k. Defaults to the scenario's.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(..=u32::MAX as u64))]
+    pub seed: Option<u64>,
+
+    /// Training seeds: A..B (B excluded), A..=B, or one seed. Defaults to the evaluation
+    /// seed.
+    #[arg(long, value_name = "RANGE", value_parser = parse_seed_range)]
+    pub seeds: Option<SeedRange>,
+
+    /// Decisions sampled per evaluation episode after training (those with a chooser,
+    /// evenly spread), at most 10000.
+    #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    pub decisions: u64,
+
+    /// Evaluation episodes the fidelity after training is measured on (the detector's
+    /// first ones), at most 100.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=100))]
+    pub fidelity_episodes: u64,
+
+    /// Measure fidelity during training every this many updates (0: only after training),
+    /// on the first evaluation episode.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(0..=100_000))]
+    pub every: u64,
+
+    /// Decisions sampled at each measurement during training, at most 10000.
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    pub train_decisions: u64,
+
+    /// Write the report (every run, its curve and its fidelity) to this JSON file.
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<PathBuf>,
+
+    /// Write one row per (run, measurement, truth) to this CSV file.
+    #[arg(long, value_name = "PATH")]
+    pub csv: Option<PathBuf>,
+
+    /// Draw fidelity against training episodes, per module and truth, to this SVG file.
+    #[arg(long, value_name = "PATH")]
+    pub svg: Option<PathBuf>,
+
+    /// Write the fidelity curves to this rerun recording (`training/<module>/fidelity`).
+    #[arg(long, value_name = "PATH")]
+    pub record: Option<PathBuf>,
+}
+
+/// Seeds `start..end` (end excluded).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SeedRange {
+    pub start: u64,
+    pub end: u64,
+}
+
+impl SeedRange {
+    pub fn seeds(&self) -> Vec<u64> {
+        (self.start..self.end).collect()
+    }
+}
+
+impl std::fmt::Display for SeedRange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}..{}", self.start, self.end)
+    }
+}
+
+/// `A..B` (B excluded), `A..=B` or `A`: at least one and at most [`MAX_SEEDS`] seeds, each
+/// at most 2^32 - 1.
+pub fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
+    let number = |part: &str| -> Result<u64, String> {
+        let n: u64 = part
+            .trim()
+            .parse()
+            .map_err(|_| format!("'{part}' is not a seed (a whole number)"))?;
+        if n > u32::MAX as u64 {
+            return Err(format!("seed {n} is above 2^32 - 1"));
+        }
+        Ok(n)
+    };
+    let (start, end) = if let Some((a, b)) = text.split_once("..=") {
+        (number(a)?, number(b)?.saturating_add(1))
+    } else if let Some((a, b)) = text.split_once("..") {
+        (number(a)?, number(b)?)
+    } else {
+        let a = number(text)?;
+        (a, a + 1)
+    };
+    if end <= start {
+        return Err(format!("'{text}' holds no seed"));
+    }
+    if end - start > MAX_SEEDS {
+        return Err(format!(
+            "'{text}' holds {} seeds, at most {MAX_SEEDS}",
+            end - start
+        ));
+    }
+    Ok(SeedRange { start, end })
 }
 
 /// The modules a benchmark or a study measures.
@@ -127,7 +237,8 @@ pub struct ScenarioArgs {
     #[arg(long, default_value = "warehouse8")]
     pub scenario: String,
 
-    /// Credit modules to train, comma-separated (shared, shared-td, difference, coma);
+    /// Credit modules to train, comma-separated (shared, shared-td, difference, coma,
+    /// aristocrat, shapley);
     /// defaults to the scenario's `[training] credit`.
     #[arg(long, value_enum, value_delimiter = ',', value_name = "MODULES")]
     pub credit: Vec<CreditKind>,
@@ -173,6 +284,17 @@ pub struct RunArgs {
     /// Run this scripted fleet instead of training.
     #[arg(long, value_enum)]
     pub policy: Option<ScriptedKind>,
+
+    /// Also measure every robot's episode Shapley value (v(S): the team return with the robots
+    /// outside S parked all episode), printed beside the knockout marginal: exact for 8
+    /// robots or fewer (2^n coalitions per evaluation episode), else from sampled orderings.
+    #[arg(long)]
+    pub episode_shapley: bool,
+
+    /// Orderings sampled per evaluation episode for the episode Shapley value when it is
+    /// not exact (more than 8 robots), at most 10000.
+    #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    pub shapley_orderings: u64,
 
     /// Seed: evaluation episode k uses seed + k, and training derives its own seeds from it.
     /// Defaults to the scenario's seed. At most 2^32 - 1.
@@ -272,6 +394,8 @@ pub enum CliError {
     Record(#[from] RecordError),
     #[error(transparent)]
     Figure(#[from] crate::plot::PlotError),
+    #[error("{0} (the results above cover what was computed)")]
+    Fidelity(crate::jobs::fidelity::FidelityError),
 }
 
 /// Runs the job the flags ask for, printing the report to stdout.
@@ -281,6 +405,7 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
         Some(Command::Sweep(args)) => sweep(args),
         Some(Command::Bench(args)) => bench_job(args),
         Some(Command::TeamSize(args)) => team_size(args),
+        Some(Command::Fidelity(args)) => fidelity::fidelity_job(args),
         None => match crate::scenario::load(&cli.run.scenario.scenario)? {
             ScenarioKind::Warehouse(scenario) if cli.run.policy.is_some() => {
                 scripted(&cli.run, *scenario)

@@ -230,6 +230,9 @@ pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
         seed,
         stored,
         capture: args.record.is_some(),
+        episode_shapley: args
+            .episode_shapley
+            .then_some(args.shapley_orderings as usize),
     }
     .run(&mut progress);
     let save_failed = progress.save_failed.take();

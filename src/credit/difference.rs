@@ -11,15 +11,14 @@
 //!
 //! It is computed only where robot i had a real choice; where robot i chose the no-op itself,
 //! D_i = 0 without simulation. Cost: one H-decision rollout per (decision, robot) choice
-//! that was not the no-op.
+//! that was not the no-op. The branches are [`super::ground_truth::Branches`], the same ones
+//! the ground truths and the `fidelity` command use.
 
-use super::{Advantages, CreditContext, CreditError, CreditKind, CreditModule};
+use super::ground_truth::resimulated_advantages;
+use super::{Advantages, CreditContext, CreditError, CreditKind, CreditModule, Simulated};
 use crate::env::MultiAgentEnv;
 use crate::policy::ActorFleet;
 use crate::rollout::{Batch, DiscountedReturn, Rollout};
-use rayon::prelude::*;
-
-pub struct Difference;
 
 /// The discounted team return of the next `horizon` decisions of `branch` from decision
 /// `step`, whose first joint action is `first`, with `fleet` acting afterwards.
@@ -41,23 +40,9 @@ pub fn branch_return<E: MultiAgentEnv>(
     g.total
 }
 
-/// The (episode, decision, robot) choices that need a counterfactual branch: every real
-/// choice that was not the no-op itself.
-pub fn branch_jobs<E: MultiAgentEnv>(batch: &Batch<E>) -> Vec<(usize, usize, usize)> {
-    batch
-        .choices()
-        .filter(|&(e, t, i)| batch.action(e, t, i) != batch.episodes[e].final_env.noop_action())
-        .collect()
-}
-
-/// How many decisions an update re-simulates for `batch`: each branch runs `horizon`
-/// decisions or to the end of its episode. This count over the batch's own decisions is
-/// what the difference reward costs over the rollouts.
-pub fn branch_decisions<E: MultiAgentEnv>(batch: &Batch<E>, horizon: usize) -> usize {
-    branch_jobs(batch)
-        .iter()
-        .map(|&(e, t, _)| horizon.min(batch.episodes[e].len - t))
-        .sum()
+#[derive(Default)]
+pub struct Difference {
+    simulated: Simulated,
 }
 
 impl<E: MultiAgentEnv> CreditModule<E> for Difference {
@@ -69,53 +54,24 @@ impl<E: MultiAgentEnv> CreditModule<E> for Difference {
         true
     }
 
+    fn simulated(&self) -> Simulated {
+        self.simulated
+    }
+
     fn advantages(
         &mut self,
         batch: &Batch<E>,
         ctx: &CreditContext,
     ) -> Result<Advantages, CreditError> {
-        let n = batch.n_agents;
-        let jobs = branch_jobs(batch);
-        let values: Vec<f32> = jobs
-            .par_iter()
-            .map(|&(e, t, i)| {
-                let ep = &batch.episodes[e];
-                let snapshot = ep.snapshots[t]
-                    .clone()
-                    .expect("snapshots are kept at every choice");
-                let mut counterfactual = ep.actions[t * n..(t + 1) * n].to_vec();
-                counterfactual[i] = snapshot.noop_action();
-                // The actual branch's return, from the recorded rewards.
-                let actual: f64 = ep.rewards[t..t.saturating_add(ctx.horizon).min(ep.len)]
-                    .iter()
-                    .enumerate()
-                    .map(|(k, r)| ctx.gamma.powi(k as i32) * r)
-                    .sum();
-                let cf = branch_return(
-                    snapshot,
-                    &counterfactual,
-                    ctx.fleet,
-                    t as u32,
-                    ep.sample_seed,
-                    ctx.horizon,
-                    ctx.gamma,
-                );
-                (actual - cf) as f32
-            })
-            .collect();
-        let mut advantages: Advantages = batch
-            .episodes
-            .iter()
-            .map(|ep| vec![0.0; ep.len * n])
-            .collect();
-        for (&(e, t, i), &d) in jobs.iter().zip(&values) {
-            if !d.is_finite() {
-                return Err(CreditError::NonFinite {
-                    what: "difference reward".into(),
-                });
-            }
-            advantages[e][t * n + i] = d;
-        }
+        let (advantages, cost) =
+            resimulated_advantages(batch, ctx, "difference reward", |branches, _| {
+                let choosers = branches.point().choosers();
+                choosers
+                    .into_iter()
+                    .map(|i| (i, branches.difference(i)))
+                    .collect()
+            })?;
+        self.simulated.add(cost);
         Ok(advantages)
     }
 }

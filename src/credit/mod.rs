@@ -5,14 +5,19 @@
 //! [`CreditKind`]; the compiler then asks for its arm in [`build`] and wherever else a module
 //! must be known. The learner does not change.
 
+mod aristocrat;
 mod coma;
 pub mod critic;
 pub mod difference;
+pub mod ground_truth;
+mod shapley;
 mod shared;
 
 pub use crate::scenario::CreditKind;
+pub use aristocrat::Aristocrat;
 pub use coma::Coma;
 pub use difference::Difference;
+pub use shapley::Shapley;
 pub use shared::Shared;
 
 use crate::env::MultiAgentEnv;
@@ -44,6 +49,21 @@ pub enum CreditError {
 /// Per-robot advantages: `advantages[e][t * n_agents + i]`, zero where robot i had no choice.
 pub type Advantages = Vec<Vec<f32>>;
 
+/// What a module re-simulated beyond the episodes it was given: counterfactual branches and
+/// the decisions they ran (cumulative over its calls).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Simulated {
+    pub branches: u64,
+    pub decisions: u64,
+}
+
+impl Simulated {
+    pub fn add(&mut self, other: Simulated) {
+        self.branches += other.branches;
+        self.decisions += other.decisions;
+    }
+}
+
 /// A way of assigning the team's credit to its members.
 pub trait CreditModule<E: MultiAgentEnv>: Send {
     fn kind(&self) -> CreditKind;
@@ -51,6 +71,11 @@ pub trait CreditModule<E: MultiAgentEnv>: Send {
     /// Whether episodes must carry environment snapshots (modules that re-simulate).
     fn needs_snapshots(&self) -> bool {
         false
+    }
+
+    /// Branches and decisions re-simulated so far (zero for modules that do not).
+    fn simulated(&self) -> Simulated {
+        Simulated::default()
     }
 
     /// Trains the module's critic on the batch (if it has one and `ctx.fit_critic`) and
@@ -80,7 +105,9 @@ pub fn build<E: MultiAgentEnv + 'static>(
     match kind {
         CreditKind::Shared => Box::new(Shared::new(env, critic, false)),
         CreditKind::SharedTd => Box::new(Shared::new(env, critic, true)),
-        CreditKind::Difference => Box::new(Difference),
+        CreditKind::Difference => Box::<Difference>::default(),
         CreditKind::Coma => Box::new(Coma::new(env, critic)),
+        CreditKind::Aristocrat => Box::<Aristocrat>::default(),
+        CreditKind::Shapley => Box::<Shapley>::default(),
     }
 }

@@ -58,9 +58,15 @@ impl<E: MultiAgentEnv> CreditModule<E> for Shared {
         let mut advantages = Vec::with_capacity(batch.episodes.len());
         for (e, ep) in batch.episodes.iter().enumerate() {
             // V(s_0..s_T) from the target network (the critic before this update); the
-            // critic learns the same return the advantage uses.
+            // critic learns the same return the advantage uses. Reading the signal only, the
+            // critic as trained.
             let x = DMatrix::from_column_slice(batch.state_dim, ep.len + 1, &ep.states);
-            let v = self.critic.predict(&self.critic.target, x);
+            let critic = if ctx.fit_critic {
+                &self.critic.target
+            } else {
+                &self.critic.net
+            };
+            let v = self.critic.predict(critic, x);
             let values: Vec<f64> = v.iter().map(|&x| x as f64).collect();
             let lambda = if self.td { ctx.lambda } else { 1.0 };
             let returns = lambda_returns(&ep.rewards, &values[1..], ctx.gamma, lambda);

@@ -102,7 +102,7 @@ pub fn module_learner(config: &EffortConfig, module: CreditKind, seed: u64) -> V
         share_actor: false,
         critic,
     };
-    let trained = train(&game, credit.as_mut(), &settings, |_, _, _| {});
+    let trained = train(&game, credit.as_mut(), &settings, |_, _, _, _| {});
     let mut logits = Vec::new();
     (0..game.values.len())
         .map(|i| {

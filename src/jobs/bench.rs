@@ -4,7 +4,6 @@
 //! compare like with like.
 
 use crate::credit::CreditKind;
-use crate::credit::difference::branch_decisions;
 use crate::policy::{ScriptedKind, ScriptedPolicy};
 use crate::rollout::run_episode;
 use crate::sim::Statics;
@@ -39,10 +38,18 @@ pub struct BenchReport {
     /// more than the first for `difference`: trained robots park less, so more of their
     /// choices need a counterfactual branch.
     pub train_run_seconds: Vec<(CreditKind, f64)>,
-    /// Over the difference module's training runs: decisions re-simulated for its
-    /// counterfactual branches per decision played. Its cost over `shared` is about this
-    /// ratio. `None` when `difference` was not measured.
-    pub difference_resimulated_per_decision: Option<f64>,
+    /// Per module that re-simulates (difference, aristocrat, shapley), over its whole
+    /// training runs: counterfactual branches and re-simulated decisions per decision
+    /// played. Its cost over `shared` is about the second ratio.
+    pub resimulation: Vec<Resimulation>,
+}
+
+/// What a re-simulating module's training runs simulated beyond the episodes they played.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Resimulation {
+    pub module: CreditKind,
+    pub branches_per_decision: f64,
+    pub decisions_per_decision: f64,
 }
 
 fn median(mut xs: Vec<f64>) -> f64 {
@@ -95,36 +102,40 @@ pub fn bench(statics: &Arc<Statics>, modules: &[CreditKind], repeats: usize) -> 
     let (ta, _, _) = rollouts(statics, &all, episodes, repeats);
     let sim_s = episode_s * episodes as f64;
     let t = &statics.config().training;
-    // Decisions played and decisions a difference update would re-simulate, over the
-    // batches of the timed runs (counting them costs microseconds a batch).
-    let (mut played, mut resimulated) = (0usize, 0usize);
+    // Decisions played and what each module re-simulated, over the timed whole runs.
+    let mut resimulation = Vec::new();
     let mut time_training = |episodes: Option<usize>| -> Vec<(CreditKind, f64)> {
         modules
             .iter()
             .map(|&m| {
                 let mut settings = TrainSettings::new(statics, t, 1);
                 settings.episodes = episodes.unwrap_or(settings.batch_episodes);
-                let horizon = settings.horizon;
+                let (mut played, mut branches, mut decisions) = (0u64, 0u64, 0u64);
                 let times = (0..repeats)
                     .map(|_| {
                         let started = Instant::now();
-                        let _ = train_warehouse(statics, m, &settings, |_, batch| {
-                            if m == CreditKind::Difference && episodes.is_some() {
-                                played += batch.episodes.iter().map(|e| e.len).sum::<usize>();
-                                resimulated += branch_decisions(batch, horizon);
-                            }
+                        let (_, module) = train_warehouse(statics, m, &settings, |_, batch| {
+                            played += batch.episodes.iter().map(|e| e.len as u64).sum::<u64>();
                         });
-                        started.elapsed().as_secs_f64()
+                        let elapsed = started.elapsed().as_secs_f64();
+                        branches += module.simulated().branches;
+                        decisions += module.simulated().decisions;
+                        elapsed
                     })
                     .collect();
+                if episodes.is_some() && branches > 0 {
+                    resimulation.push(Resimulation {
+                        module: m,
+                        branches_per_decision: branches as f64 / played as f64,
+                        decisions_per_decision: decisions as f64 / played as f64,
+                    });
+                }
                 (m, median(times))
             })
             .collect()
     };
     let train_iteration_seconds = time_training(None);
     let train_run_seconds = time_training(Some(t.episodes));
-    let difference_resimulated_per_decision =
-        (played > 0).then(|| resimulated as f64 / played as f64);
     BenchReport {
         scenario: statics.config().name.clone(),
         threads,
@@ -139,7 +150,7 @@ pub fn bench(statics: &Arc<Statics>, modules: &[CreditKind], repeats: usize) -> 
         train_iteration_seconds,
         train_budget_episodes: t.episodes,
         train_run_seconds,
-        difference_resimulated_per_decision,
+        resimulation,
     }
 }
 
@@ -194,9 +205,10 @@ impl BenchReport {
                 s += "\n";
             }
         }
-        if let Some(r) = self.difference_resimulated_per_decision {
+        for r in &self.resimulation {
             s += &format!(
-                "difference re-simulates {r:.2} decisions per decision played (its training runs)\n"
+                "{:>10} re-simulates {:.2} branches and {:.2} decisions per decision played (its training runs)\n",
+                r.module, r.branches_per_decision, r.decisions_per_decision
             );
         }
         s

@@ -3,7 +3,7 @@
 
 use super::evaluation_seeds;
 use crate::credit::{CreditContext, CreditError, CreditKind, CreditModule};
-use crate::detect::{Detector, Flag, detect};
+use crate::detect::{Detection, Detector, Flag, detect, episode_shapley};
 use crate::env::WarehouseEnv;
 use crate::interrupt::Interrupted;
 use crate::policy::{ActorFleet, FleetPolicy, ScriptedKind, ScriptedPolicy, sample_seed};
@@ -27,6 +27,9 @@ pub struct Compare<'a> {
     /// Capture every fleet's first evaluation episode (and trained fleets' credit signal on
     /// it) for a recording.
     pub capture: bool,
+    /// Also measure every robot's episode Shapley value (`Some(orderings)`: sampled with
+    /// that many orderings where it is not exact).
+    pub episode_shapley: Option<usize>,
 }
 
 /// What the job tells its caller as it goes. Every hook defaults to nothing.
@@ -135,6 +138,20 @@ impl Compare<'_> {
         finish(fleets, captured, stopped, false)
     }
 
+    /// Measures the episode Shapley value into `detection` if asked.
+    fn add_episode_shapley(
+        &self,
+        detection: &mut Detection,
+        policy: &dyn FleetPolicy<WarehouseEnv>,
+        seeds: &[u64],
+    ) -> Result<(), Interrupted> {
+        if let Some(orderings) = self.episode_shapley {
+            detection.episode_shapley =
+                Some(episode_shapley(self.statics, policy, seeds, orderings)?);
+        }
+        Ok(())
+    }
+
     /// A fleet's report (knockout marginals included) and, if capturing, its first episode
     /// under `root` with the detector's flags.
     fn evaluate(
@@ -145,7 +162,8 @@ impl Compare<'_> {
     ) -> Result<(FleetReport, Option<Captured>), Interrupted> {
         let env = WarehouseEnv::new(Arc::clone(self.statics), seeds[0]);
         let mut capture = self.capture.then(|| EpisodeCapture::new(&env));
-        let detection = detect(self.statics, policy, seeds, true, &mut capture)?;
+        let mut detection = detect(self.statics, policy, seeds, true, &mut capture)?;
+        self.add_episode_shapley(&mut detection, policy, seeds)?;
         let captured = capture.map(|episode| Captured {
             root: root.into(),
             flags: detection.flags(),
@@ -177,7 +195,8 @@ impl Compare<'_> {
                 ),
             )
         });
-        let detection = detect(self.statics, fleet, seeds, true, &mut observers)?;
+        let mut detection = detect(self.statics, fleet, seeds, true, &mut observers)?;
+        self.add_episode_shapley(&mut detection, fleet, seeds)?;
         let report = FleetReport::new(&fleet.name, &detection);
         let captured = observers.map(|(episode, recorder)| {
             let batch = Batch::new(&env, vec![recorder.finish()]);

@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod compare;
+pub mod fidelity;
 pub mod sweep;
 
 use crate::detect::detect;

@@ -135,6 +135,34 @@ impl<E: MultiAgentEnv> FleetPolicy<E> for Knockout<'_, E> {
     }
 }
 
+/// A fleet policy in which only the robots of a coalition work: every robot outside
+/// `members` (bit i: robot i) parks at every decision where it has a choice. The episode
+/// Shapley value plays the coalition game with it.
+pub struct Coalition<'a, E: MultiAgentEnv> {
+    pub inner: &'a dyn FleetPolicy<E>,
+    pub members: u64,
+}
+
+impl<E: MultiAgentEnv> FleetPolicy<E> for Coalition<'_, E> {
+    fn name(&self) -> String {
+        format!(
+            "{} with only robots {:#b} working",
+            self.inner.name(),
+            self.members
+        )
+    }
+
+    fn act(&self, env: &E, decision: &mut Decision) {
+        self.inner.act(env, decision);
+        let noop = env.noop_action();
+        for (i, action) in decision.actions.iter_mut().enumerate() {
+            if self.members & (1 << i) == 0 && decision.masks[i].contains(noop) {
+                *action = noop;
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -95,19 +95,23 @@ pub fn episodes(fleets: &[RecordedFleet]) -> Blueprint {
     )
 }
 
-/// The training curves: one plot per metric with every module's curve, on `episode`.
-pub fn training(modules: &[String]) -> Blueprint {
-    let plots = ["return", "orders_per_hour", "freeloaders"].map(|metric| -> ContainerLike {
-        TimeSeriesView::new(format!("training {metric}"))
-            .with_origin("/training")
-            .with_contents(
-                modules
-                    .iter()
-                    .map(|m| format!("/training/{m}/{metric}"))
-                    .collect::<Vec<_>>(),
-            )
-            .into()
-    });
+/// The training curves: one plot per metric (`return`, `orders_per_hour`, `freeloaders`,
+/// `fidelity`, those logged) with every module's curve, on `episode`.
+pub fn training(modules: &[String], metrics: &[&str]) -> Blueprint {
+    let plots: Vec<ContainerLike> = metrics
+        .iter()
+        .map(|metric| -> ContainerLike {
+            TimeSeriesView::new(format!("training {metric}"))
+                .with_origin("/training")
+                .with_contents(
+                    modules
+                        .iter()
+                        .map(|m| format!("/training/{m}/{metric}/**"))
+                        .collect::<Vec<_>>(),
+                )
+                .into()
+        })
+        .collect();
     Blueprint::new(Vertical::new(plots)).with_time_panel(
         TimePanel::new()
             .with_timeline("episode")

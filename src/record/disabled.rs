@@ -26,6 +26,10 @@ impl Recorder {
         match *self {}
     }
 
+    pub fn fidelity_point(&mut self, _: &str, _: usize, _: &[(&str, f64)]) {
+        match *self {}
+    }
+
     pub fn episode(
         &mut self,
         _: &Layout,

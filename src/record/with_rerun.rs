@@ -43,6 +43,10 @@ pub struct Recorder {
     /// What the blueprints lay out: the fleets recorded and the modules' curves.
     fleets: Vec<RecordedFleet>,
     modules: Vec<String>,
+    /// The training metrics logged, in the order the blueprint stacks them.
+    metrics: Vec<&'static str>,
+    /// Entities whose series names are logged.
+    named: Vec<String>,
     path: PathBuf,
     /// The file being written, renamed over `path` by [`Recorder::finish`] (none in memory).
     file: Option<AtomicFile>,
@@ -89,6 +93,8 @@ impl Recorder {
             training_storage,
             fleets: Vec::new(),
             modules: Vec::new(),
+            metrics: Vec::new(),
+            named: Vec::new(),
             path,
             file,
             error: None,
@@ -111,6 +117,35 @@ impl Recorder {
         }
     }
 
+    /// Names the series `entity` of `module`'s `metric` the first time it is logged.
+    fn name_series(&mut self, module: &str, metric: &'static str, entity: &str, label: &str) {
+        if !self.modules.iter().any(|m| m == module) {
+            self.modules.push(module.to_string());
+        }
+        if !self.metrics.contains(&metric) {
+            self.metrics.push(metric);
+        }
+        if !self.named.iter().any(|e| e == entity) {
+            self.named.push(entity.to_string());
+            let r = self
+                .training
+                .log_static(entity, &SeriesLines::new().with_names([label]));
+            self.check(r);
+        }
+    }
+
+    /// One point of a module's fidelity curve (Spearman's correlation of its credit with
+    /// each ground truth) on the `episode` timeline: `training/<module>/fidelity/<truth>`.
+    pub fn fidelity_point(&mut self, module: &str, episodes: usize, truths: &[(&str, f64)]) {
+        self.training.set_time_sequence("episode", episodes as i64);
+        for &(truth, value) in truths {
+            let entity = format!("training/{module}/fidelity/{truth}");
+            self.name_series(module, "fidelity", &entity, &format!("{module} vs {truth}"));
+            let r = self.training.log(entity, &Scalars::single(value));
+            self.check(r);
+        }
+    }
+
     /// One point of a module's training curves on the `episode` timeline.
     pub fn training_point(
         &mut self,
@@ -120,15 +155,8 @@ impl Recorder {
         orders_per_hour: f64,
         freeloaders: f64,
     ) {
-        if !self.modules.iter().any(|m| m == module) {
-            self.modules.push(module.to_string());
-            for name in ["return", "orders_per_hour", "freeloaders"] {
-                let r = self.training.log_static(
-                    format!("training/{module}/{name}"),
-                    &SeriesLines::new().with_names([module]),
-                );
-                self.check(r);
-            }
+        for name in ["return", "orders_per_hour", "freeloaders"] {
+            self.name_series(module, name, &format!("training/{module}/{name}"), module);
         }
         self.training.set_time_sequence("episode", episodes as i64);
         for (name, v) in [
@@ -355,7 +383,8 @@ impl Recorder {
         };
         // The training recording's layout first: the viewer opens on the last one sent.
         if !self.modules.is_empty() {
-            let r = blueprint::training(&self.modules).send(&self.training, activation);
+            let r =
+                blueprint::training(&self.modules, &self.metrics).send(&self.training, activation);
             self.check(r);
         }
         self.forward_training();

@@ -114,15 +114,21 @@ pub enum CreditKind {
     Difference,
     /// COMA's counterfactual baseline from a centralized critic.
     Coma,
+    /// The exact aristocrat utility (COMA's baseline, computed), by re-simulation.
+    Aristocrat,
+    /// Each chooser's exact Shapley credit of the decision, by re-simulation.
+    Shapley,
 }
 
 impl CreditKind {
     /// Every module, in the order reports list them.
-    pub const ALL: [CreditKind; 4] = [
+    pub const ALL: [CreditKind; 6] = [
         CreditKind::Shared,
         CreditKind::SharedTd,
         CreditKind::Difference,
         CreditKind::Coma,
+        CreditKind::Aristocrat,
+        CreditKind::Shapley,
     ];
 
     /// The name in scenario files, on the command line and in reports.
@@ -132,6 +138,8 @@ impl CreditKind {
             CreditKind::SharedTd => "shared-td",
             CreditKind::Difference => "difference",
             CreditKind::Coma => "coma",
+            CreditKind::Aristocrat => "aristocrat",
+            CreditKind::Shapley => "shapley",
         }
     }
 }
@@ -144,7 +152,9 @@ impl std::fmt::Display for CreditKind {
 
 /// A name that is no credit module.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("unknown credit module '{0}' (known: shared, shared-td, difference, coma)")]
+#[error(
+    "unknown credit module '{0}' (known: shared, shared-td, difference, coma, aristocrat, shapley)"
+)]
 pub struct UnknownCreditKind(pub String);
 
 impl std::str::FromStr for CreditKind {

@@ -1,0 +1,321 @@
+//! `fleetcredit fidelity`: every module's credit against the simulator's ground truth, as the
+//! command line runs it and prints it.
+
+use super::{
+    CliError, FidelityArgs, check_no_aliases, named, open_optional, scenario_inputs,
+    training_config, warehouse,
+};
+use crate::credit::CreditKind;
+use crate::jobs::evaluation_seeds;
+use crate::jobs::fidelity::{
+    FidelityError, FidelityJob, FidelityRun, Truth, fidelity_figure, fidelity_predicts_freeloaders,
+};
+use crate::record::Recorder;
+use crate::scenario::limits;
+use crate::sim::Statics;
+use crate::stats::mean_ci95;
+use crate::train::TrainSettings;
+use serde::Serialize;
+use std::sync::Arc;
+
+/// The modules `fidelity` measures unless --credit names others.
+const DEFAULT_MODULES: [CreditKind; 5] = [
+    CreditKind::Shared,
+    CreditKind::Coma,
+    CreditKind::Difference,
+    CreditKind::Aristocrat,
+    CreditKind::Shapley,
+];
+
+/// The JSON report.
+#[derive(Serialize)]
+struct FidelityReport<'a> {
+    scenario: &'a str,
+    training_seeds: &'a [u64],
+    eval_seeds: &'a [u64],
+    horizon_decisions: usize,
+    /// Spearman's correlation over runs of final fidelity (to each truth) with freeloaders.
+    fidelity_predicts_freeloaders: Vec<(Truth, Option<f64>)>,
+    runs: &'a [FidelityRun],
+    partial: bool,
+}
+
+pub(super) fn fidelity_job(args: &FidelityArgs) -> Result<(), CliError> {
+    let scenario = warehouse(&args.scenario.scenario)?;
+    let mut t = training_config(&scenario, &args.scenario)?;
+    if args.scenario.credit.is_empty() {
+        t.credit = DEFAULT_MODULES.to_vec();
+    }
+    super::flag_check("credit", limits::distinct("credit", &t.credit))?;
+    let mut outputs = named("--json", args.json.as_ref());
+    outputs.extend(named("--csv", args.csv.as_ref()));
+    outputs.extend(named("--svg", args.svg.as_ref()));
+    outputs.extend(named("--record", args.record.as_ref()));
+    check_no_aliases(&scenario_inputs(&scenario), &outputs)?;
+    let json = open_optional(args.json.as_ref())?;
+    let csv = open_optional(args.csv.as_ref())?;
+    let figure = open_optional(args.svg.as_ref())?;
+    let mut recorder = args.record.as_deref().map(Recorder::to_file).transpose()?;
+
+    let statics = Arc::new(Statics::new(scenario));
+    let seed = args.seed.unwrap_or(statics.config().seed);
+    let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
+    let seeds = args.seeds.map_or_else(|| vec![seed], |range| range.seeds());
+    let horizon = TrainSettings::new(&statics, &t, seed).horizon;
+    let name = statics.config().name.clone();
+    println!(
+        "fidelity on {name}: {} training seed(s) {}..={} ({} episodes each), detector on {} evaluation episodes from seed {seed}",
+        seeds.len(),
+        seeds[0],
+        seeds[seeds.len() - 1],
+        t.episodes,
+        eval_seeds.len(),
+    );
+    println!(
+        "credit measured on {} evaluation episode(s), {} decisions each; ground truths re-simulate {horizon} decisions with common random numbers",
+        (args.fidelity_episodes as usize).min(eval_seeds.len()),
+        args.decisions
+    );
+    let job = FidelityJob {
+        statics: &statics,
+        training: &t,
+        modules: &t.credit,
+        seeds: &seeds,
+        eval_seeds: &eval_seeds,
+        fidelity_episodes: args.fidelity_episodes as usize,
+        decisions: args.decisions as usize,
+        every: args.every as usize,
+        train_decisions: args.train_decisions as usize,
+    };
+    let (runs, error) = match job.run(|run| {
+        eprintln!(
+            "{:>10} seed {}: trained in {:.1} s, fidelity measured in {:.1} s ({} decisions, {} choices, {} branches)",
+            run.module.name(),
+            run.seed,
+            run.train_seconds,
+            run.fidelity_seconds,
+            run.decisions,
+            run.samples,
+            run.branches
+        );
+    }) {
+        Ok(runs) => (runs, None),
+        Err((runs, e)) => (runs, Some(e)),
+    };
+    print!("{}", fidelity_table(&runs));
+    print!("{}", horizon_table(&runs));
+    let predicts: Vec<(Truth, Option<f64>)> = Truth::ALL
+        .into_iter()
+        .map(|truth| (truth, fidelity_predicts_freeloaders(&runs, truth)))
+        .collect();
+    println!(
+        "does fidelity predict freeloaders? Spearman's correlation over {} runs of final fidelity with freeloaders left: {}",
+        runs.len(),
+        predicts
+            .iter()
+            .map(|(t, r)| format!("{t} {}", fmt_option(*r)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    if let Some(rec) = recorder.as_mut() {
+        for run in &runs {
+            for point in &run.curve {
+                let values: Vec<(&str, f64)> = point
+                    .fidelity
+                    .iter()
+                    .filter_map(|f| Some((f.truth.name(), f.spearman?)))
+                    .collect();
+                let series = match seeds.len() {
+                    1 => run.module.name().to_string(),
+                    _ => format!("{}/seed{}", run.module.name(), run.seed),
+                };
+                rec.fidelity_point(&series, point.episodes, &values);
+            }
+        }
+    }
+    if let Some(out) = csv {
+        out.commit(fidelity_csv(&runs).as_bytes())?;
+    }
+    if let Some(out) = figure.filter(|_| !runs.is_empty()) {
+        let svg = fidelity_figure(&name, &runs)?;
+        out.commit(svg.as_bytes())?;
+    }
+    if let Some(out) = json {
+        out.commit_json(&FidelityReport {
+            scenario: &name,
+            training_seeds: &seeds,
+            eval_seeds: &eval_seeds,
+            horizon_decisions: horizon,
+            fidelity_predicts_freeloaders: predicts,
+            runs: &runs,
+            partial: error.is_some(),
+        })?;
+    }
+    if let Some(rec) = recorder {
+        rec.finish()?;
+    }
+    match error {
+        None => Ok(()),
+        Some(FidelityError::Interrupted(i)) => Err(CliError::Interrupted(i)),
+        Some(e) => Err(CliError::Fidelity(e)),
+    }
+}
+
+fn fmt_option(x: Option<f64>) -> String {
+    x.map_or_else(|| "undefined".into(), |r| format!("{r:+.2}"))
+}
+
+/// Mean with its 95% interval over runs, or "undefined" with none.
+fn fmt_mean(xs: &[f64]) -> String {
+    if xs.is_empty() {
+        return "undefined".into();
+    }
+    let (m, lo, hi) = mean_ci95(xs);
+    if xs.len() == 1 {
+        format!("{m:+.2}")
+    } else {
+        format!("{m:+.2} [{lo:+.2},{hi:+.2}]")
+    }
+}
+
+/// Per module and truth, over the training seeds: correlations, sign and rank agreement
+/// after training, and the freeloaders left.
+fn fidelity_table(runs: &[FidelityRun]) -> String {
+    let mut modules: Vec<CreditKind> = Vec::new();
+    for r in runs {
+        if !modules.contains(&r.module) {
+            modules.push(r.module);
+        }
+    }
+    let mut s = format!(
+        "{:>10} {:>10} {:>8} {:>20} {:>20} {:>6} {:>22} {:>11}\n",
+        "module",
+        "truth",
+        "choices",
+        "pearson",
+        "spearman",
+        "sign%",
+        "ranks: same/tied/pairs",
+        "freeloaders"
+    );
+    for &m in &modules {
+        let of: Vec<&FidelityRun> = runs.iter().filter(|r| r.module == m).collect();
+        for (k, truth) in Truth::ALL.iter().enumerate() {
+            let fid: Vec<_> = of.iter().map(|r| &r.fidelity[k]).collect();
+            let pearson: Vec<f64> = fid.iter().filter_map(|f| f.pearson).collect();
+            let spearman: Vec<f64> = fid.iter().filter_map(|f| f.spearman).collect();
+            let samples: usize = fid.iter().map(|f| f.samples).sum();
+            let sign = fid.iter().map(|f| f.sign_agreement).sum::<f64>() / fid.len() as f64;
+            let (pairs, same, tied) = fid.iter().fold((0, 0, 0), |(p, c, t), f| {
+                (p + f.rank.pairs, c + f.rank.concordant, t + f.rank.tied)
+            });
+            let ranks = if pairs == 0 {
+                "no pairs".to_string()
+            } else if tied == pairs {
+                format!("all {pairs} tied")
+            } else {
+                format!("{same}/{tied}/{pairs}")
+            };
+            let freeloaders: Vec<f64> = of.iter().map(|r| r.freeloaders as f64).collect();
+            s += &format!(
+                "{:>10} {:>10} {:>8} {:>20} {:>20} {:>6.1} {:>22} {:>11}\n",
+                if k == 0 { m.name() } else { "" },
+                truth.name(),
+                samples,
+                fmt_mean(&pearson),
+                fmt_mean(&spearman),
+                100.0 * sign,
+                ranks,
+                if k == 0 {
+                    fmt_mean(&freeloaders)
+                } else {
+                    String::new()
+                },
+            );
+        }
+    }
+    s
+}
+
+/// The difference ground truth at the horizon against to the episode's end, per action.
+fn horizon_table(runs: &[FidelityRun]) -> String {
+    let mut s = "horizon bias: difference ground truth at the horizon vs to the episode's end\n"
+        .to_string();
+    s += &format!(
+        "{:>10} {:>7} {:>8} {:>11} {:>11} {:>11}\n",
+        "module", "action", "choices", "sign flips", "mean D(H)", "mean D(end)"
+    );
+    let mut modules: Vec<CreditKind> = Vec::new();
+    for r in runs {
+        if !modules.contains(&r.module) {
+            modules.push(r.module);
+        }
+    }
+    for &m in &modules {
+        let samples: Vec<_> = runs
+            .iter()
+            .filter(|r| r.module == m)
+            .flat_map(|r| r.credit_samples.iter().cloned())
+            .collect();
+        for b in crate::jobs::fidelity::HorizonBias::of(&samples) {
+            let flips = if b.samples == 0 {
+                "-".to_string()
+            } else {
+                format!(
+                    "{} ({:.0}%)",
+                    b.sign_flips,
+                    100.0 * b.sign_flips as f64 / b.samples as f64
+                )
+            };
+            s += &format!(
+                "{:>10} {:>7} {:>8} {:>11} {:>11.3} {:>11.3}\n",
+                m.name(),
+                b.action,
+                b.samples,
+                flips,
+                b.mean_at_horizon,
+                b.mean_to_end
+            );
+        }
+    }
+    s
+}
+
+/// One row per run, measurement (during training, and `final`) and truth.
+fn fidelity_csv(runs: &[FidelityRun]) -> String {
+    let mut s = String::from(
+        "module,seed,stage,episodes,truth,samples,pearson,spearman,sign_agreement,rank_pairs,rank_concordant,rank_tied,freeloaders\n",
+    );
+    let opt = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v}"));
+    for r in runs {
+        let budget = r.episodes;
+        let stages = r
+            .curve
+            .iter()
+            .map(|p| ("training", p.episodes, &p.fidelity, String::new()))
+            .chain(std::iter::once((
+                "final",
+                budget,
+                &r.fidelity,
+                r.freeloaders.to_string(),
+            )));
+        for (stage, episodes, fidelity, freeloaders) in stages {
+            for f in fidelity {
+                s += &format!(
+                    "{},{},{stage},{episodes},{},{},{},{},{},{},{},{},{freeloaders}\n",
+                    r.module.name(),
+                    r.seed,
+                    f.truth.name(),
+                    f.samples,
+                    opt(f.pearson),
+                    opt(f.spearman),
+                    f.sign_agreement,
+                    f.rank.pairs,
+                    f.rank.concordant,
+                    f.rank.tied,
+                );
+            }
+        }
+    }
+    s
+}

@@ -1,0 +1,638 @@
+//! `fleetcredit fidelity`: each module's credit against the simulator's ground truth.
+//!
+//! For a fleet (trained by a module, or loaded), an evaluation episode is recorded with its
+//! snapshots. At a sample of its decisions with at least one chooser, the module gives its
+//! credit for the choices made there (COMA's A_i from its critic, shared's G - V, the
+//! difference reward's D_i, ...) and the ground truths of [`crate::credit::ground_truth`]
+//! (difference, aristocrat utility, Shapley) are computed from the same states, continued by
+//! the same fleet for the difference horizon H. Per module and truth:
+//!
+//! - Pearson's and Spearman's correlation over every (decision, chooser);
+//! - sign agreement: the share of choices where sign(module) = sign(truth);
+//! - ranking, at decisions with two or more choosers: over the pairs of choosers the truth
+//!   tells apart, the share the module orders the same way, and the share it ties (the
+//!   shared reward gives every chooser one number, so it ties every pair).
+//!
+//! The horizon bias is measured on the same decisions: D_i at H against D_i to the episode's
+//! end, and how often its sign flips, per action chosen.
+
+use crate::credit::ground_truth::{Branches, DecisionPoint, recorded_return};
+use crate::credit::{self, CreditError, CreditKind};
+use crate::credit::{CreditContext, CreditModule};
+use crate::detect::detect;
+use crate::env::{WarehouseAction, WarehouseEnv};
+use crate::interrupt::{self, Interrupted};
+use crate::plot::{Figure, Panel, PlotError, Series, svg};
+use crate::policy::{ActorFleet, sample_seed};
+use crate::rollout::{Batch, collect_episode};
+use crate::scenario::TrainingConfig;
+use crate::sim::Statics;
+use crate::stats::{mean_ci95, pearson, spearman};
+use crate::train::{TrainError, TrainSettings, train};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// The ground truths a module's credit is compared with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Truth {
+    Difference,
+    Aristocrat,
+    Shapley,
+}
+
+impl Truth {
+    pub const ALL: [Truth; 3] = [Truth::Difference, Truth::Aristocrat, Truth::Shapley];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Truth::Difference => "difference",
+            Truth::Aristocrat => "aristocrat",
+            Truth::Shapley => "shapley",
+        }
+    }
+}
+
+impl std::fmt::Display for Truth {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+/// One credited choice: a chooser at a sampled decision.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CreditSample {
+    pub seed: u64,
+    pub step: usize,
+    pub robot: usize,
+    pub action: &'static str,
+    /// Robots with a choice at this decision.
+    pub choosers: usize,
+    /// The module's credit.
+    pub module: f64,
+    /// Difference, aristocrat and Shapley ground truth at the horizon, in [`Truth::ALL`]
+    /// order.
+    pub truth: [f64; 3],
+    /// The difference ground truth with the branches run to the episode's end.
+    pub difference_to_end: f64,
+}
+
+/// How a module's ranking of the choosers at one decision agrees with the truth's.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct RankAgreement {
+    /// Pairs of choosers (at decisions with two or more) that the truth tells apart.
+    pub pairs: usize,
+    /// Of those, pairs the module orders as the truth does.
+    pub concordant: usize,
+    /// Pairs the module gives the same credit (it cannot tell them apart).
+    pub tied: usize,
+}
+
+/// One module's fidelity to one ground truth.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Fidelity {
+    pub truth: Truth,
+    pub samples: usize,
+    /// `None` where undefined (no spread in one of the two).
+    pub pearson: Option<f64>,
+    pub spearman: Option<f64>,
+    pub sign_agreement: f64,
+    pub rank: RankAgreement,
+}
+
+impl Fidelity {
+    /// The fidelity of `samples` to `truth`.
+    pub fn of(samples: &[CreditSample], truth: Truth) -> Fidelity {
+        let k = Truth::ALL
+            .iter()
+            .position(|&t| t == truth)
+            .expect("a truth");
+        let module: Vec<f64> = samples.iter().map(|s| s.module).collect();
+        let truths: Vec<f64> = samples.iter().map(|s| s.truth[k]).collect();
+        let sign = |x: f64| if x.abs() < 1e-9 { 0 } else { x.signum() as i8 };
+        let agree = module
+            .iter()
+            .zip(&truths)
+            .filter(|(m, t)| sign(**m) == sign(**t))
+            .count();
+        let mut rank = RankAgreement::default();
+        for (a, x) in samples.iter().enumerate() {
+            for (b, y) in samples.iter().enumerate().skip(a + 1) {
+                if (x.seed, x.step) != (y.seed, y.step) || sign(x.truth[k] - y.truth[k]) == 0 {
+                    continue;
+                }
+                rank.pairs += 1;
+                let (m, t) = (sign(module[a] - module[b]), sign(truths[a] - truths[b]));
+                if m == 0 {
+                    rank.tied += 1;
+                } else if m == t {
+                    rank.concordant += 1;
+                }
+            }
+        }
+        Fidelity {
+            truth,
+            samples: samples.len(),
+            pearson: pearson(&module, &truths),
+            spearman: spearman(&module, &truths),
+            sign_agreement: agree as f64 / samples.len().max(1) as f64,
+            rank,
+        }
+    }
+}
+
+/// Sign flips of the difference ground truth between the horizon and the episode's end, for
+/// choices of one action.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HorizonBias {
+    pub action: &'static str,
+    pub samples: usize,
+    /// Choices whose D_i has another sign at the horizon than to the episode's end.
+    pub sign_flips: usize,
+    pub mean_at_horizon: f64,
+    pub mean_to_end: f64,
+}
+
+impl HorizonBias {
+    /// Per action chosen (Park excluded: its D is 0 at every horizon).
+    pub fn of(samples: &[CreditSample]) -> Vec<HorizonBias> {
+        let sign = |x: f64| if x.abs() < 1e-9 { 0 } else { x.signum() as i8 };
+        ["pick", "charge"]
+            .into_iter()
+            .map(|action| {
+                let of: Vec<&CreditSample> =
+                    samples.iter().filter(|s| s.action == action).collect();
+                let n = of.len().max(1) as f64;
+                HorizonBias {
+                    action,
+                    samples: of.len(),
+                    sign_flips: of
+                        .iter()
+                        .filter(|s| sign(s.truth[0]) != sign(s.difference_to_end))
+                        .count(),
+                    mean_at_horizon: of.iter().map(|s| s.truth[0]).sum::<f64>() / n,
+                    mean_to_end: of.iter().map(|s| s.difference_to_end).sum::<f64>() / n,
+                }
+            })
+            .collect()
+    }
+}
+
+/// What one measurement cost and found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Measurement {
+    pub samples: Vec<CreditSample>,
+    /// Decisions sampled (with at least one chooser).
+    pub decisions: usize,
+    /// Branches the ground truths simulated.
+    pub branches: u64,
+}
+
+impl Measurement {
+    pub fn fidelity(&self) -> Vec<Fidelity> {
+        Truth::ALL
+            .into_iter()
+            .map(|t| Fidelity::of(&self.samples, t))
+            .collect()
+    }
+}
+
+/// The decisions of an episode of `len` decisions to sample: `count` of those with a chooser
+/// (`has_choice`), evenly spread (all of them when there are fewer).
+pub fn sample_decisions(has_choice: &[bool], count: usize) -> Vec<usize> {
+    let candidates: Vec<usize> = (0..has_choice.len()).filter(|&t| has_choice[t]).collect();
+    if candidates.len() <= count {
+        return candidates;
+    }
+    (0..count)
+        .map(|j| candidates[j * candidates.len() / count])
+        .collect()
+}
+
+/// Measures `module`'s credit for `fleet` against the ground truths on the evaluation
+/// episodes `seeds`, at `decisions` sampled decisions of each. `to_end` also runs the
+/// difference branches to the episode's end (the horizon bias). The module only reads its
+/// critic.
+pub fn measure(
+    statics: &Arc<Statics>,
+    module: &mut dyn CreditModule<WarehouseEnv>,
+    fleet: &ActorFleet,
+    settings: &TrainSettings,
+    seeds: &[u64],
+    decisions: usize,
+    to_end: bool,
+) -> Result<Measurement, crate::credit::CreditError> {
+    let template = WarehouseEnv::new(Arc::clone(statics), 0);
+    let episodes: Vec<_> = seeds
+        .par_iter()
+        .map(|&seed| collect_episode(&template, fleet, seed, sample_seed(seed), true))
+        .collect();
+    let batch = Batch::new(&template, episodes);
+    let ctx = CreditContext {
+        fleet,
+        gamma: settings.gamma,
+        lambda: settings.lambda,
+        horizon: settings.horizon,
+        update: 0,
+        fit_critic: false,
+    };
+    let credit = module.advantages(&batch, &ctx)?;
+    let (n, a) = (batch.n_agents, batch.n_actions);
+    let points: Vec<(usize, usize)> = batch
+        .episodes
+        .iter()
+        .enumerate()
+        .flat_map(|(e, ep)| {
+            let has_choice: Vec<bool> = (0..ep.len)
+                .map(|t| (0..n).any(|i| batch.mask(e, t, i).is_choice()))
+                .collect();
+            sample_decisions(&has_choice, decisions)
+                .into_iter()
+                .map(move |t| (e, t))
+        })
+        .collect();
+    let per_point: Vec<(Vec<CreditSample>, u64)> = points
+        .par_iter()
+        .map(|&(e, t)| {
+            let ep = &batch.episodes[e];
+            let point = DecisionPoint {
+                env: ep.snapshots[t].as_ref().expect("snapshots at every choice"),
+                step: t as u32,
+                sample_seed: ep.sample_seed,
+                actions: &ep.actions[t * n..(t + 1) * n],
+                masks: &ep.masks[t * n..(t + 1) * n],
+                probs: &ep.probs[t * n * a..(t + 1) * n * a],
+            };
+            let h = Some(settings.horizon);
+            let mut at_h = Branches::new(point, fleet, h, settings.gamma)
+                .with_actual(recorded_return(&ep.rewards, t, h, settings.gamma));
+            let mut to_end_branches = Branches::new(point, fleet, None, settings.gamma)
+                .with_actual(recorded_return(&ep.rewards, t, None, settings.gamma));
+            let choosers = point.choosers();
+            let phi = at_h.shapley(ep.sample_seed ^ t as u64);
+            let samples = choosers
+                .iter()
+                .zip(phi)
+                .map(|(&i, phi_i)| CreditSample {
+                    seed: ep.seed,
+                    step: t,
+                    robot: i,
+                    action: WarehouseAction::NAMES[point.actions[i]],
+                    choosers: choosers.len(),
+                    module: credit[e][t * n + i] as f64,
+                    truth: [at_h.difference(i), at_h.aristocrat(i), phi_i],
+                    difference_to_end: if to_end {
+                        to_end_branches.difference(i)
+                    } else {
+                        f64::NAN
+                    },
+                })
+                .collect();
+            let branches = at_h.simulated + to_end_branches.simulated;
+            (samples, branches as u64)
+        })
+        .collect();
+    let mut m = Measurement {
+        samples: Vec::new(),
+        decisions: points.len(),
+        branches: 0,
+    };
+    for (samples, branches) in per_point {
+        m.samples.extend(samples);
+        m.branches += branches;
+    }
+    Ok(m)
+}
+
+/// A fidelity run could not finish.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FidelityError {
+    #[error("module '{module}', seed {seed}: {cause}")]
+    Credit {
+        module: CreditKind,
+        seed: u64,
+        cause: CreditError,
+    },
+    #[error(transparent)]
+    Training(#[from] TrainError),
+    #[error(transparent)]
+    Interrupted(#[from] Interrupted),
+}
+
+/// Fidelity measured during training, after `episodes` training episodes.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CurvePoint {
+    pub episodes: usize,
+    pub fidelity: Vec<Fidelity>,
+}
+
+/// One module trained on one seed: its fidelity during and after training, and what the
+/// detector found of the fleet.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FidelityRun {
+    pub module: CreditKind,
+    pub seed: u64,
+    /// Training episodes (the budget).
+    pub episodes: usize,
+    pub curve: Vec<CurvePoint>,
+    /// On the evaluation episodes, after training.
+    pub fidelity: Vec<Fidelity>,
+    pub horizon_bias: Vec<HorizonBias>,
+    pub decisions: usize,
+    pub samples: usize,
+    /// Ground-truth branches simulated after training.
+    pub branches: u64,
+    pub freeloaders: usize,
+    pub orders_per_hour: f64,
+    pub team_return: f64,
+    pub train_seconds: f64,
+    pub fidelity_seconds: f64,
+    /// Every credited choice after training.
+    #[serde(skip)]
+    pub credit_samples: Vec<CreditSample>,
+}
+
+/// The fidelity job: every module of `modules`, trained on every seed of `seeds`.
+pub struct FidelityJob<'a> {
+    pub statics: &'a Arc<Statics>,
+    pub training: &'a TrainingConfig,
+    pub modules: &'a [CreditKind],
+    /// Training seeds.
+    pub seeds: &'a [u64],
+    /// The detector's evaluation seeds; fidelity after training is measured on the first
+    /// `fidelity_episodes` of them, during training on the first.
+    pub eval_seeds: &'a [u64],
+    pub fidelity_episodes: usize,
+    /// Decisions sampled per evaluation episode after training.
+    pub decisions: usize,
+    /// Measure during training every this many updates (0: never), at `train_decisions`
+    /// decisions of one episode.
+    pub every: usize,
+    pub train_decisions: usize,
+}
+
+impl FidelityJob<'_> {
+    /// Trains and measures one module on one seed.
+    pub fn run_one(&self, module: CreditKind, seed: u64) -> Result<FidelityRun, FidelityError> {
+        let settings = TrainSettings::new(self.statics, self.training, seed);
+        let env = WarehouseEnv::new(Arc::clone(self.statics), 0);
+        let mut credit = credit::build(module, &env, settings.critic);
+        let credit_error = |cause| FidelityError::Credit {
+            module,
+            seed,
+            cause,
+        };
+        let mut curve = Vec::new();
+        let mut curve_error = None;
+        let mut measuring = 0.0;
+        let updates = settings.episodes.div_ceil(settings.batch_episodes);
+        let trained = train(&env, credit.as_mut(), &settings, |log, _, fleet, m| {
+            let last = log.update + 1 == updates;
+            if self.every == 0
+                || curve_error.is_some()
+                || !((log.update + 1) % self.every == 0 || last)
+            {
+                return;
+            }
+            let started = Instant::now();
+            match measure(
+                self.statics,
+                m,
+                fleet,
+                &settings,
+                &self.eval_seeds[..1],
+                self.train_decisions,
+                false,
+            ) {
+                Ok(measured) => curve.push(CurvePoint {
+                    episodes: log.episodes,
+                    fidelity: measured.fidelity(),
+                }),
+                Err(e) => curve_error = Some(e),
+            }
+            measuring += started.elapsed().as_secs_f64();
+        });
+        if let Some(e) = curve_error {
+            return Err(credit_error(e));
+        }
+        if let Some(e) = trained.error {
+            return Err(e.into());
+        }
+        interrupt::check()?;
+        let started = Instant::now();
+        let episodes = self.fidelity_episodes.clamp(1, self.eval_seeds.len());
+        let measured = measure(
+            self.statics,
+            credit.as_mut(),
+            &trained.fleet,
+            &settings,
+            &self.eval_seeds[..episodes],
+            self.decisions,
+            true,
+        )
+        .map_err(credit_error)?;
+        let fidelity_seconds = started.elapsed().as_secs_f64();
+        let detection = detect(
+            self.statics,
+            &trained.fleet,
+            self.eval_seeds,
+            false,
+            &mut (),
+        )?;
+        let report = crate::report::FleetReport::new(module.name(), &detection);
+        Ok(FidelityRun {
+            module,
+            seed,
+            episodes: settings.episodes,
+            curve,
+            fidelity: measured.fidelity(),
+            horizon_bias: HorizonBias::of(&measured.samples),
+            decisions: measured.decisions,
+            samples: measured.samples.len(),
+            branches: measured.branches,
+            freeloaders: report.freeloaders.len(),
+            orders_per_hour: report.orders_per_hour,
+            team_return: report.team_return,
+            train_seconds: trained.seconds - measuring,
+            fidelity_seconds,
+            credit_samples: measured.samples,
+        })
+    }
+
+    /// Every (seed, module), seeds outermost; `on_run` sees each as it finishes.
+    pub fn run(
+        &self,
+        mut on_run: impl FnMut(&FidelityRun),
+    ) -> Result<Vec<FidelityRun>, (Vec<FidelityRun>, FidelityError)> {
+        let mut runs = Vec::new();
+        for &seed in self.seeds {
+            for &module in self.modules {
+                match self.run_one(module, seed) {
+                    Ok(run) => {
+                        on_run(&run);
+                        runs.push(run);
+                    }
+                    Err(e) => return Err((runs, e)),
+                }
+            }
+        }
+        Ok(runs)
+    }
+}
+
+/// Over runs: does a module's fidelity predict how many freeloaders its fleet leaves?
+/// Spearman's correlation, across every run, of the final fidelity (Spearman's, to `truth`)
+/// with the freeloader count; `None` where undefined.
+pub fn fidelity_predicts_freeloaders(runs: &[FidelityRun], truth: Truth) -> Option<f64> {
+    let k = Truth::ALL.iter().position(|&t| t == truth)?;
+    let pairs: Vec<(f64, f64)> = runs
+        .iter()
+        .filter_map(|r| Some((r.fidelity[k].spearman?, r.freeloaders as f64)))
+        .collect();
+    let (x, y): (Vec<f64>, Vec<f64>) = pairs.into_iter().unzip();
+    spearman(&x, &y)
+}
+
+/// Fidelity (Spearman's correlation with each ground truth) against training episodes, one
+/// panel per truth, one line per module: means over the training seeds with 95% intervals.
+pub fn fidelity_figure(scenario: &str, runs: &[FidelityRun]) -> Result<String, PlotError> {
+    let mut modules: Vec<CreditKind> = Vec::new();
+    for r in runs {
+        if !modules.contains(&r.module) {
+            modules.push(r.module);
+        }
+    }
+    let seeds = runs.iter().filter(|r| r.module == modules[0]).count();
+    let panels = Truth::ALL
+        .iter()
+        .enumerate()
+        .map(|(k, truth)| Panel {
+            title: format!("agreement with the {truth} ground truth"),
+            y_label: "Spearman's correlation".into(),
+            series: modules
+                .iter()
+                .map(|&m| {
+                    let of: Vec<&FidelityRun> = runs.iter().filter(|r| r.module == m).collect();
+                    let mut episodes: Vec<usize> = of
+                        .iter()
+                        .flat_map(|r| r.curve.iter().map(|p| p.episodes))
+                        .collect();
+                    episodes.sort_unstable();
+                    episodes.dedup();
+                    Series {
+                        label: m.name().into(),
+                        points: episodes
+                            .iter()
+                            .filter_map(|&e| {
+                                let xs: Vec<f64> = of
+                                    .iter()
+                                    .flat_map(|r| r.curve.iter().filter(|p| p.episodes == e))
+                                    .filter_map(|p| p.fidelity[k].spearman)
+                                    .collect();
+                                (!xs.is_empty()).then(|| {
+                                    let (mean, lo, hi) = mean_ci95(&xs);
+                                    (e as f64, mean, lo, hi)
+                                })
+                            })
+                            .collect(),
+                    }
+                })
+                .collect(),
+        })
+        .collect();
+    svg(&Figure {
+        title: format!(
+            "{scenario}: each module's credit against the simulator's ground truth during training ({seeds} training seeds)"
+        ),
+        x_label: "training episodes".into(),
+        log_x: false,
+        panels,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(step: usize, robot: usize, module: f64, truth: f64) -> CreditSample {
+        CreditSample {
+            seed: 0,
+            step,
+            robot,
+            action: "pick",
+            choosers: 2,
+            module,
+            truth: [truth; 3],
+            difference_to_end: -truth,
+        }
+    }
+
+    #[test]
+    fn fidelity_metrics_by_hand() {
+        // Decision 0: two choosers the module orders rightly; decision 1: wrongly.
+        let samples = [
+            sample(0, 0, 2.0, 1.0),
+            sample(0, 1, 1.0, -1.0),
+            sample(1, 0, -1.0, 0.5),
+            sample(1, 1, 0.5, 0.0),
+        ];
+        let f = Fidelity::of(&samples, Truth::Aristocrat);
+        assert_eq!(f.samples, 4);
+        // Signs: (+,+) (+,-) (-,+) (+,0): one agreement.
+        assert_eq!(f.sign_agreement, 0.25);
+        assert_eq!(
+            f.rank,
+            RankAgreement {
+                pairs: 2,
+                concordant: 1,
+                tied: 0
+            }
+        );
+        let p = f.pearson.unwrap();
+        let expected = pearson(&[2.0, 1.0, -1.0, 0.5], &[1.0, -1.0, 0.5, 0.0]).unwrap();
+        assert_eq!(p, expected);
+    }
+
+    #[test]
+    fn one_number_for_every_chooser_ties_every_pair() {
+        let samples = [
+            sample(0, 0, 3.0, 1.0),
+            sample(0, 1, 3.0, -1.0),
+            sample(1, 0, -2.0, 0.5),
+            sample(1, 1, -2.0, 0.0),
+        ];
+        let f = Fidelity::of(&samples, Truth::Shapley);
+        assert_eq!(f.rank.pairs, 2);
+        assert_eq!(f.rank.tied, 2, "the shared reward cannot rank its choosers");
+        assert_eq!(f.rank.concordant, 0);
+    }
+
+    #[test]
+    fn no_spread_means_no_correlation_not_nan() {
+        let samples = [sample(0, 0, 1.0, 1.0), sample(1, 0, 1.0, 2.0)];
+        let f = Fidelity::of(&samples, Truth::Difference);
+        assert_eq!(f.pearson, None);
+        assert_eq!(f.spearman, None);
+    }
+
+    #[test]
+    fn horizon_sign_flips_are_counted_per_action() {
+        let mut samples = vec![sample(0, 0, 0.0, 1.0), sample(1, 0, 0.0, 0.0)];
+        samples[1].action = "charge";
+        samples[1].truth = [-0.5; 3];
+        samples[1].difference_to_end = -0.2;
+        let bias = HorizonBias::of(&samples);
+        assert_eq!(bias[0].action, "pick");
+        assert_eq!((bias[0].samples, bias[0].sign_flips), (1, 1));
+        assert_eq!((bias[1].samples, bias[1].sign_flips), (1, 0));
+    }
+
+    #[test]
+    fn decisions_are_sampled_evenly_among_those_with_a_choice() {
+        let has = [true, false, true, true, false, true, true, true];
+        assert_eq!(sample_decisions(&has, 10), vec![0, 2, 3, 5, 6, 7]);
+        assert_eq!(sample_decisions(&has, 3), vec![0, 3, 6]);
+    }
+}

@@ -1,0 +1,84 @@
+//! `fleetcredit fidelity` as a user runs it: the table, its outputs, and its refusals.
+
+mod common;
+
+use common::{TempDir, fails, fleetcredit, stderr, stdout};
+
+#[test]
+fn fidelity_prints_its_table_and_writes_json_csv_svg() {
+    let dir = TempDir::new("fidelity");
+    let (json, csv, svg) = (
+        dir.path().join("f.json"),
+        dir.path().join("f.csv"),
+        dir.path().join("f.svg"),
+    );
+    let out = fleetcredit(&[
+        "fidelity",
+        "--scenario",
+        "warehouse2",
+        "--credit",
+        "shared,difference",
+        "--train-episodes",
+        "4",
+        "--seeds",
+        "1..=2",
+        "--decisions",
+        "12",
+        "--every",
+        "1",
+        "--json",
+        json.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--svg",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let table = stdout(&out);
+    for line in [
+        "fidelity on warehouse2: 2 training seed(s) 1..=2",
+        "horizon bias",
+        "does fidelity predict freeloaders?",
+    ] {
+        assert!(table.contains(line), "missing {line:?} in\n{table}");
+    }
+    let difference_row = table
+        .lines()
+        .find(|l| l.trim_start().starts_with("difference difference"))
+        .expect("a difference row");
+    assert!(difference_row.contains("+1.00"), "{difference_row}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(
+        v["runs"].as_array().unwrap().len(),
+        4,
+        "2 seeds x 2 modules"
+    );
+    assert_eq!(v["partial"], false);
+    let run = &v["runs"][0];
+    assert_eq!(run["module"], "shared");
+    assert_eq!(run["fidelity"].as_array().unwrap().len(), 3, "three truths");
+    assert!(
+        run["curve"].as_array().unwrap().len() >= 2,
+        "measured during training"
+    );
+    let csv = std::fs::read_to_string(&csv).unwrap();
+    assert!(csv.starts_with("module,seed,stage,episodes,truth,"));
+    assert!(
+        csv.lines()
+            .any(|l| l.starts_with("difference,2,final,4,difference,"))
+    );
+    let svg = std::fs::read_to_string(&svg).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("agreement with the aristocrat ground truth"));
+}
+
+#[test]
+fn fidelity_refuses_a_seed_range_with_no_seed_and_names_the_flag() {
+    let err = fails(&["fidelity", "--scenario", "warehouse2", "--seeds", "5..5"]);
+    assert!(
+        err.contains("--seeds") && err.contains("holds no seed"),
+        "{err}"
+    );
+    let err = fails(&["fidelity", "--scenario", "warehouse2", "--seeds", "1..x"]);
+    assert!(err.contains("'x' is not a seed"), "{err}");
+}
