@@ -124,16 +124,32 @@ pub fn train<E: MultiAgentEnv>(
     template: &E,
     module: &mut dyn CreditModule<E>,
     s: &TrainSettings,
+    on_update: impl FnMut(&UpdateLog, &Batch<E>, &ActorFleet, &mut dyn CreditModule<E>),
+) -> Trained {
+    train_from(template, module, s, None, on_update)
+}
+
+/// [`train`], starting from `frozen` actors if given: they are never updated, and only the
+/// module's critic learns, on the same batches and budget as in training (a stored fleet's
+/// critic, for measuring its credit). The log's actor loss is then 0.
+pub fn train_from<E: MultiAgentEnv>(
+    template: &E,
+    module: &mut dyn CreditModule<E>,
+    s: &TrainSettings,
+    frozen: Option<ActorFleet>,
     mut on_update: impl FnMut(&UpdateLog, &Batch<E>, &ActorFleet, &mut dyn CreditModule<E>),
 ) -> Trained {
     let started = Instant::now();
-    let mut fleet = ActorFleet::new(
-        template,
-        s.actor_hidden,
-        s.share_actor,
-        module.kind().name(),
-        s.seed,
-    );
+    let freeze = frozen.is_some();
+    let mut fleet = frozen.unwrap_or_else(|| {
+        ActorFleet::new(
+            template,
+            s.actor_hidden,
+            s.share_actor,
+            module.kind().name(),
+            s.seed,
+        )
+    });
     let mut optimizers: Vec<Adam> = fleet
         .actors
         .iter()
@@ -181,8 +197,11 @@ pub fn train<E: MultiAgentEnv>(
         };
         // Nothing is kept unless every actor's loss, gradient and new weights are finite, so
         // a fleet that stops early is the last finite one.
-        let Some(actor_loss) = step_actors(&mut fleet, &mut optimizers, &batch, &advantages, s)
-        else {
+        let stepped = match freeze {
+            true => Some(0.0),
+            false => step_actors(&mut fleet, &mut optimizers, &batch, &advantages, s),
+        };
+        let Some(actor_loss) = stepped else {
             error = Some(TrainError::ActorLoss {
                 module: module.kind(),
                 update,

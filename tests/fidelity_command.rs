@@ -82,3 +82,45 @@ fn fidelity_refuses_a_seed_range_with_no_seed_and_names_the_flag() {
     let err = fails(&["fidelity", "--scenario", "warehouse2", "--seeds", "1..x"]);
     assert!(err.contains("'x' is not a seed"), "{err}");
 }
+
+#[test]
+fn fidelity_measures_stored_fleets_and_names_a_missing_one() {
+    let dir = TempDir::new("fidelity-stored");
+    let fleets = dir.path().join("fleets");
+    let saved = fleetcredit(&[
+        "--scenario",
+        "warehouse2",
+        "--credit",
+        "coma",
+        "--train-episodes",
+        "4",
+        "--save-policy",
+        fleets.to_str().unwrap(),
+    ]);
+    assert!(saved.status.success(), "{}", stderr(&saved));
+    let out = fleetcredit(&[
+        "fidelity",
+        "--scenario",
+        "warehouse2",
+        "--credit",
+        "coma",
+        "--train-episodes",
+        "4",
+        "--decisions",
+        "8",
+        "--load-policy",
+        fleets.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stdout(&out).contains("stored fleets: actors as stored"));
+    let err = fails(&[
+        "fidelity",
+        "--scenario",
+        "warehouse2",
+        "--credit",
+        "shapley",
+        "--load-policy",
+        fleets.to_str().unwrap(),
+    ]);
+    assert!(err.contains("shapley.json"), "{err}");
+}

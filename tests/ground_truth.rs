@@ -204,6 +204,7 @@ fn the_difference_module_against_its_own_ground_truth_has_correlation_one() {
         decisions: 30,
         every: 1,
         train_decisions: 10,
+        stored: None,
     };
     let runs = job.run(|_| {}).unwrap();
     let difference = &runs[0];

@@ -323,3 +323,30 @@ fn an_unwritable_recording_path_fails_before_anything_runs() {
         "the recording path is checked before anything is written or trained"
     );
 }
+
+#[test]
+fn fidelity_curves_are_recorded_per_module_and_truth_with_a_view_of_their_own() {
+    let (mut recorder, storage) = Recorder::in_memory();
+    for (episodes, value) in [(8, 0.25), (16, 0.5)] {
+        recorder.fidelity_point(
+            "coma",
+            episodes,
+            &[("aristocrat", value), ("shapley", -value)],
+        );
+    }
+    recorder.finish().expect("the recording finishes");
+    let decoded = decode(storage.take());
+    assert_eq!(
+        decoded.scalars["training/coma/fidelity/aristocrat"],
+        vec![0.25, 0.5]
+    );
+    assert_eq!(
+        decoded.scalars["training/coma/fidelity/shapley"],
+        vec![-0.25, -0.5]
+    );
+    assert!(decoded.blueprints.contains("training fidelity"));
+    assert!(
+        !decoded.blueprints.contains("training return"),
+        "no view for curves that were not logged"
+    );
+}

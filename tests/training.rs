@@ -214,3 +214,35 @@ fn a_non_finite_signal_stops_training_names_the_module_and_update_and_keeps_the_
         );
     }
 }
+
+#[test]
+fn frozen_actors_stay_as_given_while_the_critic_learns() {
+    use fleetcredit::env::WarehouseEnv;
+    use fleetcredit::train::train_from;
+    let statics = common::statics("warehouse2");
+    let mut settings = TrainSettings::new(&statics, &statics.config().training, 3);
+    settings.episodes = 4;
+    let env = WarehouseEnv::new(Arc::clone(&statics), 0);
+    let mut module = credit::build(CreditKind::Coma, &env, settings.critic);
+    let learned = train(&env, module.as_mut(), &settings, |_, _, _, _| {}).fleet;
+    let mut critic = credit::build(CreditKind::Coma, &env, settings.critic);
+    let mut updates = 0;
+    let frozen = train_from(
+        &env,
+        critic.as_mut(),
+        &settings,
+        Some(learned.clone()),
+        |log, _, fleet, _| {
+            assert_eq!(log.actor_loss, 0.0);
+            assert_eq!(
+                fleet, &learned,
+                "update {}: the actors did not move",
+                log.update
+            );
+            updates += 1;
+        },
+    );
+    assert!(frozen.error.is_none());
+    assert_eq!(frozen.fleet, learned);
+    assert_eq!(updates, 2, "the critic saw the whole budget");
+}

@@ -6,10 +6,12 @@ use super::{
     training_config, warehouse,
 };
 use crate::credit::CreditKind;
+use crate::env::WarehouseEnv;
 use crate::jobs::evaluation_seeds;
 use crate::jobs::fidelity::{
     FidelityError, FidelityJob, FidelityRun, Truth, fidelity_figure, fidelity_predicts_freeloaders,
 };
+use crate::policy::store::PolicyFile;
 use crate::record::Recorder;
 use crate::scenario::limits;
 use crate::sim::Statics;
@@ -51,18 +53,38 @@ pub(super) fn fidelity_job(args: &FidelityArgs) -> Result<(), CliError> {
     outputs.extend(named("--csv", args.csv.as_ref()));
     outputs.extend(named("--svg", args.svg.as_ref()));
     outputs.extend(named("--record", args.record.as_ref()));
-    check_no_aliases(&scenario_inputs(&scenario), &outputs)?;
+    let mut inputs = scenario_inputs(&scenario);
+    if let Some(dir) = &args.load_policy {
+        for &m in &t.credit {
+            inputs.push(("a --load-policy file".into(), PolicyFile::path(dir, m)));
+        }
+    }
+    check_no_aliases(&inputs, &outputs)?;
     let json = open_optional(args.json.as_ref())?;
     let csv = open_optional(args.csv.as_ref())?;
     let figure = open_optional(args.svg.as_ref())?;
     let mut recorder = args.record.as_deref().map(Recorder::to_file).transpose()?;
 
     let statics = Arc::new(Statics::new(scenario));
+    let name = statics.config().name.clone();
+    let stored = match &args.load_policy {
+        Some(dir) => {
+            let env = WarehouseEnv::new(Arc::clone(&statics), 0);
+            Some(
+                t.credit
+                    .iter()
+                    .map(|&m| {
+                        PolicyFile::read(&PolicyFile::path(dir, m), m, &name, &env).map(|f| f.fleet)
+                    })
+                    .collect::<Result<Vec<_>, _>>()?,
+            )
+        }
+        None => None,
+    };
     let seed = args.seed.unwrap_or(statics.config().seed);
     let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
     let seeds = args.seeds.map_or_else(|| vec![seed], |range| range.seeds());
     let horizon = TrainSettings::new(&statics, &t, seed).horizon;
-    let name = statics.config().name.clone();
     println!(
         "fidelity on {name}: {} training seed(s) {}..={} ({} episodes each), detector on {} evaluation episodes from seed {seed}",
         seeds.len(),
@@ -86,7 +108,11 @@ pub(super) fn fidelity_job(args: &FidelityArgs) -> Result<(), CliError> {
         decisions: args.decisions as usize,
         every: args.every as usize,
         train_decisions: args.train_decisions as usize,
+        stored: stored.as_deref(),
     };
+    if args.load_policy.is_some() {
+        println!("stored fleets: actors as stored, critics fitted on their batches");
+    }
     let (runs, error) = match job.run(|run| {
         eprintln!(
             "{:>10} seed {}: trained in {:.1} s, fidelity measured in {:.1} s ({} decisions, {} choices, {} branches)",
@@ -195,7 +221,7 @@ fn fidelity_table(runs: &[FidelityRun]) -> String {
         "pearson",
         "spearman",
         "sign%",
-        "ranks: same/tied/pairs",
+        "same order (decisions)",
         "freeloaders"
     );
     for &m in &modules {
@@ -206,15 +232,23 @@ fn fidelity_table(runs: &[FidelityRun]) -> String {
             let spearman: Vec<f64> = fid.iter().filter_map(|f| f.spearman).collect();
             let samples: usize = fid.iter().map(|f| f.samples).sum();
             let sign = fid.iter().map(|f| f.sign_agreement).sum::<f64>() / fid.len() as f64;
-            let (pairs, same, tied) = fid.iter().fold((0, 0, 0), |(p, c, t), f| {
-                (p + f.rank.pairs, c + f.rank.concordant, t + f.rank.tied)
+            let (decisions, pairs, tied) = fid.iter().fold((0, 0, 0), |(d, p, t), f| {
+                (d + f.rank.decisions, p + f.rank.pairs, t + f.rank.tied)
             });
+            let concordance: Vec<f64> = fid
+                .iter()
+                .filter(|f| f.rank.decisions > 0)
+                .map(|f| f.rank.mean_concordance)
+                .collect();
             let ranks = if pairs == 0 {
                 "no pairs".to_string()
             } else if tied == pairs {
-                format!("all {pairs} tied")
+                format!("all tied ({decisions})")
             } else {
-                format!("{same}/{tied}/{pairs}")
+                format!(
+                    "{:.0}% ({decisions})",
+                    100.0 * concordance.iter().sum::<f64>() / concordance.len() as f64
+                )
             };
             let freeloaders: Vec<f64> = of.iter().map(|r| r.freeloaders as f64).collect();
             s += &format!(
@@ -284,7 +318,7 @@ fn horizon_table(runs: &[FidelityRun]) -> String {
 /// One row per run, measurement (during training, and `final`) and truth.
 fn fidelity_csv(runs: &[FidelityRun]) -> String {
     let mut s = String::from(
-        "module,seed,stage,episodes,truth,samples,pearson,spearman,sign_agreement,rank_pairs,rank_concordant,rank_tied,freeloaders\n",
+        "module,seed,stage,episodes,truth,samples,pearson,spearman,sign_agreement,rank_decisions,rank_pairs,rank_concordant,rank_tied,rank_mean_concordance,freeloaders\n",
     );
     let opt = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v}"));
     for r in runs {
@@ -302,7 +336,7 @@ fn fidelity_csv(runs: &[FidelityRun]) -> String {
         for (stage, episodes, fidelity, freeloaders) in stages {
             for f in fidelity {
                 s += &format!(
-                    "{},{},{stage},{episodes},{},{},{},{},{},{},{},{},{freeloaders}\n",
+                    "{},{},{stage},{episodes},{},{},{},{},{},{},{},{},{},{},{freeloaders}\n",
                     r.module.name(),
                     r.seed,
                     f.truth.name(),
@@ -310,9 +344,11 @@ fn fidelity_csv(runs: &[FidelityRun]) -> String {
                     opt(f.pearson),
                     opt(f.spearman),
                     f.sign_agreement,
+                    f.rank.decisions,
                     f.rank.pairs,
                     f.rank.concordant,
                     f.rank.tied,
+                    f.rank.mean_concordance,
                 );
             }
         }

@@ -107,6 +107,12 @@ pub struct FidelityArgs {
     /// Write the fidelity curves to this rerun recording (`training/<module>/fidelity`).
     #[arg(long, value_name = "PATH")]
     pub record: Option<PathBuf>,
+
+    /// Measure the fleets stored in DIR (MODULE.json, from --save-policy) instead of
+    /// training: the actors stay as stored, and a module's critic learns on the fleet's own
+    /// batches for the training budget.
+    #[arg(long, value_name = "DIR")]
+    pub load_policy: Option<PathBuf>,
 }
 
 /// Seeds `start..end` (end excluded).

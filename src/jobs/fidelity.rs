@@ -28,7 +28,7 @@ use crate::rollout::{Batch, collect_episode};
 use crate::scenario::TrainingConfig;
 use crate::sim::Statics;
 use crate::stats::{mean_ci95, pearson, spearman};
-use crate::train::{TrainError, TrainSettings, train};
+use crate::train::{TrainError, TrainSettings, train_from};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::sync::Arc;
@@ -79,15 +79,21 @@ pub struct CreditSample {
     pub difference_to_end: f64,
 }
 
-/// How a module's ranking of the choosers at one decision agrees with the truth's.
+/// How a module's ranking of the choosers at a decision agrees with the truth's, over the
+/// decisions with two or more choosers.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct RankAgreement {
-    /// Pairs of choosers (at decisions with two or more) that the truth tells apart.
+    /// Decisions with a pair of choosers the truth tells apart.
+    pub decisions: usize,
+    /// Such pairs, over all those decisions.
     pub pairs: usize,
     /// Of those, pairs the module orders as the truth does.
     pub concordant: usize,
     /// Pairs the module gives the same credit (it cannot tell them apart).
     pub tied: usize,
+    /// The mean over decisions of each decision's share of concordant pairs (every decision
+    /// counts once, however many robots chose there).
+    pub mean_concordance: f64,
 }
 
 /// One module's fidelity to one ground truth.
@@ -118,20 +124,40 @@ impl Fidelity {
             .filter(|(m, t)| sign(**m) == sign(**t))
             .count();
         let mut rank = RankAgreement::default();
-        for (a, x) in samples.iter().enumerate() {
-            for (b, y) in samples.iter().enumerate().skip(a + 1) {
-                if (x.seed, x.step) != (y.seed, y.step) || sign(x.truth[k] - y.truth[k]) == 0 {
-                    continue;
-                }
-                rank.pairs += 1;
-                let (m, t) = (sign(module[a] - module[b]), sign(truths[a] - truths[b]));
-                if m == 0 {
-                    rank.tied += 1;
-                } else if m == t {
-                    rank.concordant += 1;
+        let mut concordance_sum = 0.0;
+        let mut start = 0;
+        while start < samples.len() {
+            // One decision's choosers are consecutive samples.
+            let decision = (samples[start].seed, samples[start].step);
+            let end = start
+                + samples[start..]
+                    .iter()
+                    .take_while(|s| (s.seed, s.step) == decision)
+                    .count();
+            let (mut pairs, mut concordant) = (0, 0);
+            for a in start..end {
+                for b in a + 1..end {
+                    let t = sign(truths[a] - truths[b]);
+                    if t == 0 {
+                        continue;
+                    }
+                    pairs += 1;
+                    match sign(module[a] - module[b]) {
+                        0 => rank.tied += 1,
+                        m if m == t => concordant += 1,
+                        _ => {}
+                    }
                 }
             }
+            if pairs > 0 {
+                rank.decisions += 1;
+                rank.pairs += pairs;
+                rank.concordant += concordant;
+                concordance_sum += concordant as f64 / pairs as f64;
+            }
+            start = end;
         }
+        rank.mean_concordance = concordance_sum / rank.decisions.max(1) as f64;
         Fidelity {
             truth,
             samples: samples.len(),
@@ -371,6 +397,10 @@ pub struct FidelityJob<'a> {
     /// decisions of one episode.
     pub every: usize,
     pub train_decisions: usize,
+    /// Stored fleets, one per module of `modules`, measured instead of trained: their
+    /// actors stay as stored and only the module's critic (if any) learns, on the same
+    /// budget of batches.
+    pub stored: Option<&'a [ActorFleet]>,
 }
 
 impl FidelityJob<'_> {
@@ -388,32 +418,42 @@ impl FidelityJob<'_> {
         let mut curve_error = None;
         let mut measuring = 0.0;
         let updates = settings.episodes.div_ceil(settings.batch_episodes);
-        let trained = train(&env, credit.as_mut(), &settings, |log, _, fleet, m| {
-            let last = log.update + 1 == updates;
-            if self.every == 0
-                || curve_error.is_some()
-                || !((log.update + 1) % self.every == 0 || last)
-            {
-                return;
-            }
-            let started = Instant::now();
-            match measure(
-                self.statics,
-                m,
-                fleet,
-                &settings,
-                &self.eval_seeds[..1],
-                self.train_decisions,
-                false,
-            ) {
-                Ok(measured) => curve.push(CurvePoint {
-                    episodes: log.episodes,
-                    fidelity: measured.fidelity(),
-                }),
-                Err(e) => curve_error = Some(e),
-            }
-            measuring += started.elapsed().as_secs_f64();
+        let stored = self.stored.map(|fleets| {
+            let k = self.modules.iter().position(|&m| m == module);
+            fleets[k.expect("a stored fleet per module")].clone()
         });
+        let trained = train_from(
+            &env,
+            credit.as_mut(),
+            &settings,
+            stored,
+            |log, _, fleet, m| {
+                let last = log.update + 1 == updates;
+                if self.every == 0
+                    || curve_error.is_some()
+                    || !((log.update + 1) % self.every == 0 || last)
+                {
+                    return;
+                }
+                let started = Instant::now();
+                match measure(
+                    self.statics,
+                    m,
+                    fleet,
+                    &settings,
+                    &self.eval_seeds[..1],
+                    self.train_decisions,
+                    false,
+                ) {
+                    Ok(measured) => curve.push(CurvePoint {
+                        episodes: log.episodes,
+                        fidelity: measured.fidelity(),
+                    }),
+                    Err(e) => curve_error = Some(e),
+                }
+                measuring += started.elapsed().as_secs_f64();
+            },
+        );
         if let Some(e) = curve_error {
             return Err(credit_error(e));
         }
@@ -585,14 +625,32 @@ mod tests {
         assert_eq!(
             f.rank,
             RankAgreement {
+                decisions: 2,
                 pairs: 2,
                 concordant: 1,
-                tied: 0
+                tied: 0,
+                mean_concordance: 0.5,
             }
         );
         let p = f.pearson.unwrap();
         let expected = pearson(&[2.0, 1.0, -1.0, 0.5], &[1.0, -1.0, 0.5, 0.0]).unwrap();
         assert_eq!(p, expected);
+    }
+
+    #[test]
+    fn every_decision_counts_once_in_the_mean_concordance() {
+        // Decision 0: three choosers, all three pairs ordered rightly; decision 1: one pair,
+        // wrongly. Pairs: 3 of 4 concordant; decisions: (1 + 0) / 2.
+        let samples = [
+            sample(0, 0, 3.0, 3.0),
+            sample(0, 1, 2.0, 2.0),
+            sample(0, 2, 1.0, 1.0),
+            sample(1, 0, 1.0, 0.0),
+            sample(1, 1, 0.0, 1.0),
+        ];
+        let f = Fidelity::of(&samples, Truth::Difference);
+        assert_eq!((f.rank.pairs, f.rank.concordant), (4, 3));
+        assert_eq!(f.rank.mean_concordance, 0.5);
     }
 
     #[test]
