@@ -72,9 +72,92 @@ pub fn spearman(xs: &[f64], ys: &[f64]) -> Option<f64> {
     pearson(&ranks(xs), &ranks(ys))
 }
 
+/// Permutations drawn by [`permutation_p_greater`] when the exact test would take more.
+pub const PERMUTATIONS: usize = 20_000;
+
+/// One-sided permutation test of "`a` is larger than `b`" on the difference of means: the
+/// share of relabellings of the pooled values whose difference is at least the observed one.
+/// Exact (every split) when there are at most [`PERMUTATIONS`] splits, else from that many
+/// random relabellings drawn from a fixed seed, with the observed one counted in. `None`
+/// when either sample is empty.
+pub fn permutation_p_greater(a: &[f64], b: &[f64]) -> Option<f64> {
+    if a.is_empty() || b.is_empty() {
+        return None;
+    }
+    let pooled: Vec<f64> = a.iter().chain(b).copied().collect();
+    let (n, total) = (a.len(), pooled.len());
+    let sum: f64 = pooled.iter().sum();
+    let diff = |sum_a: f64| sum_a / n as f64 - (sum - sum_a) / (total - n) as f64;
+    let observed = diff(a.iter().sum());
+    // Ties within rounding count as "at least as large".
+    let tolerance = 1e-9 * (1.0 + observed.abs());
+    let splits = binomial(total, n);
+    if splits.is_some_and(|s| s <= PERMUTATIONS as u128) && total < 64 {
+        // Every n-subset of the pooled values as a bit mask, in increasing order (Gosper).
+        let (mut at_least, mut count) = (0u64, 0u64);
+        let mut members: u64 = (1u64 << n) - 1;
+        while members < 1u64 << total {
+            let sum_a: f64 = (0..total)
+                .filter(|&k| members & (1 << k) != 0)
+                .map(|k| pooled[k])
+                .sum();
+            count += 1;
+            at_least += (diff(sum_a) >= observed - tolerance) as u64;
+            let lowest = members & members.wrapping_neg();
+            let ripple = members + lowest;
+            members = (((ripple ^ members) >> 2) / lowest) | ripple;
+        }
+        return Some(at_least as f64 / count as f64);
+    }
+    use rand::SeedableRng;
+    use rand::seq::SliceRandom;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x9E57);
+    let mut shuffled = pooled;
+    let mut at_least = 1usize;
+    for _ in 0..PERMUTATIONS {
+        shuffled.shuffle(&mut rng);
+        let sum_a: f64 = shuffled[..n].iter().sum();
+        at_least += (diff(sum_a) >= observed - tolerance) as usize;
+    }
+    Some(at_least as f64 / (PERMUTATIONS + 1) as f64)
+}
+
+/// n choose k, if it fits.
+fn binomial(n: usize, k: usize) -> Option<u128> {
+    let k = k.min(n - k);
+    let mut c: u128 = 1;
+    for i in 0..k {
+        c = c.checked_mul((n - i) as u128)? / (i + 1) as u128;
+    }
+    Some(c)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_permutation_test_by_hand() {
+        // a = {3, 4}, b = {1, 2}: of the 6 splits only a's own has a difference of 2.
+        assert_eq!(
+            permutation_p_greater(&[3.0, 4.0], &[1.0, 2.0]),
+            Some(1.0 / 6.0)
+        );
+        // The other direction: every split is at least -2.
+        assert_eq!(permutation_p_greater(&[1.0, 2.0], &[3.0, 4.0]), Some(1.0));
+        // Identical samples: every split ties.
+        assert_eq!(permutation_p_greater(&[1.0; 3], &[1.0; 3]), Some(1.0));
+        assert_eq!(permutation_p_greater(&[], &[1.0]), None);
+        // Ten against ten, well separated: C(20,10) = 184756 splits, so sampled; the p-value
+        // is near its floor 1/20001.
+        let a: Vec<f64> = (0..10).map(|k| 10.0 + k as f64).collect();
+        let b: Vec<f64> = (0..10).map(|k| k as f64 * 0.5).collect();
+        let p = permutation_p_greater(&a, &b).unwrap();
+        assert!(p < 0.001, "{p}");
+        assert_eq!(permutation_p_greater(&a, &b), Some(p), "a fixed seed");
+        let q = permutation_p_greater(&b, &a).unwrap();
+        assert!(q > 0.99, "{q}");
+    }
 
     #[test]
     fn correlations_by_hand() {

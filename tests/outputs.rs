@@ -278,8 +278,13 @@ fn a_sweep_resumes_from_its_csv_and_never_keeps_a_half_row() {
     );
     let again = std::fs::read_to_string(&csv).unwrap();
     let strip = |t: &str| -> Vec<String> {
+        // Every field but the seventh, train_seconds.
         t.lines()
-            .map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string())
+            .map(|l| {
+                let mut f: Vec<&str> = l.split(',').collect();
+                f.remove(6);
+                f.join(",")
+            })
             .collect()
     };
     assert_eq!(

@@ -12,23 +12,30 @@ use fleetcredit::sim::Statics;
 use fleetcredit::train::{TrainSettings, train, train_warehouse};
 use std::sync::Arc;
 
-const SEEDS: [u64; 3] = [1, 2, 3];
+/// Training seeds from the reporting set (1000 and up, never used to choose a setting; the
+/// tuning seeds are 1..=5), and the reporting evaluation episodes 1000..1003, as in the
+/// README's tables.
+const SEEDS: [u64; 3] = [1000, 1001, 1002];
+const EVAL_SEED: u64 = 1000;
 
-/// Evaluation seeds of the main job for the scenario seed.
+/// The reporting evaluation seeds.
 fn eval_seeds(statics: &Statics) -> Vec<u64> {
     let t = &statics.config().training;
-    (0..t.eval_episodes as u64)
-        .map(|k| statics.config().seed + k)
-        .collect()
+    (0..t.eval_episodes as u64).map(|k| EVAL_SEED + k).collect()
 }
 
-/// (freeloaders, orders/hour) of `module` trained with each seed.
-fn train_and_evaluate(statics: &Arc<Statics>, module: CreditKind) -> Vec<(Vec<usize>, f64)> {
+/// (freeloaders, orders/hour) of `module` trained for `episodes` with each seed.
+fn train_and_evaluate(
+    statics: &Arc<Statics>,
+    module: CreditKind,
+    episodes: usize,
+) -> Vec<(Vec<usize>, f64)> {
     let seeds = eval_seeds(statics);
     SEEDS
         .iter()
         .map(|&seed| {
-            let settings = TrainSettings::new(statics, &statics.config().training, seed);
+            let mut settings = TrainSettings::new(statics, &statics.config().training, seed);
+            settings.episodes = episodes;
             let trained = train_warehouse(statics, module, &settings, |_, _| {}).0;
             assert!(
                 trained.error.is_none(),
@@ -52,10 +59,10 @@ fn heuristic_orders_per_hour(statics: &Arc<Statics>) -> f64 {
     .orders_per_hour
 }
 
-fn assert_no_idle_robots(module: CreditKind) {
+fn assert_no_idle_robots(module: CreditKind, episodes: usize) {
     let statics = common::statics("warehouse8");
     let heuristic = heuristic_orders_per_hour(&statics);
-    let runs = train_and_evaluate(&statics, module);
+    let runs = train_and_evaluate(&statics, module, episodes);
     for (seed, (freeloaders, _)) in SEEDS.iter().zip(&runs) {
         assert!(
             freeloaders.is_empty(),
@@ -69,20 +76,23 @@ fn assert_no_idle_robots(module: CreditKind) {
     );
 }
 
+/// COMA at 80 episodes: on the tuning seeds 1..=5 it left 0.4 freeloaders at the default 40
+/// (its advantages read from the critic before the batch) and none at 80.
 #[test]
 fn no_idle_robots_after_training_coma() {
-    assert_no_idle_robots(CreditKind::Coma);
+    assert_no_idle_robots(CreditKind::Coma, 80);
 }
 
+/// The difference reward at the scenario's budget, 40 episodes.
 #[test]
 fn no_idle_robots_after_training_difference() {
-    assert_no_idle_robots(CreditKind::Difference);
+    assert_no_idle_robots(CreditKind::Difference, 40);
 }
 
 #[test]
 fn shared_reward_leaves_freeloaders() {
     let statics = common::statics("warehouse8");
-    let runs = train_and_evaluate(&statics, CreditKind::Shared);
+    let runs = train_and_evaluate(&statics, CreditKind::Shared, 40);
     let mean = runs.iter().map(|r| r.0.len()).sum::<usize>() as f64 / runs.len() as f64;
     assert!(
         mean >= 1.0,

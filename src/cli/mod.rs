@@ -134,6 +134,19 @@ impl std::fmt::Display for SeedRange {
     }
 }
 
+/// A sweep's `--seeds`: `N` is seeds 1..=N (as before ranges), else a range as
+/// [`parse_seed_range`].
+pub fn parse_sweep_seeds(text: &str) -> Result<SeedRange, String> {
+    if text.contains("..") {
+        return parse_seed_range(text);
+    }
+    let n: u64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{text}' is neither a seed count nor a range A..B"))?;
+    parse_seed_range(&format!("1..={n}"))
+}
+
 /// `A..B` (B excluded), `A..=B` or `A`: at least one and at most [`MAX_SEEDS`] seeds, each
 /// at most 2^32 - 1.
 pub fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
@@ -343,14 +356,30 @@ pub struct SweepArgs {
     #[arg(long, value_delimiter = ',', required = true, value_name = "EPISODES")]
     pub budgets: Vec<usize>,
 
-    /// Training seeds 1..=N for every (module, budget), at most 10000.
-    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=MAX_SEEDS))]
-    pub seeds: u64,
+    /// Training seeds for every (module, budget): N (seeds 1..=N), A..B (B excluded) or
+    /// A..=B; at most 10000.
+    #[arg(long, default_value = "5", value_name = "N|RANGE", value_parser = parse_sweep_seeds)]
+    pub seeds: SeedRange,
+
+    /// Evaluation seed: every fleet is evaluated on episodes seed, seed + 1, ...
+    /// (`[training] eval_episodes` of them). Defaults to the scenario's seed.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(..=u32::MAX as u64))]
+    pub eval_seed: Option<u64>,
 
     /// Write one row per (module, budget, seed) to this CSV file; rerun with the same file to
     /// resume (runs already in it are skipped).
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
+
+    /// Draw the distribution of every trained robot's idle fraction, per budget and module,
+    /// to this SVG file.
+    #[arg(long, value_name = "PATH")]
+    pub idle_svg: Option<PathBuf>,
+
+    /// Write one row per (module, budget) to this CSV file: means with 95% bootstrap
+    /// intervals over the training seeds and one-sided permutation p-values against shared.
+    #[arg(long, value_name = "PATH")]
+    pub summary: Option<PathBuf>,
 
     /// Draw freeloaders and orders/hour against the budget, per module with 95% intervals
     /// over the training seeds, to this SVG file.

@@ -13,7 +13,10 @@ use crate::files::{read_bounded, write_atomic};
 use crate::interrupt::Interrupted;
 use crate::jobs::bench::bench;
 use crate::jobs::compare::{Compare, Progress, batch_figures};
-use crate::jobs::sweep::{SweepRow, TeamSizePoint, run_sweep, sweep_figure, team_size_figure};
+use crate::jobs::sweep::{
+    CellSummary, SweepRow, TeamSizePoint, idle_figure, run_sweep, summarize, sweep_figure,
+    team_size_figure,
+};
 use crate::jobs::{evaluate_heuristic, evaluation_seeds};
 use crate::policy::store::{POLICY_FORMAT, PolicyFile};
 use crate::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
@@ -300,8 +303,12 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     )?;
     let mut outputs = named("--csv", args.csv.as_ref());
     outputs.extend(named("--svg", args.svg.as_ref()));
+    outputs.extend(named("--summary", args.summary.as_ref()));
+    outputs.extend(named("--idle-svg", args.idle_svg.as_ref()));
     check_no_aliases(&scenario_inputs(&scenario), &outputs)?;
     let figure = open_optional(args.svg.as_ref())?;
+    let idle_figure_out = open_optional(args.idle_svg.as_ref())?;
+    let summary_csv = open_optional(args.summary.as_ref())?;
     let statics = Arc::new(Statics::new(scenario));
     let (mut csv, done) = match &args.csv {
         Some(path) => {
@@ -317,14 +324,18 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
             args.csv.as_ref().expect("rows come from a file").display()
         );
     }
-    let seed = statics.config().seed;
+    let seed = args.eval_seed.unwrap_or(statics.config().seed);
     let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
     let heuristic = evaluate_heuristic(&statics, &eval_seeds)?;
+    let seeds = args.seeds.seeds();
     println!(
-        "scenario {}, {} evaluation episodes per fleet; heuristic: {:.1} orders/hour, {} freeloaders",
+        "scenario {}, training seeds {}, evaluation seeds {}..{}; heuristic: {:.1} orders/hour, return {:.2}, {} freeloaders",
         statics.config().name,
-        eval_seeds.len(),
+        args.seeds,
+        eval_seeds[0],
+        eval_seeds[eval_seeds.len() - 1] + 1,
         heuristic.orders_per_hour,
+        heuristic.team_return,
         heuristic.freeloaders.len()
     );
     println!(
@@ -337,7 +348,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         &statics,
         &t,
         &args.budgets,
-        args.seeds,
+        &seeds,
         &eval_seeds,
         &done,
         |row, trained| {
@@ -367,9 +378,17 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
             );
         },
     )?;
+    let summary = summarize(&all_rows);
+    print!("{}", summary_table(&summary));
+    if let Some(out) = summary_csv {
+        out.commit(summary_csv_text(&summary).as_bytes())?;
+    }
     if let Some(out) = figure {
         let name = &statics.config().name;
         out.commit(sweep_figure(name, &all_rows, heuristic.orders_per_hour)?.as_bytes())?;
+    }
+    if let Some(out) = idle_figure_out {
+        out.commit(idle_figure(&statics.config().name, &all_rows)?.as_bytes())?;
     }
     match stopped {
         Some(e) => Err(e.into()),
@@ -413,7 +432,7 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
             &statics,
             &t,
             &[args.budget as usize],
-            args.seeds,
+            &(1..=args.seeds).collect::<Vec<_>>(),
             &eval_seeds,
             &done,
             |row, _| csv.append(row),
@@ -462,7 +481,7 @@ struct SweepCsv {
     file: std::fs::File,
 }
 
-const SWEEP_HEADER: &str = "module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds";
+const SWEEP_HEADER: &str = "module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds,freeloaders_at_0_2,freeloaders_at_0_4,idle_fractions";
 
 impl SweepCsv {
     /// Opens (or creates) the CSV and returns the runs already in it.
@@ -530,22 +549,96 @@ impl SweepCsv {
 }
 
 fn row_line(row: &SweepRow) -> String {
+    let idle: Vec<String> = row
+        .idle_fractions
+        .iter()
+        .map(|f| format!("{f:.4}"))
+        .collect();
     format!(
-        "{},{},{},{},{:.2},{:.3},{:.3}\n",
+        "{},{},{},{},{:.2},{:.3},{:.3},{},{},{}\n",
         row.module,
         row.episodes,
         row.seed,
         row.freeloaders,
         row.orders_per_hour,
         row.team_return,
-        row.train_seconds
+        row.train_seconds,
+        row.freeloaders_at_0_2,
+        row.freeloaders_at_0_4,
+        idle.join(";")
     )
+}
+
+/// The sweep's cells with intervals and p-values against shared, as printed.
+fn summary_table(cells: &[CellSummary]) -> String {
+    let p = |x: Option<f64>| x.map_or("-".to_string(), |p| format!("{p:.4}"));
+    let mut s = format!(
+        "summary over training seeds: mean [95% bootstrap interval]; p: one-sided permutation test against shared at the same budget\n{:>10} {:>8} {:>5} {:>20} {:>8} {:>24} {:>8} {:>22} {:>8} {:>18} {:>18}\n",
+        "module",
+        "episodes",
+        "seeds",
+        "freeloaders",
+        "p fewer",
+        "orders/hour",
+        "p more",
+        "return",
+        "p more",
+        "freeloaders@0.2",
+        "freeloaders@0.4"
+    );
+    for c in cells {
+        s += &format!(
+            "{:>10} {:>8} {:>5} {:>20} {:>8} {:>24} {:>8} {:>22} {:>8} {:>18} {:>18}\n",
+            c.module.name(),
+            c.episodes,
+            c.seeds,
+            format!("{:.2}", c.freeloaders),
+            p(c.p_fewer_freeloaders),
+            format!("{:.1}", c.orders_per_hour),
+            p(c.p_more_orders),
+            format!("{:.2}", c.team_return),
+            p(c.p_higher_return),
+            format!("{:.2}", c.freeloaders_at_0_2),
+            format!("{:.2}", c.freeloaders_at_0_4),
+        );
+    }
+    s
+}
+
+fn summary_csv_text(cells: &[CellSummary]) -> String {
+    let mut s = String::from(
+        "module,episodes,seeds,freeloaders,freeloaders_low,freeloaders_high,p_fewer_freeloaders,orders_per_hour,orders_low,orders_high,p_more_orders,return,return_low,return_high,p_higher_return,freeloaders_at_0_2,freeloaders_at_0_4\n",
+    );
+    let p = |x: Option<f64>| x.map_or(String::new(), |p| format!("{p}"));
+    for c in cells {
+        s += &format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            c.module.name(),
+            c.episodes,
+            c.seeds,
+            c.freeloaders.mean,
+            c.freeloaders.low,
+            c.freeloaders.high,
+            p(c.p_fewer_freeloaders),
+            c.orders_per_hour.mean,
+            c.orders_per_hour.low,
+            c.orders_per_hour.high,
+            p(c.p_more_orders),
+            c.team_return.mean,
+            c.team_return.low,
+            c.team_return.high,
+            p(c.p_higher_return),
+            c.freeloaders_at_0_2.mean,
+            c.freeloaders_at_0_4.mean,
+        );
+    }
+    s
 }
 
 fn parse_row(line: &str) -> Result<SweepRow, String> {
     let f: Vec<&str> = line.split(',').collect();
-    if f.len() != 7 {
-        return Err(format!("expected 7 fields, found {}", f.len()));
+    if f.len() != 10 {
+        return Err(format!("expected 10 fields, found {}", f.len()));
     }
     let bad = |what: &str| format!("`{line}`: {what} is not a number");
     Ok(SweepRow {
@@ -556,6 +649,12 @@ fn parse_row(line: &str) -> Result<SweepRow, String> {
         orders_per_hour: f[4].parse().map_err(|_| bad("orders_per_hour"))?,
         team_return: f[5].parse().map_err(|_| bad("return"))?,
         train_seconds: f[6].parse().map_err(|_| bad("train_seconds"))?,
+        freeloaders_at_0_2: f[7].parse().map_err(|_| bad("freeloaders_at_0_2"))?,
+        freeloaders_at_0_4: f[8].parse().map_err(|_| bad("freeloaders_at_0_4"))?,
+        idle_fractions: f[9]
+            .split(';')
+            .map(|x| x.parse().map_err(|_| bad("idle_fractions")))
+            .collect::<Result<_, _>>()?,
     })
 }
 

@@ -8,7 +8,8 @@
 //!   A_i = Q(s, u)[u_i] - sum_a' pi_i(a' | tau_i) Q(s, (u_-i, a'))
 //!
 //! over the available actions (pi is already renormalised over them). A forced Continue has
-//! advantage 0. The critic regresses TD(lambda) targets bootstrapped on a target network:
+//! advantage 0. The advantages are read from the critic as it was before the batch: it fits
+//! the batch only afterwards, so the batch's own returns never leak into A_i. The critic regresses TD(lambda) targets bootstrapped on a target network:
 //!   G_t = r_t + gamma * ((1 - lambda) * Q_target(s_{t+1}, u_{t+1})[u_i(t+1)] + lambda * G_{t+1}).
 
 use super::critic::{Critic, lambda_returns};
@@ -125,16 +126,10 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
             .iter()
             .map(|&(e, t, i)| targets[e][t * n + i])
             .collect();
-        if ctx.fit_critic {
-            self.critic.fit(
-                &Self::inputs_of(batch, &train_pairs),
-                &outputs,
-                &y,
-                ctx.update,
-            )?;
-        }
-
-        // Counterfactual advantages at the choices, from the freshly trained critic.
+        // Counterfactual advantages at the choices, from the critic as it was before this
+        // batch: they are computed before the critic (and its target standardisation) learns
+        // from the batch, since a critic just regressed on this batch's own returns would
+        // leak them into A_i.
         let mut advantages: Advantages = batch
             .episodes
             .iter()
@@ -157,6 +152,15 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
             }
             advantages[e][t * n + i] = a;
         }
+        if ctx.fit_critic {
+            self.critic.fit(
+                &Self::inputs_of(batch, &train_pairs),
+                &outputs,
+                &y,
+                ctx.update,
+            )?;
+        }
+
         Ok(advantages)
     }
 }

@@ -7,7 +7,7 @@ use crate::interrupt::Interrupted;
 use crate::plot::{Figure, Panel, PlotError, Series, svg};
 use crate::scenario::TrainingConfig;
 use crate::sim::Statics;
-use crate::stats::mean_ci95;
+use crate::stats::{mean_ci95, permutation_p_greater};
 use crate::train::{TrainError, TrainSettings, Trained, train_warehouse};
 use serde::Serialize;
 use std::sync::Arc;
@@ -23,7 +23,16 @@ pub struct SweepRow {
     #[serde(rename = "return")]
     pub team_return: f64,
     pub train_seconds: f64,
+    /// The detector's count at idle thresholds 0.2 and 0.4 (`freeloaders` is at the
+    /// scenario's threshold), for the threshold's sensitivity.
+    pub freeloaders_at_0_2: usize,
+    pub freeloaders_at_0_4: usize,
+    /// Every robot's idle fraction, by id.
+    pub idle_fractions: Vec<f64>,
 }
+
+/// The idle thresholds every sweep row also counts freeloaders at.
+pub const SENSITIVITY_THRESHOLDS: [f64; 2] = [0.2, 0.4];
 
 /// Trains `module` at `budget` episodes for training seed `seed` and evaluates it (without
 /// knockout marginals).
@@ -42,7 +51,20 @@ pub fn sweep_cell(
         return Err(Interrupted);
     }
     let report = evaluate(statics, &trained.fleet, eval_seeds, false)?;
+    let idle_fractions: Vec<f64> = report.robots.iter().map(|r| r.idle_fraction).collect();
+    let above = |threshold: f64| {
+        let detector = crate::detect::Detector {
+            idle_threshold: threshold,
+        };
+        idle_fractions
+            .iter()
+            .filter(|&&f| detector.is_freeloader(f))
+            .count()
+    };
     let row = SweepRow {
+        freeloaders_at_0_2: above(SENSITIVITY_THRESHOLDS[0]),
+        freeloaders_at_0_4: above(SENSITIVITY_THRESHOLDS[1]),
+        idle_fractions: idle_fractions.clone(),
         module,
         episodes: budget,
         seed,
@@ -54,7 +76,7 @@ pub fn sweep_cell(
     Ok((row, trained))
 }
 
-/// Every budget, then every module of `t.credit`, then training seeds `1..=seeds`. Runs
+/// Every budget, then every module of `t.credit`, then the training seeds `seeds`. Runs
 /// already in `done` (a resumed sweep) are taken as they are; `on_row` sees each new run as
 /// it finishes (an error stops the sweep there); `on_cell` each (module, budget) once its
 /// seeds are done. An interrupt stops the sweep between runs, before a half-trained run is
@@ -64,7 +86,7 @@ pub fn run_sweep<Err: From<Interrupted>>(
     statics: &Arc<Statics>,
     t: &TrainingConfig,
     budgets: &[usize],
-    seeds: u64,
+    seeds: &[u64],
     eval_seeds: &[u64],
     done: &[SweepRow],
     mut on_row: impl FnMut(&SweepRow, &Trained) -> Result<(), Err>,
@@ -73,7 +95,7 @@ pub fn run_sweep<Err: From<Interrupted>>(
     for &budget in budgets {
         for &module in &t.credit {
             let mut cell = Vec::new();
-            for s in 1..=seeds {
+            for &s in seeds {
                 let same = |r: &&SweepRow| (r.module, r.episodes, r.seed) == (module, budget, s);
                 let row = match done.iter().find(same) {
                     Some(row) => row.clone(),
@@ -89,6 +111,151 @@ pub fn run_sweep<Err: From<Interrupted>>(
         }
     }
     Ok(())
+}
+
+/// A mean with its 95% bootstrap interval over training seeds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Interval {
+    pub mean: f64,
+    pub low: f64,
+    pub high: f64,
+}
+
+impl Interval {
+    pub fn of(xs: &[f64]) -> Interval {
+        let (mean, low, high) = mean_ci95(xs);
+        Interval { mean, low, high }
+    }
+}
+
+impl std::fmt::Display for Interval {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let p = f.precision().unwrap_or(2);
+        write!(f, "{:.p$} [{:.p$}, {:.p$}]", self.mean, self.low, self.high)
+    }
+}
+
+/// One (module, budget) cell of a sweep over its training seeds, and its comparison with
+/// `shared` at the same budget: one-sided permutation p-values that the module leaves fewer
+/// freeloaders, and reaches more orders/hour and a higher return.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CellSummary {
+    pub module: CreditKind,
+    pub episodes: usize,
+    pub seeds: usize,
+    pub freeloaders: Interval,
+    pub orders_per_hour: Interval,
+    pub team_return: Interval,
+    pub freeloaders_at_0_2: Interval,
+    pub freeloaders_at_0_4: Interval,
+    /// `None` for `shared` itself, or where `shared` was not run at this budget.
+    pub p_fewer_freeloaders: Option<f64>,
+    pub p_more_orders: Option<f64>,
+    pub p_higher_return: Option<f64>,
+}
+
+/// Every (module, budget) cell of `rows`, in the order they first appear.
+pub fn summarize(rows: &[SweepRow]) -> Vec<CellSummary> {
+    let mut cells: Vec<(CreditKind, usize)> = Vec::new();
+    for r in rows {
+        if !cells.contains(&(r.module, r.episodes)) {
+            cells.push((r.module, r.episodes));
+        }
+    }
+    let values = |m: CreditKind, b: usize, f: fn(&SweepRow) -> f64| -> Vec<f64> {
+        rows.iter()
+            .filter(|r| r.module == m && r.episodes == b)
+            .map(f)
+            .collect()
+    };
+    let freeloaders = |r: &SweepRow| r.freeloaders as f64;
+    let orders = |r: &SweepRow| r.orders_per_hour;
+    let team_return = |r: &SweepRow| r.team_return;
+    cells
+        .into_iter()
+        .map(|(m, b)| {
+            let versus = |f: fn(&SweepRow) -> f64, fewer: bool| {
+                let shared = values(CreditKind::Shared, b, f);
+                if m == CreditKind::Shared || shared.is_empty() {
+                    return None;
+                }
+                let mine = values(m, b, f);
+                match fewer {
+                    true => permutation_p_greater(&shared, &mine),
+                    false => permutation_p_greater(&mine, &shared),
+                }
+            };
+            CellSummary {
+                module: m,
+                episodes: b,
+                seeds: values(m, b, freeloaders).len(),
+                freeloaders: Interval::of(&values(m, b, freeloaders)),
+                orders_per_hour: Interval::of(&values(m, b, orders)),
+                team_return: Interval::of(&values(m, b, team_return)),
+                freeloaders_at_0_2: Interval::of(&values(m, b, |r| r.freeloaders_at_0_2 as f64)),
+                freeloaders_at_0_4: Interval::of(&values(m, b, |r| r.freeloaders_at_0_4 as f64)),
+                p_fewer_freeloaders: versus(freeloaders, true),
+                p_more_orders: versus(orders, false),
+                p_higher_return: versus(team_return, false),
+            }
+        })
+        .collect()
+}
+
+/// The distribution of idle fractions: per budget a panel, per module the empirical
+/// cumulative distribution of every robot's idle fraction over its training seeds (the share
+/// of robots at or below each idle fraction), to see how many robots sit near the detector's
+/// threshold.
+pub fn idle_figure(scenario: &str, rows: &[SweepRow]) -> Result<String, PlotError> {
+    let mut modules: Vec<CreditKind> = Vec::new();
+    let mut budgets: Vec<usize> = Vec::new();
+    for r in rows {
+        if !modules.contains(&r.module) {
+            modules.push(r.module);
+        }
+        if !budgets.contains(&r.episodes) {
+            budgets.push(r.episodes);
+        }
+    }
+    budgets.sort_unstable();
+    let panels = budgets
+        .iter()
+        .map(|&b| Panel {
+            title: format!("{b} training episodes"),
+            y_label: "share of robots at or below".into(),
+            series: modules
+                .iter()
+                .map(|&m| {
+                    let mut idle: Vec<f64> = rows
+                        .iter()
+                        .filter(|r| r.module == m && r.episodes == b)
+                        .flat_map(|r| r.idle_fractions.iter().copied())
+                        .collect();
+                    idle.sort_by(f64::total_cmp);
+                    let n = idle.len() as f64;
+                    Series {
+                        label: m.name().into(),
+                        points: idle
+                            .iter()
+                            .enumerate()
+                            .map(|(k, &x)| {
+                                let y = (k + 1) as f64 / n;
+                                (x, y, y, y)
+                            })
+                            .collect(),
+                    }
+                })
+                .collect(),
+        })
+        .collect();
+    svg(&Figure {
+        title: format!(
+            "{scenario}: idle fractions of every trained robot (the detector flags those above its threshold, 0.3 by default)"
+        ),
+        x_label: "idle fraction (share of the time orders were pending)".into(),
+        log_x: false,
+        panels,
+    })
 }
 
 /// The sweep's figure: freeloaders and orders/hour against the training budget, one line per
