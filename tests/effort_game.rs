@@ -1,10 +1,12 @@
 //! The source chapter's effort game, reproduced honestly.
 
-use fleetcredit::credit::CreditKind;
+use fleetcredit::credit::{self, CreditContext, CreditKind, CriticSettings};
 use fleetcredit::effort::{
     Baseline, EFFORT, EffortGame, NOOP, chapter_learner, module_learner, scaling_study,
 };
 use fleetcredit::env::MultiAgentEnv;
+use fleetcredit::policy::ActorFleet;
+use fleetcredit::rollout::{Batch, Episode};
 use fleetcredit::scenario::{EffortConfig, ScalingConfig, ScenarioKind, StudyMethod};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -34,10 +36,16 @@ fn the_chapters_learner_never_moves_its_logits() {
 #[test]
 fn an_honest_shared_baseline_learns_the_four_agent_game() {
     let c = effort4();
+    // Learning the game means the useful agent works and the three freeloaders do not.
     let p = chapter(&c, Baseline::RunningMean);
     assert!(p[0] > 0.9, "running-mean baseline: {p:?}");
+    assert!(
+        p[1..].iter().all(|&x| x < 0.05),
+        "running-mean baseline: {p:?}"
+    );
     let p = module_learner(&c, CreditKind::Shared, 0);
     assert!(p[0] > 0.9, "shared module: {p:?}");
+    assert!(p[1..].iter().all(|&x| x < 0.05), "shared module: {p:?}");
 }
 
 #[test]
@@ -64,10 +72,41 @@ fn difference_rewards_are_factored_on_the_effort_game() {
             g.reset(seed);
             g.step(a, &mut Vec::new()).unwrap().reward
         };
+        // D_i from the difference module itself, on a one-play batch of this joint action.
         let d = |a: &[usize], i: usize| {
-            let mut cf = a.to_vec();
-            cf[i] = NOOP;
-            reward(a) - reward(&cf)
+            let mut before = game.clone();
+            before.reset(seed);
+            let episode = Episode {
+                seed,
+                sample_seed: 0,
+                len: 1,
+                obs: vec![0.0; 4 * game.obs_dim()],
+                states: vec![0.0; 2 * game.state_dim()],
+                actions: a.to_vec(),
+                masks: (0..4).map(|j| before.available_actions(j)).collect(),
+                probs: vec![0.5; 4 * game.n_actions()],
+                rewards: vec![reward(a)],
+                snapshots: vec![Some(before.clone())],
+                final_env: before,
+            };
+            let batch = Batch::new(&game, vec![episode]);
+            let fleet = ActorFleet::new(&game, 0, false, "uniform", 0);
+            let ctx = CreditContext {
+                fleet: &fleet,
+                gamma: 0.99,
+                lambda: 0.8,
+                horizon: 1,
+                update: 0,
+                fit_critic: false,
+            };
+            let critic = CriticSettings {
+                hidden: 4,
+                lr: 1e-3,
+                grad_clip: 1.0,
+                seed: 0,
+            };
+            let mut module = credit::build(CreditKind::Difference, &game, critic);
+            module.advantages(&batch, &ctx).unwrap()[0][i] as f64
         };
         let i = rng.random_range(0..4);
         let mut flipped = actions.clone();

@@ -66,6 +66,13 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
         CreditKind::Coma
     }
 
+    fn critic_q(&self, batch: &Batch<E>, e: usize, t: usize, agent: usize) -> Option<Vec<f32>> {
+        let q = self
+            .critic
+            .predict(&self.critic.net, Self::inputs_of(batch, &[(e, t, agent)]));
+        Some(q.column(0).iter().copied().collect())
+    }
+
     fn advantages(
         &mut self,
         batch: &Batch<E>,

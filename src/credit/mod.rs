@@ -78,6 +78,13 @@ pub trait CreditModule<E: MultiAgentEnv>: Send {
         Simulated::default()
     }
 
+    /// The critic's Q of every action of `agent` at decision `t` of episode `e` of `batch`,
+    /// the other agents' actions as taken (modules with an action-value critic; a diagnostic,
+    /// for logging what the critic believes).
+    fn critic_q(&self, _batch: &Batch<E>, _e: usize, _t: usize, _agent: usize) -> Option<Vec<f32>> {
+        None
+    }
+
     /// Trains the module's critic on the batch (if it has one and `ctx.fit_critic`) and
     /// returns the advantages.
     fn advantages(
