@@ -3,8 +3,9 @@
 //! 1. roll out `batch_episodes` episodes in parallel with the current actors;
 //! 2. ask the credit module for A_i(t) at every decision where robot i had a choice (the
 //!    module trains its own critic here);
-//! 3. scale the advantages by their root mean square over the batch (the same rule for every
-//!    module, so no module gets a larger effective step size);
+//! 3. scale the advantages by their running root mean square, over every choice of every
+//!    batch so far (the same rule for every module, so no module gets a larger effective step
+//!    size; not per batch, which would blow a vanishing advantage up to unit size);
 //! 4. per actor, descend L = -mean_t[ A_i(t) log pi_i(a_t) + beta H(pi_i) ] with Adam and
 //!    gradient-norm clipping.
 //!
@@ -156,6 +157,7 @@ pub fn train_from<E: MultiAgentEnv>(
         .map(|a| Adam::new(a.net.params.len(), s.lr_actor as f32))
         .collect();
     let mut log = Vec::new();
+    let mut scale = RunningScale::default();
     let mut done = 0;
     let mut update = 0;
     let mut error = None;
@@ -199,7 +201,7 @@ pub fn train_from<E: MultiAgentEnv>(
         // a fleet that stops early is the last finite one.
         let stepped = match freeze {
             true => Some(0.0),
-            false => step_actors(&mut fleet, &mut optimizers, &batch, &advantages, s),
+            false => step_actors(&mut fleet, &mut optimizers, &batch, &advantages, s, &mut scale),
         };
         let Some(actor_loss) = stepped else {
             error = Some(TrainError::ActorLoss {
@@ -250,22 +252,29 @@ pub fn train_warehouse(
 
 /// One policy-gradient step for every actor; returns the mean loss over actors, or `None`
 /// (and changes nothing) if any loss or gradient is not finite.
+/// The running root mean square of every advantage the learner has seen so far.
+#[derive(Debug, Clone, Copy, Default)]
+struct RunningScale {
+    sum_sq: f64,
+    count: usize,
+}
+
 fn step_actors<E>(
     fleet: &mut ActorFleet,
     optimizers: &mut [Adam],
     batch: &Batch<E>,
     advantages: &[Vec<f32>],
     s: &TrainSettings,
+    running: &mut RunningScale,
 ) -> Option<f64> {
     let n = batch.n_agents;
-    // Scale by the root mean square over every choice in the batch (no mean is subtracted:
-    // the sign of each module's signal is kept).
-    let (mut sum_sq, mut count) = (0.0f64, 0usize);
+    // Scale by the root mean square over every choice of every batch so far (no mean is
+    // subtracted: the sign of each module's signal is kept).
     for (e, t, i) in batch.choices() {
-        sum_sq += (advantages[e][t * n + i] as f64).powi(2);
-        count += 1;
+        running.sum_sq += (advantages[e][t * n + i] as f64).powi(2);
+        running.count += 1;
     }
-    let scale = 1.0 / ((sum_sq / count.max(1) as f64).sqrt() + 1e-8);
+    let scale = 1.0 / ((running.sum_sq / running.count.max(1) as f64).sqrt() + 1e-8);
     let beta = s.entropy as f32;
     let mut losses = 0.0;
     // Every actor's samples: the (episode, decision, robot) it acted for with a choice.
