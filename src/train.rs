@@ -201,7 +201,14 @@ pub fn train_from<E: MultiAgentEnv>(
         // a fleet that stops early is the last finite one.
         let stepped = match freeze {
             true => Some(0.0),
-            false => step_actors(&mut fleet, &mut optimizers, &batch, &advantages, s, &mut scale),
+            false => step_actors(
+                &mut fleet,
+                &mut optimizers,
+                &batch,
+                &advantages,
+                s,
+                &mut scale,
+            ),
         };
         let Some(actor_loss) = stepped else {
             error = Some(TrainError::ActorLoss {
