@@ -211,9 +211,14 @@ pub struct TeamSizeArgs {
     #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(1..=MAX_TRAINING_EPISODES as u64))]
     pub budget: u64,
 
-    /// Training seeds 1..=N per (scenario, module).
-    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=MAX_SEEDS))]
-    pub seeds: u64,
+    /// Training seeds per (scenario, module): N (seeds 1..=N), A..B (B excluded) or A..=B.
+    #[arg(long, default_value = "5", value_name = "N|RANGE", value_parser = parse_sweep_seeds)]
+    pub seeds: SeedRange,
+
+    /// Evaluation seed: every fleet is evaluated on episodes seed, seed + 1, ... Defaults to
+    /// each scenario's seed.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(..=u32::MAX as u64))]
+    pub eval_seed: Option<u64>,
 
     /// Folder of the per-scenario CSVs, `scaling_SCENARIO.csv` (created; existing rows are
     /// kept and skipped).

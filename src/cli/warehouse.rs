@@ -425,14 +425,15 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
         t.credit = args.modules.credit.clone();
         let statics = Arc::new(Statics::new(scenario));
         let (mut csv, done) = SweepCsv::open(csv_path)?;
-        let eval_seeds = evaluation_seeds(statics.config().seed, t.eval_episodes);
+        let eval_seed = args.eval_seed.unwrap_or(statics.config().seed);
+        let eval_seeds = evaluation_seeds(eval_seed, t.eval_episodes);
         let heuristic = evaluate_heuristic(&statics, &eval_seeds)?;
         let mut rows = Vec::new();
         run_sweep(
             &statics,
             &t,
             &[args.budget as usize],
-            &(1..=args.seeds).collect::<Vec<_>>(),
+            &args.seeds.seeds(),
             &eval_seeds,
             &done,
             |row, _| csv.append(row),
