@@ -6,11 +6,12 @@
 //!
 //! The net marginal value of effort is +0.75 for agent 0 and -0.15 for agents 1-3.
 
-use fleetcredit::credit::{self, CreditKind, CriticSettings};
+use fleetcredit::credit::{self, CreditKind};
+use fleetcredit::effort::chapter::module_settings;
 use fleetcredit::effort::{EFFORT, EffortGame, NOOP};
 use fleetcredit::env::ActionMask;
 use fleetcredit::scenario::{ScenarioKind, load};
-use fleetcredit::train::{TrainSettings, train};
+use fleetcredit::train::train;
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -24,29 +25,10 @@ fn main() {
         panic!("effort4 is an effort game");
     };
     let game = EffortGame::from_config(&config.game);
-    let t = &config.training;
-    // The same settings as effort::chapter::module_learner.
-    let critic = CriticSettings {
-        hidden: t.critic_hidden,
-        lr: t.lr_critic,
-        grad_clip: 10.0,
-        seed,
-    };
-    let settings = TrainSettings {
-        episodes: plays,
-        batch_episodes: 1,
-        lr_actor: t.lr,
-        entropy: 0.0,
-        grad_clip: 10.0,
-        gamma: 0.99,
-        lambda: 0.8,
-        horizon: 1,
-        seed,
-        actor_hidden: 0,
-        share_actor: false,
-        critic,
-    };
-    let mut module = credit::build(CreditKind::Coma, &game, critic);
+    // The settings `--scenario effort4` trains COMA with, for `plays` plays.
+    let mut settings = module_settings(&config, seed);
+    settings.episodes = plays;
+    let mut module = credit::build(CreditKind::Coma, &game, settings.critic);
     println!("play  Q[effort]-Q[noop] agents 0-3           P(effort) agents 0-3");
     let mut logits = Vec::new();
     train(&game, module.as_mut(), &settings, |log, batch, fleet, m| {

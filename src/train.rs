@@ -176,7 +176,14 @@ pub fn train_from<E: MultiAgentEnv>(
                 (w, sample_seed(w))
             })
             .collect();
-        let batch = collect_batch(template, &fleet, &seeds, module.needs_snapshots());
+        // Frozen actors without a critic to fit: the credit signal would go unused.
+        let ask_credit = !freeze || module.has_critic();
+        let batch = collect_batch(
+            template,
+            &fleet,
+            &seeds,
+            ask_credit && module.needs_snapshots(),
+        );
         done += count;
         let ctx = CreditContext {
             fleet: &fleet,
@@ -186,7 +193,11 @@ pub fn train_from<E: MultiAgentEnv>(
             update,
             fit_critic: true,
         };
-        let advantages = match module.advantages(&batch, &ctx) {
+        let credit = match ask_credit {
+            true => module.advantages(&batch, &ctx),
+            false => Ok(Vec::new()),
+        };
+        let advantages = match credit {
             Ok(a) => a,
             Err(cause) => {
                 error = Some(TrainError::Credit {

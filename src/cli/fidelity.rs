@@ -2,16 +2,14 @@
 //! command line runs it and prints it.
 
 use super::{
-    CliError, FidelityArgs, check_no_aliases, named, open_optional, scenario_inputs,
-    training_config, warehouse,
+    CliError, FidelityArgs, check_no_aliases, named, open_optional, read_stored_fleets,
+    scenario_inputs, stored_fleet_inputs, training_config, warehouse,
 };
 use crate::credit::CreditKind;
-use crate::env::WarehouseEnv;
-use crate::jobs::evaluation_seeds;
 use crate::jobs::fidelity::{
     FidelityError, FidelityJob, FidelityRun, Truth, fidelity_figure, fidelity_predicts_freeloaders,
 };
-use crate::policy::store::PolicyFile;
+use crate::jobs::{evaluation_seeds, first_seen};
 use crate::record::Recorder;
 use crate::scenario::limits;
 use crate::sim::Statics;
@@ -54,11 +52,7 @@ pub(super) fn fidelity_job(args: &FidelityArgs) -> Result<(), CliError> {
     outputs.extend(named("--svg", args.svg.as_ref()));
     outputs.extend(named("--record", args.record.as_ref()));
     let mut inputs = scenario_inputs(&scenario);
-    if let Some(dir) = &args.load_policy {
-        for &m in &t.credit {
-            inputs.push(("a --load-policy file".into(), PolicyFile::path(dir, m)));
-        }
-    }
+    inputs.extend(stored_fleet_inputs(args.load_policy.as_deref(), &t.credit));
     check_no_aliases(&inputs, &outputs)?;
     let json = open_optional(args.json.as_ref())?;
     let csv = open_optional(args.csv.as_ref())?;
@@ -67,20 +61,7 @@ pub(super) fn fidelity_job(args: &FidelityArgs) -> Result<(), CliError> {
 
     let statics = Arc::new(Statics::new(scenario));
     let name = statics.config().name.clone();
-    let stored = match &args.load_policy {
-        Some(dir) => {
-            let env = WarehouseEnv::new(Arc::clone(&statics), 0);
-            Some(
-                t.credit
-                    .iter()
-                    .map(|&m| {
-                        PolicyFile::read(&PolicyFile::path(dir, m), m, &name, &env).map(|f| f.fleet)
-                    })
-                    .collect::<Result<Vec<_>, _>>()?,
-            )
-        }
-        None => None,
-    };
+    let stored = read_stored_fleets(&statics, args.load_policy.as_deref(), &t.credit)?;
     let seed = args.seed.unwrap_or(statics.config().seed);
     let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
     let seeds = args.seeds.map_or_else(|| vec![seed], |range| range.seeds());
@@ -207,12 +188,7 @@ fn fmt_mean(xs: &[f64]) -> String {
 /// Per module and truth, over the training seeds: correlations, sign and rank agreement
 /// after training, and the freeloaders left.
 fn fidelity_table(runs: &[FidelityRun]) -> String {
-    let mut modules: Vec<CreditKind> = Vec::new();
-    for r in runs {
-        if !modules.contains(&r.module) {
-            modules.push(r.module);
-        }
-    }
+    let modules = first_seen(runs.iter().map(|r| r.module));
     let mut s = format!(
         "{:>10} {:>10} {:>8} {:>20} {:>20} {:>6} {:>22} {:>11}\n",
         "module",
@@ -279,12 +255,7 @@ fn horizon_table(runs: &[FidelityRun]) -> String {
         "{:>10} {:>7} {:>8} {:>11} {:>11} {:>11}\n",
         "module", "action", "choices", "sign flips", "mean D(H)", "mean D(end)"
     );
-    let mut modules: Vec<CreditKind> = Vec::new();
-    for r in runs {
-        if !modules.contains(&r.module) {
-            modules.push(r.module);
-        }
-    }
+    let modules = first_seen(runs.iter().map(|r| r.module));
     for &m in &modules {
         let samples: Vec<_> = runs
             .iter()

@@ -8,19 +8,23 @@ mod fidelity;
 mod warehouse;
 
 use crate::credit::CreditKind;
+use crate::env::WarehouseEnv;
 use crate::error::ScenarioError;
 use crate::files::{AtomicFile, resolved};
 use crate::interrupt::Interrupted;
+use crate::policy::ActorFleet;
 use crate::policy::ScriptedKind;
-use crate::policy::store::PolicyFileError;
+use crate::policy::store::{PolicyFile, PolicyFileError};
 use crate::record::{RecordError, Recorder};
 use crate::scenario::limits::{MAX_SEEDS, MAX_TRAINING_EPISODES};
 use crate::scenario::{Scenario, ScenarioKind, TrainingConfig};
+use crate::sim::Statics;
 use crate::train::TrainError;
 use clap::{Args, Parser, Subcommand};
 use effort::{effort_job, scaling_job};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use warehouse::{bench_job, main_job, scripted, sweep, team_size};
 
 /// fleetcredit: a warehouse robot fleet on rapier2d for testing multi-agent credit assignment.
@@ -647,6 +651,37 @@ fn flag_check(
         flag,
         message: v.message,
     })
+}
+
+/// The stored fleets `--load-policy DIR` names (`DIR/MODULE.json`), as inputs an output must
+/// not overwrite.
+fn stored_fleet_inputs(dir: Option<&Path>, modules: &[CreditKind]) -> Vec<(String, PathBuf)> {
+    dir.into_iter()
+        .flat_map(|dir| {
+            modules
+                .iter()
+                .map(move |&m| ("a --load-policy file".into(), PolicyFile::path(dir, m)))
+        })
+        .collect()
+}
+
+/// The fleets stored in `dir`, one per module (checked against the scenario), or `None`
+/// without `--load-policy`.
+fn read_stored_fleets(
+    statics: &Arc<Statics>,
+    dir: Option<&Path>,
+    modules: &[CreditKind],
+) -> Result<Option<Vec<ActorFleet>>, CliError> {
+    let Some(dir) = dir else {
+        return Ok(None);
+    };
+    let env = WarehouseEnv::new(Arc::clone(statics), 0);
+    let name = &statics.config().name;
+    let fleets = modules
+        .iter()
+        .map(|&m| PolicyFile::read(&PolicyFile::path(dir, m), m, name, &env).map(|f| f.fleet))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Some(fleets))
 }
 
 /// The scenario's files, as inputs an output must not overwrite.

@@ -3,8 +3,8 @@
 
 use super::{
     BenchArgs, CliError, Output, RunArgs, SweepArgs, TeamSizeArgs, check_no_aliases,
-    finish_recorder, flag_check, named, open_optional, open_recorder, scenario_inputs,
-    training_config, warehouse,
+    finish_recorder, flag_check, named, open_optional, open_recorder, read_stored_fleets,
+    scenario_inputs, stored_fleet_inputs, training_config, warehouse,
 };
 use crate::credit::CreditKind;
 use crate::detect::{detect_with_progress, episodes_to_run};
@@ -186,11 +186,7 @@ impl Progress for MainProgress<'_> {
 pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliError> {
     let t = training_config(&scenario, &args.scenario)?;
     let mut inputs = scenario_inputs(&scenario);
-    if let Some(dir) = &args.load_policy {
-        for &m in &t.credit {
-            inputs.push(("a --load-policy file".into(), PolicyFile::path(dir, m)));
-        }
-    }
+    inputs.extend(stored_fleet_inputs(args.load_policy.as_deref(), &t.credit));
     check_no_aliases(&inputs, &run_outputs(args, &t.credit))?;
     let statics = Arc::new(Statics::new(scenario));
     let name = statics.config().name.clone();
@@ -198,20 +194,7 @@ pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
     // Every output and every stored fleet is checked before any work; the policy folder is
     // created last, so a failed check leaves nothing behind.
     let mut recorder = open_recorder(args)?;
-    let stored = match &args.load_policy {
-        Some(dir) => {
-            let env = WarehouseEnv::new(Arc::clone(&statics), 0);
-            Some(
-                t.credit
-                    .iter()
-                    .map(|&m| {
-                        PolicyFile::read(&PolicyFile::path(dir, m), m, &name, &env).map(|f| f.fleet)
-                    })
-                    .collect::<Result<Vec<_>, _>>()?,
-            )
-        }
-        None => None,
-    };
+    let stored = read_stored_fleets(&statics, args.load_policy.as_deref(), &t.credit)?;
     if let Some(dir) = &args.save_policy {
         std::fs::create_dir_all(dir).map_err(|source| CliError::Output {
             path: dir.clone(),

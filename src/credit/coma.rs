@@ -73,6 +73,10 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
         Some(q.column(0).iter().copied().collect())
     }
 
+    fn has_critic(&self) -> bool {
+        true
+    }
+
     fn advantages(
         &mut self,
         batch: &Batch<E>,

@@ -73,6 +73,11 @@ pub trait CreditModule<E: MultiAgentEnv>: Send {
         false
     }
 
+    /// Whether the module has a critic that learns from the batches it is given.
+    fn has_critic(&self) -> bool {
+        false
+    }
+
     /// Branches and decisions re-simulated so far (zero for modules that do not).
     fn simulated(&self) -> Simulated {
         Simulated::default()

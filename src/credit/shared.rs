@@ -44,6 +44,10 @@ impl<E: MultiAgentEnv> CreditModule<E> for Shared {
         }
     }
 
+    fn has_critic(&self) -> bool {
+        true
+    }
+
     fn advantages(
         &mut self,
         batch: &Batch<E>,

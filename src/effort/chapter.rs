@@ -76,19 +76,11 @@ pub struct MethodResult {
     pub p_effort: Vec<f64>,
 }
 
-/// Trains the testbed's credit module `module` on the game (the same trainer as the
-/// warehouse, one play per update) and returns P(effort) per agent.
-pub fn module_learner(config: &EffortConfig, module: CreditKind, seed: u64) -> Vec<f64> {
-    let game = EffortGame::from_config(&config.game);
+/// The trainer's settings for a credit module on the game: one play per update, the
+/// chapter's step size, no entropy bonus, the critic of `[training]`.
+pub fn module_settings(config: &EffortConfig, seed: u64) -> TrainSettings {
     let t = &config.training;
-    let critic = CriticSettings {
-        hidden: t.critic_hidden,
-        lr: t.lr_critic,
-        grad_clip: 10.0,
-        seed,
-    };
-    let mut credit = credit::build(module, &game, critic);
-    let settings = TrainSettings {
+    TrainSettings {
         episodes: t.steps,
         batch_episodes: 1,
         lr_actor: t.lr,
@@ -100,8 +92,21 @@ pub fn module_learner(config: &EffortConfig, module: CreditKind, seed: u64) -> V
         seed,
         actor_hidden: 0,
         share_actor: false,
-        critic,
-    };
+        critic: CriticSettings {
+            hidden: t.critic_hidden,
+            lr: t.lr_critic,
+            grad_clip: 10.0,
+            seed,
+        },
+    }
+}
+
+/// Trains the testbed's credit module `module` on the game (the same trainer as the
+/// warehouse, one play per update) and returns P(effort) per agent.
+pub fn module_learner(config: &EffortConfig, module: CreditKind, seed: u64) -> Vec<f64> {
+    let game = EffortGame::from_config(&config.game);
+    let settings = module_settings(config, seed);
+    let mut credit = credit::build(module, &game, settings.critic);
     let trained = train(&game, credit.as_mut(), &settings, |_, _, _, _| {});
     let mut logits = Vec::new();
     (0..game.values.len())

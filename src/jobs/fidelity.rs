@@ -16,6 +16,7 @@
 //! The horizon bias is measured on the same decisions: D_i at H against D_i to the episode's
 //! end, and how often its sign flips, per action chosen.
 
+use super::first_seen;
 use crate::credit::ground_truth::{Branches, DecisionPoint, recorded_return};
 use crate::credit::{self, CreditError, CreditKind};
 use crate::credit::{CreditContext, CreditModule};
@@ -59,6 +60,11 @@ impl std::fmt::Display for Truth {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.pad(self.name())
     }
+}
+
+/// The sign of a credit, with credits within 1e-9 of zero counted as zero.
+fn sign(x: f64) -> i8 {
+    if x.abs() < 1e-9 { 0 } else { x.signum() as i8 }
 }
 
 /// One credited choice: a chooser at a sampled decision.
@@ -117,7 +123,6 @@ impl Fidelity {
             .expect("a truth");
         let module: Vec<f64> = samples.iter().map(|s| s.module).collect();
         let truths: Vec<f64> = samples.iter().map(|s| s.truth[k]).collect();
-        let sign = |x: f64| if x.abs() < 1e-9 { 0 } else { x.signum() as i8 };
         let agree = module
             .iter()
             .zip(&truths)
@@ -184,7 +189,6 @@ pub struct HorizonBias {
 impl HorizonBias {
     /// Per action chosen (Park excluded: its D is 0 at every horizon).
     pub fn of(samples: &[CreditSample]) -> Vec<HorizonBias> {
-        let sign = |x: f64| if x.abs() < 1e-9 { 0 } else { x.signum() as i8 };
         ["pick", "charge"]
             .into_iter()
             .map(|action| {
@@ -538,12 +542,7 @@ pub fn fidelity_predicts_freeloaders(runs: &[FidelityRun], truth: Truth) -> Opti
 /// Fidelity (Spearman's correlation with each ground truth) against training episodes, one
 /// panel per truth, one line per module: means over the training seeds with 95% intervals.
 pub fn fidelity_figure(scenario: &str, runs: &[FidelityRun]) -> Result<String, PlotError> {
-    let mut modules: Vec<CreditKind> = Vec::new();
-    for r in runs {
-        if !modules.contains(&r.module) {
-            modules.push(r.module);
-        }
-    }
+    let modules = first_seen(runs.iter().map(|r| r.module));
     let seeds = runs.iter().filter(|r| r.module == modules[0]).count();
     let panels = Truth::ALL
         .iter()

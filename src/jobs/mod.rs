@@ -16,6 +16,18 @@ use crate::report::FleetReport;
 use crate::sim::Statics;
 use std::sync::Arc;
 
+/// The distinct items of `items`, in the order they first appear (the modules, budgets or
+/// cells of a set of runs, as tables and figures list them).
+pub fn first_seen<T: PartialEq>(items: impl IntoIterator<Item = T>) -> Vec<T> {
+    let mut seen = Vec::new();
+    for item in items {
+        if !seen.contains(&item) {
+            seen.push(item);
+        }
+    }
+    seen
+}
+
 /// Evaluation episode k uses seed + k.
 pub fn evaluation_seeds(seed: u64, episodes: usize) -> Vec<u64> {
     (0..episodes as u64).map(|k| seed + k).collect()

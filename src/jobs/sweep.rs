@@ -1,7 +1,7 @@
 //! The budget sweep: for each training budget, module and training seed, train and evaluate
 //! on the same evaluation seeds; one row per run.
 
-use super::evaluate;
+use super::{evaluate, first_seen};
 use crate::credit::CreditKind;
 use crate::interrupt::Interrupted;
 use crate::plot::{Figure, Panel, PlotError, Series, svg};
@@ -156,12 +156,7 @@ pub struct CellSummary {
 
 /// Every (module, budget) cell of `rows`, in the order they first appear.
 pub fn summarize(rows: &[SweepRow]) -> Vec<CellSummary> {
-    let mut cells: Vec<(CreditKind, usize)> = Vec::new();
-    for r in rows {
-        if !cells.contains(&(r.module, r.episodes)) {
-            cells.push((r.module, r.episodes));
-        }
-    }
+    let cells = first_seen(rows.iter().map(|r| (r.module, r.episodes)));
     let values = |m: CreditKind, b: usize, f: fn(&SweepRow) -> f64| -> Vec<f64> {
         rows.iter()
             .filter(|r| r.module == m && r.episodes == b)
@@ -207,16 +202,8 @@ pub fn summarize(rows: &[SweepRow]) -> Vec<CellSummary> {
 /// of robots at or below each idle fraction), to see how many robots sit near the detector's
 /// threshold.
 pub fn idle_figure(scenario: &str, rows: &[SweepRow]) -> Result<String, PlotError> {
-    let mut modules: Vec<CreditKind> = Vec::new();
-    let mut budgets: Vec<usize> = Vec::new();
-    for r in rows {
-        if !modules.contains(&r.module) {
-            modules.push(r.module);
-        }
-        if !budgets.contains(&r.episodes) {
-            budgets.push(r.episodes);
-        }
-    }
+    let modules = first_seen(rows.iter().map(|r| r.module));
+    let mut budgets = first_seen(rows.iter().map(|r| r.episodes));
     budgets.sort_unstable();
     let panels = budgets
         .iter()
@@ -266,16 +253,8 @@ pub fn sweep_figure(
     rows: &[SweepRow],
     heuristic_orders_per_hour: f64,
 ) -> Result<String, PlotError> {
-    let mut modules: Vec<CreditKind> = Vec::new();
-    let mut budgets: Vec<usize> = Vec::new();
-    for r in rows {
-        if !modules.contains(&r.module) {
-            modules.push(r.module);
-        }
-        if !budgets.contains(&r.episodes) {
-            budgets.push(r.episodes);
-        }
-    }
+    let modules = first_seen(rows.iter().map(|r| r.module));
+    let mut budgets = first_seen(rows.iter().map(|r| r.episodes));
     budgets.sort_unstable();
     let panel = |title: &str, y_label: &str, value: fn(&SweepRow) -> f64| {
         let series = modules
@@ -345,12 +324,7 @@ pub struct TeamSizePoint {
 /// size, one line per module with 95% bootstrap intervals over its training seeds, and the
 /// heuristic's orders/hour per robot.
 pub fn team_size_figure(points: &[TeamSizePoint]) -> Result<String, PlotError> {
-    let mut modules: Vec<CreditKind> = Vec::new();
-    for r in points.iter().flat_map(|p| &p.rows) {
-        if !modules.contains(&r.module) {
-            modules.push(r.module);
-        }
-    }
+    let modules = first_seen(points.iter().flat_map(|p| &p.rows).map(|r| r.module));
     let panel = |title: &str, y_label: &str, value: &dyn Fn(&SweepRow, usize) -> f64| Panel {
         title: title.into(),
         y_label: y_label.into(),
