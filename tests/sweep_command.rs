@@ -66,3 +66,74 @@ fn a_sweep_refuses_an_empty_seed_range() {
         "{err}"
     );
 }
+
+/// The CSV's rows without `train_seconds` (column 7), the one field a rerun changes.
+fn without_times(csv: &str) -> Vec<String> {
+    csv.lines()
+        .map(|l| {
+            let mut f: Vec<&str> = l.split(',').collect();
+            f.remove(6);
+            f.join(",")
+        })
+        .collect()
+}
+
+#[test]
+fn cells_run_one_by_one_make_the_sweeps_csv_row_for_row() {
+    let dir = TempDir::new("sweep-cells");
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "sweep",
+            "--scenario",
+            "warehouse2",
+            "--credit",
+            "shared,difference",
+            "--budgets",
+            "1,2",
+            "--seeds",
+            "3..5",
+            "--eval-seed",
+            "7",
+        ];
+        a.extend_from_slice(extra);
+        a.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    let run = |a: Vec<String>| fleetcredit(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let list = run(args(&["--list-cells"]));
+    assert!(list.status.success(), "{}", stderr(&list));
+    let listed = stdout(&list);
+    let lines: Vec<&str> = listed.lines().collect();
+    assert_eq!(lines[0], "index,module,episodes,seed");
+    assert_eq!(
+        &lines[1..],
+        [
+            "0,shared,1,3",
+            "1,shared,1,4",
+            "2,difference,1,3",
+            "3,difference,1,4",
+            "4,shared,2,3",
+            "5,shared,2,4",
+            "6,difference,2,3",
+            "7,difference,2,4"
+        ]
+    );
+    let whole = dir.path().join("whole.csv");
+    let out = run(args(&["--csv", whole.to_str().unwrap()]));
+    assert!(out.status.success(), "{}", stderr(&out));
+    // One cell at a time, out of order and one of them twice, into one file.
+    let cells = dir.path().join("cells.csv");
+    for index in ["0", "1", "2", "3", "4", "5", "6", "7", "3"] {
+        let out = run(args(&["--cell", index, "--csv", cells.to_str().unwrap()]));
+        assert!(out.status.success(), "{}", stderr(&out));
+        assert!(stdout(&out).starts_with("module,episodes,seed"));
+    }
+    let whole = std::fs::read_to_string(&whole).unwrap();
+    let cells = std::fs::read_to_string(&cells).unwrap();
+    assert_eq!(without_times(&cells), without_times(&whole));
+    let a = args(&["--cell", "8"]);
+    let err = fails(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        err.contains("this sweep has runs 0..8 (see --list-cells), not 8"),
+        "{err}"
+    );
+}

@@ -12,6 +12,7 @@ use crate::env::WarehouseEnv;
 use crate::error::ScenarioError;
 use crate::files::{AtomicFile, resolved};
 use crate::interrupt::Interrupted;
+use crate::jobs::sweep_csv::SweepCsvError;
 use crate::policy::ActorFleet;
 use crate::policy::ScriptedKind;
 use crate::policy::store::{PolicyFile, PolicyFileError};
@@ -394,6 +395,15 @@ pub struct SweepArgs {
     /// over the training seeds, to this SVG file.
     #[arg(long, value_name = "PATH")]
     pub svg: Option<PathBuf>,
+
+    /// Run only run INDEX of the sweep (0-based, in the order of `--list-cells`), print its
+    /// row and append it to `--csv` unless it is there already: one task of a SLURM array.
+    #[arg(long, value_name = "INDEX", conflicts_with_all = ["svg", "idle_svg", "summary", "list_cells"])]
+    pub cell: Option<usize>,
+
+    /// Print the sweep's runs (index, module, episodes, seed) and stop.
+    #[arg(long)]
+    pub list_cells: bool,
 }
 
 /// Everything the command line can fail on. Each message says what is wrong once: the
@@ -426,8 +436,8 @@ pub enum CliError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{}: {message}", .path.display())]
-    Resume { path: PathBuf, message: String },
+    #[error(transparent)]
+    SweepCsv(#[from] SweepCsvError),
     #[error(transparent)]
     Policy(#[from] PolicyFileError),
     #[error("training stopped early (the results above cover what was computed)")]

@@ -9,26 +9,25 @@ use super::{
 use crate::credit::CreditKind;
 use crate::detect::{detect_with_progress, episodes_to_run};
 use crate::env::WarehouseEnv;
-use crate::files::{read_bounded, write_atomic};
 use crate::interrupt::Interrupted;
 use crate::jobs::bench::bench;
 use crate::jobs::compare::{Compare, Progress, batch_figures};
 use crate::jobs::sweep::{
-    CellSummary, SweepRow, TeamSizePoint, idle_figure, run_sweep, summarize, sweep_figure,
-    team_size_figure,
+    CellSummary, SweepCell, SweepRow, TeamSizePoint, find_run, idle_figure, run_sweep, summarize,
+    sweep_cell, sweep_cells, sweep_figure, team_size_figure,
 };
+use crate::jobs::sweep_csv::{SWEEP_HEADER, SweepCsv, row_line};
 use crate::jobs::{evaluate_heuristic, evaluation_seeds};
 use crate::policy::store::{POLICY_FORMAT, PolicyFile};
 use crate::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
 use crate::record::{EpisodeCapture, Recorder};
 use crate::report::{FleetReport, RunReport, comparison_table};
 use crate::rollout::Batch;
-use crate::scenario::{Scenario, UnknownCreditKind, limits};
+use crate::scenario::{Scenario, limits};
 use crate::sim::Statics;
 use crate::stats::mean_sd;
 use crate::train::{Trained, UpdateLog};
 use indicatif::{ProgressBar, ProgressStyle};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -289,6 +288,17 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     outputs.extend(named("--summary", args.summary.as_ref()));
     outputs.extend(named("--idle-svg", args.idle_svg.as_ref()));
     check_no_aliases(&scenario_inputs(&scenario), &outputs)?;
+    let cells = sweep_cells(&args.budgets, &t.credit, &args.seeds.seeds());
+    if args.list_cells {
+        println!("index,module,episodes,seed");
+        for (k, c) in cells.iter().enumerate() {
+            println!("{k},{},{},{}", c.module, c.budget, c.seed);
+        }
+        return Ok(());
+    }
+    if let Some(index) = args.cell {
+        return sweep_one_cell(args, scenario, &t, &cells, index);
+    }
     let figure = open_optional(args.svg.as_ref())?;
     let idle_figure_out = open_optional(args.idle_svg.as_ref())?;
     let summary_csv = open_optional(args.summary.as_ref())?;
@@ -419,7 +429,7 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
             &args.seeds.seeds(),
             &eval_seeds,
             &done,
-            |row, _| csv.append(row),
+            |row, _| csv.append(row).map_err(CliError::from),
             |_, _, cell| rows.extend_from_slice(cell),
         )?;
         let robots = statics.config().robots.count;
@@ -457,100 +467,59 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// A sweep's CSV: one line per run, appended whole as each run finishes. An existing file with
-/// the same header is resumed: its runs are kept, and a half line a killed run left at the end
-/// is dropped.
-struct SweepCsv {
-    path: PathBuf,
-    file: std::fs::File,
-}
-
-const SWEEP_HEADER: &str = "module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds,freeloaders_at_0_2,freeloaders_at_0_4,idle_fractions";
-
-impl SweepCsv {
-    /// Opens (or creates) the CSV and returns the runs already in it.
-    fn open(path: &Path) -> Result<(SweepCsv, Vec<SweepRow>), CliError> {
-        let io = |source| CliError::Output {
-            path: path.to_path_buf(),
-            source,
-        };
-        let resume = |message: String| CliError::Resume {
-            path: path.to_path_buf(),
-            message,
-        };
-        let mut rows = Vec::new();
-        match std::fs::metadata(path) {
-            Ok(_) => {
-                let text = read_bounded(path, limits::MAX_SWEEP_CSV_BYTES).map_err(io)?;
-                let mut lines = text.split_inclusive('\n');
-                if lines.next().map(str::trim_end) != Some(SWEEP_HEADER) {
-                    return Err(resume(format!(
-                        "exists but is not a sweep CSV (its first line is not `{SWEEP_HEADER}`); \
-                         name another file or remove it"
-                    )));
-                }
-                let mut complete = true;
-                for (k, line) in lines.enumerate() {
-                    if !line.ends_with('\n') {
-                        complete = false; // a half row from a killed run
-                        break;
-                    }
-                    let row = parse_row(line.trim_end())
-                        .map_err(|e| resume(format!("line {}: {e}", k + 2)))?;
-                    rows.push(row);
-                }
-                if !complete {
-                    let mut whole = format!("{SWEEP_HEADER}\n");
-                    rows.iter().for_each(|r| whole += &row_line(r));
-                    write_atomic(path, whole.as_bytes()).map_err(io)?;
-                }
-            }
-            Err(_) => write_atomic(path, format!("{SWEEP_HEADER}\n").as_bytes()).map_err(io)?,
+/// `sweep --cell INDEX`: trains and evaluates run `index` of `cells` alone, prints its row and
+/// appends it to `--csv` (a run already there is printed, not run again).
+fn sweep_one_cell(
+    args: &SweepArgs,
+    scenario: Scenario,
+    t: &crate::scenario::TrainingConfig,
+    cells: &[SweepCell],
+    index: usize,
+) -> Result<(), CliError> {
+    let Some(cell) = cells.get(index) else {
+        return Err(CliError::BadFlag {
+            flag: "cell",
+            message: format!(
+                "this sweep has runs 0..{} (see --list-cells), not {index}",
+                cells.len()
+            ),
+        });
+    };
+    let statics = Arc::new(Statics::new(scenario));
+    let (mut csv, done) = match &args.csv {
+        Some(path) => {
+            let (csv, done) = SweepCsv::open(path)?;
+            (Some(csv), done)
         }
-        let file = std::fs::OpenOptions::new()
-            .append(true)
-            .open(path)
-            .map_err(io)?;
-        Ok((
-            SweepCsv {
-                path: path.to_path_buf(),
-                file,
-            },
-            rows,
-        ))
-    }
-
-    /// Appends one run as one write, synced.
-    fn append(&mut self, row: &SweepRow) -> Result<(), CliError> {
-        self.file
-            .write_all(row_line(row).as_bytes())
-            .and_then(|_| self.file.sync_data())
-            .map_err(|source| CliError::Output {
-                path: self.path.clone(),
-                source,
-            })
-    }
-}
-
-fn row_line(row: &SweepRow) -> String {
-    let idle: Vec<String> = row
-        .idle_fractions
-        .iter()
-        .map(|f| format!("{f:.4}"))
-        .collect();
-    format!(
-        "{},{},{},{},{:.2},{:.3},{:.3},{},{},{}\n",
-        row.module,
-        row.episodes,
-        row.seed,
-        row.freeloaders,
-        row.orders_per_hour,
-        row.team_return,
-        row.train_seconds,
-        row.freeloaders_at_0_2,
-        row.freeloaders_at_0_4,
-        idle.join(";")
-    )
+        None => (None, Vec::new()),
+    };
+    let row = match find_run(&done, cell) {
+        Some(row) => {
+            eprintln!("run {index} is already in the CSV; not run again");
+            row.clone()
+        }
+        None => {
+            let seed = args.eval_seed.unwrap_or(statics.config().seed);
+            let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
+            let (row, trained) = sweep_cell(
+                &statics,
+                t,
+                cell.module,
+                cell.budget,
+                cell.seed,
+                &eval_seeds,
+            )?;
+            if let Some(e) = &trained.error {
+                return Err(CliError::Training(e.clone()));
+            }
+            if let Some(csv) = csv.as_mut() {
+                csv.append(&row)?;
+            }
+            row
+        }
+    };
+    print!("{SWEEP_HEADER}\n{}", row_line(&row));
+    Ok(())
 }
 
 /// The sweep's cells with intervals and p-values against shared, as printed.
@@ -617,29 +586,6 @@ fn summary_csv_text(cells: &[CellSummary]) -> String {
         );
     }
     s
-}
-
-fn parse_row(line: &str) -> Result<SweepRow, String> {
-    let f: Vec<&str> = line.split(',').collect();
-    if f.len() != 10 {
-        return Err(format!("expected 10 fields, found {}", f.len()));
-    }
-    let bad = |what: &str| format!("`{line}`: {what} is not a number");
-    Ok(SweepRow {
-        module: f[0].parse().map_err(|e: UnknownCreditKind| e.to_string())?,
-        episodes: f[1].parse().map_err(|_| bad("episodes"))?,
-        seed: f[2].parse().map_err(|_| bad("seed"))?,
-        freeloaders: f[3].parse().map_err(|_| bad("freeloaders"))?,
-        orders_per_hour: f[4].parse().map_err(|_| bad("orders_per_hour"))?,
-        team_return: f[5].parse().map_err(|_| bad("return"))?,
-        train_seconds: f[6].parse().map_err(|_| bad("train_seconds"))?,
-        freeloaders_at_0_2: f[7].parse().map_err(|_| bad("freeloaders_at_0_2"))?,
-        freeloaders_at_0_4: f[8].parse().map_err(|_| bad("freeloaders_at_0_4"))?,
-        idle_fractions: f[9]
-            .split(';')
-            .map(|x| x.parse().map_err(|_| bad("idle_fractions")))
-            .collect::<Result<_, _>>()?,
-    })
 }
 
 pub(super) fn bench_job(args: &BenchArgs) -> Result<(), CliError> {

@@ -1,12 +1,13 @@
 //! The experiments the command line runs, as library calls with progress callbacks, so tests
 //! and bindings run the same code: the main comparison ([`compare`]), the budget sweep
-//! ([`sweep`]) and the benchmark ([`bench`]). The effort game's jobs are in
+//! ([`sweep`], its CSV in [`sweep_csv`]) and the benchmark ([`bench`]). The effort game's jobs are in
 //! [`crate::effort`].
 
 pub mod bench;
 pub mod compare;
 pub mod fidelity;
 pub mod sweep;
+pub mod sweep_csv;
 
 use crate::detect::detect;
 use crate::env::WarehouseEnv;

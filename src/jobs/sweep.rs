@@ -76,11 +76,43 @@ pub fn sweep_cell(
     Ok((row, trained))
 }
 
-/// Every budget, then every module of `t.credit`, then the training seeds `seeds`. Runs
-/// already in `done` (a resumed sweep) are taken as they are; `on_row` sees each new run as
-/// it finishes (an error stops the sweep there); `on_cell` each (module, budget) once its
-/// seeds are done. An interrupt stops the sweep between runs, before a half-trained run is
-/// reported.
+/// One run of a sweep: `module` trained for `budget` episodes from training seed `seed`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SweepCell {
+    pub module: CreditKind,
+    pub budget: usize,
+    pub seed: u64,
+}
+
+/// A sweep's runs in the order it runs and writes them: every budget, then every module, then
+/// every training seed. `sweep --cell INDEX` and the Python package's Ray driver index this
+/// list, so a run is named the same way everywhere.
+pub fn sweep_cells(budgets: &[usize], modules: &[CreditKind], seeds: &[u64]) -> Vec<SweepCell> {
+    let mut cells = Vec::with_capacity(budgets.len() * modules.len() * seeds.len());
+    for &budget in budgets {
+        for &module in modules {
+            for &seed in seeds {
+                cells.push(SweepCell {
+                    module,
+                    budget,
+                    seed,
+                });
+            }
+        }
+    }
+    cells
+}
+
+/// The run of `cell` among `rows` (a resumed sweep's), if there is one.
+pub fn find_run<'a>(rows: &'a [SweepRow], cell: &SweepCell) -> Option<&'a SweepRow> {
+    rows.iter()
+        .find(|r| (r.module, r.episodes, r.seed) == (cell.module, cell.budget, cell.seed))
+}
+
+/// The runs of [`sweep_cells`]. Runs already in `done` (a resumed sweep) are taken as they
+/// are; `on_row` sees each new run as it finishes (an error stops the sweep there); `on_cell`
+/// each (module, budget) once its seeds are done. An interrupt stops the sweep between runs,
+/// before a half-trained run is reported.
 #[allow(clippy::too_many_arguments)]
 pub fn run_sweep<Err: From<Interrupted>>(
     statics: &Arc<Statics>,
@@ -92,23 +124,22 @@ pub fn run_sweep<Err: From<Interrupted>>(
     mut on_row: impl FnMut(&SweepRow, &Trained) -> Result<(), Err>,
     mut on_cell: impl FnMut(CreditKind, usize, &[SweepRow]),
 ) -> Result<(), Err> {
-    for &budget in budgets {
-        for &module in &t.credit {
-            let mut cell = Vec::new();
-            for &s in seeds {
-                let same = |r: &&SweepRow| (r.module, r.episodes, r.seed) == (module, budget, s);
-                let row = match done.iter().find(same) {
-                    Some(row) => row.clone(),
-                    None => {
-                        let (row, trained) = sweep_cell(statics, t, module, budget, s, eval_seeds)?;
-                        on_row(&row, &trained)?;
-                        row
-                    }
-                };
-                cell.push(row);
-            }
-            on_cell(module, budget, &cell);
+    let cells = sweep_cells(budgets, &t.credit, seeds);
+    for group in cells.chunks(seeds.len().max(1)) {
+        let mut rows = Vec::new();
+        for cell in group {
+            let row = match find_run(done, cell) {
+                Some(row) => row.clone(),
+                None => {
+                    let (row, trained) =
+                        sweep_cell(statics, t, cell.module, cell.budget, cell.seed, eval_seeds)?;
+                    on_row(&row, &trained)?;
+                    row
+                }
+            };
+            rows.push(row);
         }
+        on_cell(group[0].module, group[0].budget, &rows);
     }
     Ok(())
 }

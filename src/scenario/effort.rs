@@ -48,7 +48,14 @@ pub struct EffortTraining {
 impl EffortConfig {
     /// Parses and checks an effort-game scenario.
     pub fn from_toml(text: &str, path: &Path) -> Result<EffortConfig, ScenarioError> {
-        let mut config: EffortConfig = parse_toml(text, path)?;
+        Self::from_config(parse_toml(text, path)?, path)
+    }
+
+    /// Checks a parsed effort game; `path` names the file in errors.
+    pub fn from_config(
+        mut config: EffortConfig,
+        path: &Path,
+    ) -> Result<EffortConfig, ScenarioError> {
         config.validate().map_err(|v| v.in_file(path))?;
         config.path = path.to_path_buf();
         Ok(config)
@@ -157,7 +164,11 @@ pub struct ScalingConfig {
 impl ScalingConfig {
     /// Parses and checks a team-size study.
     pub fn from_toml(text: &str, path: &Path) -> Result<ScalingConfig, ScenarioError> {
-        let mut c: ScalingConfig = parse_toml(text, path)?;
+        Self::from_config(parse_toml(text, path)?, path)
+    }
+
+    /// Checks a parsed study; `path` names the file in errors.
+    pub fn from_config(mut c: ScalingConfig, path: &Path) -> Result<ScalingConfig, ScenarioError> {
         c.validate().map_err(|v| v.in_file(path))?;
         c.path = path.to_path_buf();
         Ok(c)

@@ -44,20 +44,52 @@ const KINDS: &str = "warehouse, effort, effort-scaling";
 /// `scenarios/NAME.toml` in the working directory and then in this crate's folder), reading
 /// the file once, into the kind it names.
 pub fn load(name_or_path: &str) -> Result<ScenarioKind, ScenarioError> {
+    load_with(name_or_path, &[])
+}
+
+/// One value of a scenario file replaced (or added) before the file is checked: `key` is a
+/// dotted path such as `episode_s` or `orders.arrival_rate_per_s`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Override {
+    pub key: String,
+    pub value: toml::Value,
+}
+
+/// Like [`load`], with `overrides` applied to the file's tables first; the result is checked
+/// as the file itself would be, and an error names the override it comes from where it can.
+pub fn load_with(
+    name_or_path: &str,
+    overrides: &[Override],
+) -> Result<ScenarioKind, ScenarioError> {
     let (path, text) = find(name_or_path)?;
-    let table: toml::Table = parse_toml(&text, &path)?;
+    let mut table: toml::Table = parse_toml(&text, &path)?;
+    for o in overrides {
+        apply_override(&mut table, o).map_err(|message| ScenarioError::Invalid {
+            path: path.clone(),
+            field: o.key.clone(),
+            message,
+        })?;
+    }
+    // Without overrides the text is parsed again, so errors keep their line and column.
+    let keys: Vec<&str> = overrides.iter().map(|o| o.key.as_str()).collect();
+    let source = if overrides.is_empty() {
+        Source::Text(&text)
+    } else {
+        Source::Table(&table, keys.join(", "))
+    };
     match table.get("kind") {
-        None => Ok(ScenarioKind::Warehouse(Box::new(Scenario::from_toml(
-            &text, &path,
+        None => Ok(ScenarioKind::Warehouse(Box::new(Scenario::from_config(
+            source.parse(&path)?,
+            &path,
         )?))),
         Some(toml::Value::String(k)) if k == "warehouse" => Ok(ScenarioKind::Warehouse(Box::new(
-            Scenario::from_toml(&text, &path)?,
+            Scenario::from_config(source.parse(&path)?, &path)?,
         ))),
-        Some(toml::Value::String(k)) if k == "effort" => {
-            Ok(ScenarioKind::Effort(EffortConfig::from_toml(&text, &path)?))
-        }
+        Some(toml::Value::String(k)) if k == "effort" => Ok(ScenarioKind::Effort(
+            EffortConfig::from_config(source.parse(&path)?, &path)?,
+        )),
         Some(toml::Value::String(k)) if k == "effort-scaling" => Ok(ScenarioKind::EffortScaling(
-            ScalingConfig::from_toml(&text, &path)?,
+            ScalingConfig::from_config(source.parse(&path)?, &path)?,
         )),
         Some(other) => Err(ScenarioError::Invalid {
             path,
@@ -65,6 +97,62 @@ pub fn load(name_or_path: &str) -> Result<ScenarioKind, ScenarioError> {
             message: format!("must be one of {KINDS} (got {other})"),
         }),
     }
+}
+
+/// A scenario file's contents: as written, or as overridden.
+enum Source<'a> {
+    Text(&'a str),
+    /// The overridden table and the keys overridden (for errors).
+    Table(&'a toml::Table, String),
+}
+
+impl Source<'_> {
+    fn parse<T: serde::de::DeserializeOwned>(&self, path: &Path) -> Result<T, ScenarioError> {
+        match self {
+            Source::Text(text) => parse_toml(text, path),
+            Source::Table(table, keys) => {
+                toml::Value::Table((*table).clone())
+                    .try_into()
+                    .map_err(|e: toml::de::Error| ScenarioError::Invalid {
+                        path: path.to_path_buf(),
+                        field: keys.clone(),
+                        message: format!("(as overridden): {}", e.message()),
+                    })
+            }
+        }
+    }
+}
+
+/// Sets `o.key` in `table`, creating the tables on its path that are missing.
+fn apply_override(table: &mut toml::Table, o: &Override) -> Result<(), String> {
+    let parts: Vec<&str> = o.key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err("an override's key is a dotted path of names, such as orders.pick_s".into());
+    }
+    let (last, tables) = parts.split_last().expect("split yields one part at least");
+    let mut here = table;
+    for (depth, part) in tables.iter().enumerate() {
+        let entry = here
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        here = match entry {
+            toml::Value::Table(t) => t,
+            _ => {
+                return Err(format!(
+                    "{} is a value, not a table",
+                    parts[..=depth].join(".")
+                ));
+            }
+        };
+    }
+    if matches!(here.get(*last), Some(toml::Value::Table(_))) {
+        return Err(format!(
+            "{} is a table; override its keys one by one",
+            o.key
+        ));
+    }
+    here.insert(last.to_string(), o.value.clone());
+    Ok(())
 }
 
 impl Scenario {
@@ -208,4 +296,45 @@ fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     (line, column)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn warehouse8(overrides: &[(&str, toml::Value)]) -> Result<ScenarioKind, ScenarioError> {
+        let o: Vec<Override> = overrides
+            .iter()
+            .map(|(k, v)| Override {
+                key: k.to_string(),
+                value: v.clone(),
+            })
+            .collect();
+        load_with("warehouse8", &o)
+    }
+
+    #[test]
+    fn overrides_replace_values_and_are_checked_like_the_file() {
+        let Ok(ScenarioKind::Warehouse(s)) = warehouse8(&[
+            ("episode_s", toml::Value::Float(60.0)),
+            ("orders.arrival_rate_per_s", toml::Value::Float(0.3)),
+            ("robots.count", toml::Value::Integer(4)),
+        ]) else {
+            panic!("a warehouse");
+        };
+        assert_eq!(s.config.episode_s, 60.0);
+        assert_eq!(s.config.orders.arrival_rate_per_s, 0.3);
+        assert_eq!(s.config.robots.count, 4);
+        let err = |o: &[(&str, toml::Value)]| warehouse8(o).unwrap_err().to_string();
+        assert!(err(&[("episode_s", toml::Value::Float(-1.0))]).contains("`episode_s` must be"));
+        let unknown = err(&[("orders.speed", toml::Value::Float(1.0))]);
+        assert!(unknown.contains("`orders.speed`") && unknown.contains("unknown field `speed`"));
+        assert!(
+            err(&[("episode_s.x", toml::Value::Float(1.0))]).contains("is a value, not a table")
+        );
+        assert!(err(&[("orders", toml::Value::Float(1.0))]).contains("is a table"));
+        assert!(err(&[("", toml::Value::Float(1.0))]).contains("dotted path"));
+        // No overrides: the file as it is, errors with their line and column.
+        assert!(warehouse8(&[]).is_ok());
+    }
 }

@@ -1,0 +1,835 @@
+//! `fleetcredit._core`: the Rust side of the Python package. One class, [`Env`] (a warehouse
+//! or an effort game behind one interface), and the functions the package's evaluation and
+//! Ray sweep call. `fleetcredit/env.py` builds the PettingZoo environment over it.
+//!
+//! Every error crosses into Python as an exception carrying the Rust message (with its
+//! causes); nothing here panics on user input. Arrays cross as little-endian bytes that the
+//! Python side views with `numpy.frombuffer`, so no numpy crate is needed.
+
+use fleetcredit::credit::CreditKind;
+use fleetcredit::credit::ground_truth::{Branches, DecisionPoint};
+use fleetcredit::effort::EffortGame;
+use fleetcredit::env::{ActionMask, MultiAgentEnv, WarehouseEnv};
+use fleetcredit::jobs::sweep::{SweepCell, find_run, sweep_cell, sweep_cells};
+use fleetcredit::jobs::sweep_csv::{SWEEP_HEADER, SweepCsv, parse_row, row_line};
+use fleetcredit::jobs::{evaluate, evaluation_seeds};
+use fleetcredit::policy::{
+    Decision, FleetPolicy, ScriptedKind, ScriptedPolicy, sample_seed, uniform,
+};
+use fleetcredit::scenario::{Override, Scenario, ScenarioKind, TrainingConfig, load_with};
+use fleetcredit::sim::{Event, Statics};
+use fleetcredit::train::TrainSettings;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString};
+use std::sync::{Arc, Mutex};
+
+/// An error and its causes, as one message.
+fn message(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        let s_text = s.to_string();
+        if !text.contains(&s_text) {
+            text += &format!(": {s_text}");
+        }
+        source = s.source();
+    }
+    text
+}
+
+fn value_error(e: impl std::error::Error) -> PyErr {
+    PyValueError::new_err(message(&e))
+}
+
+/// A Python value as a TOML value (int, float, bool, str, or a list of them).
+fn toml_value(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    if v.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(v.extract()?));
+    }
+    if v.is_instance_of::<PyInt>() {
+        return Ok(toml::Value::Integer(v.extract().map_err(|_| {
+            PyValueError::new_err(format!("override {key}: integer out of range"))
+        })?));
+    }
+    if v.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(v.extract()?));
+    }
+    if v.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(v.extract()?));
+    }
+    if let Ok(list) = v.cast::<PyList>() {
+        return list
+            .iter()
+            .map(|x| toml_value(key, &x))
+            .collect::<PyResult<Vec<_>>>()
+            .map(toml::Value::Array);
+    }
+    Err(PyValueError::new_err(format!(
+        "override {key}: a {} is not a scenario value (int, float, bool, str or a list of them)",
+        v.get_type().name()?
+    )))
+}
+
+fn overrides(items: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<Override>> {
+    let Some(items) = items else {
+        return Ok(Vec::new());
+    };
+    items
+        .iter()
+        .map(|(k, v)| {
+            let key: String = k
+                .extract()
+                .map_err(|_| PyValueError::new_err("override keys are strings"))?;
+            Ok(Override {
+                value: toml_value(&key, &v)?,
+                key,
+            })
+        })
+        .collect()
+}
+
+/// The warehouse scenario `name` (with overrides), or a ValueError naming what is wrong.
+fn warehouse(name: &str, over: &[Override]) -> PyResult<Scenario> {
+    match load_with(name, over).map_err(value_error)? {
+        ScenarioKind::Warehouse(s) => Ok(*s),
+        _ => Err(PyValueError::new_err(format!(
+            "{name} is an effort game: this runs on warehouse scenarios"
+        ))),
+    }
+}
+
+/// The game behind an [`Env`].
+#[derive(Clone)]
+#[allow(clippy::large_enum_variant)] // one per Env; boxing would only add an indirection
+enum Game {
+    Warehouse(WarehouseEnv),
+    Effort(EffortGame),
+}
+
+/// Runs `$body` with `$e` bound to the game's environment, whichever it is.
+macro_rules! on_game {
+    ($game:expr, $e:ident => $body:expr) => {
+        match $game {
+            Game::Warehouse($e) => $body,
+            Game::Effort($e) => $body,
+        }
+    };
+}
+
+/// One environment: a warehouse or an effort game, its episode seed and decision index.
+#[pyclass(module = "fleetcredit._core", name = "Env")]
+#[derive(Clone)]
+struct Env {
+    game: Game,
+    name: String,
+    kind: &'static str,
+    seed: u64,
+    /// Decision index within the episode (the dice of policies depend on it).
+    decision: u32,
+    /// Discount and horizon (decisions) of the ground truth, from `[training]`.
+    gamma: f64,
+    horizon: usize,
+}
+
+/// A policy that picks uniformly among the available actions with the episode's dice.
+struct Uniform;
+
+impl<E: MultiAgentEnv> FleetPolicy<E> for Uniform {
+    fn name(&self) -> String {
+        "uniform".into()
+    }
+    fn act(&self, _: &E, d: &mut Decision) {
+        for i in 0..d.masks.len() {
+            let actions: Vec<usize> = d.masks[i].iter().collect();
+            let k = ((d.uniform(i) * actions.len() as f32) as usize).min(actions.len() - 1);
+            d.actions.push(actions[k]);
+        }
+    }
+}
+
+/// A Python callable as a fleet policy: `adapter(observations, masks, dice, decision)`
+/// returns one action per agent. The first error it raises (or an unavailable action) is
+/// kept and raised once the branches are done; meanwhile the agents take their first
+/// available action, so the simulation never sees an illegal one.
+struct PythonPolicy {
+    adapter: Py<PyAny>,
+    error: Mutex<Option<PyErr>>,
+}
+
+impl PythonPolicy {
+    fn ask<E: MultiAgentEnv>(&self, env: &E, d: &Decision) -> PyResult<Vec<usize>> {
+        Python::attach(|py| {
+            let (obs, masks) = (observation_bytes(py, env), mask_bytes(py, env));
+            let dice: Vec<f32> = (0..env.n_agents()).map(|i| d.uniform(i)).collect();
+            let actions: Vec<usize> = self
+                .adapter
+                .call1(py, (obs, masks, dice, d.step))?
+                .extract(py)?;
+            if actions.len() != env.n_agents() {
+                return Err(PyValueError::new_err(format!(
+                    "the policy returned {} actions for {} agents",
+                    actions.len(),
+                    env.n_agents()
+                )));
+            }
+            if let Some((i, a)) = actions
+                .iter()
+                .enumerate()
+                .find(|(i, a)| !d.masks[*i].contains(**a))
+            {
+                return Err(PyValueError::new_err(format!(
+                    "the policy gave agent {i} action {a}, which is not available to it at decision {}",
+                    d.step
+                )));
+            }
+            Ok(actions)
+        })
+    }
+}
+
+impl<E: MultiAgentEnv> FleetPolicy<E> for PythonPolicy {
+    fn name(&self) -> String {
+        "python".into()
+    }
+    fn act(&self, env: &E, d: &mut Decision) {
+        let failed = self.error.lock().map(|e| e.is_some()).unwrap_or(true);
+        let asked = if failed { None } else { Some(self.ask(env, d)) };
+        match asked {
+            Some(Ok(actions)) => d.actions.extend(actions),
+            other => {
+                if let (Some(Err(e)), Ok(mut slot)) = (other, self.error.lock()) {
+                    slot.get_or_insert(e);
+                }
+                let first = |m: ActionMask| m.iter().next().expect("a mask is never empty");
+                let fallback: Vec<usize> = d.masks.iter().map(|&m| first(m)).collect();
+                d.actions.extend(fallback);
+            }
+        }
+    }
+}
+
+fn observation_bytes<'py, E: MultiAgentEnv>(py: Python<'py>, env: &E) -> Bound<'py, PyBytes> {
+    let dim = env.obs_dim();
+    let mut v = vec![0f32; env.n_agents() * dim];
+    for i in 0..env.n_agents() {
+        env.observe(i, &mut v[i * dim..(i + 1) * dim]);
+    }
+    f32_bytes(py, &v)
+}
+
+fn mask_bytes<'py, E: MultiAgentEnv>(py: Python<'py>, env: &E) -> Bound<'py, PyBytes> {
+    let k = env.n_actions();
+    let mut v = vec![0u8; env.n_agents() * k];
+    for i in 0..env.n_agents() {
+        let m = env.available_actions(i);
+        for a in 0..k {
+            v[i * k + a] = m.contains(a) as u8;
+        }
+    }
+    PyBytes::new(py, &v)
+}
+
+fn f32_bytes<'py>(py: Python<'py>, v: &[f32]) -> Bound<'py, PyBytes> {
+    let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+    PyBytes::new(py, &bytes)
+}
+
+#[pymethods]
+impl Env {
+    /// `Env(scenario, seed=None, overrides=None)`: the scenario's episode `seed` (its own
+    /// seed if None), with `overrides` ({"orders.arrival_rate_per_s": 0.2, ...}) applied to
+    /// the scenario file before it is checked.
+    #[new]
+    #[pyo3(signature = (scenario, seed=None, overrides=None))]
+    fn new(
+        scenario: &str,
+        seed: Option<u64>,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Env> {
+        let over = self::overrides(overrides)?;
+        match load_with(scenario, &over).map_err(value_error)? {
+            ScenarioKind::Warehouse(s) => {
+                let name = s.config.name.clone();
+                let t = s.config.training.clone();
+                let statics = Arc::new(Statics::new(*s));
+                let seed = seed.unwrap_or(statics.config().seed);
+                let settings = TrainSettings::new(&statics, &t, 0);
+                Ok(Env {
+                    game: Game::Warehouse(WarehouseEnv::new(Arc::clone(&statics), seed)),
+                    name,
+                    kind: "warehouse",
+                    seed,
+                    decision: 0,
+                    gamma: settings.gamma,
+                    horizon: settings.horizon,
+                })
+            }
+            ScenarioKind::Effort(c) => {
+                let seed = seed.unwrap_or(0);
+                let mut game = EffortGame::from_config(&c.game);
+                game.reset(seed);
+                Ok(Env {
+                    game: Game::Effort(game),
+                    name: c.name,
+                    kind: "effort",
+                    seed,
+                    decision: 0,
+                    gamma: 1.0,
+                    horizon: 1,
+                })
+            }
+            ScenarioKind::EffortScaling(c) => Err(PyValueError::new_err(format!(
+                "{} is a team-size study, not an environment: name an effort or warehouse scenario",
+                c.name
+            ))),
+        }
+    }
+
+    #[getter]
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+    #[getter]
+    fn kind(&self) -> &'static str {
+        self.kind
+    }
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.seed
+    }
+    /// The decision index within the episode.
+    #[getter]
+    fn decision(&self) -> u32 {
+        self.decision
+    }
+    #[getter]
+    fn n_agents(&self) -> usize {
+        on_game!(&self.game, e => e.n_agents())
+    }
+    #[getter]
+    fn n_actions(&self) -> usize {
+        on_game!(&self.game, e => e.n_actions())
+    }
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        on_game!(&self.game, e => e.obs_dim())
+    }
+    #[getter]
+    fn state_dim(&self) -> usize {
+        on_game!(&self.game, e => e.state_dim())
+    }
+    #[getter]
+    fn noop_action(&self) -> usize {
+        on_game!(&self.game, e => e.noop_action())
+    }
+    #[getter]
+    fn action_names(&self) -> Vec<&'static str> {
+        on_game!(&self.game, e => (0..e.n_actions()).map(|a| e.action_name(a)).collect())
+    }
+    #[getter]
+    fn done(&self) -> bool {
+        on_game!(&self.game, e => e.is_done())
+    }
+    /// Simulated seconds since the episode began (0 in the effort game).
+    #[getter]
+    fn time_s(&self) -> f64 {
+        match &self.game {
+            Game::Warehouse(e) => e.world().time_s(),
+            Game::Effort(_) => 0.0,
+        }
+    }
+    /// The ground truth's default horizon (decisions) and discount, from `[training]`.
+    #[getter]
+    fn horizon(&self) -> usize {
+        self.horizon
+    }
+    #[getter]
+    fn gamma(&self) -> f64 {
+        self.gamma
+    }
+
+    /// Starts episode `seed`.
+    fn reset(&mut self, seed: u64) {
+        self.seed = seed;
+        self.decision = 0;
+        on_game!(&mut self.game, e => e.reset(seed));
+    }
+
+    /// Every agent's observation: `n_agents x obs_dim` float32, little-endian bytes.
+    fn observations<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        on_game!(&self.game, e => observation_bytes(py, e))
+    }
+
+    /// Every agent's available actions: `n_agents x n_actions` uint8 (1 = available).
+    fn masks<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        on_game!(&self.game, e => mask_bytes(py, e))
+    }
+
+    /// The global state the centralized critics see: `state_dim` float32.
+    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        on_game!(&self.game, e => {
+            let mut v = vec![0f32; e.state_dim()];
+            e.global_state(&mut v);
+            f32_bytes(py, &v)
+        })
+    }
+
+    /// Applies one action per agent: returns (team reward, done, info). In the warehouse,
+    /// info has `orders_completed` (this step), `completed_by` (a robot per completion),
+    /// `stranded` (robots that ran out of battery this step), `energy` (per robot, this
+    /// step) and `time_s`.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: Vec<usize>,
+    ) -> PyResult<(f64, bool, Bound<'py, PyDict>)> {
+        let info = PyDict::new(py);
+        let transition = match &mut self.game {
+            Game::Warehouse(env) => {
+                let before: Vec<f64> = env.world().robots.iter().map(|r| r.tally.energy).collect();
+                let mut events = Vec::new();
+                let t = py
+                    .detach(|| env.step(&actions, &mut events))
+                    .map_err(value_error)?;
+                let mut completed_by = Vec::new();
+                let mut stranded = Vec::new();
+                for ev in &events {
+                    match ev {
+                        Event::OrderCompleted { robot, .. } => completed_by.push(*robot),
+                        Event::RobotStranded { robot } => stranded.push(*robot),
+                        _ => {}
+                    }
+                }
+                let energy: Vec<f64> = env
+                    .world()
+                    .robots
+                    .iter()
+                    .zip(&before)
+                    .map(|(r, b)| r.tally.energy - b)
+                    .collect();
+                info.set_item("orders_completed", completed_by.len())?;
+                info.set_item("completed_by", completed_by)?;
+                info.set_item("stranded", stranded)?;
+                info.set_item("energy", energy)?;
+                info.set_item("time_s", env.world().time_s())?;
+                t
+            }
+            Game::Effort(env) => env.step(&actions, &mut Vec::new()).map_err(value_error)?,
+        };
+        self.decision += 1;
+        Ok((transition.reward, transition.done, info))
+    }
+
+    /// An independent copy: the same state and the same future dice (order stream, noise).
+    fn clone(&self) -> Env {
+        Clone::clone(self)
+    }
+
+    fn __copy__(&self) -> Env {
+        Clone::clone(self)
+    }
+
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Env {
+        Clone::clone(self)
+    }
+
+    /// Every agent's uniform number in [0, 1) at this decision: the dice the built-in
+    /// stochastic policies draw from, a pure function of (episode seed, decision, agent).
+    fn dice(&self) -> Vec<f32> {
+        let n = on_game!(&self.game, e => e.n_agents());
+        (0..n)
+            .map(|i| uniform(sample_seed(self.seed), self.decision, i))
+            .collect()
+    }
+
+    /// The scripted heuristic fleet's joint action now (the warehouse's reference rule).
+    fn heuristic_actions(&self) -> PyResult<Vec<usize>> {
+        match &self.game {
+            Game::Warehouse(env) => {
+                if env.is_done() {
+                    return Err(PyRuntimeError::new_err(
+                        "the episode is over; reset the environment",
+                    ));
+                }
+                let policy = ScriptedPolicy::new(ScriptedKind::Heuristic);
+                let mut d = Decision::new(env, sample_seed(self.seed), false);
+                d.begin(env, self.decision);
+                policy.act(env, &mut d);
+                Ok(d.actions)
+            }
+            Game::Effort(_) => Err(PyValueError::new_err(
+                "the effort game has no scripted heuristic",
+            )),
+        }
+    }
+
+    /// Ground-truth credit of the joint action `actions` at this decision, by re-simulating
+    /// cloned worlds with the same dice: `truth` is "difference", "aristocrat" or "shapley";
+    /// `policy` drives the branches after the first decision ("heuristic", "uniform", or a
+    /// Python adapter called as adapter(obs_bytes, mask_bytes, dice, decision)); `probs`
+    /// (`n_agents x n_actions`, row-major) is pi at this decision, which the aristocrat
+    /// utility needs; `horizon` is in decisions (None: the scenario's; 0: to the episode's
+    /// end). Returns (credit per agent, branches simulated, decisions simulated).
+    #[pyo3(signature = (actions, truth, policy, probs=None, horizon=None, shapley_seed=0))]
+    #[allow(clippy::too_many_arguments)]
+    fn ground_truth(
+        &self,
+        actions: Vec<usize>,
+        truth: &str,
+        policy: &Bound<'_, PyAny>,
+        probs: Option<Vec<f32>>,
+        horizon: Option<usize>,
+        shapley_seed: u64,
+    ) -> PyResult<(Vec<f64>, usize, usize)> {
+        let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic);
+        match &self.game {
+            Game::Warehouse(env) => self.truth_of(
+                env,
+                Some(&heuristic),
+                &actions,
+                truth,
+                policy,
+                probs,
+                horizon,
+                shapley_seed,
+            ),
+            Game::Effort(env) => self.truth_of(
+                env,
+                None,
+                &actions,
+                truth,
+                policy,
+                probs,
+                horizon,
+                shapley_seed,
+            ),
+        }
+    }
+
+    /// The episode so far as the Rust report counts it (warehouse only): team return is not
+    /// kept here (the Python side sums its rewards), the rest is the world's own tally.
+    fn tally<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let Game::Warehouse(env) = &self.game else {
+            return Err(PyValueError::new_err("the effort game has no tally"));
+        };
+        let w = env.world();
+        let d = PyDict::new(py);
+        let counts = w.orders.counts();
+        d.set_item("orders_completed", counts.completed)?;
+        d.set_item("orders_rejected", counts.rejected)?;
+        d.set_item("time_s", w.time_s())?;
+        d.set_item(
+            "deliveries",
+            w.robots
+                .iter()
+                .map(|r| r.tally.deliveries)
+                .collect::<Vec<_>>(),
+        )?;
+        d.set_item(
+            "energy",
+            w.robots.iter().map(|r| r.tally.energy).collect::<Vec<_>>(),
+        )?;
+        d.set_item(
+            "idle_s",
+            w.robots.iter().map(|r| r.tally.idle_s).collect::<Vec<_>>(),
+        )?;
+        Ok(d)
+    }
+}
+
+impl Env {
+    #[allow(clippy::too_many_arguments)]
+    fn truth_of<E: MultiAgentEnv>(
+        &self,
+        env: &E,
+        heuristic: Option<&dyn FleetPolicy<E>>,
+        actions: &[usize],
+        truth: &str,
+        policy: &Bound<'_, PyAny>,
+        probs: Option<Vec<f32>>,
+        horizon: Option<usize>,
+        shapley_seed: u64,
+    ) -> PyResult<(Vec<f64>, usize, usize)> {
+        if env.is_done() {
+            return Err(PyRuntimeError::new_err(
+                "the episode is over; reset the environment",
+            ));
+        }
+        let (n, k) = (env.n_agents(), env.n_actions());
+        if actions.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "expected {n} actions (one per agent), got {}",
+                actions.len()
+            )));
+        }
+        let masks: Vec<ActionMask> = (0..n).map(|i| env.available_actions(i)).collect();
+        if let Some((i, a)) = actions
+            .iter()
+            .enumerate()
+            .find(|(i, a)| !masks[*i].contains(**a))
+        {
+            return Err(PyValueError::new_err(format!(
+                "agent {i} was given action {a}, which is not available to it"
+            )));
+        }
+        let probs = match (truth, probs) {
+            (_, Some(p)) if p.len() != n * k => {
+                return Err(PyValueError::new_err(format!(
+                    "probs has {} numbers; expected n_agents x n_actions = {}",
+                    p.len(),
+                    n * k
+                )));
+            }
+            (_, Some(p)) if p.iter().any(|x| !x.is_finite() || *x < 0.0) => {
+                return Err(PyValueError::new_err(
+                    "probs must be finite and non-negative",
+                ));
+            }
+            (_, Some(p)) => {
+                if let Some(i) =
+                    (0..n).find(|&i| masks[i].iter().map(|a| p[i * k + a]).sum::<f32>() <= 0.0)
+                {
+                    return Err(PyValueError::new_err(format!(
+                        "probs give agent {i}'s available actions no weight"
+                    )));
+                }
+                p
+            }
+            ("aristocrat", None) => {
+                return Err(PyValueError::new_err(
+                    "the aristocrat utility needs probs: every agent's pi at this decision",
+                ));
+            }
+            (_, None) => {
+                let mut p = vec![0f32; n * k];
+                for (i, &a) in actions.iter().enumerate() {
+                    p[i * k + a] = 1.0;
+                }
+                p
+            }
+        };
+        let horizon = match horizon {
+            None => Some(self.horizon),
+            Some(0) => None,
+            Some(h) => Some(h),
+        };
+        let python = policy.is_callable().then(|| PythonPolicy {
+            adapter: policy.clone().unbind(),
+            error: Mutex::new(None),
+        });
+        let driver: &dyn FleetPolicy<E> = if let Ok(name) = policy.extract::<String>() {
+            match (name.as_str(), heuristic) {
+                ("heuristic", Some(h)) => h,
+                ("uniform", _) => &Uniform,
+                (other, _) => {
+                    return Err(PyValueError::new_err(format!(
+                        "policy '{other}': name \"uniform\"{}, or pass a callable",
+                        if heuristic.is_some() {
+                            " or \"heuristic\""
+                        } else {
+                            ""
+                        }
+                    )));
+                }
+            }
+        } else if let Some(p) = &python {
+            p
+        } else {
+            return Err(PyValueError::new_err("policy is a name or a callable"));
+        };
+        let point = DecisionPoint {
+            env,
+            step: self.decision,
+            sample_seed: sample_seed(self.seed),
+            actions,
+            masks: &masks,
+            probs: &probs,
+        };
+        let mut branches = Branches::new(point, driver, horizon, self.gamma);
+        let choosers = branches.point().choosers();
+        let mut credit = vec![0.0; n];
+        match truth {
+            "difference" => choosers
+                .iter()
+                .for_each(|&i| credit[i] = branches.difference(i)),
+            "aristocrat" => choosers
+                .iter()
+                .for_each(|&i| credit[i] = branches.aristocrat(i)),
+            "shapley" => {
+                let phi = branches.shapley(shapley_seed);
+                choosers.iter().zip(phi).for_each(|(&i, p)| credit[i] = p);
+            }
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "truth '{other}': one of difference, aristocrat, shapley"
+                )));
+            }
+        }
+        let (simulated, decisions) = (branches.simulated, branches.simulated_decisions);
+        drop(branches);
+        if let Some(e) = python.and_then(|p| p.error.into_inner().ok().flatten()) {
+            return Err(e);
+        }
+        Ok((credit, simulated, decisions))
+    }
+}
+
+/// Evaluates a scripted fleet ("heuristic", "random") of a warehouse scenario on `seeds`
+/// with the freeloader detector: the Rust report as JSON text (`fleetcredit --policy ...
+/// --json` writes the same fleet entry).
+#[pyfunction]
+#[pyo3(signature = (scenario, policy, seeds, overrides=None))]
+fn evaluate_scripted(
+    py: Python<'_>,
+    scenario: &str,
+    policy: &str,
+    seeds: Vec<u64>,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<String> {
+    let scenario = warehouse(scenario, &self::overrides(overrides)?)?;
+    if seeds.is_empty() {
+        return Err(PyValueError::new_err(
+            "seeds: name at least one episode seed",
+        ));
+    }
+    let kind = match policy {
+        "heuristic" => ScriptedKind::Heuristic,
+        "random" => ScriptedKind::Random,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "policy '{other}': one of heuristic, random"
+            )));
+        }
+    };
+    let statics = Arc::new(Statics::new(scenario));
+    let fleet = ScriptedPolicy::new(kind);
+    let report = py
+        .detach(|| evaluate(&statics, &fleet, &seeds, false))
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    serde_json::to_string(&report).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// (index, module, episodes, training seed) of one run of a sweep.
+type PlannedRun = (usize, String, usize, u64);
+
+/// A sweep's plan: its runs (index, module, episodes, seed) in the order the Rust `sweep`
+/// runs and writes them, and its evaluation seeds.
+#[pyfunction]
+#[pyo3(signature = (scenario, budgets, seeds, credit=None, eval_seed=None))]
+fn sweep_plan(
+    scenario: &str,
+    budgets: Vec<usize>,
+    seeds: Vec<u64>,
+    credit: Option<Vec<String>>,
+    eval_seed: Option<u64>,
+) -> PyResult<(Vec<PlannedRun>, Vec<u64>)> {
+    let (statics, t) = plan_inputs(scenario, credit)?;
+    if budgets.is_empty() || seeds.is_empty() {
+        return Err(PyValueError::new_err(
+            "a sweep needs at least one budget and one seed",
+        ));
+    }
+    let cells = sweep_cells(&budgets, &t.credit, &seeds);
+    let eval = evaluation_seeds(eval_seed.unwrap_or(statics.config().seed), t.eval_episodes);
+    Ok((
+        cells
+            .iter()
+            .enumerate()
+            .map(|(k, c)| (k, c.module.to_string(), c.budget, c.seed))
+            .collect(),
+        eval,
+    ))
+}
+
+fn plan_inputs(
+    scenario: &str,
+    credit: Option<Vec<String>>,
+) -> PyResult<(Arc<Statics>, TrainingConfig)> {
+    let scenario = warehouse(scenario, &[])?;
+    let mut t = scenario.config.training.clone();
+    if let Some(names) = credit {
+        t.credit = names
+            .iter()
+            .map(|n| n.parse::<CreditKind>().map_err(value_error))
+            .collect::<PyResult<_>>()?;
+    }
+    Ok((Arc::new(Statics::new(scenario)), t))
+}
+
+/// Trains and evaluates one sweep run; returns its CSV line (with the newline), exactly as
+/// the Rust `sweep` writes it.
+#[pyfunction]
+#[pyo3(signature = (scenario, module, budget, seed, eval_seed=None))]
+fn run_cell(
+    py: Python<'_>,
+    scenario: &str,
+    module: &str,
+    budget: usize,
+    seed: u64,
+    eval_seed: Option<u64>,
+) -> PyResult<String> {
+    let (statics, mut t) = plan_inputs(scenario, Some(vec![module.to_string()]))?;
+    t.credit.truncate(1);
+    let eval = evaluation_seeds(eval_seed.unwrap_or(statics.config().seed), t.eval_episodes);
+    let cell = SweepCell {
+        module: t.credit[0],
+        budget,
+        seed,
+    };
+    let (row, trained) = py
+        .detach(|| sweep_cell(&statics, &t, cell.module, cell.budget, cell.seed, &eval))
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    if let Some(e) = trained.error {
+        return Err(PyRuntimeError::new_err(message(&e)));
+    }
+    Ok(row_line(&row))
+}
+
+/// The sweep CSV's header line (without the newline).
+#[pyfunction]
+fn sweep_header() -> &'static str {
+    SWEEP_HEADER
+}
+
+/// Opens (or creates) a sweep CSV as the Rust `sweep` does (a half row a killed run left is
+/// dropped, a file that is not a sweep CSV refused) and returns the (module, episodes, seed)
+/// of the runs in it.
+#[pyfunction]
+fn sweep_csv_runs(path: std::path::PathBuf) -> PyResult<Vec<(String, usize, u64)>> {
+    let (_, rows) = SweepCsv::open(&path).map_err(value_error)?;
+    Ok(rows
+        .iter()
+        .map(|r| (r.module.to_string(), r.episodes, r.seed))
+        .collect())
+}
+
+/// Appends one run's line (from [`run_cell`]) to a sweep CSV, unless that run is in it
+/// already; returns whether it was appended.
+#[pyfunction]
+fn sweep_csv_append(path: std::path::PathBuf, line: &str) -> PyResult<bool> {
+    let row = parse_row(line.trim_end()).map_err(PyValueError::new_err)?;
+    let (mut csv, rows) = SweepCsv::open(&path).map_err(value_error)?;
+    let cell = SweepCell {
+        module: row.module,
+        budget: row.episodes,
+        seed: row.seed,
+    };
+    if find_run(&rows, &cell).is_some() {
+        return Ok(false);
+    }
+    csv.append(&row).map_err(value_error)?;
+    Ok(true)
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Env>()?;
+    m.add_function(wrap_pyfunction!(evaluate_scripted, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_plan, m)?)?;
+    m.add_function(wrap_pyfunction!(run_cell, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_header, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_csv_runs, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_csv_append, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,143 @@
+//! A sweep's CSV: one line per run, appended whole as each run finishes. An existing file with
+//! the same header is resumed: its runs are kept, and a half line a killed run left at the end
+//! is dropped. The command line's `sweep`, its `--cell` and the Python package's Ray driver
+//! all write through it, so their files are the same row for row.
+
+use super::sweep::SweepRow;
+use crate::files::{read_bounded, write_atomic};
+use crate::scenario::{UnknownCreditKind, limits};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The first line of every sweep CSV.
+pub const SWEEP_HEADER: &str = "module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds,freeloaders_at_0_2,freeloaders_at_0_4,idle_fractions";
+
+/// Why a sweep CSV cannot be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepCsvError {
+    #[error("cannot write {}", .path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: {message}", .path.display())]
+    Resume { path: PathBuf, message: String },
+}
+
+/// A sweep CSV open for appending.
+pub struct SweepCsv {
+    path: PathBuf,
+    file: std::fs::File,
+}
+
+impl SweepCsv {
+    /// Opens (or creates) the CSV and returns the runs already in it.
+    pub fn open(path: &Path) -> Result<(SweepCsv, Vec<SweepRow>), SweepCsvError> {
+        let io = |source| SweepCsvError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let resume = |message: String| SweepCsvError::Resume {
+            path: path.to_path_buf(),
+            message,
+        };
+        let mut rows = Vec::new();
+        match std::fs::metadata(path) {
+            Ok(_) => {
+                let text = read_bounded(path, limits::MAX_SWEEP_CSV_BYTES).map_err(io)?;
+                let mut lines = text.split_inclusive('\n');
+                if lines.next().map(str::trim_end) != Some(SWEEP_HEADER) {
+                    return Err(resume(format!(
+                        "exists but is not a sweep CSV (its first line is not `{SWEEP_HEADER}`); \
+                         name another file or remove it"
+                    )));
+                }
+                let mut complete = true;
+                for (k, line) in lines.enumerate() {
+                    if !line.ends_with('\n') {
+                        complete = false; // a half row from a killed run
+                        break;
+                    }
+                    let row = parse_row(line.trim_end())
+                        .map_err(|e| resume(format!("line {}: {e}", k + 2)))?;
+                    rows.push(row);
+                }
+                if !complete {
+                    let mut whole = format!("{SWEEP_HEADER}\n");
+                    rows.iter().for_each(|r| whole += &row_line(r));
+                    write_atomic(path, whole.as_bytes()).map_err(io)?;
+                }
+            }
+            Err(_) => write_atomic(path, format!("{SWEEP_HEADER}\n").as_bytes()).map_err(io)?,
+        }
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(io)?;
+        Ok((
+            SweepCsv {
+                path: path.to_path_buf(),
+                file,
+            },
+            rows,
+        ))
+    }
+
+    /// Appends one run as one write, synced.
+    pub fn append(&mut self, row: &SweepRow) -> Result<(), SweepCsvError> {
+        self.file
+            .write_all(row_line(row).as_bytes())
+            .and_then(|_| self.file.sync_data())
+            .map_err(|source| SweepCsvError::Io {
+                path: self.path.clone(),
+                source,
+            })
+    }
+}
+
+/// One run as a CSV line (with its newline).
+pub fn row_line(row: &SweepRow) -> String {
+    let idle: Vec<String> = row
+        .idle_fractions
+        .iter()
+        .map(|f| format!("{f:.4}"))
+        .collect();
+    format!(
+        "{},{},{},{},{:.2},{:.3},{:.3},{},{},{}\n",
+        row.module,
+        row.episodes,
+        row.seed,
+        row.freeloaders,
+        row.orders_per_hour,
+        row.team_return,
+        row.train_seconds,
+        row.freeloaders_at_0_2,
+        row.freeloaders_at_0_4,
+        idle.join(";")
+    )
+}
+
+/// A CSV line (without its newline) as a run.
+pub fn parse_row(line: &str) -> Result<SweepRow, String> {
+    let f: Vec<&str> = line.split(',').collect();
+    if f.len() != 10 {
+        return Err(format!("expected 10 fields, found {}", f.len()));
+    }
+    let bad = |what: &str| format!("`{line}`: {what} is not a number");
+    Ok(SweepRow {
+        module: f[0].parse().map_err(|e: UnknownCreditKind| e.to_string())?,
+        episodes: f[1].parse().map_err(|_| bad("episodes"))?,
+        seed: f[2].parse().map_err(|_| bad("seed"))?,
+        freeloaders: f[3].parse().map_err(|_| bad("freeloaders"))?,
+        orders_per_hour: f[4].parse().map_err(|_| bad("orders_per_hour"))?,
+        team_return: f[5].parse().map_err(|_| bad("return"))?,
+        train_seconds: f[6].parse().map_err(|_| bad("train_seconds"))?,
+        freeloaders_at_0_2: f[7].parse().map_err(|_| bad("freeloaders_at_0_2"))?,
+        freeloaders_at_0_4: f[8].parse().map_err(|_| bad("freeloaders_at_0_4"))?,
+        idle_fractions: f[9]
+            .split(';')
+            .map(|x| x.parse().map_err(|_| bad("idle_fractions")))
+            .collect::<Result<_, _>>()?,
+    })
+}
