@@ -1,0 +1,213 @@
+"""The budget sweep on a Ray cluster: ``python -m fleetcredit.sweep --address HOST:PORT ...``.
+
+A sweep is a list of independent runs (module, budget, training seed; the same evaluation
+seeds for all), in the order the Rust ``fleetcredit sweep`` runs them. Each run is a Ray
+task calling the same Rust function the Rust sweep calls, so its row is the same; a run is a
+pure function of its inputs, so a task Ray retries after a lost worker gives the same row
+again. Rows are appended to the CSV in the sweep's order as they become available, each as
+one synced write; runs already in the CSV are skipped, so a stopped sweep resumes where it
+stopped. The CSV is the Rust sweep's, row for row (``train_seconds`` aside, a wall time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+from . import _core
+
+DESCRIPTION = (
+    "Run fleetcredit's budget sweep as Ray tasks, one task per (module, budget, training "
+    "seed), and write the CSV the Rust `fleetcredit sweep --csv` writes, row for row. "
+    "Rerun with the same CSV to resume."
+)
+
+
+def parse_seeds(text: str) -> list[int]:
+    """N (seeds 1..=N), A..B (B excluded) or A..=B, as the Rust sweep reads --seeds."""
+
+    def number(part: str) -> int:
+        try:
+            n = int(part.strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{part}' is not a seed (a whole number)") from None
+        if not 0 <= n <= 2**32 - 1:
+            raise argparse.ArgumentTypeError(f"seed {n} is outside 0..2^32 - 1")
+        return n
+
+    if "..=" in text:
+        a, b = text.split("..=", 1)
+        start, end = number(a), number(b) + 1
+    elif ".." in text:
+        a, b = text.split("..", 1)
+        start, end = number(a), number(b)
+    else:
+        start, end = 1, number(text) + 1
+    if end <= start:
+        raise argparse.ArgumentTypeError(f"'{text}' names no seeds")
+    if end - start > 10000:
+        raise argparse.ArgumentTypeError(f"'{text}' names more than 10000 seeds")
+    return list(range(start, end))
+
+
+def parse_list(kind):
+    def parse(text: str):
+        try:
+            items = [kind(x) for x in text.split(",") if x.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not a comma-separated list") from None
+        if not items:
+            raise argparse.ArgumentTypeError("name at least one")
+        return items
+
+    return parse
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m fleetcredit.sweep", description=DESCRIPTION)
+    p.add_argument(
+        "--address",
+        default=None,
+        help="the Ray cluster's head, HOST:PORT (as `ray start --head --port PORT` prints), "
+        "or 'auto' for the cluster this machine belongs to; without it Ray starts a local "
+        "cluster of this machine's cores",
+    )
+    p.add_argument("--scenario", default="warehouse8", help="scenario name or path (default warehouse8)")
+    p.add_argument(
+        "--credit",
+        type=parse_list(str),
+        default=None,
+        help="credit modules, comma-separated (default: the scenario's [training] credit)",
+    )
+    p.add_argument("--budgets", type=parse_list(int), required=True, help="training budgets (episodes), comma-separated")
+    p.add_argument(
+        "--seeds",
+        type=parse_seeds,
+        default=parse_seeds("5"),
+        metavar="N|RANGE",
+        help="training seeds: N (1..=N), A..B (B excluded) or A..=B (default 5)",
+    )
+    p.add_argument(
+        "--eval-seed",
+        type=int,
+        default=None,
+        help="evaluation seed: every fleet is evaluated on episodes seed, seed + 1, ... "
+        "(default: the scenario's seed)",
+    )
+    p.add_argument("--csv", help="the sweep CSV to write, or to resume (required unless --list-cells)")
+    p.add_argument(
+        "--cpus-per-task",
+        type=int,
+        default=1,
+        help="CPUs Ray reserves for each run, and the threads the run uses (default 1)",
+    )
+    p.add_argument(
+        "--max-retries",
+        type=int,
+        default=3,
+        help="times Ray reruns a run whose worker or node died (default 3)",
+    )
+    p.add_argument("--list-cells", action="store_true", help="print the runs (index, module, episodes, seed) and stop")
+    return p
+
+
+def run_cell(scenario, module, budget, seed, eval_seed):
+    """One run of the sweep: its CSV line, and the Ray node that ran it. What a Ray task
+    executes."""
+    import ray
+
+    line = _core.run_cell(scenario, module, budget, seed, eval_seed)
+    return line, ray.get_runtime_context().get_node_id()
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    if args.cpus_per_task < 1 or args.max_retries < 0:
+        print("error: --cpus-per-task must be at least 1 and --max-retries at least 0", file=sys.stderr)
+        return 2
+    try:
+        plan, eval_seeds = _core.sweep_plan(args.scenario, args.budgets, args.seeds, args.credit, args.eval_seed)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if args.list_cells:
+        print("index,module,episodes,seed")
+        for index, module, budget, seed in plan:
+            print(f"{index},{module},{budget},{seed}")
+        return 0
+    if args.csv is None:
+        print("error: --csv is required: the file the runs are written to", file=sys.stderr)
+        return 2
+    try:
+        done = set(_core.sweep_csv_runs(args.csv))
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    todo = [c for c in plan if (c[1], c[2], c[3]) not in done]
+    print(
+        f"sweep of {len(plan)} runs (evaluation seeds {eval_seeds[0]}..{eval_seeds[-1] + 1}); "
+        f"{len(plan) - len(todo)} already in {args.csv}, {len(todo)} to run",
+        flush=True,
+    )
+    if not todo:
+        return 0
+
+    import ray
+
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    ray.init(
+        address=args.address,
+        include_dashboard=False,
+        log_to_driver=False,
+        runtime_env={"env_vars": {"RAYON_NUM_THREADS": str(args.cpus_per_task), "RAY_USAGE_STATS_ENABLED": "0"}},
+    )
+    task = ray.remote(num_cpus=args.cpus_per_task, max_retries=args.max_retries, retry_exceptions=False)(run_cell)
+    started = time.time()
+    pending = {
+        task.remote(args.scenario, module, budget, seed, args.eval_seed): k
+        for k, (_, module, budget, seed) in enumerate(todo)
+    }
+    lines: dict[int, str] = {}
+    nodes: dict[str, int] = {}
+    written = 0
+    failed = None
+    try:
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                k = pending.pop(ref)
+                try:
+                    lines[k], node = ray.get(ref)
+                    nodes[node] = nodes.get(node, 0) + 1
+                except Exception as e:  # a run that failed for good: stop, keep what is written
+                    failed = failed or (todo[k], e)
+                    lines[k] = None
+            # Append in the sweep's order: the CSV is the Rust sweep's row for row.
+            while written in lines:
+                line = lines.pop(written)
+                if line is None:
+                    break
+                _core.sweep_csv_append(args.csv, line)
+                index, module, budget, seed = todo[written]
+                print(f"run {index}: {line.strip()}", flush=True)
+                written += 1
+            if failed:
+                break
+    finally:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+    if failed:
+        (index, module, budget, seed), e = failed
+        print(f"error: run {index} ({module}, {budget} episodes, seed {seed}) failed: {e}", file=sys.stderr)
+        print(f"{written} runs written to {args.csv}; rerun to resume", file=sys.stderr)
+        return 1
+    print(f"{written} runs in {time.time() - started:.1f} s written to {args.csv}")
+    per_node = ", ".join(f"{node[:8]}: {count}" for node, count in sorted(nodes.items()))
+    print(f"runs per Ray node: {per_node}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
