@@ -268,8 +268,6 @@ pub fn train_warehouse(
     (trained, credit)
 }
 
-/// One policy-gradient step for every actor; returns the mean loss over actors, or `None`
-/// (and changes nothing) if any loss or gradient is not finite.
 /// The running root mean square of every advantage the learner has seen so far.
 #[derive(Debug, Clone, Copy, Default)]
 struct RunningScale {
@@ -277,6 +275,8 @@ struct RunningScale {
     count: usize,
 }
 
+/// One policy-gradient step for every actor; returns the mean loss over actors, or `None`
+/// (and changes nothing) if any loss or gradient is not finite.
 fn step_actors<E>(
     fleet: &mut ActorFleet,
     optimizers: &mut [Adam],

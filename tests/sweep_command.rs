@@ -56,6 +56,42 @@ fn a_sweep_on_a_seed_range_prints_intervals_and_p_values_against_shared() {
     assert!(low <= mean && mean <= high, "{low} {mean} {high}");
     let idle = std::fs::read_to_string(&idle).unwrap();
     assert!(idle.contains("<svg") && idle.contains("idle fraction"));
+    assert!(text.contains("time to a good fleet"), "{text}");
+    assert!(text.contains("decisions played + re-simulated"), "{text}");
+}
+
+#[test]
+fn the_csv_counts_the_simulation_and_a_figure_draws_against_it() {
+    let dir = TempDir::new("sweep-simulation");
+    let (csv, svg) = (dir.path().join("rows.csv"), dir.path().join("sim.svg"));
+    let out = fleetcredit(&[
+        "sweep",
+        "--scenario",
+        "warehouse2",
+        "--credit",
+        "shared,difference",
+        "--budgets",
+        "2",
+        "--seeds",
+        "3..5",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--simulation-svg",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert_eq!(&header[10..], ["decisions_played", "decisions_simulated"]);
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let (played, simulated): (u64, u64) = (f[10].parse().unwrap(), f[11].parse().unwrap());
+        assert!(played > 0, "{line}");
+        // The shared reward re-simulates nothing; the difference reward a branch per choice.
+        assert_eq!(simulated == 0, f[0] == "shared", "{line}");
+    }
+    let svg = std::fs::read_to_string(&svg).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("decisions simulated in training"));
 }
 
 #[test]

@@ -396,9 +396,15 @@ pub struct SweepArgs {
     #[arg(long, value_name = "PATH")]
     pub svg: Option<PathBuf>,
 
+    /// Draw freeloaders and orders/hour against the simulation training saw (decisions
+    /// played plus decisions re-simulated in counterfactual branches), per module, to this
+    /// SVG file.
+    #[arg(long, value_name = "PATH")]
+    pub simulation_svg: Option<PathBuf>,
+
     /// Run only run INDEX of the sweep (0-based, in the order of `--list-cells`), print its
     /// row and append it to `--csv` unless it is there already: one task of a SLURM array.
-    #[arg(long, value_name = "INDEX", conflicts_with_all = ["svg", "idle_svg", "summary", "list_cells"])]
+    #[arg(long, value_name = "INDEX", conflicts_with_all = ["svg", "idle_svg", "simulation_svg", "summary", "list_cells"])]
     pub cell: Option<usize>,
 
     /// Print the sweep's runs (index, module, episodes, seed) and stop.

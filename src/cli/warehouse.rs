@@ -13,8 +13,9 @@ use crate::interrupt::Interrupted;
 use crate::jobs::bench::bench;
 use crate::jobs::compare::{Compare, Progress, batch_figures};
 use crate::jobs::sweep::{
-    CellSummary, SweepCell, SweepRow, TeamSizePoint, find_run, idle_figure, run_sweep, summarize,
-    sweep_cell, sweep_cells, sweep_figure, team_size_figure,
+    CellSummary, GOOD_FLEET_SHARE, SweepAxis, SweepCell, SweepRow, TeamSizePoint, TimeToGood,
+    find_run, idle_figure, run_sweep, summarize, sweep_cell, sweep_cells, sweep_figure,
+    team_size_figure, time_to_good,
 };
 use crate::jobs::sweep_csv::{SWEEP_HEADER, SweepCsv, row_line};
 use crate::jobs::{evaluate_heuristic, evaluation_seeds};
@@ -287,6 +288,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     outputs.extend(named("--svg", args.svg.as_ref()));
     outputs.extend(named("--summary", args.summary.as_ref()));
     outputs.extend(named("--idle-svg", args.idle_svg.as_ref()));
+    outputs.extend(named("--simulation-svg", args.simulation_svg.as_ref()));
     check_no_aliases(&scenario_inputs(&scenario), &outputs)?;
     let cells = sweep_cells(&args.budgets, &t.credit, &args.seeds.seeds());
     if args.list_cells {
@@ -300,16 +302,11 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         return sweep_one_cell(args, scenario, &t, &cells, index);
     }
     let figure = open_optional(args.svg.as_ref())?;
+    let simulation_figure = open_optional(args.simulation_svg.as_ref())?;
     let idle_figure_out = open_optional(args.idle_svg.as_ref())?;
     let summary_csv = open_optional(args.summary.as_ref())?;
     let statics = Arc::new(Statics::new(scenario));
-    let (mut csv, done) = match &args.csv {
-        Some(path) => {
-            let (csv, done) = SweepCsv::open(path)?;
-            (Some(csv), done)
-        }
-        None => (None, Vec::new()),
-    };
+    let (mut csv, done) = open_sweep_csv(args.csv.as_deref())?;
     if !done.is_empty() {
         eprintln!(
             "resuming: {} runs already in {}",
@@ -332,8 +329,13 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         heuristic.freeloaders.len()
     );
     println!(
-        "{:>10} {:>8} {:>22} {:>24} {:>16}",
-        "module", "episodes", "freeloaders mean (sd)", "orders/hour mean (sd)", "train s (mean)"
+        "{:>10} {:>8} {:>22} {:>24} {:>16} {:>30}",
+        "module",
+        "episodes",
+        "freeloaders mean (sd)",
+        "orders/hour mean (sd)",
+        "train s (mean)",
+        "decisions played + re-simulated"
     );
     let mut stopped = None;
     let mut all_rows = Vec::new();
@@ -365,9 +367,18 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
             let (oph, oph_sd) =
                 mean_sd(&cell.iter().map(|r| r.orders_per_hour).collect::<Vec<_>>());
             let (secs, _) = mean_sd(&cell.iter().map(|r| r.train_seconds).collect::<Vec<_>>());
+            let mean_of = |f: fn(&SweepRow) -> u64| {
+                cell.iter().map(|r| f(r) as f64).sum::<f64>() / cell.len().max(1) as f64
+            };
+            let (played, simulated) = (
+                mean_of(|r| r.decisions_played),
+                mean_of(|r| r.decisions_simulated),
+            );
             println!(
-                "{module:>10} {budget:>8} {:>15.2} ({fl_sd:.2}) {:>17.1} ({oph_sd:>5.1}) {secs:>16.2}",
-                fl, oph
+                "{module:>10} {budget:>8} {:>15.2} ({fl_sd:.2}) {:>17.1} ({oph_sd:>5.1}) {secs:>16.2} {:>30}",
+                fl,
+                oph,
+                format!("{played:.0} + {simulated:.0}")
             );
         },
     )?;
@@ -376,9 +387,24 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     if let Some(out) = summary_csv {
         out.commit(summary_csv_text(&summary).as_bytes())?;
     }
+    print!(
+        "{}",
+        time_to_good_table(&time_to_good(&all_rows, heuristic.orders_per_hour))
+    );
+    let name = &statics.config().name;
     if let Some(out) = figure {
-        let name = &statics.config().name;
-        out.commit(sweep_figure(name, &all_rows, heuristic.orders_per_hour)?.as_bytes())?;
+        let svg = sweep_figure(
+            name,
+            &all_rows,
+            heuristic.orders_per_hour,
+            SweepAxis::Episodes,
+        )?;
+        out.commit(svg.as_bytes())?;
+    }
+    if let Some(out) = simulation_figure {
+        let axis = SweepAxis::SimulatedDecisions;
+        let svg = sweep_figure(name, &all_rows, heuristic.orders_per_hour, axis)?;
+        out.commit(svg.as_bytes())?;
     }
     if let Some(out) = idle_figure_out {
         out.commit(idle_figure(&statics.config().name, &all_rows)?.as_bytes())?;
@@ -467,6 +493,17 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// The sweep's `--csv`, if it names one, opened for appending, and the runs already in it.
+fn open_sweep_csv(path: Option<&Path>) -> Result<(Option<SweepCsv>, Vec<SweepRow>), CliError> {
+    match path {
+        Some(path) => {
+            let (csv, done) = SweepCsv::open(path)?;
+            Ok((Some(csv), done))
+        }
+        None => Ok((None, Vec::new())),
+    }
+}
+
 /// `sweep --cell INDEX`: trains and evaluates run `index` of `cells` alone, prints its row and
 /// appends it to `--csv` (a run already there is printed, not run again).
 fn sweep_one_cell(
@@ -486,13 +523,7 @@ fn sweep_one_cell(
         });
     };
     let statics = Arc::new(Statics::new(scenario));
-    let (mut csv, done) = match &args.csv {
-        Some(path) => {
-            let (csv, done) = SweepCsv::open(path)?;
-            (Some(csv), done)
-        }
-        None => (None, Vec::new()),
-    };
+    let (mut csv, done) = open_sweep_csv(args.csv.as_deref())?;
     let row = match find_run(&done, cell) {
         Some(row) => {
             eprintln!("run {index} is already in the CSV; not run again");
@@ -520,6 +551,31 @@ fn sweep_one_cell(
     };
     print!("{SWEEP_HEADER}\n{}", row_line(&row));
     Ok(())
+}
+
+/// How soon each module's seeds reach a good fleet, as printed.
+fn time_to_good_table(rows: &[TimeToGood]) -> String {
+    let f = |x: Option<f64>, digits: usize| x.map_or("-".to_string(), |v| format!("{v:.digits$}"));
+    let mut s = format!(
+        "time to a good fleet (no freeloaders, at least {:.0}% of the heuristic's orders/hour): each training seed's smallest such budget; medians over the seeds that reach one\n{:>10} {:>14} {:>16} {:>16} {:>30}\n",
+        GOOD_FLEET_SHARE * 100.0,
+        "module",
+        "seeds reaching",
+        "median episodes",
+        "median train s",
+        "median decisions simulated"
+    );
+    for r in rows {
+        s += &format!(
+            "{:>10} {:>14} {:>16} {:>16} {:>30}\n",
+            r.module.name(),
+            format!("{}/{}", r.reached, r.seeds),
+            f(r.median_episodes, 0),
+            f(r.median_seconds, 2),
+            f(r.median_decisions, 0)
+        );
+    }
+    s
 }
 
 /// The sweep's cells with intervals and p-values against shared, as printed.

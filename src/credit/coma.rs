@@ -1,9 +1,9 @@
 //! `coma`: counterfactual multi-agent policy gradients (Foerster et al. 2018).
 //!
 //! A centralized critic Q(s, u_-i, i) gives, in one pass, Q for every action of robot i with
-//! the other robots' actions held at what they did. Its input is the global state, the other
-//! robots' actions one-hot (robot i's own slot zeroed) and robot i's id one-hot, as in
-//! pymarl's COMA critic. The advantage marginalises robot i's own action out:
+//! the other robots' actions held at what they did. Its input is the global state, robot i's
+//! own observation, the other robots' actions one-hot (robot i's own slot zeroed) and robot
+//! i's id one-hot, as in pymarl's COMA critic. The advantage marginalises robot i's own action out:
 //!
 //!   A_i = Q(s, u)[u_i] - sum_a' pi_i(a' | tau_i) Q(s, (u_-i, a'))
 //!
@@ -12,7 +12,7 @@
 //! the batch only afterwards, so the batch's own returns never leak into A_i. The critic regresses TD(lambda) targets bootstrapped on a target network:
 //!   G_t = r_t + gamma * ((1 - lambda) * Q_target(s_{t+1}, u_{t+1})[u_i(t+1)] + lambda * G_{t+1}).
 
-use super::critic::{Critic, lambda_returns};
+use super::critic::{CRITIC_STEPS, Critic, MINIBATCH, lambda_returns};
 use super::{Advantages, CreditContext, CreditError, CreditKind, CreditModule, CriticSettings};
 use crate::env::MultiAgentEnv;
 use crate::rollout::Batch;
@@ -23,7 +23,7 @@ use rand_chacha::ChaCha8Rng;
 
 /// (decision, robot) pairs the critic trains on per update: every pair where the robot had a
 /// choice, topped up with a random sample of the forced ones.
-const CRITIC_SAMPLES: usize = 4096;
+const CRITIC_SAMPLES: usize = CRITIC_STEPS * MINIBATCH;
 
 pub struct Coma {
     critic: Critic,
@@ -32,7 +32,8 @@ pub struct Coma {
 
 impl Coma {
     pub fn new<E: MultiAgentEnv>(env: &E, settings: CriticSettings) -> Coma {
-        let inputs = env.state_dim() + env.n_agents() * env.n_actions() + env.n_agents();
+        let inputs =
+            env.state_dim() + env.obs_dim() + env.n_agents() * env.n_actions() + env.n_agents();
         Coma {
             critic: Critic::new(inputs, env.n_actions(), settings),
             seed: settings.seed,
@@ -40,19 +41,28 @@ impl Coma {
     }
 
     /// The critic's input for robot `agent` at decision `t` of episode `e`, written into
-    /// `col`: [state, others' actions one-hot (own zeroed), agent id one-hot].
+    /// `col`: [state, own observation, others' actions one-hot (own zeroed), agent id
+    /// one-hot].
     fn input<E>(batch: &Batch<E>, e: usize, t: usize, agent: usize, col: &mut [f32]) {
-        let (s, n, a) = (batch.state_dim, batch.n_agents, batch.n_actions);
+        let (s, d, n, a) = (
+            batch.state_dim,
+            batch.obs_dim,
+            batch.n_agents,
+            batch.n_actions,
+        );
         col.iter_mut().for_each(|v| *v = 0.0);
         col[..s].copy_from_slice(batch.state(e, t));
+        col[s..s + d].copy_from_slice(batch.obs(e, t, agent));
+        let actions = s + d;
         for j in (0..n).filter(|&j| j != agent) {
-            col[s + j * a + batch.action(e, t, j)] = 1.0;
+            col[actions + j * a + batch.action(e, t, j)] = 1.0;
         }
-        col[s + n * a + agent] = 1.0;
+        col[actions + n * a + agent] = 1.0;
     }
 
     fn inputs_of<E>(batch: &Batch<E>, pairs: &[(usize, usize, usize)]) -> DMatrix<f32> {
-        let rows = batch.state_dim + batch.n_agents * batch.n_actions + batch.n_agents;
+        let rows =
+            batch.state_dim + batch.obs_dim + batch.n_agents * batch.n_actions + batch.n_agents;
         let mut x = DMatrix::zeros(rows, pairs.len());
         for (c, &(e, t, i)) in pairs.iter().enumerate() {
             Self::input(batch, e, t, i, x.column_mut(c).as_mut_slice());
@@ -197,13 +207,13 @@ mod tests {
     use crate::env::ActionMask;
 
     #[test]
-    fn the_critic_input_hides_the_robots_own_action_and_names_the_robot() {
+    fn the_critic_input_has_the_robots_observation_hides_its_action_and_names_it() {
         use crate::rollout::{Batch, Episode};
         let ep = Episode {
             seed: 0,
             sample_seed: 0,
             len: 1,
-            obs: vec![0.0; 3],
+            obs: vec![0.1, 0.7, 0.3],
             states: vec![0.5, -0.5, 0.0, 0.0],
             actions: vec![1, 0, 1],
             masks: vec![ActionMask::only(0).with(1); 3],
@@ -219,12 +229,12 @@ mod tests {
             obs_dim: 1,
             state_dim: 2,
         };
-        let mut col = vec![9.0; 2 + 3 * 2 + 3];
+        let mut col = vec![9.0; 2 + 1 + 3 * 2 + 3];
         Coma::input(&batch, 0, 0, 1, &mut col);
-        // [state | agent 0 took 1 | agent 1's own slot empty | agent 2 took 1 | id 1]
+        // [state | own obs | agent 0 took 1 | agent 1's own slot empty | agent 2 took 1 | id 1]
         assert_eq!(
             col,
-            vec![0.5, -0.5, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0]
+            vec![0.5, -0.5, 0.7, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0]
         );
     }
 

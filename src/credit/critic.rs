@@ -9,9 +9,12 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
 /// Minibatch size of critic updates.
-const MINIBATCH: usize = 256;
-/// Passes over the sampled pairs per update.
-const EPOCHS: usize = 2;
+pub const MINIBATCH: usize = 256;
+/// Adam steps of every critic per update, whatever its module: each on a minibatch of
+/// [`MINIBATCH`] samples drawn without replacement from the update's samples (reshuffled
+/// when they run out), so every critic sees `CRITIC_STEPS x MINIBATCH` samples an update
+/// (fewer only when the update has fewer than a minibatch).
+pub const CRITIC_STEPS: usize = 16;
 
 /// A critic network predicting standardised values, with a target copy.
 pub struct Critic {
@@ -91,33 +94,42 @@ impl Critic {
         let mut total = 0.0;
         let mut count = 0;
         let mut grad = vec![0.0f32; self.net.params.len()];
-        for _ in 0..EPOCHS {
-            order.shuffle(&mut rng);
-            for chunk in order.chunks(MINIBATCH) {
-                let x = DMatrix::from_fn(inputs.nrows(), chunk.len(), |r, c| inputs[(r, chunk[c])]);
-                let cache = self.net.forward(x);
-                let out = cache.output();
-                // L = mean over the minibatch of (q[a] - y)^2 / 2, standardised units.
-                let mut d = DMatrix::zeros(out.nrows(), out.ncols());
-                let mut loss = 0.0;
-                for (c, &k) in chunk.iter().enumerate() {
-                    let y = ((targets[k] - self.mean) / self.std) as f32;
-                    let err = out[(outputs[k], c)] - y;
-                    loss += 0.5 * (err as f64).powi(2);
-                    d[(outputs[k], c)] = err / chunk.len() as f32;
+        let size = MINIBATCH.min(n);
+        let mut next = n; // start with a shuffle
+        let mut chunk = Vec::with_capacity(size);
+        for _ in 0..CRITIC_STEPS {
+            chunk.clear();
+            while chunk.len() < size {
+                if next == n {
+                    order.shuffle(&mut rng);
+                    next = 0;
                 }
-                if !loss.is_finite() {
-                    return Err(CreditError::NonFinite {
-                        what: "critic loss".into(),
-                    });
-                }
-                grad.iter_mut().for_each(|g| *g = 0.0);
-                self.net.backward(&cache, d, &mut grad);
-                clip_grad_norm(&mut grad, self.grad_clip);
-                self.adam.step(&mut self.net.params, &grad);
-                total += loss;
-                count += chunk.len();
+                chunk.push(order[next]);
+                next += 1;
             }
+            let x = DMatrix::from_fn(inputs.nrows(), chunk.len(), |r, c| inputs[(r, chunk[c])]);
+            let cache = self.net.forward(x);
+            let out = cache.output();
+            // L = mean over the minibatch of (q[a] - y)^2 / 2, standardised units.
+            let mut d = DMatrix::zeros(out.nrows(), out.ncols());
+            let mut loss = 0.0;
+            for (c, &k) in chunk.iter().enumerate() {
+                let y = ((targets[k] - self.mean) / self.std) as f32;
+                let err = out[(outputs[k], c)] - y;
+                loss += 0.5 * (err as f64).powi(2);
+                d[(outputs[k], c)] = err / chunk.len() as f32;
+            }
+            if !loss.is_finite() {
+                return Err(CreditError::NonFinite {
+                    what: "critic loss".into(),
+                });
+            }
+            grad.iter_mut().for_each(|g| *g = 0.0);
+            self.net.backward(&cache, d, &mut grad);
+            clip_grad_norm(&mut grad, self.grad_clip);
+            self.adam.step(&mut self.net.params, &grad);
+            total += loss;
+            count += chunk.len();
         }
         Ok(total / count as f64)
     }

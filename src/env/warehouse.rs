@@ -3,7 +3,7 @@
 
 use super::{ActionMask, EnvError, MultiAgentEnv, Transition};
 use crate::scenario::CellKind;
-use crate::sim::{Command, Event, Phase, Statics, TickOutcome, World};
+use crate::sim::{Command, Event, Phase, Statics, Task, TickOutcome, World};
 use std::sync::Arc;
 
 /// Action indices of the warehouse.
@@ -38,8 +38,11 @@ impl WarehouseAction {
 
 /// Observation features of one robot.
 const OBS_DIM: usize = 11;
-/// Global state features per robot, then team-level features.
-const STATE_PER_ROBOT: usize = 3 + Phase::ALL.len();
+/// Global state features per robot (position, battery, phase one-hot, the cell its task
+/// heads for, its task timer), per pending-order slot (present, pick face), per charging
+/// pad (claimed), then team-level features.
+const STATE_PER_ROBOT: usize = 3 + Phase::ALL.len() + 3;
+const STATE_PER_ORDER: usize = 3;
 const STATE_TEAM: usize = 3;
 
 /// The warehouse fleet environment.
@@ -76,7 +79,11 @@ impl MultiAgentEnv for WarehouseEnv {
     }
 
     fn state_dim(&self) -> usize {
-        STATE_PER_ROBOT * self.n_agents() + STATE_TEAM
+        let layout = &self.world.statics().scenario.layout;
+        STATE_PER_ROBOT * self.n_agents()
+            + STATE_PER_ORDER * self.world.config().orders.max_pending
+            + layout.charging_pads.len()
+            + STATE_TEAM
     }
 
     fn noop_action(&self) -> usize {
@@ -103,7 +110,7 @@ impl MultiAgentEnv for WarehouseEnv {
         let (x, y) = robot.world_from_robot;
         let battery = (robot.battery / cfg.battery.capacity) as f32;
         out[0] = battery;
-        out[1] = (robot.task == crate::sim::Task::Free) as u8 as f32;
+        out[1] = (robot.task == Task::Free) as u8 as f32;
         out[2] = w.orders.pending.len() as f32 / cfg.orders.max_pending as f32;
         out[3] = w.nearest_order_m(agent).map_or(1.0, |d| d / diameter);
         out[4] = w.nearest_free_pad_m(agent).map_or(1.0, |d| d / diameter);
@@ -115,23 +122,82 @@ impl MultiAgentEnv for WarehouseEnv {
         out[10] = (battery >= 1.0) as u8 as f32;
     }
 
-    /// Per robot: position, battery fraction, phase one-hot; then pending-order fraction,
-    /// free-pad fraction, time remaining.
+    /// What makes the task Markov for a centralized critic (all in [0, 1]):
+    /// - per robot: position, battery fraction, phase one-hot, the cell its task heads for
+    ///   (the order's pick face, the drop point or the pad; zeros and a 0 flag when none) and
+    ///   its task timer (seconds left of picking, dropping, dwelling or parking, over the
+    ///   longest of those times);
+    /// - per pending-order slot (`orders.max_pending` of them, oldest first): present, pick
+    ///   face position;
+    /// - per charging pad: held by a robot;
+    /// - pending-order fraction, free-pad fraction, time remaining.
+    ///
+    /// The time of the next arrival is left out: arrivals are Poisson, so given the rest the
+    /// wait is exponential whatever has happened, and the critic sees no future dice.
     fn global_state(&self, out: &mut [f32]) {
         let w = &self.world;
         let cfg = w.config();
         let layout = &w.statics().scenario.layout;
+        let (width, height) = (layout.width as f32, layout.height as f32);
+        let longest_timer = cfg
+            .orders
+            .pick_s
+            .max(cfg.orders.drop_s)
+            .max(cfg.robots.park_s)
+            .max(1e-9);
+        let now = w.time_s();
+        let face = |order: usize| w.orders.orders[order].face;
         for (i, robot) in w.robots.iter().enumerate() {
             let o = &mut out[i * STATE_PER_ROBOT..(i + 1) * STATE_PER_ROBOT];
-            o[0] = robot.world_from_robot.0 / layout.width as f32;
-            o[1] = robot.world_from_robot.1 / layout.height as f32;
+            o[0] = robot.world_from_robot.0 / width;
+            o[1] = robot.world_from_robot.1 / height;
             o[2] = (robot.battery / cfg.battery.capacity) as f32;
             let phase = robot.task.phase();
             for (k, p) in Phase::ALL.iter().enumerate() {
                 o[3 + k] = (*p == phase) as u8 as f32;
             }
+            let (target, until_s) = match robot.task {
+                Task::ToPick { order } => (Some(face(order)), None),
+                Task::Picking { order, until_s } => (Some(face(order)), Some(until_s)),
+                Task::ToDrop { drop, .. } => (Some(layout.drop_points[drop]), None),
+                Task::Dropping { drop, until_s, .. } => {
+                    (Some(layout.drop_points[drop]), Some(until_s))
+                }
+                Task::ToPad { pad } | Task::Charging { pad } => {
+                    (Some(layout.charging_pads[pad]), None)
+                }
+                Task::DockDwell { pad, until_s } => {
+                    (Some(layout.charging_pads[pad]), Some(until_s))
+                }
+                Task::Parked { until_s } => (None, Some(until_s)),
+                Task::Free | Task::AwaitPad | Task::Stranded => (None, None),
+            };
+            let k = 3 + Phase::ALL.len();
+            if let Some(cell) = target {
+                let (x, y) = cell.center();
+                (o[k], o[k + 1]) = (x / width, y / height);
+            } else {
+                (o[k], o[k + 1]) = (0.0, 0.0);
+            }
+            o[k + 2] = until_s.map_or(0.0, |u| ((u - now) / longest_timer).clamp(0.0, 1.0) as f32);
         }
-        let t = &mut out[w.robots.len() * STATE_PER_ROBOT..];
+        let mut at = w.robots.len() * STATE_PER_ROBOT;
+        for slot in 0..cfg.orders.max_pending {
+            let o = &mut out[at..at + STATE_PER_ORDER];
+            match w.orders.pending.get(slot) {
+                Some(&order) => {
+                    let (x, y) = face(order).center();
+                    (o[0], o[1], o[2]) = (1.0, x / width, y / height);
+                }
+                None => o.iter_mut().for_each(|v| *v = 0.0),
+            }
+            at += STATE_PER_ORDER;
+        }
+        for pad in 0..layout.charging_pads.len() {
+            out[at] = w.pad_claimed(pad) as u8 as f32;
+            at += 1;
+        }
+        let t = &mut out[at..at + STATE_TEAM];
         t[0] = w.orders.pending.len() as f32 / cfg.orders.max_pending as f32;
         t[1] = w.free_pad_count() as f32 / layout.charging_pads.len() as f32;
         t[2] = (1.0 - w.time_s() / cfg.episode_s).max(0.0) as f32;

@@ -29,6 +29,11 @@ pub struct SweepRow {
     pub freeloaders_at_0_4: usize,
     /// Every robot's idle fraction, by id.
     pub idle_fractions: Vec<f64>,
+    /// Decisions the training episodes played.
+    pub decisions_played: u64,
+    /// Decisions the module re-simulated in counterfactual branches besides (0 for the
+    /// critic modules): the second budget axis.
+    pub decisions_simulated: u64,
 }
 
 /// The idle thresholds every sweep row also counts freeloaders at.
@@ -46,7 +51,10 @@ pub fn sweep_cell(
 ) -> Result<(SweepRow, Trained), Interrupted> {
     let mut settings = TrainSettings::new(statics, t, seed);
     settings.episodes = budget;
-    let (trained, _) = train_warehouse(statics, module, &settings, |_, _| {});
+    let mut played = 0u64;
+    let (trained, credit) = train_warehouse(statics, module, &settings, |_, batch| {
+        played += batch.episodes.iter().map(|e| e.len as u64).sum::<u64>();
+    });
     if let Some(TrainError::Interrupted { .. }) = trained.error {
         return Err(Interrupted);
     }
@@ -72,6 +80,8 @@ pub fn sweep_cell(
         orders_per_hour: report.orders_per_hour,
         team_return: report.team_return,
         train_seconds: trained.seconds,
+        decisions_played: played,
+        decisions_simulated: credit.simulated().decisions,
     };
     Ok((row, trained))
 }
@@ -142,6 +152,73 @@ pub fn run_sweep<Err: From<Interrupted>>(
         on_cell(group[0].module, group[0].budget, &rows);
     }
     Ok(())
+}
+
+/// A fleet a user would take: no freeloaders, and at least this share of the heuristic's
+/// orders/hour.
+pub const GOOD_FLEET_SHARE: f64 = 0.95;
+
+/// How soon a module's training seeds reach a good fleet on the sweep's budget grid.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TimeToGood {
+    pub module: CreditKind,
+    /// Training seeds in the sweep, and how many reached a good fleet at some budget.
+    pub seeds: usize,
+    pub reached: usize,
+    /// Over the seeds that reached one, at the smallest such budget: the median budget, wall
+    /// seconds of training and decisions simulated (played + re-simulated).
+    pub median_episodes: Option<f64>,
+    pub median_seconds: Option<f64>,
+    pub median_decisions: Option<f64>,
+}
+
+/// For every module of `rows`: each training seed's first budget (smallest first) whose
+/// fleet has no freeloaders and at least [`GOOD_FLEET_SHARE`] of `heuristic_orders_per_hour`,
+/// and the medians over seeds of what that run cost. A run at budget B from seed s plays the
+/// same first episodes as a shorter run from s, so the grid brackets the time to a good fleet.
+pub fn time_to_good(rows: &[SweepRow], heuristic_orders_per_hour: f64) -> Vec<TimeToGood> {
+    let good = |r: &SweepRow| {
+        r.freeloaders == 0 && r.orders_per_hour >= GOOD_FLEET_SHARE * heuristic_orders_per_hour
+    };
+    let median = |mut xs: Vec<f64>| -> Option<f64> {
+        if xs.is_empty() {
+            return None;
+        }
+        xs.sort_by(f64::total_cmp);
+        let n = xs.len();
+        Some(if n % 2 == 1 {
+            xs[n / 2]
+        } else {
+            (xs[n / 2 - 1] + xs[n / 2]) / 2.0
+        })
+    };
+    first_seen(rows.iter().map(|r| r.module))
+        .into_iter()
+        .map(|module| {
+            let seeds = first_seen(rows.iter().filter(|r| r.module == module).map(|r| r.seed));
+            let firsts: Vec<&SweepRow> = seeds
+                .iter()
+                .filter_map(|&s| {
+                    rows.iter()
+                        .filter(|r| r.module == module && r.seed == s && good(r))
+                        .min_by_key(|r| r.episodes)
+                })
+                .collect();
+            TimeToGood {
+                module,
+                seeds: seeds.len(),
+                reached: firsts.len(),
+                median_episodes: median(firsts.iter().map(|r| r.episodes as f64).collect()),
+                median_seconds: median(firsts.iter().map(|r| r.train_seconds).collect()),
+                median_decisions: median(
+                    firsts
+                        .iter()
+                        .map(|r| (r.decisions_played + r.decisions_simulated) as f64)
+                        .collect(),
+                ),
+            }
+        })
+        .collect()
 }
 
 /// A mean with its 95% bootstrap interval over training seeds.
@@ -279,10 +356,37 @@ pub fn idle_figure(scenario: &str, rows: &[SweepRow]) -> Result<String, PlotErro
 /// The sweep's figure: freeloaders and orders/hour against the training budget, one line per
 /// module with 95% bootstrap intervals over its training seeds (and the heuristic's
 /// orders/hour as a reference line).
+/// The x axis of a sweep figure: the training budget in real episodes, or the simulation the
+/// training saw (decisions played plus decisions re-simulated in branches).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SweepAxis {
+    Episodes,
+    SimulatedDecisions,
+}
+
+impl SweepAxis {
+    fn x(self, r: &SweepRow) -> f64 {
+        match self {
+            SweepAxis::Episodes => r.episodes as f64,
+            SweepAxis::SimulatedDecisions => (r.decisions_played + r.decisions_simulated) as f64,
+        }
+    }
+
+    fn label(self) -> &'static str {
+        match self {
+            SweepAxis::Episodes => "training episodes per module",
+            SweepAxis::SimulatedDecisions => {
+                "decisions simulated in training (played + re-simulated in branches)"
+            }
+        }
+    }
+}
+
 pub fn sweep_figure(
     scenario: &str,
     rows: &[SweepRow],
     heuristic_orders_per_hour: f64,
+    axis: SweepAxis,
 ) -> Result<String, PlotError> {
     let modules = first_seen(rows.iter().map(|r| r.module));
     let mut budgets = first_seen(rows.iter().map(|r| r.episodes));
@@ -295,14 +399,15 @@ pub fn sweep_figure(
                 points: budgets
                     .iter()
                     .filter_map(|&b| {
-                        let xs: Vec<f64> = rows
+                        let cell: Vec<&SweepRow> = rows
                             .iter()
                             .filter(|r| r.module == m && r.episodes == b)
-                            .map(value)
                             .collect();
+                        let xs: Vec<f64> = cell.iter().map(|r| value(r)).collect();
                         (!xs.is_empty()).then(|| {
                             let (mean, lo, hi) = mean_ci95(&xs);
-                            (b as f64, mean, lo, hi)
+                            let x = cell.iter().map(|r| axis.x(r)).sum::<f64>() / xs.len() as f64;
+                            (x, mean, lo, hi)
                         })
                     })
                     .collect(),
@@ -315,15 +420,25 @@ pub fn sweep_figure(
         }
     };
     let mut throughput = panel("orders per hour", "orders / hour", |r| r.orders_per_hour);
+    // The heuristic as a reference line across the x range of the data.
+    let xs: Vec<f64> = throughput
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .collect();
+    let (lo, hi) = xs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    let h = heuristic_orders_per_hour;
     throughput.series.push(Series {
         label: "heuristic".into(),
-        points: budgets
-            .iter()
-            .map(|&b| {
-                let h = heuristic_orders_per_hour;
-                (b as f64, h, h, h)
-            })
-            .collect(),
+        points: if xs.is_empty() {
+            Vec::new()
+        } else {
+            vec![(lo, h, h, h), (hi, h, h, h)]
+        },
     });
     let seeds = rows
         .iter()
@@ -331,7 +446,7 @@ pub fn sweep_figure(
         .count();
     svg(&Figure {
         title: format!("{scenario}: the budget sweep ({seeds} training seeds per point)"),
-        x_label: "training episodes per module".into(),
+        x_label: axis.label().into(),
         log_x: budgets.len() > 1,
         panels: vec![
             panel(
@@ -411,4 +526,56 @@ pub fn team_size_figure(points: &[TeamSizePoint]) -> Result<String, PlotError> {
             throughput,
         ],
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(
+        module: CreditKind,
+        episodes: usize,
+        seed: u64,
+        fl: usize,
+        oph: f64,
+        secs: f64,
+    ) -> SweepRow {
+        SweepRow {
+            module,
+            episodes,
+            seed,
+            freeloaders: fl,
+            orders_per_hour: oph,
+            team_return: 0.0,
+            train_seconds: secs,
+            freeloaders_at_0_2: fl,
+            freeloaders_at_0_4: fl,
+            idle_fractions: vec![],
+            decisions_played: episodes as u64 * 300,
+            decisions_simulated: 0,
+        }
+    }
+
+    #[test]
+    fn time_to_good_takes_each_seeds_first_good_budget() {
+        let s = CreditKind::Shared;
+        let rows = vec![
+            row(s, 10, 1, 2, 700.0, 1.0),
+            row(s, 20, 1, 0, 760.0, 2.0), // good: 760 >= 0.95 x 800
+            row(s, 40, 1, 0, 790.0, 4.0),
+            row(s, 10, 2, 0, 700.0, 1.0), // no freeloaders but too slow
+            row(s, 20, 2, 1, 790.0, 2.0),
+            row(s, 40, 2, 0, 780.0, 4.5), // good
+            row(s, 10, 3, 3, 500.0, 1.0), // never good
+            row(s, 20, 3, 3, 500.0, 2.0),
+        ];
+        let t = time_to_good(&rows, 800.0);
+        assert_eq!(t.len(), 1);
+        assert_eq!((t[0].seeds, t[0].reached), (3, 2));
+        assert_eq!(t[0].median_episodes, Some(30.0));
+        assert_eq!(t[0].median_seconds, Some(3.25));
+        assert_eq!(t[0].median_decisions, Some(9000.0));
+        let none = time_to_good(&rows[6..], 800.0);
+        assert_eq!((none[0].reached, none[0].median_seconds), (0, None));
+    }
 }

@@ -10,7 +10,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The first line of every sweep CSV.
-pub const SWEEP_HEADER: &str = "module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds,freeloaders_at_0_2,freeloaders_at_0_4,idle_fractions";
+pub const SWEEP_HEADER: &str = "module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds,freeloaders_at_0_2,freeloaders_at_0_4,idle_fractions,decisions_played,decisions_simulated";
 
 /// Why a sweep CSV cannot be read or written.
 #[derive(Debug, thiserror::Error)]
@@ -104,7 +104,7 @@ pub fn row_line(row: &SweepRow) -> String {
         .map(|f| format!("{f:.4}"))
         .collect();
     format!(
-        "{},{},{},{},{:.2},{:.3},{:.3},{},{},{}\n",
+        "{},{},{},{},{:.2},{:.3},{:.3},{},{},{},{},{}\n",
         row.module,
         row.episodes,
         row.seed,
@@ -114,15 +114,17 @@ pub fn row_line(row: &SweepRow) -> String {
         row.train_seconds,
         row.freeloaders_at_0_2,
         row.freeloaders_at_0_4,
-        idle.join(";")
+        idle.join(";"),
+        row.decisions_played,
+        row.decisions_simulated
     )
 }
 
 /// A CSV line (without its newline) as a run.
 pub fn parse_row(line: &str) -> Result<SweepRow, String> {
     let f: Vec<&str> = line.split(',').collect();
-    if f.len() != 10 {
-        return Err(format!("expected 10 fields, found {}", f.len()));
+    if f.len() != 12 {
+        return Err(format!("expected 12 fields, found {}", f.len()));
     }
     let bad = |what: &str| format!("`{line}`: {what} is not a number");
     Ok(SweepRow {
@@ -139,5 +141,7 @@ pub fn parse_row(line: &str) -> Result<SweepRow, String> {
             .split(';')
             .map(|x| x.parse().map_err(|_| bad("idle_fractions")))
             .collect::<Result<_, _>>()?,
+        decisions_played: f[10].parse().map_err(|_| bad("decisions_played"))?,
+        decisions_simulated: f[11].parse().map_err(|_| bad("decisions_simulated"))?,
     })
 }

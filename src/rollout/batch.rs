@@ -15,7 +15,8 @@ pub struct Episode<E> {
     pub sample_seed: u64,
     /// Decisions taken.
     pub len: usize,
-    /// `len x n_agents x obs_dim`.
+    /// `len x n_agents x obs_dim`: every agent's observation before each decision (the one
+    /// an agent chose from, where it chose).
     pub obs: Vec<f32>,
     /// `(len + 1) x state_dim`: the state before each decision, and the final state.
     pub states: Vec<f32>,
@@ -108,6 +109,9 @@ pub struct EpisodeRecorder<E> {
     episode: Episode<E>,
     keep_snapshots: bool,
     state: Vec<f32>,
+    /// The observations of the agents without a choice at the current decision (the policy
+    /// writes only the choosers').
+    forced_obs: Vec<f32>,
 }
 
 impl<E: MultiAgentEnv> EpisodeRecorder<E> {
@@ -130,6 +134,7 @@ impl<E: MultiAgentEnv> EpisodeRecorder<E> {
             },
             keep_snapshots,
             state: vec![0.0; env.state_dim()],
+            forced_obs: vec![0.0; env.n_agents() * env.obs_dim()],
         }
     }
 
@@ -147,6 +152,12 @@ impl<E: MultiAgentEnv> Observer<E> for EpisodeRecorder<E> {
     fn before_decision(&mut self, env: &E, decision: &Decision) {
         env.global_state(&mut self.state);
         self.episode.states.extend_from_slice(&self.state);
+        let d = env.obs_dim();
+        for (i, mask) in decision.masks.iter().enumerate() {
+            if !mask.is_choice() {
+                env.observe(i, &mut self.forced_obs[i * d..(i + 1) * d]);
+            }
+        }
         let any_choice = decision.masks.iter().any(|m| m.is_choice());
         self.episode
             .snapshots
@@ -159,7 +170,15 @@ impl<E: MultiAgentEnv> Observer<E> for EpisodeRecorder<E> {
             .detail
             .as_ref()
             .expect("the recorder asks the policy for its detail");
+        let start = ep.obs.len();
         ep.obs.extend_from_slice(&detail.obs);
+        let d = self.forced_obs.len() / decision.masks.len().max(1);
+        for (i, mask) in decision.masks.iter().enumerate() {
+            if !mask.is_choice() {
+                ep.obs[start + i * d..start + (i + 1) * d]
+                    .copy_from_slice(&self.forced_obs[i * d..(i + 1) * d]);
+            }
+        }
         ep.probs.extend_from_slice(&detail.probs);
         ep.actions.extend_from_slice(&decision.actions);
         ep.masks.extend_from_slice(&decision.masks);

@@ -335,6 +335,11 @@ impl World {
         worst
     }
 
+    /// Whether some robot holds charging pad `pad` (driving to it, charging or dwelling).
+    pub fn pad_claimed(&self, pad: usize) -> bool {
+        self.pad_claims.get(pad).is_some_and(|c| c.is_some())
+    }
+
     /// Pads nobody holds.
     pub fn free_pad_count(&self) -> usize {
         self.pad_claims.iter().filter(|c| c.is_none()).count()
