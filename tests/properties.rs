@@ -157,3 +157,71 @@ fn any_values_load_cleanly_or_run() {
     }
     assert!(loaded > 10, "only {loaded} cases loaded");
 }
+
+/// Random overrides (real and made-up dotted keys, values of every TOML type, some out of
+/// range) on warehouse8: each load is a clean error naming the override's key, or a scenario
+/// whose value at that key is the override's. Nothing panics.
+#[test]
+fn any_overrides_load_cleanly_or_take_effect() {
+    use fleetcredit::scenario::{Override, ScenarioKind, load_with};
+    const KEYS: [&str; 12] = [
+        "episode_s",
+        "decision_interval_s",
+        "robots.count",
+        "robots.max_speed_mps",
+        "orders.arrival_rate_per_s",
+        "orders.max_pending",
+        "battery.capacity",
+        "training.gamma",
+        "training.episodes",
+        "no_such_key",
+        "orders.no_such_key",
+        "episode_s.deeper",
+    ];
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let (mut loaded, mut refused) = (0, 0);
+    for _ in 0..300 {
+        let key = KEYS[rng.random_range(0..KEYS.len())];
+        let value = match rng.random_range(0..6) {
+            0 => toml::Value::Integer(rng.random_range(-5..40)),
+            1 => toml::Value::Float(rng.random_range(-1.0..600.0)),
+            2 => toml::Value::Float(f64::NAN),
+            3 => toml::Value::Boolean(rng.random()),
+            4 => toml::Value::String("fast".into()),
+            _ => toml::Value::Array(vec![toml::Value::Integer(1)]),
+        };
+        let o = Override {
+            key: key.to_string(),
+            value: value.clone(),
+        };
+        match load_with("warehouse8", &[o]) {
+            Ok(ScenarioKind::Warehouse(s)) => {
+                loaded += 1;
+                let table = toml::Value::try_from(&s.config).expect("a config serialises");
+                let mut at = &table;
+                for part in key.split('.') {
+                    at = &at[part];
+                }
+                let same = match (at, &value) {
+                    (toml::Value::Float(a), toml::Value::Integer(b)) => *a == *b as f64,
+                    (a, b) => a == b,
+                };
+                assert!(same, "{key} = {value} loaded as {at}");
+            }
+            Ok(_) => panic!("warehouse8 is a warehouse"),
+            Err(e) => {
+                refused += 1;
+                let text = e.to_string();
+                let first = key.split('.').next().unwrap();
+                assert!(
+                    text.contains(first),
+                    "the error for {key} = {value} names no key: {text}"
+                );
+            }
+        }
+    }
+    assert!(
+        loaded > 20 && refused > 20,
+        "{loaded} loaded, {refused} refused"
+    );
+}
