@@ -21,12 +21,34 @@ from . import _core
 TRUTHS = ("difference", "aristocrat", "shapley")
 
 
+def _int(value: Any, what: str, top: int = 2**64 - 1) -> int:
+    """A whole number in [0, top] (Python or numpy integers; not bools, floats or strings),
+    or a ValueError naming ``what``."""
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value.item()
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{what} must be a whole number, not {value!r}")
+    value = int(value)
+    if not 0 <= value <= top:
+        raise ValueError(f"{what} must be in [0, {top}], not {value}")
+    return value
+
+
+def _scalar(value: Any) -> Any:
+    """numpy scalars as the Python values a scenario file holds."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (list, tuple)):
+        return [_scalar(v) for v in value]
+    return value
+
+
 def _overrides(overrides: Mapping[str, Any] | None, extra: Mapping[str, Any]) -> dict:
     """Scenario overrides: a dict of dotted keys, plus keyword arguments in which ``__``
     stands for the dot (``orders__arrival_rate_per_s=0.2``)."""
-    merged = dict(overrides or {})
+    merged = {k: _scalar(v) for k, v in (overrides or {}).items()}
     for key, value in extra.items():
-        merged[key.replace("__", ".")] = value
+        merged[key.replace("__", ".")] = _scalar(value)
     return merged
 
 
@@ -48,17 +70,20 @@ class FleetEnv(ParallelEnv):
         seed: int | None = None,
         illegal_actions: str = "raise",
         overrides: Mapping[str, Any] | None = None,
+        render_mode: str | None = None,
         **more_overrides: Any,
     ):
         if illegal_actions not in ("raise", "substitute"):
             raise ValueError(
                 f"illegal_actions must be 'raise' or 'substitute', not {illegal_actions!r}"
             )
-        if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0):
-            raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
+        if render_mode is not None:
+            raise ValueError(f"render_mode {render_mode!r}: fleetcredit renders nothing itself (record with the Rust CLI's --record)")
+        seed = None if seed is None else _int(seed, "seed")
         self.scenario = scenario
         self.overrides = _overrides(overrides, more_overrides)
-        self._env = _core.Env(scenario, None if seed is None else int(seed), self.overrides)
+        self._env = _core.Env(scenario, seed, self.overrides)
+        self._started = False
         self._illegal = illegal_actions
         self._seeds = np.random.default_rng(self._env.seed)
         self.render_mode = None
@@ -68,16 +93,16 @@ class FleetEnv(ParallelEnv):
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self.action_names = list(self._env.action_names)
-        obs_space = spaces.Dict(
-            {
-                "observation": spaces.Box(0.0, 1.0, (self._env.obs_dim,), np.float32),
-                "action_mask": spaces.Box(0, 1, (k,), np.int8),
-            }
-        )
-        # One object per agent, the same on every call (PettingZoo requires it).
+        # One object per agent (sub-spaces too, so seeding one seeds only it), the same on
+        # every call (PettingZoo requires it).
         self.observation_spaces = {
-            a: obs_space if i == 0 else spaces.Dict(dict(obs_space.spaces))
-            for i, a in enumerate(self.possible_agents)
+            a: spaces.Dict(
+                {
+                    "observation": spaces.Box(0.0, 1.0, (self._env.obs_dim,), np.float32),
+                    "action_mask": spaces.Box(0, 1, (k,), np.int8),
+                }
+            )
+            for a in self.possible_agents
         }
         self.action_spaces = {a: spaces.Discrete(k) for a in self.possible_agents}
         self.state_space = spaces.Box(-np.inf, np.inf, (self._env.state_dim,), np.float32)
@@ -95,11 +120,11 @@ class FleetEnv(ParallelEnv):
         """Starts episode ``seed`` (a new one drawn from the environment's seed if None)."""
         if seed is None:
             seed = int(self._seeds.integers(0, 2**32))
-        elif not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
         else:
-            self._seeds = np.random.default_rng(int(seed))
-        self._env.reset(int(seed))
+            seed = _int(seed, "seed")
+            self._seeds = np.random.default_rng(seed)
+        self._env.reset(seed)
+        self._started = True
         self.agents = list(self.possible_agents)
         obs = self._observe()
         infos = {a: self._agent_info(i, None) for i, a in enumerate(self.agents)}
@@ -107,7 +132,9 @@ class FleetEnv(ParallelEnv):
 
     def step(self, actions: Mapping[str, Any]):
         if not self.agents:
-            raise ValueError("the episode is over; reset the environment")
+            raise ValueError(
+                "the episode is over; reset the environment" if self._started else "call reset() before step()"
+            )
         joint, substituted = self._joint(actions)
         reward, done, info = self._env.step(joint)
         obs = self._observe()
@@ -147,6 +174,15 @@ class FleetEnv(ParallelEnv):
 
     def __deepcopy__(self, memo):
         return self.clone()
+
+    def __copy__(self):
+        return self.clone()
+
+    def __reduce__(self):
+        raise TypeError(
+            "a FleetEnv cannot be pickled (its rapier world is not serialisable): build one per "
+            "process with fleetcredit.parallel_env(...), or clone() it within a process"
+        )
 
     @property
     def seed(self) -> int:
@@ -204,15 +240,26 @@ class FleetEnv(ParallelEnv):
             raise ValueError(f"truth must be one of {', '.join(TRUTHS)}, not {truth!r}")
         if not self.agents:
             raise ValueError("the episode is over; reset the environment")
+        if horizon is not None:
+            horizon = _int(horizon, "horizon", 2**32 - 1)
+        shapley_seed = _int(shapley_seed, "shapley_seed")
         joint, _ = self._joint(actions, substitute=False)
         flat = None
+        if probs is not None and truth != "aristocrat":
+            raise ValueError(f"probs is what the aristocrat utility needs; the {truth} truth takes none")
         if probs is not None:
             k = self._env.n_actions
+            unknown = [a for a in probs if a not in self._index]
+            if unknown:
+                raise ValueError(f"probs names no agent {unknown[0]!r}")
             rows = []
             for a in self.possible_agents:
                 if a not in probs:
                     raise ValueError(f"probs has no entry for {a}")
-                row = np.asarray(probs[a], np.float32).reshape(-1)
+                try:
+                    row = np.asarray(probs[a], np.float32).reshape(-1)
+                except (TypeError, ValueError):
+                    raise ValueError(f"probs[{a}] must be {k} numbers, not {probs[a]!r}") from None
                 if row.shape != (k,):
                     raise ValueError(f"probs[{a}] has {row.size} numbers, expected {k}")
                 rows.append(row)
@@ -221,7 +268,7 @@ class FleetEnv(ParallelEnv):
         if callable(policy):
             driver = self._adapter(policy)
         credit, branches, decisions = self._env.ground_truth(
-            joint, truth, driver, flat, horizon, int(shapley_seed)
+            joint, truth, driver, flat, horizon, shapley_seed
         )
         out = dict(zip(self.possible_agents, credit))
         return (out, (branches, decisions)) if return_cost else out
@@ -232,8 +279,9 @@ class FleetEnv(ParallelEnv):
         n, k = self._env.n_agents, self._env.n_actions
         obs = np.frombuffer(self._env.observations(), np.float32).reshape(n, -1).copy()
         self._masks = np.frombuffer(self._env.masks(), np.uint8).reshape(n, k).astype(np.int8)
+        # Each agent its own mask: editing a returned array changes nothing here.
         return {
-            a: {"observation": obs[i], "action_mask": self._masks[i]}
+            a: {"observation": obs[i], "action_mask": self._masks[i].copy()}
             for i, a in enumerate(self.agents)
         }
 
@@ -259,21 +307,27 @@ class FleetEnv(ParallelEnv):
         unknown = [a for a in actions if a not in self._index]
         if unknown:
             raise ValueError(f"no agent named {unknown[0]!r} (agents are {self.possible_agents[0]}..)")
+        missing = [a for a in self.possible_agents if a not in actions]
+        if missing:
+            raise ValueError(f"no action for {missing[0]}: every live agent acts at every step")
         joint, substituted = [], []
         k = self._env.n_actions
         noop = self._env.noop_action
         for i, a in enumerate(self.possible_agents):
-            if a not in actions:
-                raise ValueError(f"no action for {a}: every live agent acts at every step")
             act = actions[a]
             if isinstance(act, np.ndarray) and act.shape == ():
                 act = act.item()
-            if isinstance(act, bool) or not isinstance(act, (int, np.integer)):
+            if isinstance(act, (bool, np.bool_)) or not isinstance(act, (int, np.integer)):
                 raise ValueError(f"{a}: an action is an integer index, not {act!r}")
             act = int(act)
             if not 0 <= act < k:
                 raise ValueError(f"{a}: action {act} is not an action index (0..{k - 1})")
             legal = bool(self._masks[i][act])
+            if not legal and not substitute:
+                allowed = ", ".join(self.action_names[j] for j in np.flatnonzero(self._masks[i]))
+                raise ValueError(
+                    f"{a} was given action {act} ({self.action_names[act]}), which is not available to it (it may: {allowed})"
+                )
             if substitute and not legal:
                 act = noop if self._masks[i][noop] else int(np.flatnonzero(self._masks[i])[0])
             joint.append(act)
@@ -293,7 +347,7 @@ class FleetEnv(ParallelEnv):
             missing = [a for a in agents if a not in chosen]
             if missing:
                 raise ValueError(f"the policy gave no action for {missing[0]}")
-            return [int(chosen[a]) for a in agents]
+            return [_int(chosen[a], f"the policy's action for {a}", k - 1) for a in agents]
 
         return adapter
 
@@ -309,5 +363,8 @@ def parallel_env(scenario: str = "warehouse8", seed: int | None = None, **overri
 def evaluate(scenario: str, policy: str = "heuristic", seeds=(1,), **overrides: Any) -> dict:
     """The Rust report of a scripted fleet (``heuristic`` or ``random``) on episode ``seeds``,
     as ``fleetcredit --policy POLICY --json`` writes it for one fleet."""
+    if "seed" in overrides:
+        raise ValueError("evaluate takes the episodes as seeds=[...], not seed=")
     over = _overrides(overrides.pop("overrides", None), overrides)
-    return json.loads(_core.evaluate_scripted(scenario, policy, [int(s) for s in seeds], over))
+    seeds = [_int(s, "an episode seed") for s in seeds]
+    return json.loads(_core.evaluate_scripted(scenario, policy, seeds, over))

@@ -21,7 +21,10 @@ from . import _core
 DESCRIPTION = (
     "Run fleetcredit's budget sweep as Ray tasks, one task per (module, budget, training "
     "seed), and write the CSV the Rust `fleetcredit sweep --csv` writes, row for row. "
-    "Rerun with the same CSV to resume."
+    "Rerun with the same CSV to resume. It takes the Rust sweep's flags that say which runs "
+    "there are; other training settings come from the scenario file (the Rust sweep's "
+    "--lr-actor and the like: write them into a scenario file and name it). The figures "
+    "and the summary come from `fleetcredit sweep` on the finished CSV."
 )
 
 
@@ -52,12 +55,27 @@ def parse_seeds(text: str) -> list[int]:
     return list(range(start, end))
 
 
+def whole(lo: int, hi: int):
+    """A whole number in [lo, hi], for argparse."""
+
+    def parse(text: str) -> int:
+        try:
+            n = int(text.strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
+        if not lo <= n <= hi:
+            raise argparse.ArgumentTypeError(f"{n} is outside [{lo}, {hi}]")
+        return n
+
+    return parse
+
+
 def parse_list(kind):
     def parse(text: str):
         try:
             items = [kind(x) for x in text.split(",") if x.strip()]
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"'{text}' is not a comma-separated list") from None
+        except (ValueError, argparse.ArgumentTypeError) as e:
+            raise argparse.ArgumentTypeError(f"'{text}': {e}") from None
         if not items:
             raise argparse.ArgumentTypeError("name at least one")
         return items
@@ -81,7 +99,12 @@ def parser() -> argparse.ArgumentParser:
         default=None,
         help="credit modules, comma-separated (default: the scenario's [training] credit)",
     )
-    p.add_argument("--budgets", type=parse_list(int), required=True, help="training budgets (episodes), comma-separated")
+    p.add_argument(
+        "--budgets",
+        type=parse_list(whole(1, 1_000_000)),
+        required=True,
+        help="training budgets (episodes), comma-separated, distinct",
+    )
     p.add_argument(
         "--seeds",
         type=parse_seeds,
@@ -91,7 +114,7 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--eval-seed",
-        type=int,
+        type=whole(0, 2**32 - 1),
         default=None,
         help="evaluation seed: every fleet is evaluated on episodes seed, seed + 1, ... "
         "(default: the scenario's seed)",
@@ -99,13 +122,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", help="the sweep CSV to write, or to resume (required unless --list-cells)")
     p.add_argument(
         "--cpus-per-task",
-        type=int,
+        type=whole(1, 4096),
         default=1,
         help="CPUs Ray reserves for each run, and the threads the run uses (default 1)",
     )
     p.add_argument(
         "--max-retries",
-        type=int,
+        type=whole(0, 100),
         default=3,
         help="times Ray reruns a run whose worker or node died (default 3)",
     )
@@ -124,9 +147,6 @@ def run_cell(scenario, module, budget, seed, eval_seed):
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
-    if args.cpus_per_task < 1 or args.max_retries < 0:
-        print("error: --cpus-per-task must be at least 1 and --max-retries at least 0", file=sys.stderr)
-        return 2
     try:
         plan, eval_seeds = _core.sweep_plan(args.scenario, args.budgets, args.seeds, args.credit, args.eval_seed)
     except ValueError as e:

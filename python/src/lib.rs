@@ -16,12 +16,13 @@ use fleetcredit::jobs::{evaluate, evaluation_seeds};
 use fleetcredit::policy::{
     Decision, FleetPolicy, ScriptedKind, ScriptedPolicy, sample_seed, uniform,
 };
-use fleetcredit::scenario::{Override, Scenario, ScenarioKind, TrainingConfig, load_with};
+use fleetcredit::scenario::{Override, Scenario, ScenarioKind, TrainingConfig, limits, load_with};
 use fleetcredit::sim::{Event, Statics};
 use fleetcredit::train::TrainSettings;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// An error and its causes, as one message.
@@ -148,24 +149,44 @@ impl<E: MultiAgentEnv> FleetPolicy<E> for Uniform {
     }
 }
 
-/// A Python callable as a fleet policy: `adapter(observations, masks, dice, decision)`
-/// returns one action per agent. The first error it raises (or an unavailable action) is
-/// kept and raised once the branches are done; meanwhile the agents take their first
-/// available action, so the simulation never sees an illegal one.
-struct PythonPolicy {
-    adapter: Py<PyAny>,
+/// The policy that drives ground-truth branches from Python: a built-in one, or a Python
+/// callable through `adapter(observations, masks, dice, decision)` (one action per agent).
+/// The branches run without the GIL; every [`SIGNAL_EVERY`] decisions a built-in policy takes
+/// it back to let Python's signals (Ctrl-C) through. The first error (a signal, an exception
+/// the callable raised, an illegal action) sets `stop`, so no further branch is simulated
+/// ([`Branches::stop_when`]), and is raised when the call returns; meanwhile the agents take
+/// their first available action, so the simulation never sees an illegal one.
+struct Watched<'a, E> {
+    builtin: Option<&'a dyn FleetPolicy<E>>,
+    adapter: Option<Py<PyAny>>,
+    stop: AtomicBool,
     error: Mutex<Option<PyErr>>,
+    calls: AtomicUsize,
 }
 
-impl PythonPolicy {
-    fn ask<E: MultiAgentEnv>(&self, env: &E, d: &Decision) -> PyResult<Vec<usize>> {
+/// How often (in decisions) branches driven by a built-in policy check Python's signals.
+const SIGNAL_EVERY: usize = 64;
+
+impl<E: MultiAgentEnv> Watched<'_, E> {
+    fn fail(&self, e: PyErr) {
+        if let Ok(mut slot) = self.error.lock() {
+            slot.get_or_insert(e);
+        }
+        self.stop.store(true, Ordering::Relaxed);
+    }
+
+    fn ask(&self, adapter: &Py<PyAny>, env: &E, d: &Decision) -> PyResult<Vec<usize>> {
         Python::attach(|py| {
             let (obs, masks) = (observation_bytes(py, env), mask_bytes(py, env));
             let dice: Vec<f32> = (0..env.n_agents()).map(|i| d.uniform(i)).collect();
-            let actions: Vec<usize> = self
-                .adapter
+            let actions: Vec<usize> = adapter
                 .call1(py, (obs, masks, dice, d.step))?
-                .extract(py)?;
+                .extract(py)
+                .map_err(|_| {
+                    PyValueError::new_err(
+                        "a policy returns a dict from agent name to a non-negative action index",
+                    )
+                })?;
             if actions.len() != env.n_agents() {
                 return Err(PyValueError::new_err(format!(
                     "the policy returned {} actions for {} agents",
@@ -188,24 +209,34 @@ impl PythonPolicy {
     }
 }
 
-impl<E: MultiAgentEnv> FleetPolicy<E> for PythonPolicy {
+impl<E: MultiAgentEnv> FleetPolicy<E> for Watched<'_, E> {
     fn name(&self) -> String {
         "python".into()
     }
     fn act(&self, env: &E, d: &mut Decision) {
-        let failed = self.error.lock().map(|e| e.is_some()).unwrap_or(true);
-        let asked = if failed { None } else { Some(self.ask(env, d)) };
-        match asked {
-            Some(Ok(actions)) => d.actions.extend(actions),
-            other => {
-                if let (Some(Err(e)), Ok(mut slot)) = (other, self.error.lock()) {
-                    slot.get_or_insert(e);
+        if !self.stop.load(Ordering::Relaxed) {
+            let k = self.calls.fetch_add(1, Ordering::Relaxed);
+            match (&self.adapter, self.builtin) {
+                (Some(adapter), _) => match self.ask(adapter, env, d) {
+                    Ok(actions) => return d.actions.extend(actions),
+                    Err(e) => self.fail(e),
+                },
+                (None, Some(policy)) => {
+                    let signal = k
+                        .is_multiple_of(SIGNAL_EVERY)
+                        .then(|| Python::attach(|py| py.check_signals()));
+                    if let Some(Err(e)) = signal {
+                        self.fail(e);
+                    }
+                    if !self.stop.load(Ordering::Relaxed) {
+                        return policy.act(env, d);
+                    }
                 }
-                let first = |m: ActionMask| m.iter().next().expect("a mask is never empty");
-                let fallback: Vec<usize> = d.masks.iter().map(|&m| first(m)).collect();
-                d.actions.extend(fallback);
+                (None, None) => {}
             }
         }
+        let first = |m: ActionMask| m.iter().next().expect("a mask is never empty");
+        d.actions.extend(d.masks.iter().map(|&m| first(m)));
     }
 }
 
@@ -475,6 +506,7 @@ impl Env {
     #[allow(clippy::too_many_arguments)]
     fn ground_truth(
         &self,
+        py: Python<'_>,
         actions: Vec<usize>,
         truth: &str,
         policy: &Bound<'_, PyAny>,
@@ -485,6 +517,7 @@ impl Env {
         let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic);
         match &self.game {
             Game::Warehouse(env) => self.truth_of(
+                py,
                 env,
                 Some(&heuristic),
                 &actions,
@@ -495,6 +528,7 @@ impl Env {
                 shapley_seed,
             ),
             Game::Effort(env) => self.truth_of(
+                py,
                 env,
                 None,
                 &actions,
@@ -542,6 +576,7 @@ impl Env {
     #[allow(clippy::too_many_arguments)]
     fn truth_of<E: MultiAgentEnv>(
         &self,
+        py: Python<'_>,
         env: &E,
         heuristic: Option<&dyn FleetPolicy<E>>,
         actions: &[usize],
@@ -609,19 +644,21 @@ impl Env {
                 p
             }
         };
+        if !matches!(truth, "difference" | "aristocrat" | "shapley") {
+            return Err(PyValueError::new_err(format!(
+                "truth '{truth}': one of difference, aristocrat, shapley"
+            )));
+        }
         let horizon = match horizon {
             None => Some(self.horizon),
             Some(0) => None,
             Some(h) => Some(h),
         };
-        let python = policy.is_callable().then(|| PythonPolicy {
-            adapter: policy.clone().unbind(),
-            error: Mutex::new(None),
-        });
-        let driver: &dyn FleetPolicy<E> = if let Ok(name) = policy.extract::<String>() {
-            match (name.as_str(), heuristic) {
-                ("heuristic", Some(h)) => h,
-                ("uniform", _) => &Uniform,
+        let uniform = Uniform;
+        let builtin: Option<&dyn FleetPolicy<E>> = match policy.extract::<String>() {
+            Ok(name) => match (name.as_str(), heuristic) {
+                ("heuristic", Some(h)) => Some(h),
+                ("uniform", _) => Some(&uniform),
                 (other, _) => {
                     return Err(PyValueError::new_err(format!(
                         "policy '{other}': name \"uniform\"{}, or pass a callable",
@@ -632,11 +669,16 @@ impl Env {
                         }
                     )));
                 }
-            }
-        } else if let Some(p) = &python {
-            p
-        } else {
-            return Err(PyValueError::new_err("policy is a name or a callable"));
+            },
+            Err(_) if policy.is_callable() => None,
+            Err(_) => return Err(PyValueError::new_err("policy is a name or a callable")),
+        };
+        let driver = Watched {
+            builtin,
+            adapter: builtin.is_none().then(|| policy.clone().unbind()),
+            stop: AtomicBool::new(false),
+            error: Mutex::new(None),
+            calls: AtomicUsize::new(0),
         };
         let point = DecisionPoint {
             env,
@@ -646,29 +688,28 @@ impl Env {
             masks: &masks,
             probs: &probs,
         };
-        let mut branches = Branches::new(point, driver, horizon, self.gamma);
-        let choosers = branches.point().choosers();
-        let mut credit = vec![0.0; n];
-        match truth {
-            "difference" => choosers
-                .iter()
-                .for_each(|&i| credit[i] = branches.difference(i)),
-            "aristocrat" => choosers
-                .iter()
-                .for_each(|&i| credit[i] = branches.aristocrat(i)),
-            "shapley" => {
-                let phi = branches.shapley(shapley_seed);
-                choosers.iter().zip(phi).for_each(|(&i, p)| credit[i] = p);
+        let gamma = self.gamma;
+        let run = || {
+            let mut branches =
+                Branches::new(point, &driver, horizon, gamma).stop_when(&driver.stop);
+            let choosers = branches.point().choosers();
+            let mut credit = vec![0.0; n];
+            match truth {
+                "difference" => choosers
+                    .iter()
+                    .for_each(|&i| credit[i] = branches.difference(i)),
+                "aristocrat" => choosers
+                    .iter()
+                    .for_each(|&i| credit[i] = branches.aristocrat(i)),
+                _ => {
+                    let phi = branches.shapley(shapley_seed);
+                    choosers.iter().zip(phi).for_each(|(&i, p)| credit[i] = p);
+                }
             }
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "truth '{other}': one of difference, aristocrat, shapley"
-                )));
-            }
-        }
-        let (simulated, decisions) = (branches.simulated, branches.simulated_decisions);
-        drop(branches);
-        if let Some(e) = python.and_then(|p| p.error.into_inner().ok().flatten()) {
+            (credit, branches.simulated, branches.simulated_decisions)
+        };
+        let (credit, simulated, decisions) = py.detach(run);
+        if let Some(e) = driver.error.into_inner().ok().flatten() {
             return Err(e);
         }
         Ok((credit, simulated, decisions))
@@ -730,6 +771,14 @@ fn sweep_plan(
             "a sweep needs at least one budget and one seed",
         ));
     }
+    // The Rust sweep's checks: budgets in range and distinct, modules and seeds distinct.
+    budgets
+        .iter()
+        .try_for_each(|&b| limits::count("budgets", b, 1, limits::MAX_TRAINING_EPISODES))
+        .and_then(|_| limits::distinct("budgets", &budgets))
+        .and_then(|_| limits::distinct("credit", &t.credit))
+        .and_then(|_| limits::distinct("seeds", &seeds))
+        .map_err(|v| PyValueError::new_err(format!("--{}: {}", v.field, v.message)))?;
     let cells = sweep_cells(&budgets, &t.credit, &seeds);
     let eval = evaluation_seeds(eval_seed.unwrap_or(statics.config().seed), t.eval_episodes);
     Ok((

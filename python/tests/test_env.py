@@ -121,7 +121,7 @@ def test_overrides_change_the_scenario():
         (lambda: fleetcredit.parallel_env("warehouse8", episode_s="long"), "episode_s"),
         (lambda: fleetcredit.parallel_env("warehouse8", orders__pick_s__x=1), "orders.pick_s"),
         (lambda: fleetcredit.parallel_env("warehouse8", episode_s=object()), "not a scenario value"),
-        (lambda: fleetcredit.parallel_env("warehouse8", seed=-1), "non-negative"),
+        (lambda: fleetcredit.parallel_env("warehouse8", seed=-1), "seed must be in"),
         (lambda: fleetcredit.parallel_env("effort-scaling"), "team-size study"),
         (lambda: fleetcredit.FleetEnv("warehouse8", illegal_actions="ignore"), "illegal_actions"),
     ],
@@ -165,3 +165,60 @@ def test_stepping_a_finished_episode_raises():
         env.step({a: 0 for a in env.possible_agents})
     with pytest.raises(ValueError, match="no scripted heuristic"):
         env.heuristic_actions()
+
+
+def test_returned_masks_are_the_callers_own():
+    env = fleetcredit.parallel_env("warehouse8", seed=1, illegal_actions="substitute")
+    obs, infos = env.reset(seed=1)
+    obs["robot_0"]["action_mask"][:] = 0
+    obs, *_ = env.step(env.heuristic_actions())  # still works: the env kept its own masks
+    assert obs["robot_0"]["action_mask"].sum() >= 1
+
+
+def test_copies_are_independent_and_pickling_says_why_not():
+    import pickle
+
+    env = fleetcredit.parallel_env("warehouse8", seed=1)
+    env.reset(seed=1)
+    shallow = copy.copy(env)
+    shallow.step(shallow.heuristic_actions())
+    assert (shallow.decision, env.decision) == (1, 0)
+    with pytest.raises(TypeError, match="cannot be pickled"):
+        pickle.dumps(env)
+
+
+def test_spaces_are_separate_objects_per_agent_and_render_mode_none_is_accepted():
+    env = fleetcredit.parallel_env("warehouse8", render_mode=None)
+    a, b = env.observation_space("robot_0"), env.observation_space("robot_1")
+    assert a is not b and a["observation"] is not b["observation"]
+    with pytest.raises(ValueError, match="render_mode"):
+        fleetcredit.parallel_env("warehouse8", render_mode="human")
+
+
+@pytest.mark.parametrize(
+    "call, expected",
+    [
+        (lambda e: e.reset(seed=-1), "seed must be in"),
+        (lambda e: e.reset(seed=2**64), "seed must be in"),
+        (lambda e: e.reset(seed=True), "seed must be a whole number"),
+        (lambda e: e.reset(seed=1.5), "seed must be a whole number"),
+        (lambda e: fleetcredit.evaluate("warehouse8", seeds=[-1]), "an episode seed"),
+        (lambda e: fleetcredit.evaluate("warehouse8", seed=5), "seeds=\\[...\\]"),
+    ],
+)
+def test_bad_numbers_name_the_argument(call, expected):
+    env = fleetcredit.parallel_env("warehouse8", seed=1)
+    with pytest.raises(ValueError, match=expected):
+        call(env)
+
+
+def test_numpy_values_are_accepted_as_overrides_and_seeds():
+    env = fleetcredit.parallel_env("warehouse8", seed=np.int64(2), episode_s=np.int64(60))
+    env.reset(seed=np.uint32(3))
+    assert env.seed == 3
+
+
+def test_step_before_reset_says_so():
+    env = fleetcredit.parallel_env("warehouse8")
+    with pytest.raises(ValueError, match="call reset"):
+        env.step({})

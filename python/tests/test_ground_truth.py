@@ -116,3 +116,77 @@ def test_a_failing_python_policy_raises_its_own_error():
         env.ground_truth(joint, "wonderful")
     with pytest.raises(ValueError, match="policy 'greedy'"):
         env.ground_truth(joint, "difference", policy="greedy")
+
+
+def test_bad_ground_truth_arguments_name_the_argument():
+    env, _, joint, _ = a_decision_with_choosers(seed=15)
+    with pytest.raises(ValueError, match="horizon must be in"):
+        env.ground_truth(joint, "difference", horizon=-1)
+    with pytest.raises(ValueError, match="the difference truth takes none"):
+        env.ground_truth(joint, "difference", probs={a: np.ones(4) for a in env.possible_agents})
+    with pytest.raises(ValueError, match="probs names no agent 'robot_99'"):
+        env.ground_truth(joint, "aristocrat", probs={"robot_99": np.ones(4)})
+
+    def fractional(obs, dice):
+        return {a: 2.7 for a in obs}
+
+    with pytest.raises(ValueError, match="must be a whole number"):
+        env.ground_truth(joint, "difference", policy=fractional)
+
+
+def test_a_failing_policy_stops_the_branches_at_once():
+    env = fleetcredit.parallel_env("warehouse8", seed=16)
+    env.reset(seed=16)
+    joint = {a: 0 for a in env.agents}  # all eight choose: 256 coalitions
+    calls = []
+
+    def boom(obs, dice):
+        calls.append(1)
+        raise RuntimeError("bad policy")
+
+    import time
+
+    started = time.perf_counter()
+    env.ground_truth(joint, "shapley", policy=dice_policy, horizon=60)
+    full = time.perf_counter() - started
+    started = time.perf_counter()
+    with pytest.raises(RuntimeError, match="bad policy"):
+        env.ground_truth(joint, "shapley", policy=boom, horizon=60)
+    failed = time.perf_counter() - started
+    assert len(calls) == 1
+    # No branch runs on after the first error (before, they all ran on fallback actions).
+    assert failed < full / 10, (failed, full)
+
+
+def test_branches_run_without_the_gil_and_ctrl_c_stops_them():
+    import os
+    import signal
+    import threading
+    import time
+
+    env = fleetcredit.parallel_env("warehouse16", seed=1)
+    env.reset(seed=1)
+    joint = {a: 0 for a in env.agents}  # every robot picks: 16 choosers, sampled Shapley
+    ticks = []
+    running = threading.Event()
+    running.set()
+
+    def tick():
+        while running.is_set():
+            ticks.append(1)
+            time.sleep(0.001)
+
+    ticker = threading.Thread(target=tick)
+    ticker.start()
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    started = time.time()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            env.ground_truth(joint, "shapley", horizon=0)  # about 30 s uninterrupted
+    finally:
+        running.clear()
+        ticker.join()
+        timer.cancel()
+    assert time.time() - started < 5.0
+    assert len(ticks) > 50  # the other thread ran while the branches did

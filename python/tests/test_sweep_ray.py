@@ -182,5 +182,13 @@ def test_the_sweep_refuses_bad_arguments_before_starting_ray(tmp_path):
     out = run("--budgets", "2", "--csv", str(not_a_sweep))
     assert out.returncode == 2 and "is not a sweep CSV" in out.stderr, out.stderr
     assert not_a_sweep.read_text() == "my,own,file\n"  # the user's file is untouched
+    for bad, says in [
+        (["--budgets", "10,10"], "budgets"),
+        (["--budgets", "-5"], "outside"),
+        (["--budgets", "2", "--credit", "shared,shared"], "credit"),
+        (["--budgets", "2", "--eval-seed", "-1"], "outside"),
+    ]:
+        out = run(*bad, "--list-cells")
+        assert out.returncode == 2 and says in out.stderr and "Traceback" not in out.stderr, (bad, out.stderr)
     out = run("--budgets", "2", "--seeds", "3..5", "--list-cells")
     assert out.returncode == 0 and out.stdout.splitlines()[1] == "0,shared,2,3", out.stdout

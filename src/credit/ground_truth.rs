@@ -28,6 +28,7 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Shapley credit is exact up to this many choosers at one decision (2^8 = 256 branches),
 /// and estimated from random orderings above it.
@@ -105,6 +106,9 @@ pub struct Branches<'a, E: MultiAgentEnv> {
     horizon: Option<usize>,
     gamma: f64,
     values: HashMap<Vec<usize>, f64>,
+    /// Once set, branches not yet simulated are not simulated (a caller gave up: an error, an
+    /// interrupt); their values are then meaningless.
+    stop: Option<&'a AtomicBool>,
     /// Branches simulated so far.
     pub simulated: usize,
     /// Decisions those branches ran.
@@ -126,6 +130,7 @@ impl<'a, E: MultiAgentEnv> Branches<'a, E> {
             horizon,
             gamma,
             values: HashMap::new(),
+            stop: None,
             simulated: 0,
             simulated_decisions: 0,
         }
@@ -139,6 +144,14 @@ impl<'a, E: MultiAgentEnv> Branches<'a, E> {
         self
     }
 
+    /// Simulates no further branch once `stop` is set: [`Branches::value`] then returns 0
+    /// for a branch it has not simulated yet, and whatever the caller computes is to be
+    /// discarded.
+    pub fn stop_when(mut self, stop: &'a AtomicBool) -> Self {
+        self.stop = Some(stop);
+        self
+    }
+
     pub fn point(&self) -> &DecisionPoint<'a, E> {
         &self.point
     }
@@ -147,6 +160,9 @@ impl<'a, E: MultiAgentEnv> Branches<'a, E> {
     pub fn value(&mut self, joint: &[usize]) -> f64 {
         if let Some(&g) = self.values.get(joint) {
             return g;
+        }
+        if self.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+            return 0.0;
         }
         let mut branch = self.point.env.clone();
         let mut g = DiscountedReturn::new(self.gamma);

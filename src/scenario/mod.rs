@@ -66,7 +66,11 @@ pub fn load_with(
     for o in overrides {
         apply_override(&mut table, o).map_err(|message| ScenarioError::Invalid {
             path: path.clone(),
-            field: o.key.clone(),
+            field: if o.key.is_empty() {
+                "(override)".into()
+            } else {
+                o.key.clone()
+            },
             message,
         })?;
     }
