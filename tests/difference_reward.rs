@@ -4,7 +4,7 @@
 mod common;
 
 use fleetcredit::credit::{
-    self, CreditContext, CreditKind, CriticSettings, difference::branch_return,
+    self, CreditContext, CreditKind, CriticSettings, ground_truth::branch_return,
 };
 use fleetcredit::env::{ActionMask, EnvError, MultiAgentEnv, Transition, WarehouseEnv};
 use fleetcredit::policy::{ActorFleet, sample_seed};

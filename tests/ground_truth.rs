@@ -6,7 +6,7 @@ mod common;
 
 use fleetcredit::credit::ground_truth::{Branches, DecisionPoint, recorded_return};
 use fleetcredit::credit::{
-    self, CreditContext, CreditKind, CriticSettings, difference::branch_return,
+    self, CreditContext, CreditKind, CriticSettings, ground_truth::branch_return,
 };
 use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
 use fleetcredit::jobs::evaluation_seeds;

@@ -7,7 +7,7 @@
 //! Python side views with `numpy.frombuffer`, so no numpy crate is needed.
 
 use fleetcredit::credit::CreditKind;
-use fleetcredit::credit::ground_truth::{Branches, DecisionPoint};
+use fleetcredit::credit::ground_truth::{Branches, DecisionPoint, Truth};
 use fleetcredit::effort::EffortGame;
 use fleetcredit::env::{ActionMask, MultiAgentEnv, WarehouseEnv};
 use fleetcredit::jobs::sweep::{SweepCell, find_run, sweep_cell, sweep_cells};
@@ -591,6 +591,7 @@ impl Env {
                 "the episode is over; reset the environment",
             ));
         }
+        let truth: Truth = truth.parse().map_err(PyValueError::new_err)?;
         let (n, k) = (env.n_agents(), env.n_actions());
         if actions.len() != n {
             return Err(PyValueError::new_err(format!(
@@ -631,7 +632,7 @@ impl Env {
                 }
                 p
             }
-            ("aristocrat", None) => {
+            (Truth::Aristocrat, None) => {
                 return Err(PyValueError::new_err(
                     "the aristocrat utility needs probs: every agent's pi at this decision",
                 ));
@@ -644,11 +645,6 @@ impl Env {
                 p
             }
         };
-        if !matches!(truth, "difference" | "aristocrat" | "shapley") {
-            return Err(PyValueError::new_err(format!(
-                "truth '{truth}': one of difference, aristocrat, shapley"
-            )));
-        }
         let horizon = match horizon {
             None => Some(self.horizon),
             Some(0) => None,
@@ -692,19 +688,9 @@ impl Env {
         let run = || {
             let mut branches =
                 Branches::new(point, &driver, horizon, gamma).stop_when(&driver.stop);
-            let choosers = branches.point().choosers();
             let mut credit = vec![0.0; n];
-            match truth {
-                "difference" => choosers
-                    .iter()
-                    .for_each(|&i| credit[i] = branches.difference(i)),
-                "aristocrat" => choosers
-                    .iter()
-                    .for_each(|&i| credit[i] = branches.aristocrat(i)),
-                _ => {
-                    let phi = branches.shapley(shapley_seed);
-                    choosers.iter().zip(phi).for_each(|(&i, p)| credit[i] = p);
-                }
+            for (i, c) in branches.credit(truth, shapley_seed) {
+                credit[i] = c;
             }
             (credit, branches.simulated, branches.simulated_decisions)
         };

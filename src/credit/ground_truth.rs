@@ -21,12 +21,13 @@
 
 use super::{Advantages, CreditContext, CreditError, Simulated};
 use crate::env::{ActionMask, MultiAgentEnv};
-use crate::policy::FleetPolicy;
+use crate::policy::{ActorFleet, FleetPolicy};
 use crate::rollout::{Batch, DiscountedReturn, Rollout};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use serde::Serialize;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -35,6 +36,55 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub const EXACT_SHAPLEY_MAX: usize = 8;
 /// Orderings of the choosers sampled when Shapley credit is not exact.
 pub const SHAPLEY_ORDERINGS: usize = 64;
+
+/// The ground truths [`Branches`] computes: the difference reward, the aristocrat utility and
+/// Shapley credit. The re-simulating credit modules, the `fidelity` job and the Python
+/// package all name them by this.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Truth {
+    Difference,
+    Aristocrat,
+    Shapley,
+}
+
+impl Truth {
+    pub const ALL: [Truth; 3] = [Truth::Difference, Truth::Aristocrat, Truth::Shapley];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Truth::Difference => "difference",
+            Truth::Aristocrat => "aristocrat",
+            Truth::Shapley => "shapley",
+        }
+    }
+
+    /// What the credit is called in errors.
+    pub fn what(self) -> &'static str {
+        match self {
+            Truth::Difference => "difference reward",
+            Truth::Aristocrat => "aristocrat utility",
+            Truth::Shapley => "Shapley credit",
+        }
+    }
+}
+
+impl std::fmt::Display for Truth {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
+    }
+}
+
+impl std::str::FromStr for Truth {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Truth, String> {
+        Truth::ALL
+            .into_iter()
+            .find(|t| t.name() == s)
+            .ok_or_else(|| format!("truth '{s}': one of difference, aristocrat, shapley"))
+    }
+}
 
 /// One decision of a recorded episode: the world before the joint action, and the action.
 pub struct DecisionPoint<'a, E> {
@@ -211,6 +261,26 @@ impl<'a, E: MultiAgentEnv> Branches<'a, E> {
         self.actual() - baseline
     }
 
+    /// Every chooser's credit under `truth`, as (robot, credit) pairs in the order of
+    /// [`DecisionPoint::choosers`]; `seed` draws the orderings of sampled Shapley credit.
+    pub fn credit(&mut self, truth: Truth, seed: u64) -> Vec<(usize, f64)> {
+        let choosers = self.point.choosers();
+        match truth {
+            Truth::Difference => choosers
+                .into_iter()
+                .map(|i| (i, self.difference(i)))
+                .collect(),
+            Truth::Aristocrat => choosers
+                .into_iter()
+                .map(|i| (i, self.aristocrat(i)))
+                .collect(),
+            Truth::Shapley => {
+                let phi = self.shapley(seed);
+                choosers.into_iter().zip(phi).collect()
+            }
+        }
+    }
+
     /// The joint action of the coalition `members` (a bit per chooser, in the order of
     /// `choosers`): members take their chosen actions, the other choosers Park.
     fn coalition(&self, choosers: &[usize], members: u64) -> Vec<usize> {
@@ -279,16 +349,15 @@ impl<'a, E: MultiAgentEnv> Branches<'a, E> {
     }
 }
 
-/// The decisions of `batch` where some robot chose, and every robot's credit there from
-/// `credit`, computed in parallel over decisions (in batch order, whatever the thread count).
+/// The decisions of `batch` where some robot chose, and every chooser's credit there under
+/// `truth`, computed in parallel over decisions (in batch order, whatever the thread count).
 /// The branches are continued by `ctx.fleet` for `ctx.horizon` decisions, the actual return
-/// read from the recorded rewards; `credit` gets the decision's branches and a seed of its
-/// own and returns (robot, credit) pairs. Zero where a robot had no choice.
+/// read from the recorded rewards; each decision draws sampled orderings from a seed of its
+/// own. Zero where a robot had no choice.
 pub fn resimulated_advantages<E: MultiAgentEnv>(
     batch: &Batch<E>,
     ctx: &CreditContext,
-    what: &str,
-    credit: impl Fn(&mut Branches<E>, u64) -> Vec<(usize, f64)> + Sync,
+    truth: Truth,
 ) -> Result<(Advantages, Simulated), CreditError> {
     let (n, a) = (batch.n_agents, batch.n_actions);
     let decisions: Vec<(usize, usize)> = batch
@@ -317,7 +386,7 @@ pub fn resimulated_advantages<E: MultiAgentEnv>(
             let mut branches =
                 Branches::new(point, ctx.fleet, Some(ctx.horizon), ctx.gamma).with_actual(actual);
             let seed = ep.sample_seed ^ (t as u64).wrapping_mul(0xD1B5_4A32_D192_ED03);
-            let credits = credit(&mut branches, seed);
+            let credits = branches.credit(truth, seed);
             let cost = Simulated {
                 branches: branches.simulated as u64,
                 decisions: branches.simulated_decisions as u64,
@@ -336,12 +405,35 @@ pub fn resimulated_advantages<E: MultiAgentEnv>(
         for (i, c) in credits {
             let c = c as f32;
             if !c.is_finite() {
-                return Err(CreditError::NonFinite { what: what.into() });
+                return Err(CreditError::NonFinite {
+                    what: truth.what().into(),
+                });
             }
             advantages[e][t * n + i] = c;
         }
     }
     Ok((advantages, total))
+}
+
+/// The discounted team return of the next `horizon` decisions of `branch` from decision
+/// `step`, whose first joint action is `first`, with `fleet` acting afterwards: one branch,
+/// simulated by hand, without [`Branches`]' memo (the tests check the branches against it).
+pub fn branch_return<E: MultiAgentEnv>(
+    mut branch: E,
+    first: &[usize],
+    fleet: &ActorFleet,
+    step: u32,
+    sample_seed: u64,
+    horizon: usize,
+    gamma: f64,
+) -> f64 {
+    let mut g = DiscountedReturn::new(gamma);
+    Rollout::new(fleet, sample_seed)
+        .from_step(step)
+        .horizon(horizon)
+        .first_actions(first)
+        .run(&mut branch, &mut g);
+    g.total
 }
 
 #[cfg(test)]

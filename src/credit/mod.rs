@@ -3,22 +3,21 @@
 //!
 //! Adding a module is one file implementing [`CreditModule`] and one variant of
 //! [`CreditKind`]; the compiler then asks for its arm in [`build`] and wherever else a module
-//! must be known. The learner does not change.
+//! must be known. The learner does not change. A module that uses a ground truth as its
+//! advantage is a variant of [`ground_truth::Truth`] instead, served by [`Resimulated`].
 
-mod aristocrat;
 mod coma;
 pub mod critic;
-pub mod difference;
 pub mod ground_truth;
-mod shapley;
+mod resimulated;
 mod shared;
 
 pub use crate::scenario::CreditKind;
-pub use aristocrat::Aristocrat;
 pub use coma::Coma;
-pub use difference::Difference;
-pub use shapley::Shapley;
+pub use resimulated::Resimulated;
 pub use shared::Shared;
+
+use ground_truth::Truth;
 
 use crate::env::MultiAgentEnv;
 use crate::policy::ActorFleet;
@@ -117,9 +116,9 @@ pub fn build<E: MultiAgentEnv + 'static>(
     match kind {
         CreditKind::Shared => Box::new(Shared::new(env, critic, false)),
         CreditKind::SharedTd => Box::new(Shared::new(env, critic, true)),
-        CreditKind::Difference => Box::<Difference>::default(),
+        CreditKind::Difference => Box::new(Resimulated::new(Truth::Difference)),
         CreditKind::Coma => Box::new(Coma::new(env, critic)),
-        CreditKind::Aristocrat => Box::<Aristocrat>::default(),
-        CreditKind::Shapley => Box::<Shapley>::default(),
+        CreditKind::Aristocrat => Box::new(Resimulated::new(Truth::Aristocrat)),
+        CreditKind::Shapley => Box::new(Resimulated::new(Truth::Shapley)),
     }
 }

@@ -35,32 +35,7 @@ use serde::Serialize;
 use std::sync::Arc;
 use std::time::Instant;
 
-/// The ground truths a module's credit is compared with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Truth {
-    Difference,
-    Aristocrat,
-    Shapley,
-}
-
-impl Truth {
-    pub const ALL: [Truth; 3] = [Truth::Difference, Truth::Aristocrat, Truth::Shapley];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Truth::Difference => "difference",
-            Truth::Aristocrat => "aristocrat",
-            Truth::Shapley => "shapley",
-        }
-    }
-}
-
-impl std::fmt::Display for Truth {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.pad(self.name())
-    }
-}
+pub use crate::credit::ground_truth::Truth;
 
 /// The sign of a credit, with credits within 1e-9 of zero counted as zero.
 fn sign(x: f64) -> i8 {
