@@ -160,6 +160,7 @@ fn stranded_robots_release_unpicked_orders_and_the_books_still_balance() {
     let text = common::warehouse8_toml()
         .replacen("initial_min = 0.5", "initial_min = 0.05", 1)
         .replacen("initial_max = 1.0", "initial_max = 0.15", 1)
+        .replacen("pick_reserve = 1.25", "pick_reserve = 0.0", 1)
         .replacen("pick_s = 3.0", "pick_s = 20.0", 1)
         .replacen("charge_below = 0.4", "charge_below = 0.0", 1)
         .replacen("drain_per_s = 0.03", "drain_per_s = 0.5", 1);

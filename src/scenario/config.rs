@@ -62,6 +62,12 @@ pub struct BatteryConfig {
     /// Initial charge is drawn uniformly in [initial_min, initial_max] x capacity.
     pub initial_min: f64,
     pub initial_max: f64,
+    /// Battery reserve of a Pick: a free robot is offered Pick only while its charge covers
+    /// this many times the energy of the nearest order's whole job (drive to its face, pick,
+    /// drive to the nearest drop point, drop, drive to the nearest pad). 0 (the default)
+    /// offers Pick whatever the charge.
+    #[serde(default)]
+    pub pick_reserve: f64,
 }
 
 /// The order stream.
@@ -344,6 +350,7 @@ impl ScenarioConfig {
         )?;
         real("battery.initial_min", b.initial_min, 0.0, 1.0, false)?;
         real("battery.initial_max", b.initial_max, 0.0, 1.0, false)?;
+        real("battery.pick_reserve", b.pick_reserve, 0.0, MAX_PICK_RESERVE, false)?;
         not_above(
             "battery.initial_min",
             b.initial_min,

@@ -2,6 +2,7 @@
 //! stream.
 
 use super::{Command, Event, TickOutcome, World};
+use crate::scenario::Cell;
 use crate::sim::Statics;
 use crate::sim::robot::Task;
 use rand::Rng;
@@ -15,10 +16,42 @@ impl World {
             return false;
         }
         match cmd {
-            Command::Pick => !self.orders.pending.is_empty(),
+            Command::Pick => !self.orders.pending.is_empty() && self.pick_within_reserve(id),
             Command::Charge => true,
             Command::Park => true,
         }
+    }
+
+    /// Whether robot `id`'s charge covers `battery.pick_reserve` times the energy of the job
+    /// a Pick would give it now: the drive to the nearest order's face, the pick, the drive
+    /// to the drop point nearest that face, the drop, and the drive on to the nearest pad,
+    /// at full speed. Always true with a reserve of 0.
+    pub fn pick_within_reserve(&self, id: usize) -> bool {
+        let cfg = self.config();
+        let reserve = cfg.battery.pick_reserve;
+        if reserve <= 0.0 {
+            return true;
+        }
+        let (grid, layout) = (&self.statics.grid, &self.statics.scenario.layout);
+        // The nearest of `to` from `from`, with its path length.
+        let nearest = |from: Cell, to: &mut dyn Iterator<Item = Cell>| {
+            to.filter_map(|c| Some((grid.distance_m(from, c)?, c)))
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+        };
+        let faces = &mut self.orders.pending.iter().map(|&o| self.orders.orders[o].face);
+        let Some((to_face_m, face)) = nearest(self.robot_cell(id), faces) else {
+            return false;
+        };
+        let Some((to_drop_m, drop)) = nearest(face, &mut layout.drop_points.iter().copied())
+        else {
+            return false;
+        };
+        let to_pad_m = nearest(drop, &mut layout.charging_pads.iter().copied()).map_or(0.0, |p| p.0);
+        let metres = f64::from(to_face_m + to_drop_m + to_pad_m);
+        let seconds =
+            metres / cfg.robots.max_speed_mps + cfg.orders.pick_s + cfg.orders.drop_s;
+        let job = metres * cfg.battery.drain_per_m + seconds * cfg.battery.drain_per_s;
+        self.robots[id].battery >= reserve * job
     }
 
     /// Gives a free robot a macro-action. Returns false (and changes nothing) if it is not
