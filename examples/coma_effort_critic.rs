@@ -1,6 +1,7 @@
 //! What COMA's critic believes on the source chapter's effort game, play by play: per agent,
-//! Q[effort] - Q[noop] (the other agents' actions as played) and P(effort), over the first
-//! plays of `effort4` with the testbed's trainer, as `--scenario effort4` runs COMA.
+//! Q[effort] - Q[noop] (the other agents' actions as played) and P(effort), and the critic's
+//! live ReLU units per hidden layer on the play's inputs, over the first plays of `effort4`
+//! with the testbed's trainer, as `--scenario effort4` runs COMA.
 //!
 //!   cargo run --release --example coma_effort_critic [-- PLAYS SEED]
 //!
@@ -29,7 +30,10 @@ fn main() {
     let mut settings = module_settings(&config, seed);
     settings.episodes = plays;
     let mut module = credit::build(CreditKind::Coma, &game, settings.critic);
-    println!("play  Q[effort]-Q[noop] agents 0-3           P(effort) agents 0-3");
+    println!(
+        "play  Q[effort]-Q[noop] agents 0-3           P(effort) agents 0-3   live units (of {})",
+        config.training.critic_hidden
+    );
     let mut logits = Vec::new();
     train(&game, module.as_mut(), &settings, |log, batch, fleet, m| {
         let gaps: Vec<f32> = (0..4)
@@ -46,9 +50,10 @@ fn main() {
                 p[EFFORT]
             })
             .collect();
+        let live = m.critic_live_units(batch).expect("COMA has a critic");
         if log.update < 20 || (log.update + 1) % 10 == 0 {
             println!(
-                "{:>4}  {:+.3} {:+.3} {:+.3} {:+.3}    {:.3} {:.3} {:.3} {:.3}",
+                "{:>4}  {:+.3} {:+.3} {:+.3} {:+.3}    {:.3} {:.3} {:.3} {:.3}   {:?}",
                 log.update + 1,
                 gaps[0],
                 gaps[1],
@@ -57,7 +62,8 @@ fn main() {
                 p[0],
                 p[1],
                 p[2],
-                p[3]
+                p[3],
+                live
             );
         }
     });

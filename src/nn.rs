@@ -126,6 +126,21 @@ impl Mlp {
         ForwardCache { activations }
     }
 
+    /// Per hidden layer, how many ReLU units are positive on at least one input column of
+    /// `x`: a unit at zero on every input gets no gradient from them (a dead unit).
+    pub fn live_units(&self, x: DMatrix<f32>) -> Vec<usize> {
+        let cache = self.forward(x);
+        let hidden = &cache.activations[1..cache.activations.len() - 1];
+        hidden
+            .iter()
+            .map(|a| {
+                (0..a.nrows())
+                    .filter(|&r| a.row(r).iter().any(|&v| v > 0.0))
+                    .count()
+            })
+            .collect()
+    }
+
     /// Backward pass: given dLoss/dOutput (`outputs x batch`), adds dLoss/dParams to `grad`.
     pub fn backward(&self, cache: &ForwardCache, d_output: DMatrix<f32>, grad: &mut [f32]) {
         assert_eq!(grad.len(), self.params.len());
@@ -271,6 +286,19 @@ mod tests {
         for (a, b) in out.iter().zip(batch.output().iter()) {
             assert!((a - b).abs() < 1e-5);
         }
+    }
+
+    #[test]
+    fn live_units_counts_the_units_positive_on_some_input() {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let mut net = Mlp::new(&[2, 3, 1], 1.0, &mut rng);
+        let x = DMatrix::from_column_slice(2, 2, &[1.0, 0.0, 0.0, 1.0]);
+        // Hidden unit 0 sees +1 from the first input; units 1 and 2 get negative weights
+        // and biases, so no input lifts them above zero.
+        let (w, b) = net.layer_offsets(0);
+        net.params[w..w + 6].copy_from_slice(&[1.0, -1.0, -1.0, 0.0, -1.0, -1.0]);
+        net.params[b..b + 3].copy_from_slice(&[0.0, -0.5, -0.5]);
+        assert_eq!(net.live_units(x), vec![1]);
     }
 
     #[test]

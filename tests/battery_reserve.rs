@@ -16,7 +16,11 @@ const SEEDS: [u64; 4] = [1, 2, 3, 4];
 fn never_charging(reserve: f64) -> Arc<Statics> {
     let dir = common::TempDir::new(&format!("reserve-{reserve}"));
     let text = common::warehouse8_toml()
-        .replacen("pick_reserve = 1.25", &format!("pick_reserve = {reserve}"), 1)
+        .replacen(
+            "pick_reserve = 1.25",
+            &format!("pick_reserve = {reserve}"),
+            1,
+        )
         .replacen("initial_min = 0.5", "initial_min = 0.2", 1)
         .replacen("initial_max = 1.0", "initial_max = 0.4", 1)
         .replacen("charge_below = 0.4", "charge_below = 0.0", 1);

@@ -83,6 +83,11 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
         Some(q.column(0).iter().copied().collect())
     }
 
+    fn critic_live_units(&self, batch: &Batch<E>) -> Option<Vec<usize>> {
+        let choices: Vec<(usize, usize, usize)> = batch.choices().collect();
+        Some(self.critic.net.live_units(Self::inputs_of(batch, &choices)))
+    }
+
     fn has_critic(&self) -> bool {
         true
     }

@@ -89,6 +89,12 @@ pub trait CreditModule<E: MultiAgentEnv>: Send {
         None
     }
 
+    /// Per hidden layer of the critic, the units alive (positive) on some choice of `batch`
+    /// (a diagnostic, as `critic_q`; modules whose critic reads such inputs).
+    fn critic_live_units(&self, _batch: &Batch<E>) -> Option<Vec<usize>> {
+        None
+    }
+
     /// Trains the module's critic on the batch (if it has one and `ctx.fit_critic`) and
     /// returns the advantages.
     fn advantages(

@@ -350,7 +350,13 @@ impl ScenarioConfig {
         )?;
         real("battery.initial_min", b.initial_min, 0.0, 1.0, false)?;
         real("battery.initial_max", b.initial_max, 0.0, 1.0, false)?;
-        real("battery.pick_reserve", b.pick_reserve, 0.0, MAX_PICK_RESERVE, false)?;
+        real(
+            "battery.pick_reserve",
+            b.pick_reserve,
+            0.0,
+            MAX_PICK_RESERVE,
+            false,
+        )?;
         not_above(
             "battery.initial_min",
             b.initial_min,

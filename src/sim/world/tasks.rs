@@ -38,18 +38,21 @@ impl World {
             to.filter_map(|c| Some((grid.distance_m(from, c)?, c)))
                 .min_by(|a, b| a.0.total_cmp(&b.0))
         };
-        let faces = &mut self.orders.pending.iter().map(|&o| self.orders.orders[o].face);
+        let faces = &mut self
+            .orders
+            .pending
+            .iter()
+            .map(|&o| self.orders.orders[o].face);
         let Some((to_face_m, face)) = nearest(self.robot_cell(id), faces) else {
             return false;
         };
-        let Some((to_drop_m, drop)) = nearest(face, &mut layout.drop_points.iter().copied())
-        else {
+        let Some((to_drop_m, drop)) = nearest(face, &mut layout.drop_points.iter().copied()) else {
             return false;
         };
-        let to_pad_m = nearest(drop, &mut layout.charging_pads.iter().copied()).map_or(0.0, |p| p.0);
+        let to_pad_m =
+            nearest(drop, &mut layout.charging_pads.iter().copied()).map_or(0.0, |p| p.0);
         let metres = f64::from(to_face_m + to_drop_m + to_pad_m);
-        let seconds =
-            metres / cfg.robots.max_speed_mps + cfg.orders.pick_s + cfg.orders.drop_s;
+        let seconds = metres / cfg.robots.max_speed_mps + cfg.orders.pick_s + cfg.orders.drop_s;
         let job = metres * cfg.battery.drain_per_m + seconds * cfg.battery.drain_per_s;
         self.robots[id].battery >= reserve * job
     }
