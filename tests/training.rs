@@ -24,12 +24,12 @@ fn eval_seeds(statics: &Statics) -> Vec<u64> {
     (0..t.eval_episodes as u64).map(|k| EVAL_SEED + k).collect()
 }
 
-/// (freeloaders, orders/hour) of `module` trained for `episodes` with each seed.
+/// (freeloaders, orders/hour, team return) of `module` trained for `episodes` with each seed.
 fn train_and_evaluate(
     statics: &Arc<Statics>,
     module: CreditKind,
     episodes: usize,
-) -> Vec<(Vec<usize>, f64)> {
+) -> Vec<(Vec<usize>, f64, f64)> {
     let seeds = eval_seeds(statics);
     SEEDS
         .iter()
@@ -43,27 +43,37 @@ fn train_and_evaluate(
                 trained.error
             );
             let report = evaluate(statics, &trained.fleet, &seeds, false).unwrap();
-            (report.freeloaders, report.orders_per_hour)
+            (
+                report.freeloaders,
+                report.orders_per_hour,
+                report.team_return,
+            )
         })
         .collect()
 }
 
-fn heuristic_orders_per_hour(statics: &Arc<Statics>) -> f64 {
-    evaluate(
+/// The heuristic fleet's (orders/hour, team return) on the reporting evaluation seeds.
+fn heuristic(statics: &Arc<Statics>) -> (f64, f64) {
+    let report = evaluate(
         statics,
         &ScriptedPolicy::new(ScriptedKind::Heuristic),
         &eval_seeds(statics),
         false,
     )
-    .unwrap()
-    .orders_per_hour
+    .unwrap();
+    (report.orders_per_hour, report.team_return)
 }
 
-fn assert_no_idle_robots(module: CreditKind, episodes: usize) {
+/// Asserts no freeloader on any seed and a mean orders/hour of at least 90% of the
+/// heuristic's; returns the runs and the heuristic's return.
+fn assert_no_idle_robots(
+    module: CreditKind,
+    episodes: usize,
+) -> (Vec<(Vec<usize>, f64, f64)>, f64) {
     let statics = common::statics("warehouse8");
-    let heuristic = heuristic_orders_per_hour(&statics);
+    let (heuristic, heuristic_return) = heuristic(&statics);
     let runs = train_and_evaluate(&statics, module, episodes);
-    for (seed, (freeloaders, _)) in SEEDS.iter().zip(&runs) {
+    for (seed, (freeloaders, _, _)) in SEEDS.iter().zip(&runs) {
         assert!(
             freeloaders.is_empty(),
             "{module} seed {seed} left freeloaders {freeloaders:?}"
@@ -74,30 +84,37 @@ fn assert_no_idle_robots(module: CreditKind, episodes: usize) {
         mean >= 0.9 * heuristic,
         "{module}: {mean:.1} orders/hour is below 90% of the heuristic's {heuristic:.1} ({runs:?})"
     );
+    (runs, heuristic_return)
 }
 
-/// COMA at 80 episodes: on the tuning seeds 1..=5 it left 0.4 freeloaders at the default 40
-/// (its advantages read from the critic before the batch) and none at 80.
+/// COMA at the scenario's budget, 40 episodes: on the tuning seeds 1..=5 it left none there
+/// (and 1.0 a fleet at 80, 4.0 at 160: it degrades with more training, see the README).
 #[test]
 fn no_idle_robots_after_training_coma() {
-    assert_no_idle_robots(CreditKind::Coma, 80);
+    assert_no_idle_robots(CreditKind::Coma, 40);
 }
 
-/// The difference reward at the scenario's budget, 40 episodes.
+/// The difference reward at the scenario's budget, 40 episodes; its return is also within 5%
+/// of the heuristic's (the README's sweep: 56.7 against 59.2 over 10 seeds; 43.4 before the
+/// battery reserve, when its robots ran flat near the episode's end).
 #[test]
 fn no_idle_robots_after_training_difference() {
-    assert_no_idle_robots(CreditKind::Difference, 40);
+    let (runs, heuristic_return) = assert_no_idle_robots(CreditKind::Difference, 40);
+    let mean = runs.iter().map(|r| r.2).sum::<f64>() / runs.len() as f64;
+    assert!(
+        mean >= 0.95 * heuristic_return,
+        "difference: return {mean:.2} is below 95% of the heuristic's {heuristic_return:.2} ({runs:?})"
+    );
 }
 
 /// Where the difference reward (above) leaves no freeloader and reaches 90% of the
 /// heuristic's orders/hour, the shared reward at the same 40 episodes leaves freeloaders and
-/// does not. (On the reporting sweep, 10 seeds, it left 2.4 a fleet at 40 episodes; its
-/// better critic since the Markov state and equal critic budgets left 0, 0 and 2 on these
-/// three seeds, so the test asks for freeloaders on some seed, not a mean of one.)
+/// does not. (On the reporting sweep, 10 seeds, it left 2.3 a fleet at 40 episodes, but as
+/// few as 0 on some seeds, so the test asks for freeloaders on some seed, not a mean of one.)
 #[test]
 fn shared_reward_leaves_freeloaders() {
     let statics = common::statics("warehouse8");
-    let heuristic = heuristic_orders_per_hour(&statics);
+    let (heuristic, _) = heuristic(&statics);
     let runs = train_and_evaluate(&statics, CreditKind::Shared, 40);
     assert!(
         runs.iter().any(|r| !r.0.is_empty()),

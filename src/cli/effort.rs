@@ -4,7 +4,7 @@
 use super::{CliError, Output, RunArgs, check_no_aliases, named, open_optional};
 use crate::effort::{self, ScalingRow};
 use crate::scenario::{EffortConfig, ScalingConfig};
-use crate::stats::mean_sd;
+use crate::stats::mean_ci95;
 use indicatif::{ProgressBar, ProgressStyle};
 
 /// The chapter's team-size study: CSV, SVG and a summary table.
@@ -43,9 +43,12 @@ pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), 
     // Interrupted: the cells finished so far are kept in the CSV.
     csv.commit(text.as_bytes())?;
     let rows = study?;
-    println!("{} (mean (sd) over {} seeds)", config.name, config.seeds);
     println!(
-        "{:>13} {:>5} {:>6} {:>18} {:>18}",
+        "{} (mean [95% bootstrap interval] over {} seeds)",
+        config.name, config.seeds
+    );
+    println!(
+        "{:>13} {:>5} {:>6} {:>24} {:>24}",
         "method", "n", "steps", "P(effort) agent 0", "P(effort) others"
     );
     for method in &config.methods {
@@ -55,11 +58,13 @@ pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), 
                     .iter()
                     .filter(|r| r.method == *method && r.n == n && r.steps == steps)
                     .collect();
-                let (a, asd) = mean_sd(&cell.iter().map(|r| r.p_agent0).collect::<Vec<_>>());
-                let (o, osd) = mean_sd(&cell.iter().map(|r| r.p_others).collect::<Vec<_>>());
-                println!(
-                    "{method:>13} {n:>5} {steps:>6} {a:>11.3} ({asd:.3}) {o:>11.3} ({osd:.3})"
-                );
+                let interval = |xs: Vec<f64>| {
+                    let (mean, low, high) = mean_ci95(&xs);
+                    format!("{mean:.3} [{low:.3}, {high:.3}]")
+                };
+                let a = interval(cell.iter().map(|r| r.p_agent0).collect());
+                let o = interval(cell.iter().map(|r| r.p_others).collect());
+                println!("{method:>13} {n:>5} {steps:>6} {a:>24} {o:>24}");
             }
         }
     }

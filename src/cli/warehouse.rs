@@ -464,22 +464,23 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
             statics.config().name,
             heuristic.orders_per_hour / robots as f64
         );
-        for &m in &t.credit {
-            let cell: Vec<&SweepRow> = rows.iter().filter(|r| r.module == m).collect();
-            let (fl, fl_sd) = mean_sd(
-                &cell
-                    .iter()
-                    .map(|r| r.freeloaders as f64)
-                    .collect::<Vec<_>>(),
-            );
-            let (oph, oph_sd) = mean_sd(
-                &cell
-                    .iter()
-                    .map(|r| r.orders_per_hour / robots as f64)
-                    .collect::<Vec<_>>(),
-            );
+        // Means over the training seeds with 95% bootstrap intervals; p: one-sided
+        // permutation test against shared, as in the sweep.
+        let p = |p: Option<f64>| p.map_or("-".to_string(), |p| format!("{p:.4}"));
+        let per_robot = robots as f64;
+        for c in summarize(&rows) {
+            let (f, o) = (&c.freeloaders, &c.orders_per_hour);
             println!(
-                "{m:>12}: freeloaders {fl:.2} ({fl_sd:.2}), orders/hour per robot {oph:.1} ({oph_sd:.1})"
+                "{:>12}: freeloaders {:.2} [{:.2}, {:.2}] (p fewer {}), orders/hour per robot {:.1} [{:.1}, {:.1}] (p more {})",
+                c.module.name(),
+                f.mean,
+                f.low,
+                f.high,
+                p(c.p_fewer_freeloaders),
+                o.mean / per_robot,
+                o.low / per_robot,
+                o.high / per_robot,
+                p(c.p_more_orders),
             );
         }
         points.push(TeamSizePoint {
