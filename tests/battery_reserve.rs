@@ -1,6 +1,7 @@
 //! The battery reserve (`battery.pick_reserve`): a free robot is offered Pick only while its
-//! charge covers the job a Pick would give it, so robots that never charge stop taking work
-//! instead of running flat in the middle of a job.
+//! charge covers the job a Pick would give it, and below that, while orders wait, it is sent
+//! to charge (Park is not offered). Robots that never charge of their own accord stop taking
+//! work instead of running flat in the middle of a job.
 
 mod common;
 
@@ -77,10 +78,10 @@ fn with_the_reserve_no_robot_runs_flat_mid_job() {
 }
 
 #[test]
-fn pick_is_offered_exactly_while_the_charge_covers_the_job() {
-    // Drain one robot of the bundled scenario step by step: Pick must stay offered while the
-    // battery covers 1.25 x the job and vanish below it, checked against the job computed
-    // here from the navigation graph.
+fn pick_and_park_are_offered_exactly_while_the_charge_covers_the_job() {
+    // Drain one robot of the bundled scenario step by step: Pick (and Park) must stay offered
+    // while the battery covers 1.25 x the job and vanish below it, leaving Charge, checked
+    // against the job computed here from the navigation graph.
     let statics = common::statics("warehouse8");
     let cfg = statics.config().clone();
     let layout = &statics.scenario.layout;
@@ -111,11 +112,16 @@ fn pick_is_offered_exactly_while_the_charge_covers_the_job() {
     assert!(need > 1.0 && need < cfg.battery.capacity);
     for (battery, offered) in [(need + 0.01, true), (need - 0.01, false), (0.0, false)] {
         world.robots[0].battery = battery;
-        assert_eq!(
-            world.can(0, fleetcredit::sim::Command::Pick),
-            offered,
-            "battery {battery:.3} against a need of {need:.3}"
-        );
+        for cmd in [
+            fleetcredit::sim::Command::Pick,
+            fleetcredit::sim::Command::Park,
+        ] {
+            assert_eq!(
+                world.can(0, cmd),
+                offered,
+                "{cmd:?}, battery {battery:.3} against a need of {need:.3}"
+            );
+        }
         assert!(world.can(0, fleetcredit::sim::Command::Charge));
     }
 }

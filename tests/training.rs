@@ -88,22 +88,22 @@ fn assert_no_idle_robots(
 }
 
 /// COMA at the scenario's budget, 40 episodes: on the tuning seeds 1..=5 it left none there
-/// (and 1.0 a fleet at 80, 4.0 at 160: it degrades with more training, see the README).
+/// (and none at 160).
 #[test]
 fn no_idle_robots_after_training_coma() {
     assert_no_idle_robots(CreditKind::Coma, 40);
 }
 
-/// The difference reward at the scenario's budget, 40 episodes; its return is also within 5%
-/// of the heuristic's (the README's sweep: 56.7 against 59.2 over 10 seeds; 43.4 before the
-/// battery reserve, when its robots ran flat near the episode's end).
+/// The difference reward at the scenario's budget, 40 episodes; its fleets also beat the
+/// heuristic's return on average (the README's sweep: 60.2 [59.6, 60.9] against 59.2 over 10
+/// seeds; 43.4 before the battery reserve, when its robots ran flat near the episode's end).
 #[test]
 fn no_idle_robots_after_training_difference() {
     let (runs, heuristic_return) = assert_no_idle_robots(CreditKind::Difference, 40);
     let mean = runs.iter().map(|r| r.2).sum::<f64>() / runs.len() as f64;
     assert!(
-        mean >= 0.95 * heuristic_return,
-        "difference: return {mean:.2} is below 95% of the heuristic's {heuristic_return:.2} ({runs:?})"
+        mean >= heuristic_return,
+        "difference: return {mean:.2} is below the heuristic's {heuristic_return:.2} ({runs:?})"
     );
 }
 

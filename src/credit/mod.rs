@@ -89,8 +89,8 @@ pub trait CreditModule<E: MultiAgentEnv>: Send {
         None
     }
 
-    /// Per hidden layer of the critic, the units alive (positive) on some choice of `batch`
-    /// (a diagnostic, as `critic_q`; modules whose critic reads such inputs).
+    /// Per hidden layer of the critic, the units alive (positive) on some input the critic
+    /// reads from `batch` (a diagnostic, as `critic_q`; modules with an MLP critic).
     fn critic_live_units(&self, _batch: &Batch<E>) -> Option<Vec<usize>> {
         None
     }

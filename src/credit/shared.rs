@@ -48,6 +48,17 @@ impl<E: MultiAgentEnv> CreditModule<E> for Shared {
         true
     }
 
+    fn critic_live_units(&self, batch: &Batch<E>) -> Option<Vec<usize>> {
+        let states: Vec<f32> = batch
+            .episodes
+            .iter()
+            .flat_map(|ep| ep.states[..ep.len * batch.state_dim].iter().copied())
+            .collect();
+        let x =
+            DMatrix::from_column_slice(batch.state_dim, states.len() / batch.state_dim, &states);
+        Some(self.critic.net.live_units(x))
+    }
+
     fn advantages(
         &mut self,
         batch: &Batch<E>,

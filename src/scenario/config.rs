@@ -64,8 +64,9 @@ pub struct BatteryConfig {
     pub initial_max: f64,
     /// Battery reserve of a Pick: a free robot is offered Pick only while its charge covers
     /// this many times the energy of the nearest order's whole job (drive to its face, pick,
-    /// drive to the nearest drop point, drop, drive to the nearest pad). 0 (the default)
-    /// offers Pick whatever the charge.
+    /// drive to the nearest drop point, drop, drive to the nearest pad). Below it, while
+    /// orders wait, it is not offered Park either: it is sent to charge. 0 (the default)
+    /// offers Pick and Park whatever the charge.
     #[serde(default)]
     pub pick_reserve: f64,
 }

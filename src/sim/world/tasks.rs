@@ -18,7 +18,9 @@ impl World {
         match cmd {
             Command::Pick => !self.orders.pending.is_empty() && self.pick_within_reserve(id),
             Command::Charge => true,
-            Command::Park => true,
+            // A robot whose charge cannot cover the waiting work is sent to charge, as a
+            // fleet manager would: it may not park while orders wait.
+            Command::Park => self.orders.pending.is_empty() || self.pick_within_reserve(id),
         }
     }
 
