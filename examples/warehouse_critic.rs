@@ -1,6 +1,7 @@
 //! How a module's critic and its fleet's charging evolve over warehouse training, update by
-//! update: the critic's live ReLU units per hidden layer on the update's choices, and among
-//! the choices of robots below the battery reserve (Pick not offered), the share that charged.
+//! update: the critic's live ReLU units per hidden layer on the update's inputs, and among the
+//! decisions of free robots below the battery reserve while orders wait (Pick not offered
+//! though orders are pending; forced Charges included), the share that charged.
 //!
 //!   cargo run --release --example warehouse_critic [-- MODULE EPISODES SEED [SCENARIO]]
 //!
@@ -35,16 +36,24 @@ fn main() {
     settings.episodes = episodes;
     let env = fleetcredit::env::WarehouseEnv::new(Arc::clone(&statics), 0);
     let mut credit = fleetcredit::credit::build(module, &env, settings.critic);
-    println!("update episodes  return  live units  below-reserve choices  charged  parked");
-    let (pick, charge, park) = (
+    println!("update episodes  return  live units  below-reserve decisions  charged  parked");
+    let (pick, charge, park, busy) = (
         WarehouseAction::Pick as usize,
         WarehouseAction::Charge as usize,
         WarehouseAction::Park as usize,
+        WarehouseAction::Continue as usize,
     );
+    // Observation feature 2: the pending-order fraction (see `WarehouseEnv::observe`).
+    const PENDING: usize = 2;
     train(&env, credit.as_mut(), &settings, |log, batch, _, m| {
         let (mut below, mut charged, mut parked) = (0usize, 0usize, 0usize);
-        for (e, t, i) in batch.choices() {
-            if !batch.mask(e, t, i).contains(pick) {
+        let decisions = batch.episodes.iter().enumerate().flat_map(|(e, ep)| {
+            (0..ep.len).flat_map(move |t| (0..batch.n_agents).map(move |i| (e, t, i)))
+        });
+        for (e, t, i) in decisions {
+            let mask = batch.mask(e, t, i);
+            let free = !mask.contains(busy);
+            if free && !mask.contains(pick) && batch.obs(e, t, i)[PENDING] > 0.0 {
                 below += 1;
                 let a = batch.action(e, t, i);
                 charged += (a == charge) as usize;
@@ -60,7 +69,7 @@ fn main() {
             }
         };
         println!(
-            "{:>6} {:>8} {:>7.2}  {:>10}  {:>21}  {:>7.2}  {:>6.2}",
+            "{:>6} {:>8} {:>7.2}  {:>10}  {:>23}  {:>7.2}  {:>6.2}",
             log.update + 1,
             log.episodes,
             log.mean_return,

@@ -1,7 +1,9 @@
 //! The battery reserve (`battery.pick_reserve`): a free robot is offered Pick only while its
 //! charge covers the job a Pick would give it, and below that, while orders wait, it is sent
 //! to charge (Park is not offered). Robots that never charge of their own accord stop taking
-//! work instead of running flat in the middle of a job.
+//! work instead of running flat in the middle of a job (on these seeds: the job's energy is an
+//! estimate, so this is a measured property, not a guarantee). The exact-offer test checks the
+//! rule against the job as documented, recomputed here from the navigation graph.
 
 mod common;
 

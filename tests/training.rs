@@ -109,8 +109,8 @@ fn no_idle_robots_after_training_difference() {
 
 /// Where the difference reward (above) leaves no freeloader and reaches 90% of the
 /// heuristic's orders/hour, the shared reward at the same 40 episodes leaves freeloaders and
-/// does not. (On the reporting sweep, 10 seeds, it left 2.3 a fleet at 40 episodes, but as
-/// few as 0 on some seeds, so the test asks for freeloaders on some seed, not a mean of one.)
+/// does not. (On the reporting sweep, 10 seeds, it left 1.9 a fleet at 40 episodes, but as
+/// few as 1 on some seeds, so the test asks for freeloaders on some seed, not a mean of one.)
 #[test]
 fn shared_reward_leaves_freeloaders() {
     let statics = common::statics("warehouse8");

@@ -27,8 +27,9 @@ pub const MAX_ARRIVAL_RATE_PER_S: f64 = 1_000.0;
 /// The largest battery capacity, drain or charge rate and reward weight: with these, a whole
 /// episode's return stays finite.
 pub const MAX_MAGNITUDE: f64 = 1e6;
-/// The largest battery reserve of a Pick (times the job's energy): above it no Pick is
-/// ever offered on a full battery in any layout a scenario may have.
+/// The largest battery reserve of a Pick (times the job's energy). Whether a full battery
+/// covers the reserve in a given layout is not checked: with too large a reserve no Pick is
+/// offered and the robots only charge.
 pub const MAX_PICK_RESERVE: f64 = 1_000.0;
 /// The most training episodes per module.
 pub const MAX_TRAINING_EPISODES: usize = 1_000_000;

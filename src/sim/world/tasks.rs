@@ -27,7 +27,10 @@ impl World {
     /// Whether robot `id`'s charge covers `battery.pick_reserve` times the energy of the job
     /// a Pick would give it now: the drive to the nearest order's face, the pick, the drive
     /// to the drop point nearest that face, the drop, and the drive on to the nearest pad,
-    /// at full speed. Always true with a reserve of 0.
+    /// at full speed. An estimate: the drop point a robot gets is the nearest free one, and
+    /// traffic can slow it. Always true with a reserve of 0, and when no waiting order is
+    /// reachable from the robot (there is no job to judge; a Pick then fails as it would
+    /// without a reserve).
     pub fn pick_within_reserve(&self, id: usize) -> bool {
         let cfg = self.config();
         let reserve = cfg.battery.pick_reserve;
@@ -46,10 +49,10 @@ impl World {
             .iter()
             .map(|&o| self.orders.orders[o].face);
         let Some((to_face_m, face)) = nearest(self.robot_cell(id), faces) else {
-            return false;
+            return true;
         };
         let Some((to_drop_m, drop)) = nearest(face, &mut layout.drop_points.iter().copied()) else {
-            return false;
+            return true;
         };
         let to_pad_m =
             nearest(drop, &mut layout.charging_pads.iter().copied()).map_or(0.0, |p| p.0);
