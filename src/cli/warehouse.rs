@@ -466,7 +466,7 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
         );
         // Means over the training seeds with 95% bootstrap intervals; p: one-sided
         // permutation test against shared, as in the sweep.
-        let p = |p: Option<f64>| p.map_or("-".to_string(), |p| format!("{p:.4}"));
+        let p = |p: Option<f64>| or_dash(p, 4);
         let per_robot = robots as f64;
         for c in summarize(&rows) {
             let (f, o) = (&c.freeloaders, &c.orders_per_hour);
@@ -554,9 +554,15 @@ fn sweep_one_cell(
     Ok(())
 }
 
+/// `x` with `digits` decimals, or "-" where there is none (a p-value without a comparison, a
+/// median over no seed).
+fn or_dash(x: Option<f64>, digits: usize) -> String {
+    x.map_or("-".to_string(), |v| format!("{v:.digits$}"))
+}
+
 /// How soon each module's seeds reach a good fleet, as printed.
 fn time_to_good_table(rows: &[TimeToGood]) -> String {
-    let f = |x: Option<f64>, digits: usize| x.map_or("-".to_string(), |v| format!("{v:.digits$}"));
+    let f = or_dash;
     let mut s = format!(
         "time to a good fleet (no freeloaders, at least {:.0}% of the heuristic's orders/hour): each training seed's smallest such budget; medians over the seeds that reach one\n{:>10} {:>14} {:>16} {:>16} {:>30}\n",
         GOOD_FLEET_SHARE * 100.0,
@@ -581,7 +587,7 @@ fn time_to_good_table(rows: &[TimeToGood]) -> String {
 
 /// The sweep's cells with intervals and p-values against shared, as printed.
 fn summary_table(cells: &[CellSummary]) -> String {
-    let p = |x: Option<f64>| x.map_or("-".to_string(), |p| format!("{p:.4}"));
+    let p = |x: Option<f64>| or_dash(x, 4);
     let mut s = format!(
         "summary over training seeds: mean [95% bootstrap interval]; p: one-sided permutation test against shared at the same budget\n{:>10} {:>8} {:>5} {:>20} {:>8} {:>24} {:>8} {:>22} {:>8} {:>18} {:>18}\n",
         "module",

@@ -205,15 +205,13 @@ impl MultiAgentEnv for WarehouseEnv {
 
     fn available_actions(&self, agent: usize) -> ActionMask {
         let mut mask = ActionMask::default();
+        let offered = self.world.offered(agent);
         for action in [
             WarehouseAction::Pick,
             WarehouseAction::Charge,
             WarehouseAction::Park,
         ] {
-            if self
-                .world
-                .can(agent, action.command().expect("free-robot action"))
-            {
+            if offered.contains(action.command().expect("free-robot action")) {
                 mask = mask.with(action as usize);
             }
         }

@@ -12,4 +12,4 @@ pub use grid::NavGrid;
 pub use orders::{Order, OrderBook, OrderCounts, OrderStage};
 pub use robot::{Phase, Robot, RobotTally, Task};
 pub use statics::Statics;
-pub use world::{Command, Event, TickOutcome, World};
+pub use world::{Command, Event, Offered, TickOutcome, World};

@@ -31,6 +31,24 @@ pub enum Command {
     Park,
 }
 
+/// Which macro-actions a robot may be given now ([`World::offered`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Offered {
+    pub pick: bool,
+    pub charge: bool,
+    pub park: bool,
+}
+
+impl Offered {
+    pub fn contains(self, cmd: Command) -> bool {
+        match cmd {
+            Command::Pick => self.pick,
+            Command::Charge => self.charge,
+            Command::Park => self.park,
+        }
+    }
+}
+
 /// Something that happened during a tick.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum Event {
@@ -347,16 +365,21 @@ impl World {
 
     /// Path length (m) from robot `id` to the nearest unclaimed order's face.
     pub fn nearest_order_m(&self, id: usize) -> Option<f32> {
+        self.nearest_order(id).map(|(metres, _)| metres)
+    }
+
+    /// The unclaimed order whose face robot `id` reaches by the shortest path, with that
+    /// path's length (m): the order a Pick claims (the first of equals, in queue order).
+    pub fn nearest_order(&self, id: usize) -> Option<(f32, usize)> {
         let from = self.robot_cell(id);
         self.orders
             .pending
             .iter()
             .filter_map(|&o| {
-                self.statics
-                    .grid
-                    .distance_m(from, self.orders.orders[o].face)
+                let face = self.orders.orders[o].face;
+                Some((self.statics.grid.distance_m(from, face)?, o))
             })
-            .min_by(f32::total_cmp)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
     }
 
     /// Path length (m) from robot `id` to the nearest free pad.

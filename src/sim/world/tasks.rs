@@ -1,7 +1,7 @@
 //! Task logic: commands, arrivals at goals, timers and charging, stranding, and the order
 //! stream.
 
-use super::{Command, Event, TickOutcome, World};
+use super::{Command, Event, Offered, TickOutcome, World};
 use crate::scenario::Cell;
 use crate::sim::Statics;
 use crate::sim::robot::Task;
@@ -11,16 +11,23 @@ use rand_chacha::ChaCha8Rng;
 impl World {
     /// Whether robot `id` may be given `cmd` now.
     pub fn can(&self, id: usize, cmd: Command) -> bool {
-        let robot = &self.robots[id];
-        if robot.task != Task::Free {
-            return false;
+        self.offered(id).contains(cmd)
+    }
+
+    /// The macro-actions robot `id` may be given now (none unless it is free), the battery
+    /// reserve judged once.
+    pub fn offered(&self, id: usize) -> Offered {
+        if self.robots[id].task != Task::Free {
+            return Offered::default();
         }
-        match cmd {
-            Command::Pick => !self.orders.pending.is_empty() && self.pick_within_reserve(id),
-            Command::Charge => true,
+        let waiting = !self.orders.pending.is_empty();
+        let within = self.pick_within_reserve(id);
+        Offered {
+            pick: waiting && within,
+            charge: true,
             // A robot whose charge cannot cover the waiting work is sent to charge, as a
             // fleet manager would: it may not park while orders wait.
-            Command::Park => self.orders.pending.is_empty() || self.pick_within_reserve(id),
+            park: !waiting || within,
         }
     }
 
@@ -43,14 +50,10 @@ impl World {
             to.filter_map(|c| Some((grid.distance_m(from, c)?, c)))
                 .min_by(|a, b| a.0.total_cmp(&b.0))
         };
-        let faces = &mut self
-            .orders
-            .pending
-            .iter()
-            .map(|&o| self.orders.orders[o].face);
-        let Some((to_face_m, face)) = nearest(self.robot_cell(id), faces) else {
+        let Some((to_face_m, order)) = self.nearest_order(id) else {
             return true;
         };
+        let face = self.orders.orders[order].face;
         let Some((to_drop_m, drop)) = nearest(face, &mut layout.drop_points.iter().copied()) else {
             return true;
         };
@@ -69,18 +72,11 @@ impl World {
             return false;
         }
         let now = self.time_s();
-        let from = self.robot_cell(id);
         match cmd {
             Command::Pick => {
-                let grid = &self.statics.grid;
-                let order = self
-                    .orders
-                    .pending
-                    .iter()
-                    .filter_map(|&o| Some((grid.distance_m(from, self.orders.orders[o].face)?, o)))
-                    .min_by(|a, b| a.0.total_cmp(&b.0))
-                    .map(|(_, o)| o);
-                let Some(order) = order else { return false };
+                let Some((_, order)) = self.nearest_order(id) else {
+                    return false;
+                };
                 self.orders.claim(order, id, now);
                 let face = self.orders.orders[order].face;
                 let robot = &mut self.robots[id];
