@@ -3,7 +3,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use fleetcredit::credit::critic::Critic;
-use fleetcredit::credit::{CreditKind, CriticSettings};
+use fleetcredit::credit::{CreditKind, CriticHeads, CriticSettings};
 use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
 use fleetcredit::scenario::Scenario;
 use fleetcredit::sim::Statics;
@@ -19,6 +19,7 @@ fn learning(c: &mut Criterion) {
     let inputs = env.state_dim() + env.n_agents() * env.n_actions() + env.n_agents();
     let settings = CriticSettings {
         hidden: 64,
+        heads: CriticHeads::Shared,
         lr: 1e-3,
         grad_clip: 10.0,
         seed: 1,

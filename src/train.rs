@@ -67,6 +67,7 @@ impl TrainSettings {
             share_actor: t.share_actor,
             critic: CriticSettings {
                 hidden: t.critic_hidden,
+                heads: t.critic_heads,
                 lr: t.lr_critic,
                 grad_clip: t.grad_clip,
                 seed,

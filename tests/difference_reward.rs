@@ -4,7 +4,7 @@
 mod common;
 
 use fleetcredit::credit::{
-    self, CreditContext, CreditKind, CriticSettings, ground_truth::branch_return,
+    self, CreditContext, CreditKind, CriticHeads, CriticSettings, ground_truth::branch_return,
 };
 use fleetcredit::env::{ActionMask, EnvError, MultiAgentEnv, Transition, WarehouseEnv};
 use fleetcredit::policy::{ActorFleet, sample_seed};
@@ -78,6 +78,7 @@ impl MultiAgentEnv for TinyGame {
 fn settings() -> CriticSettings {
     CriticSettings {
         hidden: 8,
+        heads: CriticHeads::Shared,
         lr: 1e-3,
         grad_clip: 10.0,
         seed: 1,
@@ -216,6 +217,7 @@ fn coma_critic_learns_each_agents_own_marginal_on_the_tiny_game() {
     let fleet = ActorFleet::new(&game, 0, false, "uniform", 1);
     let settings = CriticSettings {
         hidden: 32,
+        heads: CriticHeads::Shared,
         lr: 3e-3,
         grad_clip: 10.0,
         seed: 2,

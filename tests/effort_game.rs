@@ -1,6 +1,6 @@
 //! The source chapter's effort game, reproduced honestly.
 
-use fleetcredit::credit::{self, CreditContext, CreditKind, CriticSettings};
+use fleetcredit::credit::{self, CreditContext, CreditKind, CriticHeads, CriticSettings};
 use fleetcredit::effort::{
     Baseline, EFFORT, EffortGame, NOOP, chapter_learner, module_learner, scaling_study,
 };
@@ -57,6 +57,17 @@ fn the_difference_learner_separates_the_useful_agent_from_the_freeloaders() {
 }
 
 #[test]
+fn coma_separates_the_useful_agent_from_the_freeloaders_on_five_seeds() {
+    // Reporting seeds 0..=4; effort4's actor step was chosen on seeds 100..=139.
+    let c = effort4();
+    for seed in 0..5 {
+        let p = module_learner(&c, CreditKind::Coma, seed);
+        assert!(p[0] > 0.95, "seed {seed}: {p:?}");
+        assert!(p[1..].iter().all(|&x| x < 0.05), "seed {seed}: {p:?}");
+    }
+}
+
+#[test]
 fn difference_rewards_are_factored_on_the_effort_game() {
     // Changing only agent i's action moves D_i and the team reward (noise held fixed) the
     // same way.
@@ -101,6 +112,7 @@ fn difference_rewards_are_factored_on_the_effort_game() {
             };
             let critic = CriticSettings {
                 hidden: 4,
+                heads: CriticHeads::Shared,
                 lr: 1e-3,
                 grad_clip: 1.0,
                 seed: 0,
@@ -148,6 +160,28 @@ fn the_effort_job_prints_every_method_and_writes_p_effort() {
     }
     assert_eq!(methods[0]["p_effort"][0], 0.5);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn with_32_agents_comas_useful_agent_keeps_working_and_the_freeloaders_do_not() {
+    // The study's critic has one head per agent (`critic_heads = "per-agent"`). With one
+    // shared head its hidden layers die and every agent's gap becomes the team's average
+    // effect of effort, negative here: the useful agent then stops too (P(effort) 0.004).
+    let (path, text) = fleetcredit::scenario::find("effort-scaling").unwrap();
+    let mut config = ScalingConfig::from_toml(&text, &path).unwrap();
+    config.agents = vec![32];
+    config.steps = vec![500];
+    config.seeds = 3;
+    config.methods = vec![StudyMethod::Module(CreditKind::Coma)];
+    for row in scaling_study(&config, |_| {}).unwrap() {
+        assert!(
+            row.p_agent0 > 0.9 && row.p_others < 0.1,
+            "seed {}: useful agent {:.3}, freeloaders {:.3}",
+            row.seed,
+            row.p_agent0,
+            row.p_others
+        );
+    }
 }
 
 #[test]

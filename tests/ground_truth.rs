@@ -6,7 +6,7 @@ mod common;
 
 use fleetcredit::credit::ground_truth::{Branches, DecisionPoint, recorded_return};
 use fleetcredit::credit::{
-    self, CreditContext, CreditKind, CriticSettings, ground_truth::branch_return,
+    self, CreditContext, CreditKind, CriticHeads, CriticSettings, ground_truth::branch_return,
 };
 use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
 use fleetcredit::jobs::evaluation_seeds;
@@ -21,6 +21,7 @@ const HORIZON: usize = 20;
 fn critic() -> CriticSettings {
     CriticSettings {
         hidden: 8,
+        heads: CriticHeads::Shared,
         lr: 1e-3,
         grad_clip: 10.0,
         seed: 0,

@@ -4,7 +4,7 @@
 
 mod common;
 
-use fleetcredit::credit::{self, CreditKind, CriticSettings};
+use fleetcredit::credit::{self, CreditKind, CriticHeads, CriticSettings};
 use fleetcredit::env::{ActionMask, EnvError, MultiAgentEnv, Transition};
 use fleetcredit::jobs::evaluate;
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
@@ -227,6 +227,7 @@ fn a_non_finite_signal_stops_training_names_the_module_and_update_and_keeps_the_
         share_actor: false,
         critic: CriticSettings {
             hidden: 8,
+            heads: CriticHeads::Shared,
             lr: 1e-3,
             grad_clip: 10.0,
             seed: 1,

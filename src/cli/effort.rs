@@ -44,8 +44,11 @@ pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), 
     csv.commit(text.as_bytes())?;
     let rows = study?;
     println!(
-        "{} (mean [95% bootstrap interval] over {} seeds)",
-        config.name, config.seeds
+        "{} (mean [95% bootstrap interval] over {} seeds, {}..{})",
+        config.name,
+        config.seeds,
+        config.first_seed,
+        config.first_seed + config.seeds
     );
     println!(
         "{:>13} {:>5} {:>6} {:>24} {:>24}",

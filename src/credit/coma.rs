@@ -13,7 +13,9 @@
 //!   G_t = r_t + gamma * ((1 - lambda) * Q_target(s_{t+1}, u_{t+1})[u_i(t+1)] + lambda * G_{t+1}).
 
 use super::critic::{CRITIC_STEPS, Critic, MINIBATCH, lambda_returns};
-use super::{Advantages, CreditContext, CreditError, CreditKind, CreditModule, CriticSettings};
+use super::{
+    Advantages, CreditContext, CreditError, CreditKind, CreditModule, CriticHeads, CriticSettings,
+};
 use crate::env::MultiAgentEnv;
 use crate::rollout::Batch;
 use nalgebra::DMatrix;
@@ -27,6 +29,7 @@ const CRITIC_SAMPLES: usize = CRITIC_STEPS * MINIBATCH;
 
 pub struct Coma {
     critic: Critic,
+    heads: CriticHeads,
     seed: u64,
 }
 
@@ -34,8 +37,13 @@ impl Coma {
     pub fn new<E: MultiAgentEnv>(env: &E, settings: CriticSettings) -> Coma {
         let inputs =
             env.state_dim() + env.obs_dim() + env.n_agents() * env.n_actions() + env.n_agents();
+        let outputs = match settings.heads {
+            CriticHeads::Shared => env.n_actions(),
+            CriticHeads::PerAgent => env.n_agents() * env.n_actions(),
+        };
         Coma {
-            critic: Critic::new(inputs, env.n_actions(), settings),
+            critic: Critic::new(inputs, outputs, settings),
+            heads: settings.heads,
             seed: settings.seed,
         }
     }
@@ -60,6 +68,21 @@ impl Coma {
         col[actions + n * a + agent] = 1.0;
     }
 
+    /// The critic's output row holding Q[`action`] of robot `agent`: the action's row of the
+    /// one shared head, or of the robot's own head.
+    fn row(&self, n_actions: usize, agent: usize, action: usize) -> usize {
+        match self.heads {
+            CriticHeads::Shared => action,
+            CriticHeads::PerAgent => agent * n_actions + action,
+        }
+    }
+
+    /// Robot `agent`'s Q of each of its actions, from one column of the critic's output.
+    fn q_of<'q>(&self, column: &'q [f32], n_actions: usize, agent: usize) -> &'q [f32] {
+        let first = self.row(n_actions, agent, 0);
+        &column[first..first + n_actions]
+    }
+
     fn inputs_of<E>(batch: &Batch<E>, pairs: &[(usize, usize, usize)]) -> DMatrix<f32> {
         let rows =
             batch.state_dim + batch.obs_dim + batch.n_agents * batch.n_actions + batch.n_agents;
@@ -80,7 +103,10 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
         let q = self
             .critic
             .predict(&self.critic.net, Self::inputs_of(batch, &[(e, t, agent)]));
-        Some(q.column(0).iter().copied().collect())
+        Some(
+            self.q_of(q.column(0).as_slice(), batch.n_actions, agent)
+                .to_vec(),
+        )
     }
 
     fn critic_live_units(&self, batch: &Batch<E>) -> Option<Vec<usize>> {
@@ -116,7 +142,10 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
             for i in 0..n {
                 let next_values: Vec<f64> = (0..ep.len)
                     .map(|t| match t + 1 < ep.len {
-                        true => q_target[(batch.action(e, t + 1, i), (t + 1) * n + i)] as f64,
+                        true => {
+                            let row = self.row(batch.n_actions, i, batch.action(e, t + 1, i));
+                            q_target[(row, (t + 1) * n + i)] as f64
+                        }
                         false => 0.0,
                     })
                     .collect();
@@ -146,7 +175,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
         );
         let outputs: Vec<usize> = train_pairs
             .iter()
-            .map(|&(e, t, i)| batch.action(e, t, i))
+            .map(|&(e, t, i)| self.row(batch.n_actions, i, batch.action(e, t, i)))
             .collect();
         let y: Vec<f64> = train_pairs
             .iter()
@@ -166,7 +195,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
             .predict(&self.critic.net, Self::inputs_of(batch, &choice_pairs));
         for (c, &(e, t, i)) in choice_pairs.iter().enumerate() {
             let all = counterfactual_advantages(
-                q.column(c).as_slice(),
+                self.q_of(q.column(c).as_slice(), batch.n_actions, i),
                 batch.probs(e, t, i),
                 batch.mask(e, t, i),
             );

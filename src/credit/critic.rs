@@ -184,6 +184,7 @@ mod tests {
         ];
         let settings = CriticSettings {
             hidden: 32,
+            heads: crate::credit::CriticHeads::Shared,
             lr: 3e-3,
             grad_clip: 10.0,
             seed: 1,

@@ -12,7 +12,7 @@ pub mod ground_truth;
 mod resimulated;
 mod shared;
 
-pub use crate::scenario::CreditKind;
+pub use crate::scenario::{CreditKind, CriticHeads};
 pub use coma::Coma;
 pub use resimulated::Resimulated;
 pub use shared::Shared;
@@ -108,6 +108,8 @@ pub trait CreditModule<E: MultiAgentEnv>: Send {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CriticSettings {
     pub hidden: usize,
+    /// Output heads of COMA's Q (shared's V has one output whatever this says).
+    pub heads: CriticHeads,
     pub lr: f64,
     pub grad_clip: f64,
     pub seed: u64,

@@ -76,14 +76,15 @@ pub struct MethodResult {
     pub p_effort: Vec<f64>,
 }
 
-/// The trainer's settings for a credit module on the game: one play per update, the
-/// chapter's step size, no entropy bonus, the critic of `[training]`.
+/// The trainer's settings for a credit module on the game: one play per update, the actor
+/// step of `[training]` (`lr_actor`, else the chapter's `lr`), no entropy bonus, the critic
+/// of `[training]`.
 pub fn module_settings(config: &EffortConfig, seed: u64) -> TrainSettings {
     let t = &config.training;
     TrainSettings {
         episodes: t.steps,
         batch_episodes: 1,
-        lr_actor: t.lr,
+        lr_actor: t.actor_lr(),
         entropy: 0.0,
         grad_clip: 10.0,
         gamma: 0.99,
@@ -94,6 +95,7 @@ pub fn module_settings(config: &EffortConfig, seed: u64) -> TrainSettings {
         share_actor: false,
         critic: CriticSettings {
             hidden: t.critic_hidden,
+            heads: t.critic_heads,
             lr: t.lr_critic,
             grad_clip: 10.0,
             seed,

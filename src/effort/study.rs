@@ -29,7 +29,7 @@ pub fn scaling_study(
         for &steps in &c.steps {
             let cell = c.cell(n, steps);
             for method in &c.methods {
-                for seed in 0..c.seeds {
+                for seed in c.first_seed..c.first_seed + c.seeds {
                     crate::interrupt::check()?;
                     let p = match *method {
                         StudyMethod::RunningMean => chapter_learner(

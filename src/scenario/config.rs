@@ -127,6 +127,18 @@ pub enum CreditKind {
     Shapley,
 }
 
+/// How COMA's critic lays out its outputs (`[training] critic_heads`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CriticHeads {
+    /// One head of Q per action, shared by every agent, which the agent's id one-hot input
+    /// tells apart (pymarl's COMA critic).
+    #[default]
+    Shared,
+    /// One head of Q per action for each agent, over the shared hidden layers.
+    PerAgent,
+}
+
 impl CreditKind {
     /// Every module, in the order reports list them.
     pub const ALL: [CreditKind; 6] = [
@@ -206,6 +218,8 @@ pub struct TrainingConfig {
     pub grad_clip: f64,
     /// Hidden width of the centralized critics.
     pub critic_hidden: usize,
+    /// Output heads of COMA's critic: `shared` (default) or `per-agent`.
+    pub critic_heads: CriticHeads,
     /// Hidden width of the actors (0 = linear policies).
     pub actor_hidden: usize,
     /// One actor shared by every robot instead of one each.
@@ -229,6 +243,7 @@ impl Default for TrainingConfig {
             lambda: 0.8,
             grad_clip: 10.0,
             critic_hidden: 64,
+            critic_heads: CriticHeads::Shared,
             actor_hidden: 0,
             share_actor: false,
             difference_horizon_s: 60.0,

@@ -5,7 +5,7 @@ use super::limits::{
     MAX_AGENTS, MAX_HIDDEN, MAX_LEARNING_RATE, MAX_MAGNITUDE, MAX_PLAYS, MAX_SEEDS, count,
     distinct, real,
 };
-use super::{CreditKind, RangeViolation, parse_toml};
+use super::{CreditKind, CriticHeads, RangeViolation, parse_toml};
 use crate::error::ScenarioError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -39,10 +39,17 @@ pub struct GameConfig {
 pub struct EffortTraining {
     /// Plays of the game (one decision each).
     pub steps: usize,
-    /// Step size of the chapter's learner and of the actors.
+    /// Step size of the chapter's learner (plain SGD on one logit per agent), and of the
+    /// credit modules' actors when `lr_actor` is left out.
     pub lr: f64,
+    /// Adam step size of the credit modules' actors (every module the same), if not `lr`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lr_actor: Option<f64>,
     pub lr_critic: f64,
     pub critic_hidden: usize,
+    /// Output heads of COMA's critic (default `shared`).
+    #[serde(default)]
+    pub critic_heads: CriticHeads,
 }
 
 impl EffortConfig {
@@ -84,6 +91,9 @@ impl EffortTraining {
     pub fn validate(&self) -> Result<(), RangeViolation> {
         count("training.steps", self.steps, 1, MAX_PLAYS)?;
         real("training.lr", self.lr, 0.0, MAX_LEARNING_RATE, true)?;
+        if let Some(lr) = self.lr_actor {
+            real("training.lr_actor", lr, 0.0, MAX_LEARNING_RATE, true)?;
+        }
         real(
             "training.lr_critic",
             self.lr_critic,
@@ -92,6 +102,11 @@ impl EffortTraining {
             true,
         )?;
         count("training.critic_hidden", self.critic_hidden, 1, MAX_HIDDEN)
+    }
+
+    /// The credit modules' actor step size: `lr_actor`, or `lr` without it.
+    pub fn actor_lr(&self) -> f64 {
+        self.lr_actor.unwrap_or(self.lr)
     }
 }
 
@@ -148,15 +163,26 @@ pub struct ScalingConfig {
     pub agents: Vec<usize>,
     /// Training budgets (plays).
     pub steps: Vec<usize>,
-    /// Seeds 0..seeds for every cell.
+    /// Seeds per cell.
     pub seeds: u64,
     pub useful_value: f64,
     pub freeloader_value: f64,
     pub cost: f64,
     pub noise_sd: f64,
+    /// Step size of the chapter's learner, and of the modules' actors without `lr_actor`.
     pub lr: f64,
+    /// Adam step size of the credit modules' actors, if not `lr`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lr_actor: Option<f64>,
     pub lr_critic: f64,
     pub critic_hidden: usize,
+    /// Output heads of COMA's critic (default `shared`).
+    #[serde(default)]
+    pub critic_heads: CriticHeads,
+    /// The first seed of every cell (default 0): the cells run seeds
+    /// `first_seed..first_seed + seeds`.
+    #[serde(default)]
+    pub first_seed: u64,
     /// Methods: "running-mean" or a credit module's name.
     pub methods: Vec<StudyMethod>,
 }
@@ -187,6 +213,15 @@ impl ScalingConfig {
         }
         distinct("steps", &self.steps)?;
         count("seeds", self.seeds, 1, MAX_SEEDS)?;
+        if self.first_seed.checked_add(self.seeds).is_none() {
+            return Err(RangeViolation {
+                field: "first_seed",
+                message: format!(
+                    "first_seed + seeds must fit in 64 bits (got {} + {})",
+                    self.first_seed, self.seeds
+                ),
+            });
+        }
         count("methods", self.methods.len(), 1, usize::MAX)?;
         distinct("methods", &self.methods)?;
         for (field, v) in [
@@ -198,6 +233,9 @@ impl ScalingConfig {
         real("cost", self.cost, 0.0, MAX_MAGNITUDE, false)?;
         real("noise_sd", self.noise_sd, 0.0, MAX_MAGNITUDE, false)?;
         real("lr", self.lr, 0.0, MAX_LEARNING_RATE, true)?;
+        if let Some(lr) = self.lr_actor {
+            real("lr_actor", lr, 0.0, MAX_LEARNING_RATE, true)?;
+        }
         real("lr_critic", self.lr_critic, 0.0, MAX_LEARNING_RATE, true)?;
         count("critic_hidden", self.critic_hidden, 1, MAX_HIDDEN)
     }
@@ -219,9 +257,41 @@ impl ScalingConfig {
             training: EffortTraining {
                 steps,
                 lr: self.lr,
+                lr_actor: self.lr_actor,
                 lr_critic: self.lr_critic,
                 critic_hidden: self.critic_hidden,
+                critic_heads: self.critic_heads,
             },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GAME: &str = "kind = \"effort\"\nname = \"t\"\n[game]\nvalues = [1.0, 0.1]\ncost = 0.25\nnoise_sd = 0.3\n[training]\nsteps = 10\nlr = 0.15\nlr_critic = 0.003\ncritic_hidden = 4\n";
+
+    #[test]
+    fn the_actors_take_lr_without_lr_actor_and_lr_actor_with_it() {
+        let path = Path::new("t.toml");
+        let plain = EffortConfig::from_toml(GAME, path).unwrap();
+        assert_eq!(plain.training.actor_lr(), 0.15);
+        let text = GAME.replace("lr = 0.15\n", "lr = 0.15\nlr_actor = 0.05\n");
+        let with = EffortConfig::from_toml(&text, path).unwrap();
+        assert_eq!(with.training.actor_lr(), 0.05);
+        assert_eq!(with.training.lr, 0.15, "the chapter's learner keeps lr");
+    }
+
+    #[test]
+    fn an_out_of_range_lr_actor_is_named() {
+        let text = GAME.replace("lr = 0.15\n", "lr = 0.15\nlr_actor = 0.0\n");
+        let err = EffortConfig::from_toml(&text, Path::new("t.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("training.lr_actor") && err.contains("t.toml"),
+            "{err}"
+        );
     }
 }

@@ -8,8 +8,8 @@ mod layout;
 pub mod limits;
 
 pub use config::{
-    BatteryConfig, CreditKind, DetectorConfig, HeuristicConfig, OrderConfig, RangeViolation,
-    RewardConfig, RobotConfig, ScenarioConfig, TrainingConfig, UnknownCreditKind,
+    BatteryConfig, CreditKind, CriticHeads, DetectorConfig, HeuristicConfig, OrderConfig,
+    RangeViolation, RewardConfig, RobotConfig, ScenarioConfig, TrainingConfig, UnknownCreditKind,
 };
 pub use effort::{EffortConfig, EffortTraining, GameConfig, ScalingConfig, StudyMethod};
 pub use layout::{Cell, CellKind, Layout, LayoutProblem};
