@@ -3,7 +3,10 @@
 //! A centralized critic Q(s, u_-i, i) gives, in one pass, Q for every action of robot i with
 //! the other robots' actions held at what they did. Its input is the global state, robot i's
 //! own observation, the other robots' actions one-hot (robot i's own slot zeroed) and robot
-//! i's id one-hot, as in pymarl's COMA critic. The advantage marginalises robot i's own action out:
+//! i's id one-hot, as in pymarl's COMA critic. Its outputs are one head of `n_actions` Q values
+//! shared by every robot (the default, pymarl's) or, with `critic_heads = "per-agent"`, one head
+//! per robot over the same hidden layers (robot i reads its own). The advantage marginalises
+//! robot i's own action out:
 //!
 //!   A_i = Q(s, u)[u_i] - sum_a' pi_i(a' | tau_i) Q(s, (u_-i, a'))
 //!
