@@ -378,3 +378,20 @@ fn duplicates_are_refused_and_messages_say_their_cause_once() {
     let err = fails(&["--credit", "telepathy"]);
     assert_eq!(err.matches("telepathy").count(), 1, "{err}");
 }
+
+#[test]
+fn a_warehouse_flag_on_an_effort_game_is_refused_not_ignored() {
+    // The effort game takes its settings from its file; these flags would do nothing there.
+    for (scenario, flag, value) in [
+        ("effort4", "--lr-actor", "0.9"),
+        ("effort4", "--train-episodes", "5"),
+        ("effort4", "--credit", "coma"),
+        ("effort-scaling", "--lr-critic", "0.1"),
+    ] {
+        let err = fails(&["--scenario", scenario, flag, value]);
+        assert!(
+            err.contains(flag) && err.contains("effort game"),
+            "{scenario} {flag}: {err}"
+        );
+    }
+}

@@ -9,6 +9,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 /// The chapter's team-size study: CSV, SVG and a summary table.
 pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), CliError> {
+    refuse_warehouse_flags(args, &config.name)?;
     let csv_path = args.out.join(format!("{}.csv", config.name));
     let svg_path = args.out.join(format!("{}.svg", config.name));
     check_no_aliases(
@@ -76,8 +77,20 @@ pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), 
     Ok(())
 }
 
+/// Refuses the flags only a warehouse reads, which an effort game would ignore.
+fn refuse_warehouse_flags(args: &RunArgs, scenario: &str) -> Result<(), CliError> {
+    match args.scenario.warehouse_flag() {
+        Some(flag) => Err(CliError::WarehouseFlag {
+            scenario: scenario.to_string(),
+            flag,
+        }),
+        None => Ok(()),
+    }
+}
+
 /// The source chapter's effort game: P(effort) per agent for every method.
 pub(super) fn effort_job(args: &RunArgs, config: &EffortConfig) -> Result<(), CliError> {
+    refuse_warehouse_flags(args, &config.name)?;
     if args.policy.is_some()
         || args.record.is_some()
         || args.save_policy.is_some()

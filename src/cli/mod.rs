@@ -304,6 +304,25 @@ pub struct ScenarioArgs {
     pub difference_horizon: Option<f64>,
 }
 
+impl ScenarioArgs {
+    /// The first flag given that only a warehouse reads (the module list and `[training]`
+    /// overrides), if any: an effort game would silently ignore it.
+    pub fn warehouse_flag(&self) -> Option<&'static str> {
+        [
+            (!self.credit.is_empty(), "--credit"),
+            (self.episodes.is_some(), "--episodes"),
+            (self.train_episodes.is_some(), "--train-episodes"),
+            (self.batch_episodes.is_some(), "--batch-episodes"),
+            (self.lr_actor.is_some(), "--lr-actor"),
+            (self.lr_critic.is_some(), "--lr-critic"),
+            (self.entropy.is_some(), "--entropy"),
+            (self.difference_horizon.is_some(), "--difference-horizon"),
+        ]
+        .into_iter()
+        .find_map(|(given, flag)| given.then_some(flag))
+    }
+}
+
 /// The main job and scripted runs.
 #[derive(Debug, Args)]
 pub struct RunArgs {
@@ -428,6 +447,13 @@ pub enum CliError {
         "{scenario} is an effort game: --policy, --record, --save-policy and --load-policy apply to warehouse scenarios"
     )]
     NotForEffortGame { scenario: String },
+    #[error(
+        "{scenario} is an effort game: {flag} applies to warehouse scenarios (an effort game takes its settings from its file's [training] table, or the study's keys)"
+    )]
+    WarehouseFlag {
+        scenario: String,
+        flag: &'static str,
+    },
     #[error("{scenario} is an effort game: sweep and bench run on warehouse scenarios")]
     NotAWarehouse { scenario: String },
     #[error("{what} {} is also {other}: refusing to overwrite it", .path.display())]

@@ -276,6 +276,59 @@ mod tests {
     }
 
     #[test]
+    fn per_agent_heads_give_each_robot_its_own_rows_of_the_critic() {
+        use crate::credit::CriticSettings;
+        use crate::effort::EffortGame;
+        use crate::rollout::{Batch, Episode};
+        let game = EffortGame::new(vec![1.0, 0.1], 0.25, 0.3);
+        let settings = |heads| CriticSettings {
+            hidden: 4,
+            heads,
+            lr: 1e-3,
+            grad_clip: 1.0,
+            seed: 3,
+        };
+        let ep = Episode {
+            seed: 0,
+            sample_seed: 0,
+            len: 1,
+            obs: vec![0.0; 2],
+            states: vec![0.0; 2],
+            actions: vec![0, 1],
+            masks: vec![ActionMask::only(0).with(1); 2],
+            probs: vec![0.5; 4],
+            rewards: vec![1.0],
+            snapshots: vec![None],
+            final_env: game.clone(),
+        };
+        let batch = Batch::new(&game, vec![ep]);
+        let shared = Coma::new(&game, settings(CriticHeads::Shared));
+        assert_eq!(
+            shared
+                .critic
+                .net
+                .forward(Coma::inputs_of(&batch, &[(0, 0, 0)]))
+                .output()
+                .nrows(),
+            2
+        );
+        let coma = Coma::new(&game, settings(CriticHeads::PerAgent));
+        for agent in 0..2 {
+            let raw = coma
+                .critic
+                .predict(&coma.critic.net, Coma::inputs_of(&batch, &[(0, 0, agent)]));
+            assert_eq!(raw.nrows(), 4, "two heads of two actions");
+            let q = CreditModule::<EffortGame>::critic_q(&coma, &batch, 0, 0, agent).unwrap();
+            assert_eq!(
+                q,
+                raw.column(0).as_slice()[2 * agent..2 * agent + 2].to_vec(),
+                "robot {agent} reads its head"
+            );
+            assert_eq!(coma.row(2, agent, 1), 2 * agent + 1);
+        }
+    }
+
+    #[test]
     fn the_counterfactual_baseline_has_zero_policy_weighted_advantage() {
         let q = [1.5, -0.7, 3.2, 9.0];
         let pi = [0.2, 0.5, 0.3, 0.0];

@@ -213,11 +213,12 @@ impl ScalingConfig {
         }
         distinct("steps", &self.steps)?;
         count("seeds", self.seeds, 1, MAX_SEEDS)?;
-        if self.first_seed.checked_add(self.seeds).is_none() {
+        // Seeds are at most 2^32 - 1 everywhere (a world seed keeps 32 bits of them).
+        if self.first_seed.saturating_add(self.seeds) > 1 << 32 {
             return Err(RangeViolation {
                 field: "first_seed",
                 message: format!(
-                    "first_seed + seeds must fit in 64 bits (got {} + {})",
+                    "the last seed, first_seed + seeds - 1, must be at most 2^32 - 1 (got {} + {} - 1)",
                     self.first_seed, self.seeds
                 ),
             });
@@ -281,6 +282,30 @@ mod tests {
         let with = EffortConfig::from_toml(&text, path).unwrap();
         assert_eq!(with.training.actor_lr(), 0.05);
         assert_eq!(with.training.lr, 0.15, "the chapter's learner keeps lr");
+    }
+
+    #[test]
+    fn critic_heads_default_to_shared_and_an_unknown_layout_is_named() {
+        let path = Path::new("t.toml");
+        let plain = EffortConfig::from_toml(GAME, path).unwrap();
+        assert_eq!(plain.training.critic_heads, CriticHeads::Shared);
+        let text = GAME.replace(
+            "critic_hidden = 4\n",
+            "critic_hidden = 4\ncritic_heads = \"per-agent\"\n",
+        );
+        let with = EffortConfig::from_toml(&text, path).unwrap();
+        assert_eq!(with.training.critic_heads, CriticHeads::PerAgent);
+        let text = GAME.replace(
+            "critic_hidden = 4\n",
+            "critic_hidden = 4\ncritic_heads = \"per_agent\"\n",
+        );
+        let err = EffortConfig::from_toml(&text, path)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("per_agent") && err.contains("per-agent"),
+            "{err}"
+        );
     }
 
     #[test]
