@@ -18,6 +18,16 @@ fn effort4() -> EffortConfig {
     }
 }
 
+/// The bundled team-size study cut to one team size, one budget and `methods`.
+fn study(agents: usize, steps: usize, methods: &[CreditKind]) -> ScalingConfig {
+    let (path, text) = fleetcredit::scenario::find("effort-scaling").unwrap();
+    let mut config = ScalingConfig::from_toml(&text, &path).unwrap();
+    config.agents = vec![agents];
+    config.steps = vec![steps];
+    config.methods = methods.iter().map(|&m| StudyMethod::Module(m)).collect();
+    config
+}
+
 /// The chapter's learner on effort4 with `baseline`, seed 0.
 fn chapter(c: &EffortConfig, baseline: Baseline) -> Vec<f64> {
     let game = EffortGame::from_config(&c.game);
@@ -167,12 +177,8 @@ fn with_32_agents_comas_useful_agent_keeps_working_and_the_freeloaders_do_not() 
     // The study's critic has one head per agent (`critic_heads = "per-agent"`). With one
     // shared head its hidden layers die and every agent's gap becomes the team's average
     // effect of effort, negative here: the useful agent then stops too (P(effort) 0.004).
-    let (path, text) = fleetcredit::scenario::find("effort-scaling").unwrap();
-    let mut config = ScalingConfig::from_toml(&text, &path).unwrap();
-    config.agents = vec![32];
-    config.steps = vec![500];
+    let mut config = study(32, 500, &[CreditKind::Coma]);
     config.seeds = 3;
-    config.methods = vec![StudyMethod::Module(CreditKind::Coma)];
     let rows = scaling_study(&config, |_| {}).unwrap();
     for row in &rows {
         assert!(
@@ -212,14 +218,7 @@ fn first_seed_moves_the_study_s_seeds_and_is_bounded() {
 
 #[test]
 fn with_128_agents_and_500_plays_shared_freeloaders_work_more_than_difference_ones() {
-    let (path, text) = fleetcredit::scenario::find("effort-scaling").unwrap();
-    let mut config = ScalingConfig::from_toml(&text, &path).unwrap();
-    config.agents = vec![128];
-    config.steps = vec![500];
-    config.methods = vec![
-        StudyMethod::Module(CreditKind::Shared),
-        StudyMethod::Module(CreditKind::Difference),
-    ];
+    let config = study(128, 500, &[CreditKind::Shared, CreditKind::Difference]);
     let rows = scaling_study(&config, |_| {}).unwrap();
     let mean = |m: CreditKind| {
         let ps: Vec<f64> = rows

@@ -117,6 +117,19 @@ impl NavGrid {
         (d != u32::MAX).then(|| d as f32 / 1000.0)
     }
 
+    /// Of `candidates` (a cell and what it stands for), the one nearest `from` by path, with
+    /// that path's length (m); unreachable ones are skipped, and the first of equals wins.
+    pub fn nearest<T>(
+        &self,
+        from: Cell,
+        candidates: impl IntoIterator<Item = (Cell, T)>,
+    ) -> Option<(f32, T)> {
+        candidates
+            .into_iter()
+            .filter_map(|(cell, t)| Some((self.distance_m(from, cell)?, t)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
     /// The cells one move away from `cell`.
     pub fn neighbours(&self, cell: Cell) -> impl Iterator<Item = Cell> + '_ {
         let list = self

@@ -209,12 +209,11 @@ impl World {
     /// The nearest pad nobody holds or stands on, by path length from robot `id`.
     fn free_pad(&self, id: usize) -> Option<usize> {
         let pads = &self.statics.scenario.layout.charging_pads;
-        let from = self.robot_cell(id);
-        (0..pads.len())
+        let free = (0..pads.len())
             .filter(|&p| self.pad_claims[p].is_none() && !self.occupied_by_other(pads[p], id))
-            .filter_map(|p| Some((self.statics.grid.distance_m(from, pads[p])?, p)))
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, p)| p)
+            .map(|p| (pads[p], p));
+        let (_, pad) = self.statics.grid.nearest(self.robot_cell(id), free)?;
+        Some(pad)
     }
 
     /// Advances the world by one physics tick.
@@ -371,15 +370,11 @@ impl World {
     /// The unclaimed order whose face robot `id` reaches by the shortest path, with that
     /// path's length (m): the order a Pick claims (the first of equals, in queue order).
     pub fn nearest_order(&self, id: usize) -> Option<(f32, usize)> {
-        let from = self.robot_cell(id);
-        self.orders
-            .pending
-            .iter()
-            .filter_map(|&o| {
-                let face = self.orders.orders[o].face;
-                Some((self.statics.grid.distance_m(from, face)?, o))
-            })
-            .min_by(|a, b| a.0.total_cmp(&b.0))
+        let waiting = self.orders.pending.iter();
+        self.statics.grid.nearest(
+            self.robot_cell(id),
+            waiting.map(|&o| (self.orders.orders[o].face, o)),
+        )
     }
 
     /// Path length (m) from robot `id` to the nearest free pad.

@@ -2,7 +2,6 @@
 //! stream.
 
 use super::{Command, Event, Offered, TickOutcome, World};
-use crate::scenario::Cell;
 use crate::sim::Statics;
 use crate::sim::robot::Task;
 use rand::Rng;
@@ -45,20 +44,18 @@ impl World {
             return true;
         }
         let (grid, layout) = (&self.statics.grid, &self.statics.scenario.layout);
-        // The nearest of `to` from `from`, with its path length.
-        let nearest = |from: Cell, to: &mut dyn Iterator<Item = Cell>| {
-            to.filter_map(|c| Some((grid.distance_m(from, c)?, c)))
-                .min_by(|a, b| a.0.total_cmp(&b.0))
-        };
         let Some((to_face_m, order)) = self.nearest_order(id) else {
             return true;
         };
         let face = self.orders.orders[order].face;
-        let Some((to_drop_m, drop)) = nearest(face, &mut layout.drop_points.iter().copied()) else {
+        let Some((to_drop_m, drop)) =
+            grid.nearest(face, layout.drop_points.iter().map(|&c| (c, c)))
+        else {
             return true;
         };
-        let to_pad_m =
-            nearest(drop, &mut layout.charging_pads.iter().copied()).map_or(0.0, |p| p.0);
+        let to_pad_m = grid
+            .nearest(drop, layout.charging_pads.iter().map(|&c| (c, c)))
+            .map_or(0.0, |p| p.0);
         let metres = f64::from(to_face_m + to_drop_m + to_pad_m);
         let seconds = metres / cfg.robots.max_speed_mps + cfg.orders.pick_s + cfg.orders.drop_s;
         let job = metres * cfg.battery.drain_per_m + seconds * cfg.battery.drain_per_s;
