@@ -5,16 +5,19 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use fleetcredit::credit::critic::Critic;
 use fleetcredit::credit::{CreditKind, CriticHeads, CriticSettings};
 use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
-use fleetcredit::scenario::Scenario;
+use fleetcredit::experiment::{Request, load_warehouse};
 use fleetcredit::sim::Statics;
 use fleetcredit::train::{TrainSettings, train_warehouse};
 use nalgebra::DMatrix;
 use std::sync::Arc;
 
 fn learning(c: &mut Criterion) {
-    let statics = Arc::new(Statics::new(
-        Scenario::load("warehouse8").expect("bundled scenario"),
-    ));
+    let experiment = load_warehouse(&Request {
+        scenario: "warehouse8",
+        ..Request::default()
+    })
+    .expect("bundled experiment");
+    let statics = Arc::new(Statics::new(experiment.scenario.clone()));
     let env = WarehouseEnv::new(Arc::clone(&statics), 0);
     let inputs = env.state_dim() + env.n_agents() * env.n_actions() + env.n_agents();
     let settings = CriticSettings {
@@ -40,7 +43,7 @@ fn learning(c: &mut Criterion) {
     let mut group = c.benchmark_group("train_iteration/warehouse8");
     group.sample_size(10);
     for module in [CreditKind::Shared, CreditKind::Coma, CreditKind::Difference] {
-        let mut s = TrainSettings::new(&statics, &statics.config().training, 1);
+        let mut s = TrainSettings::new(&statics, &experiment.training, 1);
         s.episodes = s.batch_episodes;
         group.bench_function(module.name(), |b| {
             b.iter(|| train_warehouse(&statics, module, &s, |_, _| {}))

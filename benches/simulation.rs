@@ -5,6 +5,7 @@
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use fleetcredit::env::WarehouseEnv;
+use fleetcredit::experiment::HeuristicConfig;
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
 use fleetcredit::rollout::{Rollout, run_episode};
 use fleetcredit::scenario::Scenario;
@@ -20,7 +21,7 @@ fn mid_episode(scenario: &str, decisions: u32) -> (WarehouseEnv, ScriptedPolicy)
         Scenario::load(scenario).expect("bundled scenario"),
     ));
     let mut env = WarehouseEnv::new(statics, 1);
-    let policy = ScriptedPolicy::new(ScriptedKind::Heuristic);
+    let policy = ScriptedPolicy::new(ScriptedKind::Heuristic, &HeuristicConfig::default());
     Rollout::new(&policy, 1)
         .horizon(decisions as usize)
         .run(&mut env, &mut ());

@@ -11,7 +11,7 @@ use fleetcredit::credit::{self, CreditKind};
 use fleetcredit::effort::chapter::module_settings;
 use fleetcredit::effort::{EFFORT, EffortGame, NOOP};
 use fleetcredit::env::ActionMask;
-use fleetcredit::scenario::{ScenarioKind, load};
+use fleetcredit::experiment::{Loaded, Request, load};
 use fleetcredit::train::train;
 
 fn main() {
@@ -22,7 +22,11 @@ fn main() {
     let seed: u64 = args
         .next()
         .map_or(0, |a| a.parse().expect("SEED is a number"));
-    let ScenarioKind::Effort(config) = load("effort4").expect("effort4 loads") else {
+    let request = Request {
+        scenario: "effort4",
+        ..Request::default()
+    };
+    let Loaded::Effort(config) = load(&request).expect("effort4 loads") else {
         panic!("effort4 is an effort game");
     };
     let game = EffortGame::from_config(&config.game);

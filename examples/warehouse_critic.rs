@@ -9,7 +9,7 @@
 
 use fleetcredit::credit::CreditKind;
 use fleetcredit::env::WarehouseAction;
-use fleetcredit::scenario::{ScenarioKind, load};
+use fleetcredit::experiment::{Request, load_warehouse};
 use fleetcredit::sim::Statics;
 use fleetcredit::train::{TrainSettings, train};
 use std::sync::Arc;
@@ -28,11 +28,13 @@ fn main() {
         .get(2)
         .map_or(1000, |a| a.parse().expect("SEED is a number"));
     let name = args.get(3).map_or("warehouse8", |s| s);
-    let ScenarioKind::Warehouse(scenario) = load(name).expect("the scenario loads") else {
-        panic!("{name} is not a warehouse");
-    };
-    let statics = Arc::new(Statics::new(*scenario));
-    let mut settings = TrainSettings::new(&statics, &statics.config().training, seed);
+    let experiment = load_warehouse(&Request {
+        scenario: name,
+        ..Request::default()
+    })
+    .expect("the experiment loads");
+    let statics = Arc::new(Statics::new(experiment.scenario.clone()));
+    let mut settings = TrainSettings::new(&statics, &experiment.training, seed);
     settings.episodes = episodes;
     let env = fleetcredit::env::WarehouseEnv::new(Arc::clone(&statics), 0);
     let mut credit = fleetcredit::credit::build(module, &env, settings.critic);

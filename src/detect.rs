@@ -9,6 +9,7 @@
 
 use crate::credit::ground_truth::shapley_of_values;
 use crate::env::WarehouseEnv;
+use crate::experiment::DetectorConfig;
 use crate::interrupt::{self, Interrupted};
 use crate::policy::{Coalition, FleetPolicy, Knockout};
 use crate::rollout::{EpisodeSummary, Observer, run_episode, run_episode_observed};
@@ -28,10 +29,10 @@ pub struct Detector {
 }
 
 impl Detector {
-    /// The scenario's detector.
-    pub fn of(statics: &Statics) -> Detector {
+    /// The experiment's detector.
+    pub fn new(config: &DetectorConfig) -> Detector {
         Detector {
-            idle_threshold: statics.config().detector.idle_threshold,
+            idle_threshold: config.idle_threshold,
         }
     }
 
@@ -119,12 +120,21 @@ impl Detection {
 /// Stops between episodes when an interrupt is requested.
 pub fn detect(
     statics: &Arc<Statics>,
+    detector: Detector,
     policy: &dyn FleetPolicy<WarehouseEnv>,
     seeds: &[u64],
     knockout: bool,
     first_episode: &mut (impl Observer<WarehouseEnv> + Send),
 ) -> Result<Detection, Interrupted> {
-    detect_with_progress(statics, policy, seeds, knockout, first_episode, &|| {})
+    detect_with_progress(
+        statics,
+        detector,
+        policy,
+        seeds,
+        knockout,
+        first_episode,
+        &|| {},
+    )
 }
 
 /// The episodes [`detect`] runs for `seeds`: one per seed, and one per robot and seed for the
@@ -137,6 +147,7 @@ pub fn episodes_to_run(robots: usize, seeds: usize, knockout: bool) -> usize {
 /// bar.
 pub fn detect_with_progress(
     statics: &Arc<Statics>,
+    detector: Detector,
     policy: &dyn FleetPolicy<WarehouseEnv>,
     seeds: &[u64],
     knockout: bool,
@@ -192,7 +203,7 @@ pub fn detect_with_progress(
     } else {
         None
     };
-    Ok(Detector::of(statics).judge(episodes, knockout_marginal))
+    Ok(detector.judge(episodes, knockout_marginal))
 }
 
 /// Robots up to which the episode Shapley value is exact (2^n coalitions per seed).

@@ -3,8 +3,8 @@
 
 use std::path::PathBuf;
 
-/// Anything that can go wrong while loading a scenario: reading files, parsing the TOML,
-/// checking values, or parsing and checking the layout map.
+/// Anything that can go wrong while loading a scenario or an experiment: reading files,
+/// parsing the TOML, checking values, or parsing and checking the layout map.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// No scenario file by that name or path.
@@ -35,6 +35,15 @@ pub enum ScenarioError {
     #[error("{}: `{field}` {message}", .path.display())]
     Invalid {
         path: PathBuf,
+        field: String,
+        message: String,
+    },
+
+    /// A value given on the command line or from Python (`origin`: the flag, or
+    /// `--set KEY=VALUE`) is out of range or of the wrong type.
+    #[error("{origin}: `{field}` {message}")]
+    Override {
+        origin: String,
         field: String,
         message: String,
     },

@@ -4,7 +4,9 @@
 //! list (see ARCHITECTURE.md for the map):
 //! - [`files`], [`interrupt`], [`stats`]: bounded reads and atomic writes, the interrupt
 //!   request, summaries (used at every level).
-//! - [`scenario`]: scenario files and layout maps, loaded once and checked.
+//! - [`scenario`]: scenario files (the world) and layout maps, loaded once and checked.
+//! - [`experiment`]: experiment files (what is learned and judged in a world), overrides,
+//!   seeds: the one checked value every job runs.
 //! - [`sim`]: the rapier2d warehouse (navigation, robots, batteries, orders).
 //! - [`env`]: the multi-agent environment interface over the simulation.
 //! - [`nn`]: the small MLP and Adam that actors and critics are made of.
@@ -24,6 +26,7 @@ pub mod detect;
 pub mod effort;
 pub mod env;
 pub mod error;
+pub mod experiment;
 pub mod files;
 pub mod interrupt;
 pub mod jobs;

@@ -76,6 +76,9 @@ pub struct EpisodeLine {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunReport {
     pub scenario: String,
+    /// The scenario's version.
+    pub version: u32,
+    /// The evaluation seed: episode k uses seed + k.
     pub seed: u64,
     pub episodes: usize,
     pub fleets: Vec<FleetReport>,

@@ -13,10 +13,10 @@
 
 use crate::credit::{self, CreditContext, CreditError, CreditKind, CreditModule, CriticSettings};
 use crate::env::{MultiAgentEnv, WarehouseEnv};
+use crate::experiment::TrainingConfig;
 use crate::nn::{Adam, clip_grad_norm};
 use crate::policy::{ActorFleet, masked_softmax, sample_seed};
 use crate::rollout::{Batch, collect_batch};
-use crate::scenario::TrainingConfig;
 use crate::sim::Statics;
 use nalgebra::DMatrix;
 use std::sync::Arc;
@@ -44,7 +44,7 @@ pub struct TrainSettings {
 }
 
 impl TrainSettings {
-    /// Learner settings from a warehouse scenario's `[training]` table and a training seed.
+    /// Learner settings from a warehouse experiment's `[training]` table and a training seed.
     pub fn new(statics: &Statics, t: &TrainingConfig, seed: u64) -> TrainSettings {
         let cfg = statics.config();
         TrainSettings {

@@ -5,8 +5,9 @@
 //! estimate, so this is a measured property, not a guarantee). The exact-offer test checks the
 //! rule against the job as documented, recomputed here from the navigation graph.
 
-mod common;
+use crate::common;
 
+use fleetcredit::experiment::HeuristicConfig;
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
 use fleetcredit::rollout::run_episode_with;
 use fleetcredit::sim::{Statics, Task};
@@ -14,8 +15,8 @@ use std::sync::Arc;
 
 const SEEDS: [u64; 4] = [1, 2, 3, 4];
 
-/// A warehouse8 whose heuristic never charges (it picks whenever Pick is offered and parks
-/// otherwise), with this reserve and low starting batteries.
+/// A warehouse8 with this reserve and low starting batteries; [`strandings`] runs it with a
+/// heuristic that never charges.
 fn never_charging(reserve: f64) -> Arc<Statics> {
     let dir = common::TempDir::new(&format!("reserve-{reserve}"));
     let text = common::warehouse8_toml()
@@ -25,8 +26,7 @@ fn never_charging(reserve: f64) -> Arc<Statics> {
             1,
         )
         .replacen("initial_min = 0.5", "initial_min = 0.2", 1)
-        .replacen("initial_max = 1.0", "initial_max = 0.4", 1)
-        .replacen("charge_below = 0.4", "charge_below = 0.0", 1);
+        .replacen("initial_max = 1.0", "initial_max = 0.4", 1);
     let path = dir.write("w.toml", &text);
     Arc::new(Statics::new(
         fleetcredit::scenario::Scenario::load(path.to_str().unwrap()).unwrap(),
@@ -34,9 +34,11 @@ fn never_charging(reserve: f64) -> Arc<Statics> {
 }
 
 /// Over the seeds: robots that ran flat in the middle of a job (on the way to an order,
-/// picking, carrying or dropping it), and robots that ran flat at all.
+/// picking, carrying or dropping it), and robots that ran flat at all, under a heuristic that
+/// never charges (it picks whenever Pick is offered and parks otherwise).
 fn strandings(statics: &Arc<Statics>) -> (usize, usize) {
-    let policy = ScriptedPolicy::new(ScriptedKind::Heuristic);
+    let never = HeuristicConfig { charge_below: 0.0 };
+    let policy = ScriptedPolicy::new(ScriptedKind::Heuristic, &never);
     let (mut mid_job, mut all) = (0, 0);
     for seed in SEEDS {
         let mut before: Vec<Task> = Vec::new();

@@ -1,6 +1,6 @@
 //! `fleetcredit bench`, as a user runs it: the table, the JSON figures, and a bad output path.
 
-mod common;
+use crate::common;
 
 use common::{TempDir, fails, fleetcredit, stderr, stdout};
 
@@ -67,4 +67,21 @@ fn bench_refuses_an_unwritable_json_path_before_measuring() {
         "/nonexistent-dir/bench.json",
     ]);
     assert!(err.contains("/nonexistent-dir/bench.json"), "{err}");
+}
+
+#[test]
+fn bench_refuses_the_flags_of_evaluation_and_a_second_budget() {
+    for (flag, value) in [
+        ("--seeds", "1..=2"),
+        ("--eval-seed", "3"),
+        ("--eval-episodes", "2"),
+    ] {
+        let err = fails(&["bench", "--scenario", "warehouse2", flag, value]);
+        assert!(
+            err.contains(flag) && err.contains("bench measures speed"),
+            "{flag}: {err}"
+        );
+    }
+    let err = fails(&["bench", "--scenario", "warehouse2", "--budgets", "2,4"]);
+    assert!(err.contains("takes one budget"), "{err}");
 }

@@ -1,9 +1,9 @@
 //! Bad input gets a clear error naming the problem and where it is, a non-zero exit, and
 //! never a panic. Each test is one mistake a user could make.
 
-mod common;
+use crate::common;
 
-use common::{TempDir, fails, fleetcredit, stderr, warehouse8_toml};
+use common::{TempDir, fails, fleetcredit, stderr, warehouse_experiment_toml, warehouse8_toml};
 
 /// A scenario that is warehouse8 with one line replaced.
 fn scenario_with(dir: &TempDir, find: &str, replace: &str) -> String {
@@ -22,6 +22,25 @@ fn fails_with_line(tag: &str, find: &str, replace: &str) -> String {
     let dir = TempDir::new(tag);
     let path = scenario_with(&dir, find, replace);
     fails(&["--scenario", &path])
+}
+
+/// An experiment that is experiments/warehouse.toml with one line replaced.
+fn experiment_with(dir: &TempDir, find: &str, replace: &str) -> String {
+    let text = warehouse_experiment_toml();
+    assert!(
+        text.contains(find),
+        "fixture line {find:?} not in experiments/warehouse.toml"
+    );
+    dir.write("experiment.toml", &text.replacen(find, replace, 1))
+        .display()
+        .to_string()
+}
+
+/// The error of warehouse8 run with experiments/warehouse.toml with one line replaced.
+fn experiment_fails_with_line(tag: &str, find: &str, replace: &str) -> String {
+    let dir = TempDir::new(tag);
+    let path = experiment_with(&dir, find, replace);
+    fails(&["--experiment", &path])
 }
 
 /// The error of warehouse8 on another map, with one robot.
@@ -178,13 +197,28 @@ fn wrong_flag_and_wrong_value_are_usage_errors() {
     );
     let out = fleetcredit(&["--episodes", "0"]);
     assert_eq!(out.status.code(), Some(2));
+    let out = fleetcredit(&["--eval-episodes", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = fleetcredit(&["--eval-seed", "4294967296"]);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "clap bounds the evaluation seed"
+    );
 }
 
 #[test]
 fn zero_difference_horizon_is_refused() {
-    let err = fails(&["--credit", "difference", "--difference-horizon", "0"]);
+    let err = fails(&[
+        "--credit",
+        "difference",
+        "--set",
+        "training.difference_horizon_s=0",
+    ]);
     assert!(
-        err.contains("--difference-horizon") && err.contains("(got 0)"),
+        err.contains("--set training.difference_horizon_s")
+            && err.contains("`training.difference_horizon_s`")
+            && err.contains("(got 0)"),
         "{err}"
     );
 }
@@ -194,13 +228,13 @@ fn a_horizon_longer_than_the_episode_is_one_episode() {
     let out = fleetcredit(&[
         "--credit",
         "difference",
-        "--difference-horizon",
-        "1e30",
-        "--train-episodes",
+        "--set",
+        "training.difference_horizon_s=1e30",
+        "--budgets",
         "1",
-        "--batch-episodes",
-        "1",
-        "--episodes",
+        "--set",
+        "training.batch_episodes=1",
+        "--eval-episodes",
         "1",
     ]);
     assert!(out.status.success(), "{}", common::stderr(&out));
@@ -265,17 +299,33 @@ fn a_region_no_robot_can_work_in_is_refused() {
 
 #[test]
 fn counts_beyond_their_bound_name_the_flag_or_key_and_the_bound() {
-    for (flag, value) in [
-        ("--episodes", "18446744073709551615"),
-        ("--train-episodes", "1000000000000"),
-        ("--batch-episodes", "18446744073709551615"),
+    // A flag's value beyond the key's bound: the error starts with the flag (for --set, the
+    // assignment) and names the key, the value and the bound.
+    for (flag, value, key) in [
+        ("--eval-episodes", "1000000000000", "training.eval_episodes"),
+        ("--budgets", "1000000000000", "budgets"),
+        (
+            "--set",
+            "training.batch_episodes=1000000000000",
+            "training.batch_episodes",
+        ),
     ] {
         let err = fails(&[flag, value]);
         assert!(
-            err.contains(flag) && err.contains(value) && err.contains(']'),
+            common::error_starts(&err, flag)
+                && err.contains(&format!("`{key}`"))
+                && err.contains("1000000000000")
+                && err.contains(']'),
             "{flag}: {err}"
         );
     }
+    // The alias --episodes of --eval-episodes is named by the flag it stands for.
+    let err = fails(&["--episodes", "1000000000000"]);
+    assert!(
+        err.contains("--eval-episodes") && err.contains("1000000000000"),
+        "{err}"
+    );
+    // The same keys beyond their bound in an experiment file: the file and the key.
     for (find, replace, key) in [
         (
             "critic_hidden = 64",
@@ -293,9 +343,11 @@ fn counts_beyond_their_bound_name_the_flag_or_key_and_the_bound() {
             "training.episodes",
         ),
     ] {
-        let err = fails_with_line("big-count", find, replace);
+        let err = experiment_fails_with_line("big-count", find, replace);
         assert!(
-            err.contains(key) && err.contains("whole number in ["),
+            err.contains("experiment.toml")
+                && err.contains(&format!("`{key}`"))
+                && err.contains("whole number in ["),
             "{key}: {err}"
         );
     }
@@ -335,9 +387,11 @@ fn values_without_meaning_for_the_simulation_are_refused() {
         let err = fails_with_line("meaningless", find, replace);
         assert!(err.contains(key), "{replace}: {err}");
     }
-    let err = fails(&["--lr-actor", "1e30"]);
+    let err = fails(&["--set", "training.lr_actor=1e30"]);
     assert!(
-        err.contains("--lr-actor") && err.contains("(0, 1]"),
+        common::error_starts(&err, "--set training.lr_actor=1e30")
+            && err.contains("`training.lr_actor`")
+            && err.contains("(0, 1]"),
         "{err}"
     );
 }
@@ -368,9 +422,9 @@ fn duplicates_are_refused_and_messages_say_their_cause_once() {
     assert!(err.contains("--credit") && err.contains("twice"), "{err}");
     let err = fails(&["--policy", "heuristic", "--loiter", "2,2"]);
     assert!(err.contains("--loiter") && err.contains("twice"), "{err}");
-    let err = fails(&["--entropy=-1"]);
+    let err = fails(&["--set=training.entropy=-1"]);
     assert!(
-        err.contains("--entropy") && err.contains("[0, 100]"),
+        err.contains("--set training.entropy") && err.contains("[0, 100]"),
         "{err}"
     );
     let err = fails(&["--scenario", "warehouse-nope"]);
@@ -381,17 +435,104 @@ fn duplicates_are_refused_and_messages_say_their_cause_once() {
 
 #[test]
 fn a_warehouse_flag_on_an_effort_game_is_refused_not_ignored() {
-    // The effort game takes its settings from its file; these flags would do nothing there.
+    // The effort game takes its settings from its experiment file (changed with --set);
+    // these flags would do nothing there.
     for (scenario, flag, value) in [
-        ("effort4", "--lr-actor", "0.9"),
-        ("effort4", "--train-episodes", "5"),
+        ("effort4", "--budgets", "5"),
         ("effort4", "--credit", "coma"),
-        ("effort-scaling", "--lr-critic", "0.1"),
+        ("effort4", "--seeds", "1..=3"),
+        ("effort4", "--eval-episodes", "2"),
+        ("effort-scaling", "--credit", "coma"),
+        ("effort-scaling", "--eval-seed", "3"),
+        ("effort-scaling", "--budgets", "5"),
     ] {
         let err = fails(&["--scenario", scenario, flag, value]);
         assert!(
-            err.contains(flag) && err.contains("effort game"),
+            common::error_starts(&err, flag)
+                && err.contains("does not apply to")
+                && err.contains("effort game"),
             "{scenario} {flag}: {err}"
         );
     }
+    for (scenario, flag, value) in [
+        ("effort4", "--policy", "heuristic"),
+        ("effort-scaling", "--record", "/tmp/fleetcredit-never.rrd"),
+    ] {
+        let err = fails(&["--scenario", scenario, flag, value]);
+        assert!(
+            err.contains("is an effort game: --policy")
+                && err.contains("apply to warehouse scenarios"),
+            "{scenario} {flag}: {err}"
+        );
+    }
+}
+
+#[test]
+fn an_experiment_key_in_a_scenario_file_is_refused() {
+    for table in [
+        "[training]\nepisodes = 5\n",
+        "[heuristic]\ncharge_below = 0.1\n",
+        "eval_seed = 3\n",
+    ] {
+        let dir = TempDir::new("key-in-scenario");
+        let text = if table.starts_with('[') {
+            format!("{}\n{table}", warehouse8_toml())
+        } else {
+            format!("{table}{}", warehouse8_toml())
+        };
+        let path = dir.write("scenario.toml", &text);
+        let err = fails(&["--scenario", path.to_str().unwrap()]);
+        assert!(
+            err.contains("scenario.toml") && err.contains("belongs in an experiment file"),
+            "{table}: {err}"
+        );
+    }
+}
+
+#[test]
+fn a_wrong_type_in_an_experiment_file_names_its_line_and_column() {
+    let err = experiment_fails_with_line(
+        "experiment-type",
+        "critic_hidden = 64",
+        "critic_hidden = \"wide\"",
+    );
+    let line = warehouse_experiment_toml()
+        .lines()
+        .position(|l| l.starts_with("critic_hidden"))
+        .unwrap()
+        + 1;
+    assert!(err.contains(&format!("experiment.toml:{line}:")), "{err}");
+    let err = experiment_fails_with_line(
+        "experiment-unknown",
+        "entropy = 0.01",
+        "entropy = 0.01\nentropi = 0.1",
+    );
+    assert!(
+        err.contains("experiment.toml") && err.contains("entropi"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_job_that_trains_once_takes_one_budget_and_one_seed() {
+    let err = fails(&["--budgets", "2,4"]);
+    assert!(
+        common::error_starts(&err, "--budgets") && err.contains("takes one budget"),
+        "{err}"
+    );
+    let err = fails(&["--seeds", "1..=2"]);
+    assert!(
+        common::error_starts(&err, "--seeds") && err.contains("takes one training seed"),
+        "{err}"
+    );
+    let err = fails(&["--set", "training.lr_actor=2"]);
+    assert!(
+        common::error_starts(
+            &err,
+            "--set training.lr_actor=2: `training.lr_actor` must be"
+        ),
+        "{err}"
+    );
+    let err = fails(&["--experiment", "no-such-experiment"]);
+    assert!(err.contains("no-such-experiment"), "{err}");
 }

@@ -2,7 +2,7 @@
 //! every module takes its advantages from its critic as it was before the batch, so the
 //! batch's own returns never leak into its advantages.
 
-mod common;
+use crate::common;
 
 use fleetcredit::credit::{self, CreditContext, CreditKind};
 use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
@@ -17,7 +17,7 @@ use std::sync::Arc;
 #[test]
 fn every_module_reads_the_critic_from_before_the_batch() {
     let statics = common::statics("warehouse2");
-    let settings = TrainSettings::new(&statics, &statics.config().training, 5);
+    let settings = TrainSettings::new(&statics, &common::training("warehouse2"), 5);
     let env = WarehouseEnv::new(Arc::clone(&statics), 0);
     let fleet = ActorFleet::new(&env, 0, false, "uniform", 5);
     let first = collect_batch(
@@ -133,7 +133,7 @@ fn the_global_state_holds_orders_pads_targets_and_timers() {
     }
     let statics = common::statics("warehouse8");
     let mut env = WarehouseEnv::new(Arc::clone(&statics), 3);
-    let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic);
+    let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic("warehouse8"));
     let policy: &dyn FleetPolicy<WarehouseEnv> = &heuristic;
     let mut check = Check {
         decisions: 0,

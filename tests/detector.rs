@@ -2,7 +2,7 @@
 //! the dock (k = 0..3, several seeds), it flags exactly the forced ones and never a heuristic
 //! robot, and a loiterer's knockout marginal is below every working robot's.
 
-mod common;
+use crate::common;
 
 use fleetcredit::detect::detect;
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
@@ -10,6 +10,8 @@ use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
 #[test]
 fn detector_flags_exactly_the_forced_loiterers() {
     let statics = common::statics("warehouse8");
+    let heuristic = common::heuristic("warehouse8");
+    let detector = common::detector("warehouse8");
     let forced_order = [5, 2, 7];
     for seed in [1u64, 2, 3] {
         for k in 0..=3 {
@@ -17,8 +19,17 @@ fn detector_flags_exactly_the_forced_loiterers() {
             let policy = ScriptedPolicy {
                 kind: ScriptedKind::Heuristic,
                 loiter: loiter.clone(),
+                charge_below: heuristic.charge_below,
             };
-            let detection = detect(&statics, &policy, &[seed, seed + 100], true, &mut ()).unwrap();
+            let detection = detect(
+                &statics,
+                detector,
+                &policy,
+                &[seed, seed + 100],
+                true,
+                &mut (),
+            )
+            .unwrap();
             loiter.sort();
             assert_eq!(
                 detection.freeloaders, loiter,
@@ -50,6 +61,7 @@ fn episode_shapley_shares_out_the_team_return_and_ranks_a_loiterer_last() {
     let policy = ScriptedPolicy {
         kind: ScriptedKind::Heuristic,
         loiter: vec![2],
+        charge_below: common::heuristic("warehouse4").charge_below,
     };
     let seeds = [1u64, 2];
     let shapley = episode_shapley(&statics, &policy, &seeds, 16).unwrap();
@@ -96,6 +108,7 @@ fn sampled_episode_shapley_is_efficient_and_close_to_the_exact_value() {
     let policy = ScriptedPolicy {
         kind: ScriptedKind::Heuristic,
         loiter: vec![],
+        charge_below: common::heuristic("warehouse4").charge_below,
     };
     let seeds = [3u64];
     let exact = episode_shapley_with(&statics, &policy, &seeds, true, 0).unwrap();

@@ -1,6 +1,6 @@
 //! Same scenario and seed, same result; a cloned world is a faithful branch.
 
-mod common;
+use crate::common;
 
 use fleetcredit::env::{MultiAgentEnv, Transition, WarehouseEnv};
 use fleetcredit::policy::{Decision, ScriptedKind, ScriptedPolicy};
@@ -66,7 +66,7 @@ impl Observer<WarehouseEnv> for Twin {
 fn a_cloned_world_stepped_with_the_same_actions_stays_identical() {
     let statics = common::statics("warehouse8");
     let mut env = WarehouseEnv::new(statics, 3);
-    let policy = ScriptedPolicy::new(ScriptedKind::Random);
+    let policy = ScriptedPolicy::new(ScriptedKind::Random, &common::heuristic("warehouse8"));
     // Branch mid-episode, with robots in motion and contacts warm.
     Rollout::new(&policy, 9).horizon(60).run(&mut env, &mut ());
     let mut twin = Twin {

@@ -1,7 +1,7 @@
 //! The exact difference reward: equal to the hand-computed marginal on a tiny game, and on
 //! the warehouse equal to an explicit re-simulation of both branches.
 
-mod common;
+use crate::common;
 
 use fleetcredit::credit::{
     self, CreditContext, CreditKind, CriticHeads, CriticSettings, ground_truth::branch_return,

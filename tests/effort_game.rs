@@ -5,23 +5,36 @@ use fleetcredit::effort::{
     Baseline, EFFORT, EffortGame, NOOP, chapter_learner, module_learner, scaling_study,
 };
 use fleetcredit::env::MultiAgentEnv;
+use fleetcredit::experiment::{Loaded, Request};
 use fleetcredit::policy::ActorFleet;
 use fleetcredit::rollout::{Batch, Episode};
-use fleetcredit::scenario::{EffortConfig, ScalingConfig, ScenarioKind, StudyMethod};
+use fleetcredit::scenario::{EffortConfig, ScalingConfig, StudyMethod};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// A bundled effort scenario with its default experiment.
+fn load(scenario: &str) -> Loaded {
+    fleetcredit::experiment::load(&Request {
+        scenario,
+        experiment: None,
+        overrides: &[],
+    })
+    .unwrap()
+}
+
 fn effort4() -> EffortConfig {
-    match fleetcredit::scenario::load("effort4").unwrap() {
-        ScenarioKind::Effort(c) => c,
+    match load("effort4") {
+        Loaded::Effort(c) => c,
         other => panic!("effort4 is an effort game, not {other:?}"),
     }
 }
 
 /// The bundled team-size study cut to one team size, one budget and `methods`.
 fn study(agents: usize, steps: usize, methods: &[CreditKind]) -> ScalingConfig {
-    let (path, text) = fleetcredit::scenario::find("effort-scaling").unwrap();
-    let mut config = ScalingConfig::from_toml(&text, &path).unwrap();
+    let mut config = match load("effort-scaling") {
+        Loaded::EffortScaling(c) => c,
+        other => panic!("effort-scaling is the team-size study, not {other:?}"),
+    };
     config.agents = vec![agents];
     config.steps = vec![steps];
     config.methods = methods.iter().map(|&m| StudyMethod::Module(m)).collect();
@@ -197,9 +210,22 @@ fn with_32_agents_comas_useful_agent_keeps_working_and_the_freeloaders_do_not() 
 
 #[test]
 fn first_seed_moves_the_study_s_seeds_and_is_bounded() {
-    let (path, text) = fleetcredit::scenario::find("effort-scaling").unwrap();
-    let text = text.replace("seeds = 10", "first_seed = 7\nseeds = 2");
-    let mut config = ScalingConfig::from_toml(&text, &path).unwrap();
+    use fleetcredit::scenario::Override;
+    let with_first_seed = |first: i64| {
+        let o = [
+            Override::new("first_seed", toml::Value::Integer(first)),
+            Override::new("seeds", toml::Value::Integer(2)),
+        ];
+        fleetcredit::experiment::load(&Request {
+            scenario: "effort-scaling",
+            experiment: None,
+            overrides: &o,
+        })
+    };
+    let mut config = match with_first_seed(7).unwrap() {
+        Loaded::EffortScaling(c) => c,
+        other => panic!("effort-scaling is the team-size study, not {other:?}"),
+    };
     config.agents = vec![2];
     config.steps = vec![5];
     config.methods = vec![StudyMethod::RunningMean];
@@ -209,10 +235,7 @@ fn first_seed_moves_the_study_s_seeds_and_is_bounded() {
         .map(|r| r.seed)
         .collect();
     assert_eq!(seeds, vec![7, 8]);
-    let text = text.replace("first_seed = 7", "first_seed = 4294967295");
-    let err = ScalingConfig::from_toml(&text, &path)
-        .unwrap_err()
-        .to_string();
+    let err = with_first_seed(4294967295).unwrap_err().to_string();
     assert!(err.contains("first_seed") && err.contains("2^32"), "{err}");
 }
 

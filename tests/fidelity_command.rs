@@ -1,6 +1,6 @@
 //! `fleetcredit fidelity` as a user runs it: the table, its outputs, and its refusals.
 
-mod common;
+use crate::common;
 
 use common::{TempDir, fails, fleetcredit, stderr, stdout};
 
@@ -18,7 +18,7 @@ fn fidelity_prints_its_table_and_writes_json_csv_svg() {
         "warehouse2",
         "--credit",
         "shared,difference",
-        "--train-episodes",
+        "--budgets",
         "4",
         "--seeds",
         "1..=2",
@@ -36,7 +36,7 @@ fn fidelity_prints_its_table_and_writes_json_csv_svg() {
     assert!(out.status.success(), "{}", stderr(&out));
     let table = stdout(&out);
     for line in [
-        "fidelity on warehouse2: 2 training seed(s) 1..=2",
+        "fidelity on warehouse2 v2: 2 training seed(s) 1..=2",
         "horizon bias",
         "does fidelity predict freeloaders?",
     ] {
@@ -81,6 +81,11 @@ fn fidelity_refuses_a_seed_range_with_no_seed_and_names_the_flag() {
     );
     let err = fails(&["fidelity", "--scenario", "warehouse2", "--seeds", "1..x"]);
     assert!(err.contains("'x' is not a seed"), "{err}");
+    let err = fails(&["fidelity", "--scenario", "warehouse2", "--budgets", "2,4"]);
+    assert!(
+        common::error_starts(&err, "--budgets") && err.contains("takes one budget"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -92,7 +97,7 @@ fn fidelity_measures_stored_fleets_and_names_a_missing_one() {
         "warehouse2",
         "--credit",
         "coma",
-        "--train-episodes",
+        "--budgets",
         "4",
         "--save-policy",
         fleets.to_str().unwrap(),
@@ -104,7 +109,7 @@ fn fidelity_measures_stored_fleets_and_names_a_missing_one() {
         "warehouse2",
         "--credit",
         "coma",
-        "--train-episodes",
+        "--budgets",
         "4",
         "--decisions",
         "8",

@@ -1,7 +1,7 @@
-//! The figures the README shows come from the commands that make their numbers: a sweep's
+//! The figures the README and docs/results/ show come from the commands that make their numbers: a sweep's
 //! SVG and the team-size study's, each with its titles, axes and one line per module.
 
-mod common;
+use crate::common;
 
 use common::{TempDir, fleetcredit, stderr};
 
@@ -28,8 +28,8 @@ fn a_sweep_draws_its_rows() {
         "--budgets",
         "2,4",
         "--seeds",
-        "2",
-        "--episodes",
+        "1..=2",
+        "--eval-episodes",
         "1",
         "--csv",
         csv.to_str().unwrap(),
@@ -62,7 +62,7 @@ fn the_team_size_study_draws_every_fleet_and_resumes_from_its_csvs() {
             "warehouse2,warehouse4",
             "--credit",
             "shared",
-            "--budget",
+            "--budgets",
             "2",
             "--seeds",
             "1",

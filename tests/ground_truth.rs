@@ -2,7 +2,7 @@
 //! modules give what explicit re-simulation gives, exact Shapley credit is efficient on real
 //! warehouse decisions, and the fidelity measurement holds its sanity check.
 
-mod common;
+use crate::common;
 
 use fleetcredit::credit::ground_truth::{Branches, DecisionPoint, recorded_return};
 use fleetcredit::credit::{
@@ -191,13 +191,14 @@ fn exact_shapley_credit_is_efficient_on_warehouse_decisions_and_the_module_gives
 #[test]
 fn the_difference_module_against_its_own_ground_truth_has_correlation_one() {
     let statics = common::statics("warehouse2");
-    let mut t = statics.config().training.clone();
+    let mut t = common::training("warehouse2");
     t.episodes = 4;
     t.credit = vec![CreditKind::Difference, CreditKind::Shared];
     let eval_seeds = evaluation_seeds(1, 2);
     let job = FidelityJob {
         statics: &statics,
         training: &t,
+        detector: common::detector("warehouse2"),
         modules: &t.credit,
         seeds: &[1],
         eval_seeds: &eval_seeds,

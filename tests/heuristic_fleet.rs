@@ -1,6 +1,6 @@
 //! The scripted heuristic fleet works: steady deliveries, no deadlock, nobody stranded.
 
-mod common;
+use crate::common;
 
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
 use fleetcredit::rollout::run_episode_with;
@@ -15,7 +15,7 @@ fn heuristic_fleet_delivers_steadily_without_deadlock() {
         let mut last = 0;
         let summary = run_episode_with(
             &statics,
-            &ScriptedPolicy::new(ScriptedKind::Heuristic),
+            &ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic("warehouse8")),
             seed,
             |w| {
                 let done = w.orders.counts().completed;
@@ -54,13 +54,13 @@ fn forced_loiterers_sit_at_the_dock_and_cost_the_team() {
     let statics = common::statics("warehouse8");
     let working = run_episode_with(
         &statics,
-        &ScriptedPolicy::new(ScriptedKind::Heuristic),
+        &ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic("warehouse8")),
         1,
         |_| {},
     );
     let loitering = ScriptedPolicy {
-        kind: ScriptedKind::Heuristic,
         loiter: vec![2, 5],
+        ..ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic("warehouse8"))
     };
     let lazy = run_episode_with(&statics, &loitering, 1, |_| {});
     for id in [2, 5] {

@@ -1,7 +1,7 @@
 //! The main job as a user runs it: train, evaluate, compare; store and reuse fleets; and what
 //! happens when something goes wrong.
 
-mod common;
+use crate::common;
 
 use common::{TempDir, fails, fleetcredit, stderr, stdout, warehouse8_toml};
 use serde_json::Value;
@@ -11,9 +11,9 @@ fn quick(extra: &[&str]) -> std::process::Output {
     let mut args = vec![
         "--scenario",
         "warehouse8",
-        "--train-episodes",
+        "--budgets",
         "8",
-        "--episodes",
+        "--eval-episodes",
         "1",
     ];
     args.extend_from_slice(extra);
@@ -28,8 +28,13 @@ fn main_job_reports_every_fleet_in_the_json() {
     assert!(out.status.success(), "{}", stderr(&out));
     let text = stdout(&out);
     assert!(text.contains("comparison"), "{text}");
+    assert!(
+        text.starts_with("scenario warehouse8 v2, seed 1, 1 evaluation episodes per fleet"),
+        "{text}"
+    );
     let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(report["scenario"], "warehouse8");
+    assert_eq!(report["version"], 2);
     assert!(report["seed"].is_u64());
     let fleets = report["fleets"].as_array().unwrap();
     let names: Vec<&str> = fleets.iter().map(|f| f["name"].as_str().unwrap()).collect();
@@ -141,4 +146,64 @@ fn an_unknown_credit_module_is_named() {
     assert!(!out.status.success());
     let err = stderr(&out);
     assert!(err.contains("telepathy") && err.contains("coma"), "{err}");
+}
+
+#[test]
+fn the_default_experiment_is_experiments_warehouse_and_scenarios_hold_no_learning_settings() {
+    // One experiment for every warehouse: the scenario files describe the world only.
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
+    for name in [
+        "warehouse2",
+        "warehouse4",
+        "warehouse8",
+        "warehouse16",
+        "warehouse32",
+    ] {
+        let text = std::fs::read_to_string(dir.join(format!("{name}.toml"))).unwrap();
+        for table in ["[training]", "[detector]", "[heuristic]"] {
+            assert!(!text.contains(table), "{name}.toml has a {table} table");
+        }
+        assert!(
+            !text.lines().any(|l| l.starts_with("seed")),
+            "{name}.toml has a seed"
+        );
+    }
+    // Without flags and with --experiment warehouse, the same run.
+    let tmp = TempDir::new("default-experiment");
+    let run = |experiment: &[&str], json: &str| {
+        let json = tmp.path().join(json);
+        let mut args = vec![
+            "--credit",
+            "shared",
+            "--budgets",
+            "2",
+            "--eval-episodes",
+            "1",
+            "--set",
+            "episode_s=20",
+            "--json",
+            json.to_str().unwrap(),
+        ];
+        args.extend_from_slice(experiment);
+        let out = fleetcredit(&args);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let text = stdout(&out);
+        let mut report: Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        for fleet in report["fleets"].as_array_mut().unwrap() {
+            // The only figure that may differ between two runs.
+            fleet.as_object_mut().unwrap().remove("train_seconds");
+        }
+        // Everything printed before the comparison (whose rows show training seconds).
+        let tables = text[..text.find("comparison (").expect("a comparison")].to_string();
+        (tables, report)
+    };
+    let plain = run(&[], "plain.json");
+    let named = run(&["--experiment", "warehouse"], "named.json");
+    assert!(
+        plain.0.starts_with("scenario warehouse8 v2, seed 1,"),
+        "{}",
+        plain.0
+    );
+    assert_eq!(plain, named, "--experiment warehouse is the default");
 }

@@ -2,7 +2,7 @@
 //! refused up front, outputs appear whole or not at all, an interrupt keeps what was
 //! finished, and a sweep resumes where it stopped.
 
-mod common;
+use crate::common;
 
 use common::{TempDir, fails, fleetcredit, stderr, warehouse8_toml};
 use std::process::{Child, Command, Stdio};
@@ -13,9 +13,9 @@ fn save_shared(dir: &std::path::Path) {
     let saved = fleetcredit(&[
         "--credit",
         "shared",
-        "--train-episodes",
+        "--budgets",
         "2",
-        "--episodes",
+        "--eval-episodes",
         "1",
         "--save-policy",
         dir.to_str().unwrap(),
@@ -159,7 +159,7 @@ fn long_job(json: &std::path::Path) -> Vec<String> {
     [
         "--credit",
         "shared,coma,difference",
-        "--train-episodes",
+        "--budgets",
         "100000",
         "--json",
         json.to_str().unwrap(),
@@ -228,9 +228,9 @@ fn a_second_signal_exits_at_once_and_a_kill_leaves_the_previous_report() {
     let slow = [
         "--credit",
         "difference",
-        "--batch-episodes",
-        "64",
-        "--train-episodes",
+        "--set",
+        "training.batch_episodes=64",
+        "--budgets",
         "100000",
     ];
     let child = spawn(&slow);
@@ -254,8 +254,8 @@ fn a_sweep_resumes_from_its_csv_and_never_keeps_a_half_row() {
             "--budgets",
             "2",
             "--seeds",
-            "2",
-            "--episodes",
+            "1..=2",
+            "--eval-episodes",
             "1",
             "--csv",
             csv.to_str().unwrap(),
@@ -266,8 +266,20 @@ fn a_sweep_resumes_from_its_csv_and_never_keeps_a_half_row() {
     let full = std::fs::read_to_string(&csv).unwrap();
     let lines: Vec<&str> = full.lines().collect();
     assert_eq!(lines.len(), 3, "{full}");
+    assert_eq!(
+        lines[0],
+        "scenario,version,module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds,\
+         freeloaders_at_0_2,freeloaders_at_0_4,idle_fractions,decisions_played,decisions_simulated"
+    );
+    assert!(lines[1].starts_with("warehouse8,2,shared,2,1,"), "{full}");
+    assert!(lines[2].starts_with("warehouse8,2,shared,2,2,"), "{full}");
     // As a kill during the second run leaves it: the first row, and half of the second.
-    let half = format!("{}\n{}\n{}", lines[0], lines[1], &lines[2][..10]);
+    let half = format!(
+        "{}\n{}\n{}",
+        lines[0],
+        lines[1],
+        &lines[2][..lines[2].len() / 2]
+    );
     std::fs::write(&csv, &half).unwrap();
     let resumed = sweep(&csv);
     assert!(resumed.status.success(), "{}", stderr(&resumed));
@@ -278,11 +290,11 @@ fn a_sweep_resumes_from_its_csv_and_never_keeps_a_half_row() {
     );
     let again = std::fs::read_to_string(&csv).unwrap();
     let strip = |t: &str| -> Vec<String> {
-        // Every field but the seventh, train_seconds.
+        // Every field but the ninth, train_seconds.
         t.lines()
             .map(|l| {
                 let mut f: Vec<&str> = l.split(',').collect();
-                f.remove(6);
+                f.remove(8);
                 f.join(",")
             })
             .collect()
@@ -305,4 +317,26 @@ fn a_sweep_resumes_from_its_csv_and_never_keeps_a_half_row() {
     };
     assert!(err.contains("not a sweep CSV"), "{err}");
     assert_eq!(std::fs::read_to_string(&other).unwrap(), "my notes\n");
+    // Runs of another version of the world, or of another world, are not resumed from.
+    for (from, to, named) in [
+        ("warehouse8,2,", "warehouse8,1,", "warehouse8 version 1"),
+        ("warehouse8,2,", "warehouse4,2,", "warehouse4 version 2"),
+    ] {
+        let stale = format!("{}\n{}\n", lines[0], lines[1].replacen(from, to, 1));
+        let old = dir.write("old.csv", &stale);
+        let out = sweep(&old);
+        assert!(!out.status.success());
+        let err = stderr(&out);
+        assert!(
+            err.contains("line 2")
+                && err.contains(named)
+                && err.contains("not of warehouse8 version 2"),
+            "{err}"
+        );
+        assert_eq!(
+            std::fs::read_to_string(&old).unwrap(),
+            stale,
+            "the file is kept"
+        );
+    }
 }

@@ -1,7 +1,7 @@
 //! Physical and bookkeeping invariants, checked after every physics tick of whole heuristic
 //! episodes on several seeds.
 
-mod common;
+use crate::common;
 
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
 use fleetcredit::rollout::run_episode_with;
@@ -31,11 +31,12 @@ fn fast_robots_keep_ccd_and_stay_out_of_solids() {
 
 /// Heuristic and random fleets (the random one drives into every corner) on several seeds.
 fn assert_robots_stay_out_of_solids(statics: &Arc<Statics>) {
+    let heuristic = common::heuristic("warehouse8");
     for kind in [ScriptedKind::Heuristic, ScriptedKind::Random] {
         for seed in SEEDS {
             let mut worst = 0.0f32;
             let mut ticks = 0;
-            run_episode_with(statics, &ScriptedPolicy::new(kind), seed, |w| {
+            run_episode_with(statics, &ScriptedPolicy::new(kind, &heuristic), seed, |w| {
                 ticks += 1;
                 for r in &w.robots {
                     worst = worst.max(w.solid_penetration_m(r.id));
@@ -61,7 +62,7 @@ fn batteries_stay_in_range_and_charging_raises_them() {
         let mut charging_ticks = 0;
         run_episode_with(
             &statics,
-            &ScriptedPolicy::new(ScriptedKind::Heuristic),
+            &ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic("warehouse8")),
             seed,
             |w| {
                 for r in &w.robots {
@@ -101,7 +102,7 @@ fn orders_are_conserved_at_every_tick() {
         let mut last_completed = 0;
         run_episode_with(
             &statics,
-            &ScriptedPolicy::new(ScriptedKind::Heuristic),
+            &ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic("warehouse8")),
             seed,
             |w| {
                 let c = w.orders.counts();
@@ -162,7 +163,6 @@ fn stranded_robots_release_unpicked_orders_and_the_books_still_balance() {
         .replacen("initial_max = 1.0", "initial_max = 0.15", 1)
         .replacen("pick_reserve = 1.25", "pick_reserve = 0.0", 1)
         .replacen("pick_s = 3.0", "pick_s = 20.0", 1)
-        .replacen("charge_below = 0.4", "charge_below = 0.0", 1)
         .replacen("drain_per_s = 0.03", "drain_per_s = 0.5", 1);
     let path = dir.write("low.toml", &text);
     let statics = std::sync::Arc::new(fleetcredit::sim::Statics::new(
@@ -172,7 +172,10 @@ fn stranded_robots_release_unpicked_orders_and_the_books_still_balance() {
     let mut stranded_picking = 0;
     let summary = run_episode_with(
         &statics,
-        &ScriptedPolicy::new(ScriptedKind::Heuristic),
+        &ScriptedPolicy::new(
+            ScriptedKind::Heuristic,
+            &fleetcredit::experiment::HeuristicConfig { charge_below: 0.0 },
+        ),
         4,
         |w| {
             for (r, prev) in w.robots.iter().zip(&before) {

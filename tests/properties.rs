@@ -2,7 +2,7 @@
 //! loading it is a clean error or a world whose invariants hold while a random fleet works in
 //! it. Nothing panics, and every run ends within its bounds.
 
-mod common;
+use crate::common;
 
 use fleetcredit::env::WarehouseEnv;
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
@@ -90,7 +90,10 @@ fn load_and_run(config: ScenarioConfig, map: &str) -> bool {
     let limit = statics.episode_ticks as usize;
     let mut env = WarehouseEnv::new(Arc::clone(&statics), 7);
     let mut check = Invariants { ticks: 0 };
-    let policy = ScriptedPolicy::new(ScriptedKind::Random);
+    let policy = ScriptedPolicy::new(
+        ScriptedKind::Random,
+        &fleetcredit::experiment::HeuristicConfig::default(),
+    );
     Rollout::new(&policy, 7).run(&mut env, &mut check);
     assert_eq!(
         check.ticks, limit,
@@ -159,11 +162,13 @@ fn any_values_load_cleanly_or_run() {
 }
 
 /// Random overrides (real and made-up dotted keys, values of every TOML type, some out of
-/// range) on warehouse8: each load is a clean error naming the override's key, or a scenario
-/// whose value at that key is the override's. Nothing panics.
+/// range) on warehouse8 and its experiment: each load is a clean error naming the override's
+/// key, or an experiment whose value at that key (in the world or in `[training]`) is the
+/// override's. Nothing panics.
 #[test]
 fn any_overrides_load_cleanly_or_take_effect() {
-    use fleetcredit::scenario::{Override, ScenarioKind, load_with};
+    use fleetcredit::experiment::{Request, load_warehouse};
+    use fleetcredit::scenario::Override;
     const KEYS: [&str; 12] = [
         "episode_s",
         "decision_interval_s",
@@ -190,14 +195,22 @@ fn any_overrides_load_cleanly_or_take_effect() {
             4 => toml::Value::String("fast".into()),
             _ => toml::Value::Array(vec![toml::Value::Integer(1)]),
         };
-        let o = Override {
-            key: key.to_string(),
-            value: value.clone(),
+        let o = [Override::new(key, value.clone())];
+        let request = Request {
+            scenario: "warehouse8",
+            experiment: None,
+            overrides: &o,
         };
-        match load_with("warehouse8", &[o]) {
-            Ok(ScenarioKind::Warehouse(s)) => {
+        match load_warehouse(&request) {
+            Ok(e) => {
                 loaded += 1;
-                let table = toml::Value::try_from(&s.config).expect("a config serialises");
+                let mut table =
+                    toml::Value::try_from(&e.scenario.config).expect("a config serialises");
+                let training = toml::Value::try_from(&e.training).expect("settings serialise");
+                table
+                    .as_table_mut()
+                    .unwrap()
+                    .insert("training".into(), training);
                 let mut at = &table;
                 for part in key.split('.') {
                     at = &at[part];
@@ -208,7 +221,6 @@ fn any_overrides_load_cleanly_or_take_effect() {
                 };
                 assert!(same, "{key} = {value} loaded as {at}");
             }
-            Ok(_) => panic!("warehouse8 is a warehouse"),
             Err(e) => {
                 refused += 1;
                 let text = e.to_string();

@@ -1,7 +1,7 @@
 //! rerun recordings: read back and checked, and recording leaves the results unchanged.
 #![cfg(feature = "record")]
 
-mod common;
+use crate::common;
 
 use common::{TempDir, fails, fleetcredit, stderr};
 use fleetcredit::credit::CreditKind;
@@ -66,7 +66,8 @@ fn decode(messages: Vec<LogMsg>) -> Decoded {
     }
 }
 
-/// The main job on warehouse8 for one module, briefly trained, capturing the episodes.
+/// The main job on warehouse8 for one module, briefly trained from training seed `seed` and
+/// evaluated from seed `seed`, capturing the episodes.
 fn compare(
     module: CreditKind,
     eval_episodes: usize,
@@ -74,14 +75,16 @@ fn compare(
     progress: &mut impl Progress,
 ) -> Comparison {
     let statics = common::statics("warehouse8");
-    let mut training = statics.config().training.clone();
-    training.credit = vec![module];
-    training.episodes = 4;
-    training.eval_episodes = eval_episodes;
+    let mut experiment = common::experiment("warehouse8");
+    experiment.training.credit = vec![module];
+    experiment.training.episodes = 4;
+    experiment.budgets = vec![4];
+    experiment.training.eval_episodes = eval_episodes;
+    experiment.eval_seed = seed;
+    experiment.seeds = fleetcredit::experiment::Seeds::one(seed).unwrap();
     Compare {
         statics: &statics,
-        training: &training,
-        seed,
+        experiment: &experiment,
         stored: None,
         capture: true,
         episode_shapley: None,
@@ -131,14 +134,22 @@ fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robo
 
     // A scripted fleet with two forced loiterers, captured while the detector evaluates it.
     let loiter = ScriptedPolicy {
-        kind: ScriptedKind::Heuristic,
         loiter: vec![2, 5],
+        ..ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic("warehouse8"))
     };
     let mut capture = Some(EpisodeCapture::new(&WarehouseEnv::new(
         Arc::clone(&statics),
         1,
     )));
-    let detection = detect(&statics, &loiter, &[1], true, &mut capture).unwrap();
+    let detection = detect(
+        &statics,
+        common::detector("warehouse8"),
+        &loiter,
+        &[1],
+        true,
+        &mut capture,
+    )
+    .unwrap();
     assert_eq!(detection.freeloaders, vec![2, 5]);
     let layout = &statics.scenario.layout;
     let capture = capture.unwrap();
@@ -264,9 +275,9 @@ fn recording_does_not_change_the_report() {
     let base = [
         "--scenario",
         "warehouse8",
-        "--train-episodes",
+        "--budgets",
         "6",
-        "--episodes",
+        "--eval-episodes",
         "1",
         "--credit",
         "shared,coma",

@@ -1,7 +1,7 @@
 //! `fleetcredit sweep` with seed ranges, statistics and the idle-fraction figure, as a user
 //! runs it.
 
-mod common;
+use crate::common;
 
 use common::{TempDir, fails, fleetcredit, stderr, stdout};
 
@@ -29,7 +29,7 @@ fn a_sweep_on_a_seed_range_prints_intervals_and_p_values_against_shared() {
     assert!(out.status.success(), "{}", stderr(&out));
     let text = stdout(&out);
     assert!(
-        text.contains("training seeds 3..6, evaluation seeds 7..11"),
+        text.contains("scenario warehouse2 v2, training seeds 3..=5, evaluation seeds 7..11"),
         "{text}"
     );
     assert!(
@@ -82,13 +82,16 @@ fn the_csv_counts_the_simulation_and_a_figure_draws_against_it() {
     assert!(out.status.success(), "{}", stderr(&out));
     let text = std::fs::read_to_string(&csv).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    assert_eq!(&header[10..], ["decisions_played", "decisions_simulated"]);
+    assert_eq!(header.len(), 14, "{text}");
+    assert_eq!(&header[..3], ["scenario", "version", "module"]);
+    assert_eq!(&header[12..], ["decisions_played", "decisions_simulated"]);
     for line in text.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
-        let (played, simulated): (u64, u64) = (f[10].parse().unwrap(), f[11].parse().unwrap());
+        assert_eq!((f[0], f[1]), ("warehouse2", "2"), "{line}");
+        let (played, simulated): (u64, u64) = (f[12].parse().unwrap(), f[13].parse().unwrap());
         assert!(played > 0, "{line}");
         // The shared reward re-simulates nothing; the difference reward a branch per choice.
-        assert_eq!(simulated == 0, f[0] == "shared", "{line}");
+        assert_eq!(simulated == 0, f[2] == "shared", "{line}");
     }
     let svg = std::fs::read_to_string(&svg).unwrap();
     assert!(svg.contains("<svg") && svg.contains("decisions simulated in training"));
@@ -96,19 +99,24 @@ fn the_csv_counts_the_simulation_and_a_figure_draws_against_it() {
 
 #[test]
 fn a_sweep_refuses_an_empty_seed_range() {
-    let err = fails(&["sweep", "--budgets", "2", "--seeds", "0"]);
+    let err = fails(&["sweep", "--budgets", "2", "--seeds", "3..3"]);
+    assert!(
+        err.contains("--seeds") && err.contains("holds no seed"),
+        "{err}"
+    );
+    let err = fails(&["sweep", "--budgets", "2", "--seeds", "4..=3"]);
     assert!(
         err.contains("--seeds") && err.contains("holds no seed"),
         "{err}"
     );
 }
 
-/// The CSV's rows without `train_seconds` (column 7), the one field a rerun changes.
+/// The CSV's rows without `train_seconds` (column 9), the one field a rerun changes.
 fn without_times(csv: &str) -> Vec<String> {
     csv.lines()
         .map(|l| {
             let mut f: Vec<&str> = l.split(',').collect();
-            f.remove(6);
+            f.remove(8);
             f.join(",")
         })
         .collect()
@@ -161,7 +169,7 @@ fn cells_run_one_by_one_make_the_sweeps_csv_row_for_row() {
     for index in ["0", "1", "2", "3", "4", "5", "6", "7", "3"] {
         let out = run(args(&["--cell", index, "--csv", cells.to_str().unwrap()]));
         assert!(out.status.success(), "{}", stderr(&out));
-        assert!(stdout(&out).starts_with("module,episodes,seed"));
+        assert!(stdout(&out).starts_with("scenario,version,module,episodes,seed"));
     }
     let whole = std::fs::read_to_string(&whole).unwrap();
     let cells = std::fs::read_to_string(&cells).unwrap();
@@ -171,5 +179,53 @@ fn cells_run_one_by_one_make_the_sweeps_csv_row_for_row() {
     assert!(
         err.contains("this sweep has runs 0..8 (see --list-cells), not 8"),
         "{err}"
+    );
+}
+
+#[test]
+fn one_number_is_one_seed_and_a_range_is_a_range() {
+    let cells = |seeds: &str| {
+        let out = fleetcredit(&[
+            "sweep",
+            "--scenario",
+            "warehouse2",
+            "--credit",
+            "shared",
+            "--budgets",
+            "2",
+            "--seeds",
+            seeds,
+            "--list-cells",
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        stdout(&out)
+            .lines()
+            .skip(1)
+            .map(String::from)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(cells("5"), ["0,shared,2,5"], "--seeds 5 is seed 5 alone");
+    assert_eq!(
+        cells("1..=3"),
+        ["0,shared,2,1", "1,shared,2,2", "2,shared,2,3"]
+    );
+    assert_eq!(cells("1..3"), ["0,shared,2,1", "1,shared,2,2"]);
+    // Without --seeds, the evaluation seed alone.
+    let out = fleetcredit(&[
+        "sweep",
+        "--scenario",
+        "warehouse2",
+        "--credit",
+        "shared",
+        "--budgets",
+        "2",
+        "--eval-seed",
+        "9",
+        "--list-cells",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(
+        stdout(&out).lines().skip(1).collect::<Vec<_>>(),
+        ["0,shared,2,9"]
     );
 }

@@ -2,7 +2,7 @@
 //! counterfactual credit leaves no idle robots and keeps throughput near the heuristic's, the
 //! shared reward leaves freeloaders, and training is deterministic.
 
-mod common;
+use crate::common;
 
 use fleetcredit::credit::{self, CreditKind, CriticHeads, CriticSettings};
 use fleetcredit::env::{ActionMask, EnvError, MultiAgentEnv, Transition};
@@ -14,13 +14,13 @@ use std::sync::Arc;
 
 /// Training seeds from the reporting set (1000 and up, never used to choose a setting; the
 /// tuning seeds are 1..=5), and the reporting evaluation episodes 1000..1003, as in the
-/// README's tables.
+/// tables of docs/results/.
 const SEEDS: [u64; 3] = [1000, 1001, 1002];
 const EVAL_SEED: u64 = 1000;
 
 /// The reporting evaluation seeds.
 fn eval_seeds(statics: &Statics) -> Vec<u64> {
-    let t = &statics.config().training;
+    let t = common::training(&statics.config().name);
     (0..t.eval_episodes as u64).map(|k| EVAL_SEED + k).collect()
 }
 
@@ -31,10 +31,12 @@ fn train_and_evaluate(
     episodes: usize,
 ) -> Vec<(Vec<usize>, f64, f64)> {
     let seeds = eval_seeds(statics);
+    let detector = common::detector(&statics.config().name);
+    let t = common::training(&statics.config().name);
     SEEDS
         .iter()
         .map(|&seed| {
-            let mut settings = TrainSettings::new(statics, &statics.config().training, seed);
+            let mut settings = TrainSettings::new(statics, &t, seed);
             settings.episodes = episodes;
             let trained = train_warehouse(statics, module, &settings, |_, _| {}).0;
             assert!(
@@ -42,7 +44,7 @@ fn train_and_evaluate(
                 "{module} seed {seed}: {:?}",
                 trained.error
             );
-            let report = evaluate(statics, &trained.fleet, &seeds, false).unwrap();
+            let report = evaluate(statics, detector, &trained.fleet, &seeds, false).unwrap();
             (
                 report.freeloaders,
                 report.orders_per_hour,
@@ -54,9 +56,11 @@ fn train_and_evaluate(
 
 /// The heuristic fleet's (orders/hour, team return) on the reporting evaluation seeds.
 fn heuristic(statics: &Arc<Statics>) -> (f64, f64) {
+    let name = &statics.config().name;
     let report = evaluate(
         statics,
-        &ScriptedPolicy::new(ScriptedKind::Heuristic),
+        common::detector(name),
+        &ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic(name)),
         &eval_seeds(statics),
         false,
     )
@@ -95,8 +99,8 @@ fn no_idle_robots_after_training_coma() {
 }
 
 /// The difference reward at the scenario's budget, 40 episodes; its fleets also beat the
-/// heuristic's return on average (the README's sweep: 60.2 [59.6, 60.9] against 59.2 over 10
-/// seeds; 43.4 before the battery reserve, when its robots ran flat near the episode's end).
+/// heuristic's return on average (docs/results/warehouse8-sweep.md: 60.2 [59.6, 60.9] against
+/// 59.2 over 10 seeds).
 #[test]
 fn no_idle_robots_after_training_difference() {
     let (runs, heuristic_return) = assert_no_idle_robots(CreditKind::Difference, 40);
@@ -131,7 +135,8 @@ fn shared_reward_leaves_freeloaders() {
 fn training_twice_with_one_seed_gives_identical_weights() {
     let statics = common::statics("warehouse8");
     for module in [CreditKind::Shared, CreditKind::Coma] {
-        let mut settings = TrainSettings::new(&statics, &statics.config().training, 7);
+        let mut settings =
+            TrainSettings::new(&statics, &common::training(&statics.config().name), 7);
         settings.episodes = 12;
         let a = train_warehouse(&statics, module, &settings, |_, _| {}).0;
         let b = train_warehouse(&statics, module, &settings, |_, _| {}).0;
@@ -258,7 +263,7 @@ fn frozen_actors_stay_as_given_while_the_critic_learns() {
     use fleetcredit::env::WarehouseEnv;
     use fleetcredit::train::train_from;
     let statics = common::statics("warehouse2");
-    let mut settings = TrainSettings::new(&statics, &statics.config().training, 3);
+    let mut settings = TrainSettings::new(&statics, &common::training(&statics.config().name), 3);
     settings.episodes = 4;
     let env = WarehouseEnv::new(Arc::clone(&statics), 0);
     let mut module = credit::build(CreditKind::Coma, &env, settings.critic);

@@ -62,7 +62,7 @@ class FleetEnv(ParallelEnv):
     PettingZoo's seed test, needs.
     """
 
-    metadata = {"name": "fleetcredit_v0", "render_modes": [], "is_parallelizable": True}
+    metadata = {"name": "fleetcredit", "render_modes": [], "is_parallelizable": True}
 
     def __init__(
         self,
@@ -83,6 +83,9 @@ class FleetEnv(ParallelEnv):
         self.scenario = scenario
         self.overrides = _overrides(overrides, more_overrides)
         self._env = _core.Env(scenario, seed, self.overrides)
+        # PettingZoo names an environment with its version: the scenario's, bumped whenever a
+        # change can move results.
+        self.metadata = {**self.metadata, "name": f"fleetcredit_{self._env.name}_v{self._env.version}"}
         self._started = False
         self._illegal = illegal_actions
         self._seeds = np.random.default_rng(self._env.seed)

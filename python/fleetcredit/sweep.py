@@ -21,38 +21,20 @@ from . import _core
 DESCRIPTION = (
     "Run fleetcredit's budget sweep as Ray tasks, one task per (module, budget, training "
     "seed), and write the CSV the Rust `fleetcredit sweep --csv` writes, row for row. "
-    "Rerun with the same CSV to resume. It takes the Rust sweep's flags that say which runs "
-    "there are; other training settings come from the scenario file (the Rust sweep's "
-    "--lr-actor and the like: write them into a scenario file and name it). The figures "
-    "and the summary come from `fleetcredit sweep` on the finished CSV."
+    "Rerun with the same CSV to resume. It takes the Rust sweep's experiment flags "
+    "(--experiment, --credit, --budgets, --seeds, --eval-seed, --set KEY=VALUE) with the same "
+    "meaning. The figures and the summary come from `fleetcredit sweep` on the finished CSV."
 )
 
 
-def parse_seeds(text: str) -> list[int]:
-    """N (seeds 1..=N), A..B (B excluded) or A..=B, as the Rust sweep reads --seeds."""
-
-    def number(part: str) -> int:
-        try:
-            n = int(part.strip())
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"'{part}' is not a seed (a whole number)") from None
-        if not 0 <= n <= 2**32 - 1:
-            raise argparse.ArgumentTypeError(f"seed {n} is outside 0..2^32 - 1")
-        return n
-
-    if "..=" in text:
-        a, b = text.split("..=", 1)
-        start, end = number(a), number(b) + 1
-    elif ".." in text:
-        a, b = text.split("..", 1)
-        start, end = number(a), number(b)
-    else:
-        start, end = 1, number(text) + 1
-    if end <= start:
-        raise argparse.ArgumentTypeError(f"'{text}' names no seeds")
-    if end - start > 10000:
-        raise argparse.ArgumentTypeError(f"'{text}' names more than 10000 seeds")
-    return list(range(start, end))
+def seeds_text(text: str) -> str:
+    """Training seeds in the grammar of the Rust CLI's --seeds (N: seed N alone, A..B with B
+    excluded, A..=B), checked by the Rust parser; kept as text for the Rust side."""
+    try:
+        _core.parse_seeds(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return text
 
 
 def whole(lo: int, hi: int):
@@ -97,27 +79,41 @@ def parser() -> argparse.ArgumentParser:
         "--credit",
         type=parse_list(str),
         default=None,
-        help="credit modules, comma-separated (default: the scenario's [training] credit)",
+        help="credit modules, comma-separated (default: the experiment's training.credit)",
     )
     p.add_argument(
         "--budgets",
         type=parse_list(whole(1, 1_000_000)),
-        required=True,
-        help="training budgets (episodes), comma-separated, distinct",
+        default=None,
+        help="training budgets (episodes), comma-separated, distinct "
+        "(default: the experiment's training.episodes)",
     )
     p.add_argument(
         "--seeds",
-        type=parse_seeds,
-        default=parse_seeds("5"),
-        metavar="N|RANGE",
-        help="training seeds: N (1..=N), A..B (B excluded) or A..=B (default 5)",
+        type=seeds_text,
+        default=None,
+        metavar="SEEDS",
+        help="training seeds: N (seed N alone), A..B (B excluded) or A..=B "
+        "(default: the experiment's, else the evaluation seed)",
     )
     p.add_argument(
         "--eval-seed",
         type=whole(0, 2**32 - 1),
         default=None,
         help="evaluation seed: every fleet is evaluated on episodes seed, seed + 1, ... "
-        "(default: the scenario's seed)",
+        "(default: the experiment's eval_seed)",
+    )
+    p.add_argument(
+        "--experiment",
+        default=None,
+        help="experiment file, NAME (experiments/NAME.toml) or path (default: the scenario's)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="set a scenario or experiment key, VALUE read as TOML (may be repeated)",
     )
     p.add_argument("--csv", help="the sweep CSV to write, or to resume (required unless --list-cells)")
     p.add_argument(
@@ -136,19 +132,38 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def run_cell(scenario, module, budget, seed, eval_seed):
+def assignments(items: list[str]) -> dict:
+    """--set KEY=VALUE items as overrides (VALUE as TOML, else a string, as the Rust CLI)."""
+    import tomllib
+
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ValueError(f"--set {item!r}: not KEY=VALUE")
+        key, value = (part.strip() for part in item.split("=", 1))
+        try:
+            out[key] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key] = value
+    return out
+
+
+def run_cell(scenario, module, budget, seed, eval_seed, experiment=None, overrides=None):
     """One run of the sweep: its CSV line, and the Ray node that ran it. What a Ray task
     executes."""
     import ray
 
-    line = _core.run_cell(scenario, module, budget, seed, eval_seed)
+    line = _core.run_cell(scenario, module, budget, seed, eval_seed, experiment, overrides)
     return line, ray.get_runtime_context().get_node_id()
 
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
     try:
-        plan, eval_seeds = _core.sweep_plan(args.scenario, args.budgets, args.seeds, args.credit, args.eval_seed)
+        overrides = assignments(args.set)
+        plan, eval_seeds, world, version = _core.sweep_plan(
+            args.scenario, args.budgets, args.seeds, args.credit, args.eval_seed, args.experiment, overrides
+        )
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -161,7 +176,7 @@ def main(argv=None) -> int:
         print("error: --csv is required: the file the runs are written to", file=sys.stderr)
         return 2
     try:
-        done = set(_core.sweep_csv_runs(args.csv))
+        done = set(_core.sweep_csv_runs(args.csv, world, version))
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -186,7 +201,7 @@ def main(argv=None) -> int:
     task = ray.remote(num_cpus=args.cpus_per_task, max_retries=args.max_retries, retry_exceptions=False)(run_cell)
     started = time.time()
     pending = {
-        task.remote(args.scenario, module, budget, seed, args.eval_seed): k
+        task.remote(args.scenario, module, budget, seed, args.eval_seed, args.experiment, overrides): k
         for k, (_, module, budget, seed) in enumerate(todo)
     }
     lines: dict[int, str] = {}

@@ -8,15 +8,17 @@
 
 use fleetcredit::credit::CreditKind;
 use fleetcredit::credit::ground_truth::{Branches, DecisionPoint, Truth};
+use fleetcredit::detect::Detector;
 use fleetcredit::effort::EffortGame;
 use fleetcredit::env::{ActionMask, MultiAgentEnv, WarehouseEnv};
+use fleetcredit::experiment::{self, Experiment, HeuristicConfig, Loaded, Request, Seeds};
+use fleetcredit::jobs::evaluate;
 use fleetcredit::jobs::sweep::{SweepCell, find_run, sweep_cell, sweep_cells};
 use fleetcredit::jobs::sweep_csv::{SWEEP_HEADER, SweepCsv, parse_row, row_line};
-use fleetcredit::jobs::{evaluate, evaluation_seeds};
 use fleetcredit::policy::{
     Decision, FleetPolicy, ScriptedKind, ScriptedPolicy, sample_seed, uniform,
 };
-use fleetcredit::scenario::{Override, Scenario, ScenarioKind, TrainingConfig, limits, load_with};
+use fleetcredit::scenario::Override;
 use fleetcredit::sim::{Event, Statics};
 use fleetcredit::train::TrainSettings;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -82,22 +84,32 @@ fn overrides(items: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<Override>> {
             let key: String = k
                 .extract()
                 .map_err(|_| PyValueError::new_err("override keys are strings"))?;
-            Ok(Override {
-                value: toml_value(&key, &v)?,
-                key,
-            })
+            Ok(Override::new(key.clone(), toml_value(&key, &v)?)
+                .from(format!("overrides['{key}']")))
         })
         .collect()
 }
 
-/// The warehouse scenario `name` (with overrides), or a ValueError naming what is wrong.
-fn warehouse(name: &str, over: &[Override]) -> PyResult<Scenario> {
-    match load_with(name, over).map_err(value_error)? {
-        ScenarioKind::Warehouse(s) => Ok(*s),
+/// The warehouse experiment in scenario `name` (the experiment file `experiment`, or the
+/// scenario's default, with overrides), or a ValueError naming what is wrong.
+fn warehouse(name: &str, experiment: Option<&str>, over: &[Override]) -> PyResult<Experiment> {
+    match experiment::load(&Request {
+        scenario: name,
+        experiment,
+        overrides: over,
+    })
+    .map_err(value_error)?
+    {
+        Loaded::Warehouse(e) => Ok(*e),
         _ => Err(PyValueError::new_err(format!(
             "{name} is an effort game: this runs on warehouse scenarios"
         ))),
     }
+}
+
+/// An override a keyword argument makes.
+fn keyword(key: &str, value: toml::Value, argument: &str) -> Override {
+    Override::new(key, value).from(argument)
 }
 
 /// The game behind an [`Env`].
@@ -125,10 +137,14 @@ struct Env {
     game: Game,
     name: String,
     kind: &'static str,
+    /// The scenario's version.
+    version: u32,
     seed: u64,
+    /// The scripted reference of the experiment (warehouse).
+    heuristic: HeuristicConfig,
     /// Decision index within the episode (the dice of policies depend on it).
     decision: u32,
-    /// Discount and horizon (decisions) of the ground truth, from `[training]`.
+    /// Discount and horizon (decisions) of the ground truth, from the experiment's `[training]`.
     gamma: f64,
     horizon: usize,
 }
@@ -279,38 +295,46 @@ impl Env {
         overrides: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Env> {
         let over = self::overrides(overrides)?;
-        match load_with(scenario, &over).map_err(value_error)? {
-            ScenarioKind::Warehouse(s) => {
-                let name = s.config.name.clone();
-                let t = s.config.training.clone();
-                let statics = Arc::new(Statics::new(*s));
-                let seed = seed.unwrap_or(statics.config().seed);
-                let settings = TrainSettings::new(&statics, &t, 0);
+        let request = Request {
+            scenario,
+            experiment: None,
+            overrides: &over,
+        };
+        match experiment::load(&request).map_err(value_error)? {
+            Loaded::Warehouse(e) => {
+                let name = e.scenario.config.name.clone();
+                let statics = Arc::new(Statics::new(e.scenario.clone()));
+                let seed = seed.unwrap_or(e.eval_seed);
+                let settings = TrainSettings::new(&statics, &e.training, 0);
                 Ok(Env {
                     game: Game::Warehouse(WarehouseEnv::new(Arc::clone(&statics), seed)),
                     name,
                     kind: "warehouse",
+                    version: e.scenario.config.version,
+                    heuristic: e.heuristic.clone(),
                     seed,
                     decision: 0,
                     gamma: settings.gamma,
                     horizon: settings.horizon,
                 })
             }
-            ScenarioKind::Effort(c) => {
-                let seed = seed.unwrap_or(0);
+            Loaded::Effort(c) => {
+                let seed = seed.unwrap_or(c.seed);
                 let mut game = EffortGame::from_config(&c.game);
                 game.reset(seed);
                 Ok(Env {
                     game: Game::Effort(game),
                     name: c.name,
                     kind: "effort",
+                    version: c.version,
+                    heuristic: HeuristicConfig::default(),
                     seed,
                     decision: 0,
                     gamma: 1.0,
                     horizon: 1,
                 })
             }
-            ScenarioKind::EffortScaling(c) => Err(PyValueError::new_err(format!(
+            Loaded::EffortScaling(c) => Err(PyValueError::new_err(format!(
                 "{} is a team-size study, not an environment: name an effort or warehouse scenario",
                 c.name
             ))),
@@ -324,6 +348,11 @@ impl Env {
     #[getter]
     fn kind(&self) -> &'static str {
         self.kind
+    }
+    /// The scenario's version (bumped whenever a change can move results).
+    #[getter]
+    fn version(&self) -> u32 {
+        self.version
     }
     #[getter]
     fn seed(&self) -> u64 {
@@ -370,7 +399,7 @@ impl Env {
             Game::Effort(_) => 0.0,
         }
     }
-    /// The ground truth's default horizon (decisions) and discount, from `[training]`.
+    /// The ground truth's default horizon (decisions) and discount, from the experiment's `[training]`.
     #[getter]
     fn horizon(&self) -> usize {
         self.horizon
@@ -483,7 +512,7 @@ impl Env {
                         "the episode is over; reset the environment",
                     ));
                 }
-                let policy = ScriptedPolicy::new(ScriptedKind::Heuristic);
+                let policy = ScriptedPolicy::new(ScriptedKind::Heuristic, &self.heuristic);
                 let mut d = Decision::new(env, sample_seed(self.seed), false);
                 d.begin(env, self.decision);
                 policy.act(env, &mut d);
@@ -514,7 +543,7 @@ impl Env {
         horizon: Option<usize>,
         shapley_seed: u64,
     ) -> PyResult<(Vec<f64>, usize, usize)> {
-        let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic);
+        let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic, &self.heuristic);
         match &self.game {
             Game::Warehouse(env) => self.truth_of(
                 py,
@@ -714,25 +743,18 @@ fn evaluate_scripted(
     seeds: Vec<u64>,
     overrides: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<String> {
-    let scenario = warehouse(scenario, &self::overrides(overrides)?)?;
+    let experiment = warehouse(scenario, None, &self::overrides(overrides)?)?;
     if seeds.is_empty() {
         return Err(PyValueError::new_err(
             "seeds: name at least one episode seed",
         ));
     }
-    let kind = match policy {
-        "heuristic" => ScriptedKind::Heuristic,
-        "random" => ScriptedKind::Random,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "policy '{other}': one of heuristic, random"
-            )));
-        }
-    };
-    let statics = Arc::new(Statics::new(scenario));
-    let fleet = ScriptedPolicy::new(kind);
+    let kind: ScriptedKind = policy.parse().map_err(PyValueError::new_err)?;
+    let statics = Arc::new(Statics::new(experiment.scenario.clone()));
+    let fleet = ScriptedPolicy::new(kind, &experiment.heuristic);
+    let detector = Detector::new(&experiment.detector);
     let report = py
-        .detach(|| evaluate(&statics, &fleet, &seeds, false))
+        .detach(|| evaluate(&statics, detector, &fleet, &seeds, false))
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     serde_json::to_string(&report).map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
@@ -741,61 +763,80 @@ fn evaluate_scripted(
 type PlannedRun = (usize, String, usize, u64);
 
 /// A sweep's plan: its runs (index, module, episodes, seed) in the order the Rust `sweep`
-/// runs and writes them, and its evaluation seeds.
+/// runs and writes them, its evaluation seeds, and the scenario's name and version. `seeds`
+/// is the training seeds in the grammar of `--seeds` (`N`, `A..B`, `A..=B`); every argument
+/// left out is the experiment's.
 #[pyfunction]
-#[pyo3(signature = (scenario, budgets, seeds, credit=None, eval_seed=None))]
+#[pyo3(signature = (scenario, budgets=None, seeds=None, credit=None, eval_seed=None, experiment=None, overrides=None))]
+#[allow(clippy::too_many_arguments)]
 fn sweep_plan(
     scenario: &str,
-    budgets: Vec<usize>,
-    seeds: Vec<u64>,
+    budgets: Option<Vec<usize>>,
+    seeds: Option<String>,
     credit: Option<Vec<String>>,
     eval_seed: Option<u64>,
-) -> PyResult<(Vec<PlannedRun>, Vec<u64>)> {
-    let (statics, t) = plan_inputs(scenario, credit)?;
-    if budgets.is_empty() || seeds.is_empty() {
-        return Err(PyValueError::new_err(
-            "a sweep needs at least one budget and one seed",
-        ));
-    }
-    // The Rust sweep's checks: budgets in range and distinct, modules and seeds distinct.
-    budgets
-        .iter()
-        .try_for_each(|&b| limits::count("budgets", b, 1, limits::MAX_TRAINING_EPISODES))
-        .and_then(|_| limits::distinct("budgets", &budgets))
-        .and_then(|_| limits::distinct("credit", &t.credit))
-        .and_then(|_| limits::distinct("seeds", &seeds))
-        .map_err(|v| PyValueError::new_err(format!("--{}: {}", v.field, v.message)))?;
-    let cells = sweep_cells(&budgets, &t.credit, &seeds);
-    let eval = evaluation_seeds(eval_seed.unwrap_or(statics.config().seed), t.eval_episodes);
+    experiment: Option<&str>,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<(Vec<PlannedRun>, Vec<u64>, String, u32)> {
+    let mut over = self::overrides(overrides)?;
+    over.extend(plan_overrides(budgets, seeds, credit, eval_seed));
+    let e = warehouse(scenario, experiment, &over)?;
+    let cells = sweep_cells(&e.budgets, &e.training.credit, &e.seeds.to_vec());
     Ok((
         cells
             .iter()
             .enumerate()
             .map(|(k, c)| (k, c.module.to_string(), c.budget, c.seed))
             .collect(),
-        eval,
+        e.eval_seeds(),
+        e.scenario.config.name.clone(),
+        e.scenario.config.version,
     ))
 }
 
-fn plan_inputs(
-    scenario: &str,
+/// The overrides of a sweep's keyword arguments.
+fn plan_overrides(
+    budgets: Option<Vec<usize>>,
+    seeds: Option<String>,
     credit: Option<Vec<String>>,
-) -> PyResult<(Arc<Statics>, TrainingConfig)> {
-    let scenario = warehouse(scenario, &[])?;
-    let mut t = scenario.config.training.clone();
-    if let Some(names) = credit {
-        t.credit = names
-            .iter()
-            .map(|n| n.parse::<CreditKind>().map_err(value_error))
-            .collect::<PyResult<_>>()?;
+    eval_seed: Option<u64>,
+) -> Vec<Override> {
+    let int = |n: u64| toml::Value::Integer(i64::try_from(n).unwrap_or(i64::MAX));
+    let mut o = Vec::new();
+    if let Some(b) = budgets {
+        let b = b.iter().map(|&n| int(n as u64)).collect();
+        o.push(keyword("budgets", toml::Value::Array(b), "budgets"));
     }
-    Ok((Arc::new(Statics::new(scenario)), t))
+    if let Some(s) = seeds {
+        o.push(keyword("seeds", toml::Value::String(s), "seeds"));
+    }
+    if let Some(names) = credit {
+        let names = names.into_iter().map(toml::Value::String).collect();
+        o.push(keyword(
+            "training.credit",
+            toml::Value::Array(names),
+            "credit",
+        ));
+    }
+    if let Some(seed) = eval_seed {
+        o.push(keyword("eval_seed", int(seed), "eval_seed"));
+    }
+    o
+}
+
+/// The seeds a `--seeds` text names (`N`, `A..B`, `A..=B`), as the Rust command line reads it.
+#[pyfunction]
+fn parse_seeds(text: &str) -> PyResult<Vec<u64>> {
+    text.parse::<Seeds>()
+        .map(|s| s.to_vec())
+        .map_err(PyValueError::new_err)
 }
 
 /// Trains and evaluates one sweep run; returns its CSV line (with the newline), exactly as
 /// the Rust `sweep` writes it.
 #[pyfunction]
-#[pyo3(signature = (scenario, module, budget, seed, eval_seed=None))]
+#[pyo3(signature = (scenario, module, budget, seed, eval_seed=None, experiment=None, overrides=None))]
+#[allow(clippy::too_many_arguments)]
 fn run_cell(
     py: Python<'_>,
     scenario: &str,
@@ -803,17 +844,23 @@ fn run_cell(
     budget: usize,
     seed: u64,
     eval_seed: Option<u64>,
+    experiment: Option<&str>,
+    overrides: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<String> {
-    let (statics, mut t) = plan_inputs(scenario, Some(vec![module.to_string()]))?;
-    t.credit.truncate(1);
-    let eval = evaluation_seeds(eval_seed.unwrap_or(statics.config().seed), t.eval_episodes);
-    let cell = SweepCell {
-        module: t.credit[0],
-        budget,
-        seed,
-    };
+    let mut over = self::overrides(overrides)?;
+    over.extend(plan_overrides(
+        Some(vec![budget]),
+        Some(seed.to_string()),
+        Some(vec![module.to_string()]),
+        eval_seed,
+    ));
+    let e = warehouse(scenario, experiment, &over)?;
+    let statics = Arc::new(Statics::new(e.scenario.clone()));
+    let eval = e.eval_seeds();
+    let detector = Detector::new(&e.detector);
+    let module: CreditKind = e.training.credit[0];
     let (row, trained) = py
-        .detach(|| sweep_cell(&statics, &t, cell.module, cell.budget, cell.seed, &eval))
+        .detach(|| sweep_cell(&statics, &e.training, detector, module, budget, seed, &eval))
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     if let Some(e) = trained.error {
         return Err(PyRuntimeError::new_err(message(&e)));
@@ -827,12 +874,16 @@ fn sweep_header() -> &'static str {
     SWEEP_HEADER
 }
 
-/// Opens (or creates) a sweep CSV as the Rust `sweep` does (a half row a killed run left is
-/// dropped, a file that is not a sweep CSV refused) and returns the (module, episodes, seed)
-/// of the runs in it.
+/// Opens (or creates) a sweep CSV for runs of `scenario` at `version` as the Rust `sweep`
+/// does (a half row a killed run left is dropped, a file that is not a sweep CSV of that world
+/// refused) and returns the (module, episodes, seed) of the runs in it.
 #[pyfunction]
-fn sweep_csv_runs(path: std::path::PathBuf) -> PyResult<Vec<(String, usize, u64)>> {
-    let (_, rows) = SweepCsv::open(&path).map_err(value_error)?;
+fn sweep_csv_runs(
+    path: std::path::PathBuf,
+    scenario: &str,
+    version: u32,
+) -> PyResult<Vec<(String, usize, u64)>> {
+    let (_, rows) = SweepCsv::open(&path, scenario, version).map_err(value_error)?;
     Ok(rows
         .iter()
         .map(|r| (r.module.to_string(), r.episodes, r.seed))
@@ -844,7 +895,7 @@ fn sweep_csv_runs(path: std::path::PathBuf) -> PyResult<Vec<(String, usize, u64)
 #[pyfunction]
 fn sweep_csv_append(path: std::path::PathBuf, line: &str) -> PyResult<bool> {
     let row = parse_row(line.trim_end()).map_err(PyValueError::new_err)?;
-    let (mut csv, rows) = SweepCsv::open(&path).map_err(value_error)?;
+    let (mut csv, rows) = SweepCsv::open(&path, &row.scenario, row.version).map_err(value_error)?;
     let cell = SweepCell {
         module: row.module,
         budget: row.episodes,
@@ -862,6 +913,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Env>()?;
     m.add_function(wrap_pyfunction!(evaluate_scripted, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_plan, m)?)?;
+    m.add_function(wrap_pyfunction!(parse_seeds, m)?)?;
     m.add_function(wrap_pyfunction!(run_cell, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_header, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_csv_runs, m)?)?;

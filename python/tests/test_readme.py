@@ -1,5 +1,5 @@
-"""The README's "From Python" section runs as written, and the sweep's --help has every flag
-the README gives it."""
+"""The Python page (docs/python.md) runs as written, and the sweep's --help has every flag the
+page gives it."""
 
 import re
 import subprocess
@@ -8,27 +8,27 @@ from pathlib import Path
 
 from conftest import REPO
 
-README = (Path(REPO) / "README.md").read_text()
-SECTION = README[README.index("## From Python") : README.index("## Limits and errors")]
+PAGE = (Path(REPO) / "docs" / "python.md").read_text()
+SECTION = PAGE[PAGE.index("# From Python") :]
 
 
-def test_the_readme_loop_runs():
+def test_the_python_page_loop_runs():
     code = re.findall(r"```python\n(.*?)```", SECTION, re.S)
     assert len(code) == 1
     scope = {}
-    exec(compile(code[0], "README.md", "exec"), scope)
+    exec(compile(code[0], "docs/python.md", "exec"), scope)
     assert not scope["env"].agents  # the loop ran to the episode's end
     assert sorted(scope["credit"]) == [f"robot_{i}" for i in range(8)]
     assert scope["twin"].decision == 100
 
 
-def test_the_sweep_help_lists_every_flag_the_readme_uses():
+def test_the_sweep_help_lists_every_flag_the_python_page_uses():
     out = subprocess.run([sys.executable, "-m", "fleetcredit.sweep", "--help"], capture_output=True, text=True, check=True)
-    ray = SECTION[SECTION.index("### The sweep on a Ray cluster") : SECTION.index("On a SLURM array")]
+    ray = SECTION[SECTION.index("## The sweep on a Ray cluster") : SECTION.index("On a SLURM array")]
     fence = ray[ray.index("```sh") : ray.index("```", ray.index("```sh") + 5)]
     # Every flag of the driver's command line and of the prose after it ("ray start" has its own).
     driver = fence[fence.index("python -m fleetcredit.sweep") :] + ray[ray.index("```", ray.index("```sh") + 5) :]
     used = set(re.findall(r"--[a-z][a-z-]+", driver)) | set(re.findall(r"`(--[a-z-]+)", ray))
     assert {"--address", "--budgets", "--csv", "--cpus-per-task", "--max-retries", "--list-cells"} <= used
     for flag in used:
-        assert flag in out.stdout, f"{flag} is in the README but not in --help"
+        assert flag in out.stdout, f"{flag} is in docs/python.md but not in --help"

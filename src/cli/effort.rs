@@ -6,25 +6,36 @@ use crate::effort::{self, ScalingRow};
 use crate::scenario::{EffortConfig, ScalingConfig};
 use crate::stats::mean_ci95;
 use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
 
 /// The chapter's team-size study: CSV, SVG and a summary table.
 pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), CliError> {
     refuse_warehouse_flags(args, &config.name)?;
-    let csv_path = args.out.join(format!("{}.csv", config.name));
-    let svg_path = args.out.join(format!("{}.svg", config.name));
+    let paths = args.out.as_ref().map(|out| {
+        (
+            out.join(format!("{}.csv", config.name)),
+            out.join(format!("{}.svg", config.name)),
+        )
+    });
+    let outputs: Vec<(String, PathBuf)> = paths
+        .iter()
+        .flat_map(|(csv, svg)| [("--out".into(), csv.clone()), ("--out".into(), svg.clone())])
+        .collect();
     check_no_aliases(
         &[("the scenario file".into(), config.path.clone())],
-        &[
-            ("--out".into(), csv_path.clone()),
-            ("--out".into(), svg_path.clone()),
-        ],
+        &outputs,
     )?;
-    std::fs::create_dir_all(&args.out).map_err(|source| CliError::Output {
-        path: args.out.clone(),
-        source,
-    })?;
-    let csv = Output::create(&csv_path)?;
-    let svg = Output::create(&svg_path)?;
+    if let Some(out) = &args.out {
+        std::fs::create_dir_all(out).map_err(|source| CliError::Output {
+            path: out.clone(),
+            source,
+        })?;
+    }
+    let files = match &paths {
+        Some((csv, svg)) => Some((Output::create(csv)?, Output::create(svg)?)),
+        None => None,
+    };
+    let (csv, svg) = files.unzip();
     let mut text = String::from("method,n,steps,seed,p_agent0,p_others\n");
     let cells = config.methods.len() * config.agents.len() * config.steps.len();
     let bar = ProgressBar::new((cells as u64) * config.seeds).with_style(
@@ -42,7 +53,9 @@ pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), 
     });
     bar.finish_and_clear();
     // Interrupted: the cells finished so far are kept in the CSV.
-    csv.commit(text.as_bytes())?;
+    if let Some(csv) = csv {
+        csv.commit(text.as_bytes())?;
+    }
     let rows = study?;
     println!(
         "{} (mean [95% bootstrap interval] over {} seeds, {}..{})",
@@ -72,40 +85,39 @@ pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), 
             }
         }
     }
-    svg.commit(effort::scaling_svg(config, &rows)?.as_bytes())?;
-    println!("wrote {} and {}", csv_path.display(), svg_path.display());
+    if let (Some(svg), Some((csv_path, svg_path))) = (svg, &paths) {
+        svg.commit(effort::scaling_svg(config, &rows)?.as_bytes())?;
+        println!("wrote {} and {}", csv_path.display(), svg_path.display());
+    }
     Ok(())
 }
 
-/// Refuses the flags only a warehouse reads, which an effort game would ignore.
+/// Refuses the flags only a warehouse reads (the loader refuses their keys; these flags
+/// make no key), which an effort game would ignore.
 fn refuse_warehouse_flags(args: &RunArgs, scenario: &str) -> Result<(), CliError> {
-    match args.scenario.warehouse_flag() {
-        Some(flag) => Err(CliError::WarehouseFlag {
+    if args.policy.is_some()
+        || args.record.is_some()
+        || args.save_policy.is_some()
+        || args.load_policy.is_some()
+        || !args.loiter.is_empty()
+        || args.episode_shapley
+    {
+        return Err(CliError::NotForEffortGame {
             scenario: scenario.to_string(),
-            flag,
-        }),
-        None => Ok(()),
+        });
     }
+    Ok(())
 }
 
 /// The source chapter's effort game: P(effort) per agent for every method.
 pub(super) fn effort_job(args: &RunArgs, config: &EffortConfig) -> Result<(), CliError> {
     refuse_warehouse_flags(args, &config.name)?;
-    if args.policy.is_some()
-        || args.record.is_some()
-        || args.save_policy.is_some()
-        || args.load_policy.is_some()
-    {
-        return Err(CliError::NotForEffortGame {
-            scenario: config.name.clone(),
-        });
-    }
     check_no_aliases(
         &[("the scenario file".into(), config.path.clone())],
         &named("--json", args.json.as_ref()),
     )?;
     let json = open_optional(args.json.as_ref())?;
-    let seed = args.seed.unwrap_or(config.seed);
+    let seed = config.seed;
     let methods = effort::run_all(config, seed);
     let net: Vec<String> = config
         .game

@@ -2,35 +2,26 @@
 //! command line runs it and prints it.
 
 use super::{
-    CliError, FidelityArgs, check_no_aliases, named, open_optional, read_stored_fleets,
-    scenario_inputs, stored_fleet_inputs, training_config, warehouse,
+    CliError, FidelityArgs, check_no_aliases, experiment_inputs, named, open_optional,
+    read_stored_fleets, stored_fleet_inputs,
 };
-use crate::credit::CreditKind;
+use crate::detect::Detector;
 use crate::jobs::fidelity::{
     FidelityError, FidelityJob, FidelityRun, Truth, fidelity_figure, fidelity_predicts_freeloaders,
 };
-use crate::jobs::{evaluation_seeds, first_seen};
+use crate::jobs::first_seen;
 use crate::record::Recorder;
-use crate::scenario::limits;
 use crate::sim::Statics;
 use crate::stats::mean_ci95;
 use crate::train::TrainSettings;
 use serde::Serialize;
 use std::sync::Arc;
 
-/// The modules `fidelity` measures unless --credit names others.
-const DEFAULT_MODULES: [CreditKind; 5] = [
-    CreditKind::Shared,
-    CreditKind::Coma,
-    CreditKind::Difference,
-    CreditKind::Aristocrat,
-    CreditKind::Shapley,
-];
-
 /// The JSON report.
 #[derive(Serialize)]
 struct FidelityReport<'a> {
     scenario: &'a str,
+    version: u32,
     training_seeds: &'a [u64],
     eval_seeds: &'a [u64],
     horizon_decisions: usize,
@@ -41,17 +32,14 @@ struct FidelityReport<'a> {
 }
 
 pub(super) fn fidelity_job(args: &FidelityArgs) -> Result<(), CliError> {
-    let scenario = warehouse(&args.scenario.scenario)?;
-    let mut t = training_config(&scenario, &args.scenario)?;
-    if args.scenario.credit.is_empty() {
-        t.credit = DEFAULT_MODULES.to_vec();
-    }
-    super::flag_check("credit", limits::distinct("credit", &t.credit))?;
+    let mut experiment = args.experiment.warehouse(&args.scenario)?;
+    experiment.single_budget("fidelity")?;
+    let t = experiment.training.clone();
     let mut outputs = named("--json", args.json.as_ref());
     outputs.extend(named("--csv", args.csv.as_ref()));
     outputs.extend(named("--svg", args.svg.as_ref()));
     outputs.extend(named("--record", args.record.as_ref()));
-    let mut inputs = scenario_inputs(&scenario);
+    let mut inputs = experiment_inputs(&experiment);
     inputs.extend(stored_fleet_inputs(args.load_policy.as_deref(), &t.credit));
     check_no_aliases(&inputs, &outputs)?;
     let json = open_optional(args.json.as_ref())?;
@@ -59,15 +47,16 @@ pub(super) fn fidelity_job(args: &FidelityArgs) -> Result<(), CliError> {
     let figure = open_optional(args.svg.as_ref())?;
     let mut recorder = args.record.as_deref().map(Recorder::to_file).transpose()?;
 
-    let statics = Arc::new(Statics::new(scenario));
+    let statics = Arc::new(Statics::new(experiment.scenario.clone()));
     let name = statics.config().name.clone();
     let stored = read_stored_fleets(&statics, args.load_policy.as_deref(), &t.credit)?;
-    let seed = args.seed.unwrap_or(statics.config().seed);
-    let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
-    let seeds = args.seeds.map_or_else(|| vec![seed], |range| range.seeds());
+    let seed = experiment.eval_seed;
+    let eval_seeds = experiment.eval_seeds();
+    let seeds = experiment.seeds.to_vec();
     let horizon = TrainSettings::new(&statics, &t, seed).horizon;
     println!(
-        "fidelity on {name}: {} training seed(s) {}..={} ({} episodes each), detector on {} evaluation episodes from seed {seed}",
+        "fidelity on {}: {} training seed(s) {}..={} ({} episodes each), detector on {} evaluation episodes from seed {seed}",
+        experiment.world_name(),
         seeds.len(),
         seeds[0],
         seeds[seeds.len() - 1],
@@ -82,6 +71,7 @@ pub(super) fn fidelity_job(args: &FidelityArgs) -> Result<(), CliError> {
     let job = FidelityJob {
         statics: &statics,
         training: &t,
+        detector: Detector::new(&experiment.detector),
         modules: &t.credit,
         seeds: &seeds,
         eval_seeds: &eval_seeds,
@@ -150,6 +140,7 @@ pub(super) fn fidelity_job(args: &FidelityArgs) -> Result<(), CliError> {
     if let Some(out) = json {
         out.commit_json(&FidelityReport {
             scenario: &name,
+            version: statics.config().version,
             training_seeds: &seeds,
             eval_seeds: &eval_seeds,
             horizon_decisions: horizon,

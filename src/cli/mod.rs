@@ -5,11 +5,13 @@
 
 mod effort;
 mod fidelity;
+pub mod reference;
 mod warehouse;
 
 use crate::credit::CreditKind;
 use crate::env::WarehouseEnv;
 use crate::error::ScenarioError;
+use crate::experiment::{Experiment, Loaded, Request, Seeds};
 use crate::files::{AtomicFile, resolved};
 use crate::interrupt::Interrupted;
 use crate::jobs::sweep_csv::SweepCsvError;
@@ -17,8 +19,7 @@ use crate::policy::ActorFleet;
 use crate::policy::ScriptedKind;
 use crate::policy::store::{PolicyFile, PolicyFileError};
 use crate::record::{RecordError, Recorder};
-use crate::scenario::limits::{MAX_SEEDS, MAX_TRAINING_EPISODES};
-use crate::scenario::{Scenario, ScenarioKind, TrainingConfig};
+use crate::scenario::{Override, Scenario};
 use crate::sim::Statics;
 use crate::train::TrainError;
 use clap::{Args, Parser, Subcommand};
@@ -30,10 +31,11 @@ use warehouse::{bench_job, main_job, scripted, sweep, team_size};
 
 /// fleetcredit: a warehouse robot fleet on rapier2d for testing multi-agent credit assignment.
 ///
-/// Without --policy, trains a fleet with each credit module (the scenario's `[training]
-/// credit` list, or --credit), evaluates every trained fleet and the heuristic reference on the
-/// same evaluation seeds with the freeloader detector, and prints one comparison. With
-/// --policy, runs that scripted fleet instead.
+/// Without a subcommand, runs the scenario: for a warehouse, trains a fleet with each credit
+/// module of the experiment (`training.credit`, or --credit), evaluates every trained fleet
+/// and the heuristic reference on the same evaluation seeds with the freeloader detector, and
+/// prints one comparison (with --policy, runs that scripted fleet instead); for an effort game,
+/// runs every method on it; for the team-size study, runs the study.
 #[derive(Debug, Parser)]
 #[command(name = "fleetcredit", version, args_conflicts_with_subcommands = true)]
 pub struct Cli {
@@ -59,24 +61,20 @@ pub enum Command {
     /// truth (difference, aristocrat utility, Shapley; by re-simulation) at sampled decisions
     /// of evaluation episodes, during and after training; and the difference horizon's bias.
     Fidelity(FidelityArgs),
+    /// Print the command-line reference (docs/cli.md) as Markdown.
+    #[command(hide = true)]
+    HelpMarkdown,
 }
 
 /// `fleetcredit fidelity`.
 #[derive(Debug, Args)]
 pub struct FidelityArgs {
-    /// The scenario, its training overrides and --credit (default here: shared, coma,
-    /// difference, aristocrat, shapley). --episodes sets the detector's evaluation episodes.
+    /// Scenario (the world): a NAME found as scenarios/NAME.toml, or a path.
+    #[arg(long, default_value = "warehouse8")]
+    pub scenario: String,
+
     #[command(flatten)]
-    pub scenario: ScenarioArgs,
-
-    /// Evaluation seed: the detector's episode k uses seed + k. Defaults to the scenario's.
-    #[arg(long, value_parser = clap::value_parser!(u64).range(..=u32::MAX as u64))]
-    pub seed: Option<u64>,
-
-    /// Training seeds: A..B (B excluded), A..=B, or one seed. Defaults to the evaluation
-    /// seed.
-    #[arg(long, value_name = "RANGE", value_parser = parse_seed_range)]
-    pub seeds: Option<SeedRange>,
+    pub experiment: ExperimentArgs,
 
     /// Decisions sampled per evaluation episode after training (those with a chooser,
     /// evenly spread), at most 10000.
@@ -120,82 +118,108 @@ pub struct FidelityArgs {
     pub load_policy: Option<PathBuf>,
 }
 
-/// Seeds `start..end` (end excluded).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct SeedRange {
-    pub start: u64,
-    pub end: u64,
-}
+/// The experiment every command that trains runs: the experiment file and the flags that
+/// change it, the same in every command. Each flag is an override of an experiment key.
+#[derive(Debug, Args, Default)]
+pub struct ExperimentArgs {
+    /// Experiment file: a NAME found as experiments/NAME.toml, or a path. Default:
+    /// experiments/SCENARIO.toml where there is one, else the default of the scenario's kind
+    /// (experiments/warehouse.toml for a warehouse).
+    #[arg(long, value_name = "NAME|PATH")]
+    pub experiment: Option<String>,
 
-impl SeedRange {
-    pub fn seeds(&self) -> Vec<u64> {
-        (self.start..self.end).collect()
-    }
-}
-
-impl std::fmt::Display for SeedRange {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}..{}", self.start, self.end)
-    }
-}
-
-/// A sweep's `--seeds`: `N` is seeds 1..=N (as before ranges), else a range as
-/// [`parse_seed_range`].
-pub fn parse_sweep_seeds(text: &str) -> Result<SeedRange, String> {
-    if text.contains("..") {
-        return parse_seed_range(text);
-    }
-    let n: u64 = text
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{text}' is neither a seed count nor a range A..B"))?;
-    parse_seed_range(&format!("1..={n}"))
-}
-
-/// `A..B` (B excluded), `A..=B` or `A`: at least one and at most [`MAX_SEEDS`] seeds, each
-/// at most 2^32 - 1.
-pub fn parse_seed_range(text: &str) -> Result<SeedRange, String> {
-    let number = |part: &str| -> Result<u64, String> {
-        let n: u64 = part
-            .trim()
-            .parse()
-            .map_err(|_| format!("'{part}' is not a seed (a whole number)"))?;
-        if n > u32::MAX as u64 {
-            return Err(format!("seed {n} is above 2^32 - 1"));
-        }
-        Ok(n)
-    };
-    let (start, end) = if let Some((a, b)) = text.split_once("..=") {
-        (number(a)?, number(b)?.saturating_add(1))
-    } else if let Some((a, b)) = text.split_once("..") {
-        (number(a)?, number(b)?)
-    } else {
-        let a = number(text)?;
-        (a, a + 1)
-    };
-    if end <= start {
-        return Err(format!("'{text}' holds no seed"));
-    }
-    if end - start > MAX_SEEDS {
-        return Err(format!(
-            "'{text}' holds {} seeds, at most {MAX_SEEDS}",
-            end - start
-        ));
-    }
-    Ok(SeedRange { start, end })
-}
-
-/// The modules a benchmark or a study measures.
-#[derive(Debug, Args)]
-pub struct ModuleArgs {
-    /// Credit modules, comma-separated.
-    #[arg(
-        long,
-        value_enum,
-        value_delimiter = ',',
-        default_value = "shared,coma,difference"
-    )]
+    /// Credit modules to train, comma-separated (shared, shared-td, difference, coma,
+    /// aristocrat, shapley). Default: the experiment's `training.credit`.
+    #[arg(long, value_delimiter = ',', value_name = "MODULES", value_parser = parse_credit)]
     pub credit: Vec<CreditKind>,
+
+    /// Training seeds: N (seed N alone), A..B (B excluded) or A..=B; at most 10000 seeds,
+    /// each at most 2^32 - 1. Default: the experiment's `seeds`, else the evaluation seed.
+    #[arg(long, value_name = "SEEDS", value_parser = parse_seeds)]
+    pub seeds: Option<Seeds>,
+
+    /// Evaluation seed: every fleet is evaluated on episodes seed, seed + 1, ... Default:
+    /// the experiment's `eval_seed`.
+    #[arg(long, alias = "seed", value_name = "SEED", value_parser = clap::value_parser!(u64).range(..=u32::MAX as u64))]
+    pub eval_seed: Option<u64>,
+
+    /// Evaluation episodes per fleet (with --policy, the episodes run). Default: the
+    /// experiment's `training.eval_episodes`.
+    #[arg(long, alias = "episodes", value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub eval_episodes: Option<u64>,
+
+    /// Training budgets in episodes, comma-separated (a job that trains each module once
+    /// takes one). Default: the experiment's `budgets`, else `training.episodes`.
+    #[arg(long, value_delimiter = ',', value_name = "EPISODES", value_parser = clap::value_parser!(u64).range(1..))]
+    pub budgets: Vec<u64>,
+
+    /// Set any scenario or experiment key, VALUE read as TOML (or else as a string); may be
+    /// repeated, e.g. --set training.lr_actor=0.01 --set orders.arrival_rate_per_s=0.5.
+    /// Applied after the files; the flags above apply after it.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = Override::parse_assignment)]
+    pub set: Vec<Override>,
+}
+
+fn parse_credit(text: &str) -> Result<CreditKind, String> {
+    // clap names the value; the message says what it is not.
+    text.parse()
+        .map_err(|_: crate::scenario::UnknownCreditKind| {
+            let known: Vec<&str> = CreditKind::ALL.iter().map(|k| k.name()).collect();
+            format!("not a credit module (known: {})", known.join(", "))
+        })
+}
+
+fn parse_seeds(text: &str) -> Result<Seeds, String> {
+    text.parse()
+}
+
+impl ExperimentArgs {
+    /// Every override these flags make, `--set` first.
+    pub fn overrides(&self) -> Vec<Override> {
+        let mut o = self.set.clone();
+        let int = |n: u64| toml::Value::Integer(i64::try_from(n).unwrap_or(i64::MAX));
+        if !self.credit.is_empty() {
+            let names = self
+                .credit
+                .iter()
+                .map(|k| toml::Value::String(k.name().into()))
+                .collect();
+            o.push(Override::new("training.credit", toml::Value::Array(names)).from("--credit"));
+        }
+        if let Some(seeds) = &self.seeds {
+            o.push(Override::new("seeds", toml::Value::String(seeds.to_string())).from("--seeds"));
+        }
+        if let Some(seed) = self.eval_seed {
+            o.push(Override::new("eval_seed", int(seed)).from("--eval-seed"));
+        }
+        if let Some(n) = self.eval_episodes {
+            o.push(Override::new("training.eval_episodes", int(n)).from("--eval-episodes"));
+        }
+        if !self.budgets.is_empty() {
+            let b = self.budgets.iter().map(|&n| int(n)).collect();
+            o.push(Override::new("budgets", toml::Value::Array(b)).from("--budgets"));
+        }
+        o
+    }
+
+    /// The experiment in `scenario`, of any kind.
+    pub fn load(&self, scenario: &str) -> Result<Loaded, CliError> {
+        let overrides = self.overrides();
+        Ok(crate::experiment::load(&Request {
+            scenario,
+            experiment: self.experiment.as_deref(),
+            overrides: &overrides,
+        })?)
+    }
+
+    /// The warehouse experiment in `scenario`; an effort game is an error.
+    pub fn warehouse(&self, scenario: &str) -> Result<Experiment, CliError> {
+        match self.load(scenario)? {
+            Loaded::Warehouse(e) => Ok(*e),
+            Loaded::Effort(c) => Err(CliError::NotAWarehouse { scenario: c.name }),
+            Loaded::EffortScaling(c) => Err(CliError::NotAWarehouse { scenario: c.name }),
+        }
+    }
 }
 
 /// `fleetcredit team-size`.
@@ -209,34 +233,18 @@ pub struct TeamSizeArgs {
     )]
     pub scenarios: Vec<String>,
 
+    /// Each scenario runs this experiment (by default its own, as --scenario does).
     #[command(flatten)]
-    pub modules: ModuleArgs,
-
-    /// Training episodes per module (the same for every fleet size).
-    #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(1..=MAX_TRAINING_EPISODES as u64))]
-    pub budget: u64,
-
-    /// Training seeds per (scenario, module): N (seeds 1..=N), A..B (B excluded) or A..=B.
-    #[arg(long, default_value = "5", value_name = "N|RANGE", value_parser = parse_sweep_seeds)]
-    pub seeds: SeedRange,
-
-    /// Evaluation seed: every fleet is evaluated on episodes seed, seed + 1, ... Defaults to
-    /// each scenario's seed.
-    #[arg(long, value_parser = clap::value_parser!(u64).range(..=u32::MAX as u64))]
-    pub eval_seed: Option<u64>,
+    pub experiment: ExperimentArgs,
 
     /// Folder of the per-scenario CSVs, `scaling_SCENARIO.csv` (created; existing rows are
-    /// kept and skipped).
-    #[arg(long, value_name = "DIR", default_value = "results")]
-    pub out: PathBuf,
+    /// kept and skipped). Without it nothing is written but the figure.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
 
-    /// The figure, SVG.
-    #[arg(
-        long,
-        value_name = "PATH",
-        default_value = "results/scaling_warehouse.svg"
-    )]
-    pub svg: PathBuf,
+    /// Draw freeloaders and orders/hour per robot against the fleet size to this SVG file.
+    #[arg(long, value_name = "PATH")]
+    pub svg: Option<PathBuf>,
 }
 
 /// `fleetcredit bench`.
@@ -246,9 +254,10 @@ pub struct BenchArgs {
     #[arg(long, default_value = "warehouse8")]
     pub scenario: String,
 
-    /// The modules whose training iteration and training run are timed.
+    /// The experiment: its modules' training iteration and a whole training run at its
+    /// budget are timed (seeds and evaluation flags do not apply).
     #[command(flatten)]
-    pub modules: ModuleArgs,
+    pub experiment: ExperimentArgs,
 
     /// Repeats per measurement (the median is reported), at most 1000.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=1000))]
@@ -259,78 +268,18 @@ pub struct BenchArgs {
     pub json: Option<PathBuf>,
 }
 
-/// Flags shared by every job.
+/// The main job and scripted runs.
 #[derive(Debug, Args)]
-pub struct ScenarioArgs {
+pub struct RunArgs {
     /// Scenario to run: a NAME found as scenarios/NAME.toml, or a path to a scenario file.
     #[arg(long, default_value = "warehouse8")]
     pub scenario: String,
 
-    /// Credit modules to train, comma-separated (shared, shared-td, difference, coma,
-    /// aristocrat, shapley);
-    /// defaults to the scenario's `[training] credit`.
-    #[arg(long, value_enum, value_delimiter = ',', value_name = "MODULES")]
-    pub credit: Vec<CreditKind>,
-
-    /// Evaluation episodes per fleet (overrides `[training] eval_episodes`; with --policy,
-    /// the episodes to run).
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
-    pub episodes: Option<u64>,
-
-    /// Training episodes per module (overrides `[training] episodes`).
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
-    pub train_episodes: Option<u64>,
-
-    /// Episodes rolled out per update (overrides `[training] batch_episodes`).
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
-    pub batch_episodes: Option<u64>,
-
-    /// Actor learning rate (overrides `[training] lr_actor`).
-    #[arg(long)]
-    pub lr_actor: Option<f64>,
-
-    /// Critic learning rate (overrides `[training] lr_critic`).
-    #[arg(long)]
-    pub lr_critic: Option<f64>,
-
-    /// Entropy bonus (overrides `[training] entropy`).
-    #[arg(long)]
-    pub entropy: Option<f64>,
-
-    /// Re-simulation horizon of the difference reward, simulated seconds, rounded to whole
-    /// decisions (at least one, at most an episode's); overrides
-    /// `[training] difference_horizon_s`.
-    #[arg(long, value_name = "SECONDS")]
-    pub difference_horizon: Option<f64>,
-}
-
-impl ScenarioArgs {
-    /// The first flag given that only a warehouse reads (the module list and `[training]`
-    /// overrides), if any: an effort game would silently ignore it.
-    pub fn warehouse_flag(&self) -> Option<&'static str> {
-        [
-            (!self.credit.is_empty(), "--credit"),
-            (self.episodes.is_some(), "--episodes"),
-            (self.train_episodes.is_some(), "--train-episodes"),
-            (self.batch_episodes.is_some(), "--batch-episodes"),
-            (self.lr_actor.is_some(), "--lr-actor"),
-            (self.lr_critic.is_some(), "--lr-critic"),
-            (self.entropy.is_some(), "--entropy"),
-            (self.difference_horizon.is_some(), "--difference-horizon"),
-        ]
-        .into_iter()
-        .find_map(|(given, flag)| given.then_some(flag))
-    }
-}
-
-/// The main job and scripted runs.
-#[derive(Debug, Args)]
-pub struct RunArgs {
     #[command(flatten)]
-    pub scenario: ScenarioArgs,
+    pub experiment: ExperimentArgs,
 
-    /// Run this scripted fleet instead of training.
-    #[arg(long, value_enum)]
+    /// Run this scripted fleet instead of training (heuristic, random).
+    #[arg(long, value_parser = parse_scripted)]
     pub policy: Option<ScriptedKind>,
 
     /// Also measure every robot's episode Shapley value (v(S): the team return with the robots
@@ -343,11 +292,6 @@ pub struct RunArgs {
     /// not exact (more than 8 robots), at most 10000.
     #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u64).range(1..=10_000))]
     pub shapley_orderings: u64,
-
-    /// Seed: evaluation episode k uses seed + k, and training derives its own seeds from it.
-    /// Defaults to the scenario's seed. At most 2^32 - 1.
-    #[arg(long, value_parser = clap::value_parser!(u64).range(..=u32::MAX as u64))]
-    pub seed: Option<u64>,
 
     /// Write a machine-readable report to this file (checked before anything runs).
     #[arg(long, value_name = "PATH")]
@@ -366,34 +310,30 @@ pub struct RunArgs {
     #[arg(long, value_name = "PATH.rrd")]
     pub record: Option<PathBuf>,
 
-    /// Folder for the team-size study's CSV and SVG (scenarios of kind effort-scaling).
-    #[arg(long, value_name = "DIR", default_value = "results")]
-    pub out: PathBuf,
+    /// Folder for the team-size study's CSV and SVG (scenarios of kind effort-scaling);
+    /// without it they are not written.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
 
     /// Evaluate fleets stored in DIR (MODULE.json for each module) instead of training.
     #[arg(long, value_name = "DIR", conflicts_with = "save_policy")]
     pub load_policy: Option<PathBuf>,
 }
 
+fn parse_scripted(text: &str) -> Result<ScriptedKind, String> {
+    text.parse()
+}
+
 /// `fleetcredit sweep`.
 #[derive(Debug, Args)]
 pub struct SweepArgs {
+    /// Scenario to run: a NAME found as scenarios/NAME.toml, or a path to a scenario file.
+    #[arg(long, default_value = "warehouse8")]
+    pub scenario: String,
+
+    /// Every (module, budget, training seed) is a run.
     #[command(flatten)]
-    pub scenario: ScenarioArgs,
-
-    /// Training budgets (episodes), comma-separated.
-    #[arg(long, value_delimiter = ',', required = true, value_name = "EPISODES")]
-    pub budgets: Vec<usize>,
-
-    /// Training seeds for every (module, budget): N (seeds 1..=N), A..B (B excluded) or
-    /// A..=B; at most 10000.
-    #[arg(long, default_value = "5", value_name = "N|RANGE", value_parser = parse_sweep_seeds)]
-    pub seeds: SeedRange,
-
-    /// Evaluation seed: every fleet is evaluated on episodes seed, seed + 1, ...
-    /// (`[training] eval_episodes` of them). Defaults to the scenario's seed.
-    #[arg(long, value_parser = clap::value_parser!(u64).range(..=u32::MAX as u64))]
-    pub eval_seed: Option<u64>,
+    pub experiment: ExperimentArgs,
 
     /// Write one row per (module, budget, seed) to this CSV file; rerun with the same file to
     /// resume (runs already in it are skipped).
@@ -444,16 +384,9 @@ pub enum CliError {
     #[error("--{flag}: {message}")]
     BadFlag { flag: &'static str, message: String },
     #[error(
-        "{scenario} is an effort game: --policy, --record, --save-policy and --load-policy apply to warehouse scenarios"
+        "{scenario} is an effort game: --policy, --loiter, --episode-shapley, --record, --save-policy and --load-policy apply to warehouse scenarios"
     )]
     NotForEffortGame { scenario: String },
-    #[error(
-        "{scenario} is an effort game: {flag} applies to warehouse scenarios (an effort game takes its settings from its file's [training] table, or the study's keys)"
-    )]
-    WarehouseFlag {
-        scenario: String,
-        flag: &'static str,
-    },
     #[error("{scenario} is an effort game: sweep and bench run on warehouse scenarios")]
     NotAWarehouse { scenario: String },
     #[error("{what} {} is also {other}: refusing to overwrite it", .path.display())]
@@ -492,13 +425,18 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
         Some(Command::Bench(args)) => bench_job(args),
         Some(Command::TeamSize(args)) => team_size(args),
         Some(Command::Fidelity(args)) => fidelity::fidelity_job(args),
-        None => match crate::scenario::load(&cli.run.scenario.scenario)? {
-            ScenarioKind::Warehouse(scenario) if cli.run.policy.is_some() => {
-                scripted(&cli.run, *scenario)
+        Some(Command::HelpMarkdown) => {
+            use clap::CommandFactory;
+            print!("{}", reference::markdown(&Cli::command()));
+            Ok(())
+        }
+        None => match cli.run.experiment.load(&cli.run.scenario)? {
+            Loaded::Warehouse(experiment) if cli.run.policy.is_some() => {
+                scripted(&cli.run, *experiment)
             }
-            ScenarioKind::Warehouse(scenario) => main_job(&cli.run, *scenario),
-            ScenarioKind::Effort(config) => effort_job(&cli.run, &config),
-            ScenarioKind::EffortScaling(config) => scaling_job(&cli.run, &config),
+            Loaded::Warehouse(experiment) => main_job(&cli.run, *experiment),
+            Loaded::Effort(config) => effort_job(&cli.run, &config),
+            Loaded::EffortScaling(config) => scaling_job(&cli.run, &config),
         },
     }
 }
@@ -516,86 +454,6 @@ fn handle_signals() {
             let _ = signal_hook::flag::register(signal, flag.clone());
         }
     });
-}
-
-/// The warehouse scenario a sweep or bench names.
-fn warehouse(name: &str) -> Result<Scenario, CliError> {
-    match crate::scenario::load(name)? {
-        ScenarioKind::Warehouse(scenario) => Ok(*scenario),
-        ScenarioKind::Effort(c) => Err(CliError::NotAWarehouse { scenario: c.name }),
-        ScenarioKind::EffortScaling(c) => Err(CliError::NotAWarehouse { scenario: c.name }),
-    }
-}
-
-/// The scenario's `[training]` table with the command line's overrides, each checked
-/// against the same bound as in a scenario file and reported by its flag.
-fn training_config(scenario: &Scenario, args: &ScenarioArgs) -> Result<TrainingConfig, CliError> {
-    let mut t = scenario.config.training.clone();
-    if !args.credit.is_empty() {
-        t.credit = args.credit.clone();
-    }
-    let mut flags = vec![("credit", "training.credit")];
-    let mut set_count = |flag, field, value: Option<u64>, slot: &mut usize| {
-        if let Some(n) = value {
-            *slot = usize::try_from(n).unwrap_or(usize::MAX);
-            flags.push((flag, field));
-        }
-    };
-    set_count(
-        "train-episodes",
-        "training.episodes",
-        args.train_episodes,
-        &mut t.episodes,
-    );
-    set_count(
-        "batch-episodes",
-        "training.batch_episodes",
-        args.batch_episodes,
-        &mut t.batch_episodes,
-    );
-    set_count(
-        "episodes",
-        "training.eval_episodes",
-        args.episodes,
-        &mut t.eval_episodes,
-    );
-    for (flag, field, value, slot) in [
-        (
-            "lr-actor",
-            "training.lr_actor",
-            args.lr_actor,
-            &mut t.lr_actor,
-        ),
-        (
-            "lr-critic",
-            "training.lr_critic",
-            args.lr_critic,
-            &mut t.lr_critic,
-        ),
-        ("entropy", "training.entropy", args.entropy, &mut t.entropy),
-        (
-            "difference-horizon",
-            "training.difference_horizon_s",
-            args.difference_horizon,
-            &mut t.difference_horizon_s,
-        ),
-    ] {
-        if let Some(v) = value {
-            *slot = v;
-            flags.push((flag, field));
-        }
-    }
-    t.validate().map_err(|v| {
-        match flags.iter().find(|(_, field)| *field == v.field) {
-            Some(&(flag, _)) => CliError::BadFlag {
-                flag,
-                message: v.message,
-            },
-            // Not a flag's value: the scenario file's, which was checked when it loaded.
-            None => CliError::Scenario(v.in_file(&scenario.path)),
-        }
-    })?;
-    Ok(t)
 }
 
 /// An output a flag names, checked now (so a bad path fails before any work) and written
@@ -726,12 +584,18 @@ fn read_stored_fleets(
     Ok(Some(fleets))
 }
 
-/// The scenario's files, as inputs an output must not overwrite.
-fn scenario_inputs(scenario: &Scenario) -> Vec<(String, PathBuf)> {
-    vec![
+/// The experiment's files (scenario, layout, experiment files), as inputs an output must not
+/// overwrite.
+fn experiment_inputs(experiment: &Experiment) -> Vec<(String, PathBuf)> {
+    let scenario: &Scenario = &experiment.scenario;
+    let mut inputs = vec![
         ("the scenario file".into(), scenario.path.clone()),
         ("the layout file".into(), scenario.layout_path()),
-    ]
+    ];
+    for f in &experiment.files {
+        inputs.push(("an experiment file".into(), f.clone()));
+    }
+    inputs
 }
 
 fn open_recorder(args: &RunArgs) -> Result<Option<Recorder>, CliError> {

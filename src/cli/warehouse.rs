@@ -2,29 +2,30 @@
 //! the budget sweep and the benchmark.
 
 use super::{
-    BenchArgs, CliError, Output, RunArgs, SweepArgs, TeamSizeArgs, check_no_aliases,
+    BenchArgs, CliError, RunArgs, SweepArgs, TeamSizeArgs, check_no_aliases, experiment_inputs,
     finish_recorder, flag_check, named, open_optional, open_recorder, read_stored_fleets,
-    scenario_inputs, stored_fleet_inputs, training_config, warehouse,
+    stored_fleet_inputs,
 };
 use crate::credit::CreditKind;
-use crate::detect::{detect_with_progress, episodes_to_run};
+use crate::detect::{Detector, detect_with_progress, episodes_to_run};
 use crate::env::WarehouseEnv;
+use crate::experiment::Experiment;
 use crate::interrupt::Interrupted;
 use crate::jobs::bench::bench;
 use crate::jobs::compare::{Compare, Progress, batch_figures};
+use crate::jobs::evaluate_heuristic;
 use crate::jobs::sweep::{
     CellSummary, GOOD_FLEET_SHARE, SweepAxis, SweepCell, SweepRow, TeamSizePoint, TimeToGood,
     find_run, idle_figure, run_sweep, summarize, sweep_cell, sweep_cells, sweep_figure,
     team_size_figure, time_to_good,
 };
 use crate::jobs::sweep_csv::{SWEEP_HEADER, SweepCsv, row_line};
-use crate::jobs::{evaluate_heuristic, evaluation_seeds};
 use crate::policy::store::{POLICY_FORMAT, PolicyFile};
 use crate::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
 use crate::record::{EpisodeCapture, Recorder};
 use crate::report::{FleetReport, RunReport, comparison_table};
 use crate::rollout::Batch;
-use crate::scenario::{Scenario, limits};
+use crate::scenario::limits;
 use crate::sim::Statics;
 use crate::stats::mean_sd;
 use crate::train::{Trained, UpdateLog};
@@ -49,11 +50,9 @@ fn run_outputs(args: &RunArgs, modules: &[CreditKind]) -> Vec<(String, PathBuf)>
     outputs
 }
 
-pub(super) fn scripted(args: &RunArgs, scenario: Scenario) -> Result<(), CliError> {
-    // The training flags are checked even though a scripted run does not train.
-    training_config(&scenario, &args.scenario)?;
-    check_no_aliases(&scenario_inputs(&scenario), &run_outputs(args, &[]))?;
-    let statics = Arc::new(Statics::new(scenario));
+pub(super) fn scripted(args: &RunArgs, experiment: Experiment) -> Result<(), CliError> {
+    check_no_aliases(&experiment_inputs(&experiment), &run_outputs(args, &[]))?;
+    let statics = Arc::new(Statics::new(experiment.scenario.clone()));
     let count = statics.config().robots.count;
     if let Some(&id) = args.loiter.iter().find(|&&id| id >= count) {
         return Err(CliError::NoSuchRobot { id, count });
@@ -67,13 +66,13 @@ pub(super) fn scripted(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
         return Err(CliError::DuplicateLoiter { id });
     }
     let json = open_optional(args.json.as_ref())?;
-    let seed = args.seed.unwrap_or(statics.config().seed);
-    let episodes = args.scenario.episodes.unwrap_or(1) as usize;
-    let seeds = evaluation_seeds(seed, episodes);
+    let seed = experiment.eval_seed;
+    let seeds = experiment.eval_seeds();
+    let episodes = seeds.len();
     let kind = args.policy.expect("scripted runs have a policy");
     let policy = ScriptedPolicy {
-        kind,
         loiter: args.loiter.clone(),
+        ..ScriptedPolicy::new(kind, &experiment.heuristic)
     };
     let mut recorder = open_recorder(args)?;
     let env = WarehouseEnv::new(Arc::clone(&statics), seeds[0]);
@@ -85,17 +84,24 @@ pub(super) fn scripted(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
             .expect("valid template")
             .progress_chars("=> "),
     );
-    let detection = detect_with_progress(&statics, &policy, &seeds, true, &mut capture, &|| {
-        bar.inc(1)
-    });
+    let detection = detect_with_progress(
+        &statics,
+        detector(&experiment),
+        &policy,
+        &seeds,
+        true,
+        &mut capture,
+        &|| bar.inc(1),
+    );
     bar.finish_and_clear();
     let detection = detection?;
     let fleet = FleetReport::new(&policy.name(), &detection);
     let name = statics.config().name.clone();
-    println!("scenario {name}, seed {seed}");
+    println!("scenario {}, seed {seed}", experiment.world_name());
     print!("{}", fleet.table());
     let report = RunReport {
         scenario: name,
+        version: statics.config().version,
         seed,
         episodes,
         fleets: vec![fleet],
@@ -123,7 +129,7 @@ pub(super) fn scripted(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
 /// The main job's progress: a bar per module, training curves into the recording, and each
 /// trained fleet stored as soon as it is trained.
 struct MainProgress<'a> {
-    statics: &'a Statics,
+    detector: Detector,
     scenario: String,
     bar: Option<ProgressBar>,
     recorder: Option<&'a mut Recorder>,
@@ -148,7 +154,7 @@ impl Progress for MainProgress<'_> {
             bar.set_message(format!("return {:.1}", log.mean_return));
         }
         if let Some(r) = self.recorder.as_mut() {
-            let (orders_per_hour, freeloaders) = batch_figures(self.statics, batch);
+            let (orders_per_hour, freeloaders) = batch_figures(self.detector, batch);
             r.training_point(
                 module.name(),
                 log.episodes,
@@ -183,12 +189,14 @@ impl Progress for MainProgress<'_> {
     }
 }
 
-pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliError> {
-    let t = training_config(&scenario, &args.scenario)?;
-    let mut inputs = scenario_inputs(&scenario);
+pub(super) fn main_job(args: &RunArgs, mut experiment: Experiment) -> Result<(), CliError> {
+    experiment.single_budget("the main job")?;
+    experiment.single_seed("the main job")?;
+    let t = experiment.training.clone();
+    let mut inputs = experiment_inputs(&experiment);
     inputs.extend(stored_fleet_inputs(args.load_policy.as_deref(), &t.credit));
     check_no_aliases(&inputs, &run_outputs(args, &t.credit))?;
-    let statics = Arc::new(Statics::new(scenario));
+    let statics = Arc::new(Statics::new(experiment.scenario.clone()));
     let name = statics.config().name.clone();
     let json = open_optional(args.json.as_ref())?;
     // Every output and every stored fleet is checked before any work; the policy folder is
@@ -201,9 +209,9 @@ pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
             source,
         })?;
     }
-    let seed = args.seed.unwrap_or(statics.config().seed);
+    let seed = experiment.eval_seed;
     let mut progress = MainProgress {
-        statics: &statics,
+        detector: detector(&experiment),
         scenario: name.clone(),
         bar: None,
         recorder: recorder.as_mut(),
@@ -212,8 +220,7 @@ pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
     };
     let comparison = Compare {
         statics: &statics,
-        training: &t,
-        seed,
+        experiment: &experiment,
         stored,
         capture: args.record.is_some(),
         episode_shapley: args
@@ -225,7 +232,8 @@ pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
     drop(progress);
     let report = &comparison.report;
     println!(
-        "scenario {name}, seed {seed}, {} evaluation episodes per fleet",
+        "scenario {}, seed {seed}, {} evaluation episodes per fleet",
+        experiment.world_name(),
         report.episodes
     );
     for fleet in &report.fleets {
@@ -233,7 +241,7 @@ pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
     }
     print!(
         "{}",
-        comparison_table(&report.fleets, statics.config().detector.idle_threshold)
+        comparison_table(&report.fleets, experiment.detector.idle_threshold)
     );
     if comparison.interrupted {
         println!("interrupted: the report covers the fleets finished before the interrupt");
@@ -275,22 +283,15 @@ pub(super) fn main_job(args: &RunArgs, scenario: Scenario) -> Result<(), CliErro
 }
 
 pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
-    let scenario = warehouse(&args.scenario.scenario)?;
-    let t = training_config(&scenario, &args.scenario)?;
-    flag_check(
-        "budgets",
-        args.budgets
-            .iter()
-            .try_for_each(|&b| limits::count("budgets", b, 1, limits::MAX_TRAINING_EPISODES))
-            .and_then(|_| limits::distinct("budgets", &args.budgets)),
-    )?;
+    let experiment = args.experiment.warehouse(&args.scenario)?;
+    let t = &experiment.training;
     let mut outputs = named("--csv", args.csv.as_ref());
     outputs.extend(named("--svg", args.svg.as_ref()));
     outputs.extend(named("--summary", args.summary.as_ref()));
     outputs.extend(named("--idle-svg", args.idle_svg.as_ref()));
     outputs.extend(named("--simulation-svg", args.simulation_svg.as_ref()));
-    check_no_aliases(&scenario_inputs(&scenario), &outputs)?;
-    let cells = sweep_cells(&args.budgets, &t.credit, &args.seeds.seeds());
+    check_no_aliases(&experiment_inputs(&experiment), &outputs)?;
+    let cells = sweep_cells(&experiment.budgets, &t.credit, &experiment.seeds.to_vec());
     if args.list_cells {
         println!("index,module,episodes,seed");
         for (k, c) in cells.iter().enumerate() {
@@ -299,14 +300,14 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         return Ok(());
     }
     if let Some(index) = args.cell {
-        return sweep_one_cell(args, scenario, &t, &cells, index);
+        return sweep_one_cell(args, &experiment, &cells, index);
     }
     let figure = open_optional(args.svg.as_ref())?;
     let simulation_figure = open_optional(args.simulation_svg.as_ref())?;
     let idle_figure_out = open_optional(args.idle_svg.as_ref())?;
     let summary_csv = open_optional(args.summary.as_ref())?;
-    let statics = Arc::new(Statics::new(scenario));
-    let (mut csv, done) = open_sweep_csv(args.csv.as_deref())?;
+    let statics = Arc::new(Statics::new(experiment.scenario.clone()));
+    let (mut csv, done) = open_sweep_csv(args.csv.as_deref(), &statics)?;
     if !done.is_empty() {
         eprintln!(
             "resuming: {} runs already in {}",
@@ -314,14 +315,14 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
             args.csv.as_ref().expect("rows come from a file").display()
         );
     }
-    let seed = args.eval_seed.unwrap_or(statics.config().seed);
-    let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
-    let heuristic = evaluate_heuristic(&statics, &eval_seeds)?;
-    let seeds = args.seeds.seeds();
+    let eval_seeds = experiment.eval_seeds();
+    let detector = detector(&experiment);
+    let heuristic = evaluate_heuristic(&statics, detector, &experiment.heuristic, &eval_seeds)?;
+    let seeds = experiment.seeds.to_vec();
     println!(
         "scenario {}, training seeds {}, evaluation seeds {}..{}; heuristic: {:.1} orders/hour, return {:.2}, {} freeloaders",
-        statics.config().name,
-        args.seeds,
+        experiment.world_name(),
+        experiment.seeds,
         eval_seeds[0],
         eval_seeds[eval_seeds.len() - 1] + 1,
         heuristic.orders_per_hour,
@@ -341,8 +342,9 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     let mut all_rows = Vec::new();
     run_sweep(
         &statics,
-        &t,
-        &args.budgets,
+        t,
+        detector,
+        &experiment.budgets,
         &seeds,
         &eval_seeds,
         &done,
@@ -418,44 +420,54 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
 /// The warehouse team-size study: one budget sweep per scenario, each resumable from its CSV,
 /// then the figure.
 pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
-    flag_check("credit", limits::distinct("credit", &args.modules.credit))?;
     flag_check("scenarios", limits::distinct("scenarios", &args.scenarios))?;
-    std::fs::create_dir_all(&args.out).map_err(|source| CliError::Output {
-        path: args.out.clone(),
-        source,
-    })?;
-    let mut scenarios = Vec::new();
+    let mut experiments = Vec::new();
     let mut inputs = Vec::new();
     for name in &args.scenarios {
-        let scenario = warehouse(name)?;
-        inputs.extend(scenario_inputs(&scenario));
-        scenarios.push(scenario);
+        let mut experiment = args.experiment.warehouse(name)?;
+        experiment.single_budget("team-size")?;
+        inputs.extend(experiment_inputs(&experiment));
+        experiments.push(experiment);
     }
-    let mut outputs = vec![("--svg".to_string(), args.svg.clone())];
-    for s in &scenarios {
-        let csv = args.out.join(format!("scaling_{}.csv", s.config.name));
-        outputs.push(("--out".to_string(), csv));
-    }
+    let mut outputs = named("--svg", args.svg.as_ref());
+    let csv_paths: Vec<Option<PathBuf>> = experiments
+        .iter()
+        .map(|e| {
+            let name = &e.scenario.config.name;
+            let path = args.out.as_ref()?.join(format!("scaling_{name}.csv"));
+            outputs.push(("--out".to_string(), path.clone()));
+            Some(path)
+        })
+        .collect();
     check_no_aliases(&inputs, &outputs)?;
-    let figure = Output::create(&args.svg)?;
+    if let Some(out) = &args.out {
+        std::fs::create_dir_all(out).map_err(|source| CliError::Output {
+            path: out.clone(),
+            source,
+        })?;
+    }
+    let figure = open_optional(args.svg.as_ref())?;
     let mut points = Vec::new();
-    for (scenario, (_, csv_path)) in scenarios.into_iter().zip(&outputs[1..]) {
-        let mut t = scenario.config.training.clone();
-        t.credit = args.modules.credit.clone();
-        let statics = Arc::new(Statics::new(scenario));
-        let (mut csv, done) = SweepCsv::open(csv_path)?;
-        let eval_seed = args.eval_seed.unwrap_or(statics.config().seed);
-        let eval_seeds = evaluation_seeds(eval_seed, t.eval_episodes);
-        let heuristic = evaluate_heuristic(&statics, &eval_seeds)?;
+    for (experiment, csv_path) in experiments.iter().zip(&csv_paths) {
+        let t = &experiment.training;
+        let statics = Arc::new(Statics::new(experiment.scenario.clone()));
+        let (mut csv, done) = open_sweep_csv(csv_path.as_deref(), &statics)?;
+        let eval_seeds = experiment.eval_seeds();
+        let detector = detector(experiment);
+        let heuristic = evaluate_heuristic(&statics, detector, &experiment.heuristic, &eval_seeds)?;
         let mut rows = Vec::new();
         run_sweep(
             &statics,
-            &t,
-            &[args.budget as usize],
-            &args.seeds.seeds(),
+            t,
+            detector,
+            &experiment.budgets,
+            &experiment.seeds.to_vec(),
             &eval_seeds,
             &done,
-            |row, _| csv.append(row).map_err(CliError::from),
+            |row, _| match csv.as_mut() {
+                Some(csv) => csv.append(row).map_err(CliError::from),
+                None => Ok(()),
+            },
             |_, _, cell| rows.extend_from_slice(cell),
         )?;
         let robots = statics.config().robots.count;
@@ -489,16 +501,22 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
             rows,
         });
     }
-    figure.commit(team_size_figure(&points)?.as_bytes())?;
-    println!("wrote {}", args.svg.display());
+    if let (Some(out), Some(path)) = (figure, &args.svg) {
+        out.commit(team_size_figure(&points)?.as_bytes())?;
+        println!("wrote {}", path.display());
+    }
     Ok(())
 }
 
 /// The sweep's `--csv`, if it names one, opened for appending, and the runs already in it.
-fn open_sweep_csv(path: Option<&Path>) -> Result<(Option<SweepCsv>, Vec<SweepRow>), CliError> {
+fn open_sweep_csv(
+    path: Option<&Path>,
+    statics: &Statics,
+) -> Result<(Option<SweepCsv>, Vec<SweepRow>), CliError> {
     match path {
         Some(path) => {
-            let (csv, done) = SweepCsv::open(path)?;
+            let config = statics.config();
+            let (csv, done) = SweepCsv::open(path, &config.name, config.version)?;
             Ok((Some(csv), done))
         }
         None => Ok((None, Vec::new())),
@@ -509,8 +527,7 @@ fn open_sweep_csv(path: Option<&Path>) -> Result<(Option<SweepCsv>, Vec<SweepRow
 /// appends it to `--csv` (a run already there is printed, not run again).
 fn sweep_one_cell(
     args: &SweepArgs,
-    scenario: Scenario,
-    t: &crate::scenario::TrainingConfig,
+    experiment: &Experiment,
     cells: &[SweepCell],
     index: usize,
 ) -> Result<(), CliError> {
@@ -523,23 +540,22 @@ fn sweep_one_cell(
             ),
         });
     };
-    let statics = Arc::new(Statics::new(scenario));
-    let (mut csv, done) = open_sweep_csv(args.csv.as_deref())?;
+    let statics = Arc::new(Statics::new(experiment.scenario.clone()));
+    let (mut csv, done) = open_sweep_csv(args.csv.as_deref(), &statics)?;
     let row = match find_run(&done, cell) {
         Some(row) => {
             eprintln!("run {index} is already in the CSV; not run again");
             row.clone()
         }
         None => {
-            let seed = args.eval_seed.unwrap_or(statics.config().seed);
-            let eval_seeds = evaluation_seeds(seed, t.eval_episodes);
             let (row, trained) = sweep_cell(
                 &statics,
-                t,
+                &experiment.training,
+                detector(experiment),
                 cell.module,
                 cell.budget,
                 cell.seed,
-                &eval_seeds,
+                &experiment.eval_seeds(),
             )?;
             if let Some(e) = &trained.error {
                 return Err(CliError::Training(e.clone()));
@@ -652,18 +668,38 @@ fn summary_csv_text(cells: &[CellSummary]) -> String {
 }
 
 pub(super) fn bench_job(args: &BenchArgs) -> Result<(), CliError> {
-    let scenario = warehouse(&args.scenario)?;
-    flag_check("credit", limits::distinct("credit", &args.modules.credit))?;
+    let a = &args.experiment;
+    if let Some(flag) = [
+        (a.seeds.is_some(), "seeds"),
+        (a.eval_seed.is_some(), "eval-seed"),
+        (a.eval_episodes.is_some(), "eval-episodes"),
+    ]
+    .into_iter()
+    .find_map(|(given, flag)| given.then_some(flag))
+    {
+        return Err(CliError::BadFlag {
+            flag,
+            message: "bench measures speed: it trains from a fixed seed and evaluates nothing"
+                .into(),
+        });
+    }
+    let mut experiment = a.warehouse(&args.scenario)?;
+    experiment.single_budget("bench")?;
     check_no_aliases(
-        &scenario_inputs(&scenario),
+        &experiment_inputs(&experiment),
         &named("--json", args.json.as_ref()),
     )?;
     let json = open_optional(args.json.as_ref())?;
-    let statics = Arc::new(Statics::new(scenario));
-    let report = bench(&statics, &args.modules.credit, args.repeats as usize);
+    let statics = Arc::new(Statics::new(experiment.scenario.clone()));
+    let report = bench(&statics, &experiment, args.repeats as usize);
     print!("{}", report.table());
     if let Some(out) = json {
         out.commit_json(&report)?;
     }
     Ok(())
+}
+
+/// The experiment's freeloader detector.
+fn detector(experiment: &Experiment) -> Detector {
+    Detector::new(&experiment.detector)
 }

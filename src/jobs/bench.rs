@@ -4,6 +4,7 @@
 //! compare like with like.
 
 use crate::credit::CreditKind;
+use crate::experiment::{Experiment, HeuristicConfig};
 use crate::policy::{ScriptedKind, ScriptedPolicy};
 use crate::rollout::run_episode;
 use crate::sim::Statics;
@@ -32,7 +33,7 @@ pub struct BenchReport {
     /// Median wall time of one training iteration (one batch: rollouts, credit, actor step),
     /// the first of a run, from the untrained actors.
     pub train_iteration_seconds: Vec<(CreditKind, f64)>,
-    /// The scenario's training budget (`[training] episodes`).
+    /// The experiment's training budget (`training.episodes`, or its one budget).
     pub train_budget_episodes: usize,
     /// Median wall time of one whole training run at that budget. Later iterations cost
     /// more than the first for `difference`: trained robots park less, so more of their
@@ -60,11 +61,12 @@ fn median(mut xs: Vec<f64>) -> f64 {
 /// Median of `repeats` runs of `episodes` heuristic episodes on `pool`: (seconds, ticks, decisions).
 fn rollouts(
     statics: &Arc<Statics>,
+    heuristic: &HeuristicConfig,
     pool: &rayon::ThreadPool,
     episodes: usize,
     repeats: usize,
 ) -> (f64, u64, u64) {
-    let policy = ScriptedPolicy::new(ScriptedKind::Heuristic);
+    let policy = ScriptedPolicy::new(ScriptedKind::Heuristic, heuristic);
     let ticks = statics.episode_ticks * episodes as u64;
     let mut decisions = 0;
     let times = (0..repeats)
@@ -85,8 +87,10 @@ fn rollouts(
     (median(times), ticks, decisions)
 }
 
-/// Runs the benchmark on `statics` for the given modules.
-pub fn bench(statics: &Arc<Statics>, modules: &[CreditKind], repeats: usize) -> BenchReport {
+/// Runs the benchmark on `statics` (the world of `experiment`) for the experiment's modules,
+/// a whole training run at its budget.
+pub fn bench(statics: &Arc<Statics>, experiment: &Experiment, repeats: usize) -> BenchReport {
+    let modules = &experiment.training.credit[..];
     let threads = rayon::current_num_threads();
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
@@ -98,10 +102,10 @@ pub fn bench(statics: &Arc<Statics>, modules: &[CreditKind], repeats: usize) -> 
         .expect("a pool");
     let episodes = 8 * threads;
     let episode_s = statics.config().episode_s;
-    let (t1, ticks, decisions) = rollouts(statics, &one, episodes, repeats);
-    let (ta, _, _) = rollouts(statics, &all, episodes, repeats);
+    let (t1, ticks, decisions) = rollouts(statics, &experiment.heuristic, &one, episodes, repeats);
+    let (ta, _, _) = rollouts(statics, &experiment.heuristic, &all, episodes, repeats);
     let sim_s = episode_s * episodes as f64;
-    let t = &statics.config().training;
+    let t = &experiment.training;
     // Decisions played and what each module re-simulated, over the timed whole runs.
     let mut resimulation = Vec::new();
     let mut time_training = |episodes: Option<usize>| -> Vec<(CreditKind, f64)> {

@@ -1,27 +1,26 @@
 //! The main job: train a fleet with each credit module, evaluate every trained fleet and the
 //! scripted heuristic on the same evaluation seeds with the freeloader detector, compare.
 
-use super::evaluation_seeds;
 use crate::credit::{CreditContext, CreditError, CreditKind, CreditModule};
 use crate::detect::{Detection, Detector, Flag, detect, episode_shapley};
 use crate::env::WarehouseEnv;
+use crate::experiment::Experiment;
 use crate::interrupt::Interrupted;
 use crate::policy::{ActorFleet, FleetPolicy, ScriptedKind, ScriptedPolicy, sample_seed};
 use crate::record::EpisodeCapture;
 use crate::report::{FleetReport, RunReport};
 use crate::rollout::{Batch, EpisodeRecorder, EpisodeSummary};
-use crate::scenario::TrainingConfig;
 use crate::sim::Statics;
 use crate::train::{TrainError, TrainSettings, Trained, UpdateLog, train_warehouse};
 use std::sync::Arc;
 
 /// What to compare.
 pub struct Compare<'a> {
+    /// The world of `experiment.scenario`.
     pub statics: &'a Arc<Statics>,
-    /// The `[training]` table with the command line's overrides; `credit` names the modules.
-    pub training: &'a TrainingConfig,
-    /// Evaluation episode k uses seed + k; training derives its own seeds from it.
-    pub seed: u64,
+    /// `training.credit` names the modules, each trained once with `training.episodes` from
+    /// the first training seed; fleets are evaluated on the evaluation seeds.
+    pub experiment: &'a Experiment,
     /// Stored fleets to evaluate instead of training, one per module of `training.credit`.
     pub stored: Option<Vec<ActorFleet>>,
     /// Capture every fleet's first evaluation episode (and trained fleets' credit signal on
@@ -69,18 +68,20 @@ pub struct Comparison {
 impl Compare<'_> {
     pub fn run(mut self, progress: &mut impl Progress) -> Comparison {
         let statics = self.statics;
-        let t = self.training;
-        let eval_seeds = evaluation_seeds(self.seed, t.eval_episodes);
-        let settings = TrainSettings::new(statics, t, self.seed);
+        let experiment = self.experiment;
+        let t = &experiment.training;
+        let eval_seeds = experiment.eval_seeds();
+        let settings = TrainSettings::new(statics, t, experiment.seeds.first());
         let mut captured = Vec::new();
         let mut stored = self.stored.take().map(Vec::into_iter);
-        let seed = self.seed;
-        let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic);
+        let seed = experiment.eval_seed;
+        let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic, &experiment.heuristic);
         let mut fleets = Vec::new();
         let mut stopped = None;
         let finish = |fleets, captured, stopped, interrupted| Comparison {
             report: RunReport {
                 scenario: statics.config().name.clone(),
+                version: statics.config().version,
                 seed,
                 episodes: eval_seeds.len(),
                 fleets,
@@ -152,6 +153,10 @@ impl Compare<'_> {
         Ok(())
     }
 
+    fn detector(&self) -> Detector {
+        Detector::new(&self.experiment.detector)
+    }
+
     /// A fleet's report (knockout marginals included) and, if capturing, its first episode
     /// under `root` with the detector's flags.
     fn evaluate(
@@ -162,7 +167,14 @@ impl Compare<'_> {
     ) -> Result<(FleetReport, Option<Captured>), Interrupted> {
         let env = WarehouseEnv::new(Arc::clone(self.statics), seeds[0]);
         let mut capture = self.capture.then(|| EpisodeCapture::new(&env));
-        let mut detection = detect(self.statics, policy, seeds, true, &mut capture)?;
+        let mut detection = detect(
+            self.statics,
+            self.detector(),
+            policy,
+            seeds,
+            true,
+            &mut capture,
+        )?;
         self.add_episode_shapley(&mut detection, policy, seeds)?;
         let captured = capture.map(|episode| Captured {
             root: root.into(),
@@ -195,7 +207,14 @@ impl Compare<'_> {
                 ),
             )
         });
-        let mut detection = detect(self.statics, fleet, seeds, true, &mut observers)?;
+        let mut detection = detect(
+            self.statics,
+            self.detector(),
+            fleet,
+            seeds,
+            true,
+            &mut observers,
+        )?;
         self.add_episode_shapley(&mut detection, fleet, seeds)?;
         let report = FleetReport::new(&fleet.name, &detection);
         let captured = observers.map(|(episode, recorder)| {
@@ -231,7 +250,7 @@ pub fn credit_signal(
 }
 
 /// Orders/hour and freeloader count of a batch of training episodes (training curves).
-pub fn batch_figures(statics: &Statics, batch: &Batch<WarehouseEnv>) -> (f64, f64) {
+pub fn batch_figures(detector: Detector, batch: &Batch<WarehouseEnv>) -> (f64, f64) {
     let summaries: Vec<EpisodeSummary> = batch
         .episodes
         .iter()
@@ -244,7 +263,7 @@ pub fn batch_figures(statics: &Statics, batch: &Batch<WarehouseEnv>) -> (f64, f6
             )
         })
         .collect();
-    let detection = Detector::of(statics).judge(summaries, None);
+    let detection = detector.judge(summaries, None);
     let report = FleetReport::new("training", &detection);
     (report.orders_per_hour, detection.freeloaders.len() as f64)
 }

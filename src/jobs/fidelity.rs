@@ -20,13 +20,13 @@ use super::first_seen;
 use crate::credit::ground_truth::{Branches, DecisionPoint, recorded_return};
 use crate::credit::{self, CreditError, CreditKind};
 use crate::credit::{CreditContext, CreditModule};
-use crate::detect::detect;
+use crate::detect::{Detector, detect};
 use crate::env::{WarehouseAction, WarehouseEnv};
+use crate::experiment::TrainingConfig;
 use crate::interrupt::{self, Interrupted};
 use crate::plot::{Figure, Panel, PlotError, Series, svg};
 use crate::policy::{ActorFleet, sample_seed};
 use crate::rollout::{Batch, collect_episode};
-use crate::scenario::TrainingConfig;
 use crate::sim::Statics;
 use crate::stats::{mean_ci95, pearson, spearman};
 use crate::train::{TrainError, TrainSettings, train_from};
@@ -363,6 +363,7 @@ pub struct FidelityRun {
 pub struct FidelityJob<'a> {
     pub statics: &'a Arc<Statics>,
     pub training: &'a TrainingConfig,
+    pub detector: Detector,
     pub modules: &'a [CreditKind],
     /// Training seeds.
     pub seeds: &'a [u64],
@@ -455,6 +456,7 @@ impl FidelityJob<'_> {
         let fidelity_seconds = started.elapsed().as_secs_f64();
         let detection = detect(
             self.statics,
+            self.detector,
             &trained.fleet,
             self.eval_seeds,
             false,

@@ -9,10 +9,11 @@ pub mod fidelity;
 pub mod sweep;
 pub mod sweep_csv;
 
-use crate::detect::detect;
+use crate::detect::{Detector, detect};
 use crate::env::WarehouseEnv;
+use crate::experiment::HeuristicConfig;
 use crate::interrupt::Interrupted;
-use crate::policy::FleetPolicy;
+use crate::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
 use crate::report::FleetReport;
 use crate::sim::Statics;
 use std::sync::Arc;
@@ -38,11 +39,12 @@ pub fn evaluation_seeds(seed: u64, episodes: usize) -> Vec<u64> {
 /// if `knockout`).
 pub fn evaluate(
     statics: &Arc<Statics>,
+    detector: Detector,
     policy: &dyn FleetPolicy<WarehouseEnv>,
     seeds: &[u64],
     knockout: bool,
 ) -> Result<FleetReport, Interrupted> {
-    let detection = detect(statics, policy, seeds, knockout, &mut ())?;
+    let detection = detect(statics, detector, policy, seeds, knockout, &mut ())?;
     Ok(FleetReport::new(&policy.name(), &detection))
 }
 
@@ -50,8 +52,10 @@ pub fn evaluate(
 /// prints and plots.
 pub fn evaluate_heuristic(
     statics: &Arc<Statics>,
+    detector: Detector,
+    heuristic: &HeuristicConfig,
     seeds: &[u64],
 ) -> Result<FleetReport, Interrupted> {
-    let heuristic = crate::policy::ScriptedPolicy::new(crate::policy::ScriptedKind::Heuristic);
-    evaluate(statics, &heuristic, seeds, false)
+    let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic, heuristic);
+    evaluate(statics, detector, &heuristic, seeds, false)
 }

@@ -3,9 +3,10 @@
 
 use super::{evaluate, first_seen};
 use crate::credit::CreditKind;
+use crate::detect::Detector;
+use crate::experiment::TrainingConfig;
 use crate::interrupt::Interrupted;
 use crate::plot::{Figure, Panel, PlotError, Series, svg};
-use crate::scenario::TrainingConfig;
 use crate::sim::Statics;
 use crate::stats::{mean_ci95, permutation_p_greater};
 use crate::train::{TrainError, TrainSettings, Trained, train_warehouse};
@@ -15,6 +16,9 @@ use std::sync::Arc;
 /// One (module, budget, seed) run of a budget sweep.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SweepRow {
+    /// The scenario's name and version.
+    pub scenario: String,
+    pub version: u32,
     pub module: CreditKind,
     pub episodes: usize,
     pub seed: u64,
@@ -44,6 +48,7 @@ pub const SENSITIVITY_THRESHOLDS: [f64; 2] = [0.2, 0.4];
 pub fn sweep_cell(
     statics: &Arc<Statics>,
     t: &TrainingConfig,
+    detector: Detector,
     module: CreditKind,
     budget: usize,
     seed: u64,
@@ -58,10 +63,10 @@ pub fn sweep_cell(
     if let Some(TrainError::Interrupted { .. }) = trained.error {
         return Err(Interrupted);
     }
-    let report = evaluate(statics, &trained.fleet, eval_seeds, false)?;
+    let report = evaluate(statics, detector, &trained.fleet, eval_seeds, false)?;
     let idle_fractions: Vec<f64> = report.robots.iter().map(|r| r.idle_fraction).collect();
     let above = |threshold: f64| {
-        let detector = crate::detect::Detector {
+        let detector = Detector {
             idle_threshold: threshold,
         };
         idle_fractions
@@ -70,6 +75,8 @@ pub fn sweep_cell(
             .count()
     };
     let row = SweepRow {
+        scenario: statics.config().name.clone(),
+        version: statics.config().version,
         freeloaders_at_0_2: above(SENSITIVITY_THRESHOLDS[0]),
         freeloaders_at_0_4: above(SENSITIVITY_THRESHOLDS[1]),
         idle_fractions: idle_fractions.clone(),
@@ -127,6 +134,7 @@ pub fn find_run<'a>(rows: &'a [SweepRow], cell: &SweepCell) -> Option<&'a SweepR
 pub fn run_sweep<Err: From<Interrupted>>(
     statics: &Arc<Statics>,
     t: &TrainingConfig,
+    detector: Detector,
     budgets: &[usize],
     seeds: &[u64],
     eval_seeds: &[u64],
@@ -141,8 +149,15 @@ pub fn run_sweep<Err: From<Interrupted>>(
             let row = match find_run(done, cell) {
                 Some(row) => row.clone(),
                 None => {
-                    let (row, trained) =
-                        sweep_cell(statics, t, cell.module, cell.budget, cell.seed, eval_seeds)?;
+                    let (row, trained) = sweep_cell(
+                        statics,
+                        t,
+                        detector,
+                        cell.module,
+                        cell.budget,
+                        cell.seed,
+                        eval_seeds,
+                    )?;
                     on_row(&row, &trained)?;
                     row
                 }
@@ -541,6 +556,8 @@ mod tests {
         secs: f64,
     ) -> SweepRow {
         SweepRow {
+            scenario: "warehouse8".into(),
+            version: 2,
             module,
             episodes,
             seed,

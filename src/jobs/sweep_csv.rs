@@ -10,7 +10,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The first line of every sweep CSV.
-pub const SWEEP_HEADER: &str = "module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds,freeloaders_at_0_2,freeloaders_at_0_4,idle_fractions,decisions_played,decisions_simulated";
+pub const SWEEP_HEADER: &str = "scenario,version,module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds,freeloaders_at_0_2,freeloaders_at_0_4,idle_fractions,decisions_played,decisions_simulated";
 
 /// Why a sweep CSV cannot be read or written.
 #[derive(Debug, thiserror::Error)]
@@ -32,8 +32,13 @@ pub struct SweepCsv {
 }
 
 impl SweepCsv {
-    /// Opens (or creates) the CSV and returns the runs already in it.
-    pub fn open(path: &Path) -> Result<(SweepCsv, Vec<SweepRow>), SweepCsvError> {
+    /// Opens (or creates) the CSV for runs in world `scenario` at `version`, and returns the
+    /// runs already in it; a run of another world is an error.
+    pub fn open(
+        path: &Path,
+        scenario: &str,
+        version: u32,
+    ) -> Result<(SweepCsv, Vec<SweepRow>), SweepCsvError> {
         let io = |source| SweepCsvError::Io {
             path: path.to_path_buf(),
             source,
@@ -61,6 +66,14 @@ impl SweepCsv {
                     }
                     let row = parse_row(line.trim_end())
                         .map_err(|e| resume(format!("line {}: {e}", k + 2)))?;
+                    if (row.scenario.as_str(), row.version) != (scenario, version) {
+                        return Err(resume(format!(
+                            "line {}: a run of {} version {}, not of {scenario} version {version}; name another file",
+                            k + 2,
+                            row.scenario,
+                            row.version
+                        )));
+                    }
                     rows.push(row);
                 }
                 if !complete {
@@ -104,7 +117,9 @@ pub fn row_line(row: &SweepRow) -> String {
         .map(|f| format!("{f:.4}"))
         .collect();
     format!(
-        "{},{},{},{},{:.2},{:.3},{:.3},{},{},{},{},{}\n",
+        "{},{},{},{},{},{},{:.2},{:.3},{:.3},{},{},{},{},{}\n",
+        row.scenario,
+        row.version,
         row.module,
         row.episodes,
         row.seed,
@@ -122,12 +137,15 @@ pub fn row_line(row: &SweepRow) -> String {
 
 /// A CSV line (without its newline) as a run.
 pub fn parse_row(line: &str) -> Result<SweepRow, String> {
-    let f: Vec<&str> = line.split(',').collect();
-    if f.len() != 12 {
-        return Err(format!("expected 12 fields, found {}", f.len()));
+    let all: Vec<&str> = line.split(',').collect();
+    if all.len() != 14 {
+        return Err(format!("expected 14 fields, found {}", all.len()));
     }
     let bad = |what: &str| format!("`{line}`: {what} is not a number");
+    let f = &all[2..];
     Ok(SweepRow {
+        scenario: all[0].to_string(),
+        version: all[1].parse().map_err(|_| bad("version"))?,
         module: f[0].parse().map_err(|e: UnknownCreditKind| e.to_string())?,
         episodes: f[1].parse().map_err(|_| bad("episodes"))?,
         seed: f[2].parse().map_err(|_| bad("seed"))?,

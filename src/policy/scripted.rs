@@ -3,10 +3,11 @@
 
 use super::{Decision, FleetPolicy};
 use crate::env::{WarehouseAction, WarehouseEnv};
+use crate::experiment::HeuristicConfig;
 use serde::Serialize;
 
 /// Which scripted policy drives the robots that are not forced to loiter.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ScriptedKind {
     /// Pick when the battery is above `heuristic.charge_below`, else charge; park when there
@@ -16,6 +17,19 @@ pub enum ScriptedKind {
     Random,
 }
 
+impl std::str::FromStr for ScriptedKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "heuristic" => Ok(ScriptedKind::Heuristic),
+            "random" => Ok(ScriptedKind::Random),
+            _ => Err(format!(
+                "unknown scripted policy '{s}' (known: heuristic, random)"
+            )),
+        }
+    }
+}
+
 /// A scripted fleet: one kind for everyone, except the robots in `loiter`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScriptedPolicy {
@@ -23,13 +37,17 @@ pub struct ScriptedPolicy {
     /// Robots forced to loiter at the dock: they always choose Charge, so they sit on a pad
     /// (or wait for one) at full battery.
     pub loiter: Vec<usize>,
+    /// The heuristic charges below this battery fraction (`[heuristic] charge_below`).
+    pub charge_below: f64,
 }
 
 impl ScriptedPolicy {
-    pub fn new(kind: ScriptedKind) -> Self {
+    /// A fleet of `kind`, the heuristic set by the experiment's `heuristic`.
+    pub fn new(kind: ScriptedKind, heuristic: &HeuristicConfig) -> Self {
         Self {
             kind,
             loiter: Vec::new(),
+            charge_below: heuristic.charge_below,
         }
     }
 }
@@ -51,7 +69,7 @@ impl FleetPolicy<WarehouseEnv> for ScriptedPolicy {
 
     fn act(&self, env: &WarehouseEnv, decision: &mut Decision) {
         let world = env.world();
-        let charge_below = world.config().heuristic.charge_below;
+        let charge_below = self.charge_below;
         let capacity = world.config().battery.capacity;
         for (agent, &mask) in decision.masks.iter().enumerate() {
             let has = |a: WarehouseAction| mask.contains(a as usize);

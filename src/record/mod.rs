@@ -5,7 +5,7 @@
 //! is plain data; the [`Recorder`] sends it, with the detector's flags and the module's
 //! credit, once the report is made.
 //!
-//! Entity paths (also in the README):
+//! Entity paths (also in docs/recordings.md):
 //! - `<fleet>/world/{walls,racks,pack_station,pick_faces,drop_points,charging_pads}`: static
 //!   Boxes2D with labels, so every fleet root is a complete 2D view;
 //! - `<fleet>/robots/<id>/footprint` (closed LineStrips2D, labelled with the id and coloured

@@ -9,16 +9,17 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioConfig {
-    /// `"warehouse"` when given (the default kind; see [`crate::scenario::ScenarioKind`]).
+    /// `"warehouse"` when given (the default kind; see [`crate::experiment::Loaded`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kind: Option<String>,
     /// Name of the scenario, used in reports.
     pub name: String,
     /// Layout map, relative to the scenario file's folder.
     pub layout: String,
-    /// Default seed (overridden by `--seed`).
-    #[serde(default)]
-    pub seed: u64,
+    /// The world's version: bumped whenever a change to the file or to the simulation's rules
+    /// can move learning results (as PettingZoo versions its environments). Reports, sweep
+    /// CSVs and the Python env name it.
+    pub version: u32,
     /// Length of one episode in simulated seconds.
     pub episode_s: f64,
     /// Time between two synchronous fleet decisions, in seconds.
@@ -29,12 +30,6 @@ pub struct ScenarioConfig {
     pub battery: BatteryConfig,
     pub orders: OrderConfig,
     pub reward: RewardConfig,
-    #[serde(default)]
-    pub heuristic: HeuristicConfig,
-    #[serde(default)]
-    pub training: TrainingConfig,
-    #[serde(default)]
-    pub detector: DetectorConfig,
 }
 
 /// The robots: how many, how big, how fast, and how they navigate.
@@ -95,22 +90,10 @@ pub struct RewardConfig {
     pub stranded_penalty: f64,
 }
 
-/// The credit modules a scenario can name (`[training] credit`, `--credit`), in the order
+/// The credit modules an experiment can name (`[training] credit`, `--credit`), in the order
 /// reports list them. A new module is a variant here and a file in `credit/`; the compiler
 /// then asks for it in `credit::build` and wherever else a module must be known.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Hash,
-    PartialOrd,
-    Ord,
-    Serialize,
-    Deserialize,
-    clap::ValueEnum,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CreditKind {
     /// The team return minus a learned state value.
@@ -186,88 +169,6 @@ impl std::str::FromStr for CreditKind {
     }
 }
 
-/// The scripted `heuristic` policy.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct HeuristicConfig {
-    /// Charge when the battery fraction is below this, else pick.
-    pub charge_below: f64,
-}
-
-impl Default for HeuristicConfig {
-    fn default() -> Self {
-        Self { charge_below: 0.4 }
-    }
-}
-
-/// Hyperparameters of the learners (used by the training job).
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct TrainingConfig {
-    /// Credit modules trained by the main job.
-    pub credit: Vec<CreditKind>,
-    /// Training episodes per module.
-    pub episodes: usize,
-    /// Episodes rolled out per update.
-    pub batch_episodes: usize,
-    pub lr_actor: f64,
-    pub lr_critic: f64,
-    pub entropy: f64,
-    pub gamma: f64,
-    pub lambda: f64,
-    pub grad_clip: f64,
-    /// Hidden width of the centralized critics.
-    pub critic_hidden: usize,
-    /// Output heads of COMA's critic: `shared` (default) or `per-agent`.
-    pub critic_heads: CriticHeads,
-    /// Hidden width of the actors (0 = linear policies).
-    pub actor_hidden: usize,
-    /// One actor shared by every robot instead of one each.
-    pub share_actor: bool,
-    /// Horizon of the difference reward's re-simulation, in seconds.
-    pub difference_horizon_s: f64,
-    /// Evaluation episodes per fleet.
-    pub eval_episodes: usize,
-}
-
-impl Default for TrainingConfig {
-    fn default() -> Self {
-        Self {
-            credit: vec![CreditKind::Shared, CreditKind::Coma],
-            episodes: 200,
-            batch_episodes: 8,
-            lr_actor: 5e-3,
-            lr_critic: 5e-4,
-            entropy: 0.01,
-            gamma: 0.99,
-            lambda: 0.8,
-            grad_clip: 10.0,
-            critic_hidden: 64,
-            critic_heads: CriticHeads::Shared,
-            actor_hidden: 0,
-            share_actor: false,
-            difference_horizon_s: 60.0,
-            eval_episodes: 4,
-        }
-    }
-}
-
-/// The freeloader detector.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct DetectorConfig {
-    /// A robot idle for more than this fraction of the time orders were pending is a freeloader.
-    pub idle_threshold: f64,
-}
-
-impl Default for DetectorConfig {
-    fn default() -> Self {
-        Self {
-            idle_threshold: 0.3,
-        }
-    }
-}
-
 /// One failed range check: the dotted key and what is wrong with it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RangeViolation {
@@ -292,7 +193,7 @@ impl ScenarioConfig {
     pub fn validate(&self) -> Result<(), RangeViolation> {
         use super::limits::*;
         let fail = |field: &'static str, message: String| Err(RangeViolation { field, message });
-        count("seed", self.seed, 0, u32::MAX as u64)?;
+        count("version", self.version, 1, u32::MAX)?;
         real("episode_s", self.episode_s, 0.0, MAX_EPISODE_S, true)?;
         real(
             "physics_dt_s",
@@ -424,21 +325,7 @@ impl ScenarioConfig {
             MAX_MAGNITUDE,
             false,
         )?;
-        real(
-            "heuristic.charge_below",
-            self.heuristic.charge_below,
-            0.0,
-            1.0,
-            false,
-        )?;
-        self.training.validate()?;
-        real(
-            "detector.idle_threshold",
-            self.detector.idle_threshold,
-            0.0,
-            1.0,
-            false,
-        )
+        Ok(())
     }
 
     /// Checks the values that depend on the layout: the order queue holds at most one order
@@ -451,54 +338,5 @@ impl ScenarioConfig {
             1,
             faces.max(1),
         )
-    }
-}
-
-impl TrainingConfig {
-    /// Checks every value against its bound (see [`super::limits`]).
-    pub fn validate(&self) -> Result<(), RangeViolation> {
-        use super::limits::*;
-        distinct("training.credit", &self.credit)?;
-        count("training.episodes", self.episodes, 1, MAX_TRAINING_EPISODES)?;
-        count(
-            "training.batch_episodes",
-            self.batch_episodes,
-            1,
-            MAX_BATCH_EPISODES,
-        )?;
-        count(
-            "training.eval_episodes",
-            self.eval_episodes,
-            1,
-            MAX_EVAL_EPISODES,
-        )?;
-        count("training.critic_hidden", self.critic_hidden, 1, MAX_HIDDEN)?;
-        count("training.actor_hidden", self.actor_hidden, 0, MAX_HIDDEN)?;
-        real(
-            "training.lr_actor",
-            self.lr_actor,
-            0.0,
-            MAX_LEARNING_RATE,
-            true,
-        )?;
-        real(
-            "training.lr_critic",
-            self.lr_critic,
-            0.0,
-            MAX_LEARNING_RATE,
-            true,
-        )?;
-        real("training.entropy", self.entropy, 0.0, MAX_ENTROPY, false)?;
-        real("training.gamma", self.gamma, 0.0, 1.0, false)?;
-        real("training.lambda", self.lambda, 0.0, 1.0, false)?;
-        real(
-            "training.grad_clip",
-            self.grad_clip,
-            0.0,
-            MAX_GRAD_CLIP,
-            true,
-        )?;
-        // Clamped to one episode where it is used.
-        positive("training.difference_horizon_s", self.difference_horizon_s)
     }
 }

@@ -19,7 +19,10 @@ pub struct EffortConfig {
     pub path: std::path::PathBuf,
     pub kind: String,
     pub name: String,
-    #[serde(default)]
+    /// The game's version (see [`super::ScenarioConfig::version`]).
+    pub version: u32,
+    /// Default seed (the experiment's `eval_seed`; overridden by `--eval-seed`).
+    #[serde(default, rename = "eval_seed")]
     pub seed: u64,
     pub game: GameConfig,
     pub training: EffortTraining,
@@ -70,6 +73,7 @@ impl EffortConfig {
 
     /// Checks every value against its bound (see [`super::limits`]).
     pub fn validate(&self) -> Result<(), RangeViolation> {
+        count("version", self.version, 1, u32::MAX)?;
         count("game.values", self.game.values.len(), 1, MAX_AGENTS)?;
         for &v in &self.game.values {
             real("game.values", v, -MAX_MAGNITUDE, MAX_MAGNITUDE, false)?;
@@ -159,6 +163,8 @@ pub struct ScalingConfig {
     pub path: std::path::PathBuf,
     pub kind: String,
     pub name: String,
+    /// The study's version (see [`super::ScenarioConfig::version`]).
+    pub version: u32,
     /// Team sizes; agent 0 is the useful one.
     pub agents: Vec<usize>,
     /// Training budgets (plays).
@@ -202,6 +208,7 @@ impl ScalingConfig {
 
     /// Checks every value against its bound (see [`super::limits`]).
     pub fn validate(&self) -> Result<(), RangeViolation> {
+        count("version", self.version, 1, u32::MAX)?;
         count("agents", self.agents.len(), 1, usize::MAX)?;
         for &n in &self.agents {
             count("agents", n, 2, MAX_AGENTS)?;
@@ -249,6 +256,7 @@ impl ScalingConfig {
             path: self.path.clone(),
             kind: "effort".into(),
             name: format!("{}-n{n}", self.name),
+            version: self.version,
             seed: 0,
             game: GameConfig {
                 values,
@@ -271,7 +279,7 @@ impl ScalingConfig {
 mod tests {
     use super::*;
 
-    const GAME: &str = "kind = \"effort\"\nname = \"t\"\n[game]\nvalues = [1.0, 0.1]\ncost = 0.25\nnoise_sd = 0.3\n[training]\nsteps = 10\nlr = 0.15\nlr_critic = 0.003\ncritic_hidden = 4\n";
+    const GAME: &str = "kind = \"effort\"\nname = \"t\"\nversion = 1\n[game]\nvalues = [1.0, 0.1]\ncost = 0.25\nnoise_sd = 0.3\n[training]\nsteps = 10\nlr = 0.15\nlr_critic = 0.003\ncritic_hidden = 4\n";
 
     #[test]
     fn the_actors_take_lr_without_lr_actor_and_lr_actor_with_it() {

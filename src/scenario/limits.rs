@@ -1,5 +1,5 @@
 //! The bounds every input is checked against, each from what the simulation can mean, and
-//! the checks that name the key, the value and the bound. README "Limits and errors" lists
+//! the checks that name the key, the value and the bound. docs/limits.md lists
 //! them.
 
 use super::RangeViolation;

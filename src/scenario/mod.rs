@@ -1,6 +1,6 @@
-//! Scenarios: a TOML file read once into one of the scenario kinds ([`ScenarioKind`]): a
-//! warehouse (parameters plus an ASCII layout, loaded and checked together) or one of the
-//! effort game's kinds.
+//! Scenarios: the world a TOML file describes, and nothing else (what is learned in it is an
+//! experiment, [`crate::experiment`]). A warehouse scenario is parameters plus an ASCII
+//! layout, loaded and checked together; the effort game's kinds are in [`effort`].
 
 mod config;
 mod effort;
@@ -8,8 +8,8 @@ mod layout;
 pub mod limits;
 
 pub use config::{
-    BatteryConfig, CreditKind, CriticHeads, DetectorConfig, HeuristicConfig, OrderConfig,
-    RangeViolation, RewardConfig, RobotConfig, ScenarioConfig, TrainingConfig, UnknownCreditKind,
+    BatteryConfig, CreditKind, CriticHeads, OrderConfig, RangeViolation, RewardConfig, RobotConfig,
+    ScenarioConfig, UnknownCreditKind,
 };
 pub use effort::{EffortConfig, EffortTraining, GameConfig, ScalingConfig, StudyMethod};
 pub use layout::{Cell, CellKind, Layout, LayoutProblem};
@@ -26,92 +26,68 @@ pub struct Scenario {
     pub path: PathBuf,
 }
 
-/// A scenario file of any kind, by its `kind` key.
-#[derive(Debug, Clone)]
-pub enum ScenarioKind {
-    /// `kind = "warehouse"`, or no `kind`: the robot fleet.
-    Warehouse(Box<Scenario>),
-    /// `kind = "effort"`: the source chapter's effort game.
-    Effort(EffortConfig),
-    /// `kind = "effort-scaling"`: the chapter's team-size study.
-    EffortScaling(ScalingConfig),
-}
-
-/// The kinds a scenario file may name.
-const KINDS: &str = "warehouse, effort, effort-scaling";
-
-/// Loads `name_or_path` (an existing file path, or a name looked up as
-/// `scenarios/NAME.toml` in the working directory and then in this crate's folder), reading
-/// the file once, into the kind it names.
-pub fn load(name_or_path: &str) -> Result<ScenarioKind, ScenarioError> {
-    load_with(name_or_path, &[])
-}
-
-/// One value of a scenario file replaced (or added) before the file is checked: `key` is a
-/// dotted path such as `episode_s` or `orders.arrival_rate_per_s`.
+/// One value of a scenario or experiment file replaced (or added) before the file is
+/// checked: `key` is a dotted path such as `episode_s` or `training.lr_actor`, `value` the
+/// TOML value.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Override {
     pub key: String,
     pub value: toml::Value,
+    /// Where the override comes from (a flag, `--set KEY=VALUE`, a keyword argument), named
+    /// in its errors; `None` for a plain override.
+    pub origin: Option<String>,
 }
 
-/// Like [`load`], with `overrides` applied to the file's tables first; the result is checked
-/// as the file itself would be, and an error names the override it comes from where it can.
-pub fn load_with(
-    name_or_path: &str,
-    overrides: &[Override],
-) -> Result<ScenarioKind, ScenarioError> {
-    let (path, text) = find(name_or_path)?;
-    let mut table: toml::Table = parse_toml(&text, &path)?;
-    for o in overrides {
-        apply_override(&mut table, o).map_err(|message| ScenarioError::Invalid {
-            path: path.clone(),
-            field: if o.key.is_empty() {
-                "(override)".into()
-            } else {
-                o.key.clone()
-            },
-            message,
-        })?;
+impl Override {
+    /// `key` set to `value`.
+    pub fn new(key: impl Into<String>, value: toml::Value) -> Override {
+        Override {
+            key: key.into(),
+            value,
+            origin: None,
+        }
     }
-    // Without overrides the text is parsed again, so errors keep their line and column.
-    let keys: Vec<&str> = overrides.iter().map(|o| o.key.as_str()).collect();
-    let source = if overrides.is_empty() {
-        Source::Text(&text)
-    } else {
-        Source::Table(&table, keys.join(", "))
-    };
-    match table.get("kind") {
-        None => Ok(ScenarioKind::Warehouse(Box::new(Scenario::from_config(
-            source.parse(&path)?,
-            &path,
-        )?))),
-        Some(toml::Value::String(k)) if k == "warehouse" => Ok(ScenarioKind::Warehouse(Box::new(
-            Scenario::from_config(source.parse(&path)?, &path)?,
-        ))),
-        Some(toml::Value::String(k)) if k == "effort" => Ok(ScenarioKind::Effort(
-            EffortConfig::from_config(source.parse(&path)?, &path)?,
-        )),
-        Some(toml::Value::String(k)) if k == "effort-scaling" => Ok(ScenarioKind::EffortScaling(
-            ScalingConfig::from_config(source.parse(&path)?, &path)?,
-        )),
-        Some(other) => Err(ScenarioError::Invalid {
-            path,
-            field: "kind".into(),
-            message: format!("must be one of {KINDS} (got {other})"),
-        }),
+
+    /// The same override, its errors naming `origin`.
+    pub fn from(mut self, origin: impl Into<String>) -> Override {
+        self.origin = Some(origin.into());
+        self
+    }
+
+    /// `KEY=VALUE` (as `--set` takes it): VALUE is read as TOML, or as a string when it is
+    /// not TOML (`--set training.critic_heads=per-agent`).
+    pub fn parse_assignment(text: &str) -> Result<Override, String> {
+        let (key, value) = text
+            .split_once('=')
+            .ok_or_else(|| format!("'{text}' is not KEY=VALUE"))?;
+        let key = key.trim();
+        let value = value.trim();
+        let parsed = format!("v = {value}")
+            .parse::<toml::Table>()
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| toml::Value::String(value.to_string()));
+        Ok(Override::new(key, parsed).from(format!("--set {key}={value}")))
+    }
+
+    /// The first part of the dotted key (the table or top-level key it sets).
+    pub fn head(&self) -> &str {
+        self.key.split('.').next().unwrap_or("")
     }
 }
 
-/// A scenario file's contents: as written, or as overridden.
-enum Source<'a> {
+/// A scenario or experiment file's contents: as written, or as overridden.
+pub(crate) enum Source<'a> {
     Text(&'a str),
     /// The overridden table and the keys overridden (for errors).
     Table(&'a toml::Table, String),
 }
 
 impl Source<'_> {
-    fn parse<T: serde::de::DeserializeOwned>(&self, path: &Path) -> Result<T, ScenarioError> {
+    pub(crate) fn parse<T: serde::de::DeserializeOwned>(
+        &self,
+        path: &Path,
+    ) -> Result<T, ScenarioError> {
         match self {
             Source::Text(text) => parse_toml(text, path),
             Source::Table(table, keys) => {
@@ -128,7 +104,7 @@ impl Source<'_> {
 }
 
 /// Sets `o.key` in `table`, creating the tables on its path that are missing.
-fn apply_override(table: &mut toml::Table, o: &Override) -> Result<(), String> {
+pub(crate) fn apply_override(table: &mut toml::Table, o: &Override) -> Result<(), String> {
     let parts: Vec<&str> = o.key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
         return Err("an override's key is a dotted path of names, such as orders.pick_s".into());
@@ -160,24 +136,27 @@ fn apply_override(table: &mut toml::Table, o: &Override) -> Result<(), String> {
 }
 
 impl Scenario {
-    /// Loads the warehouse scenario `name_or_path` (see [`load`]); a scenario of another kind
-    /// is an error.
+    /// Loads the warehouse world `name_or_path` (a path, or a name looked up as
+    /// `scenarios/NAME.toml` in the working directory and then in this crate's folder); a
+    /// scenario of another kind is an error.
     pub fn load(name_or_path: &str) -> Result<Scenario, ScenarioError> {
-        match load(name_or_path)? {
-            ScenarioKind::Warehouse(s) => Ok(*s),
-            ScenarioKind::Effort(EffortConfig { name, .. })
-            | ScenarioKind::EffortScaling(ScalingConfig { name, .. }) => {
-                Err(ScenarioError::Invalid {
-                    path: resolve(name_or_path)?,
-                    field: "kind".into(),
-                    message: format!("'{name}' is an effort game, not a warehouse"),
-                })
-            }
-        }
+        let (path, text) = find(name_or_path)?;
+        Self::from_toml(&text, &path)
     }
 
     /// Parses and checks scenario text; `path` locates the layout and names the file in errors.
     pub fn from_toml(text: &str, path: &Path) -> Result<Scenario, ScenarioError> {
+        let table: toml::Table = parse_toml(text, path)?;
+        if let Some(kind) = table
+            .get("kind")
+            .filter(|k| k.as_str() != Some("warehouse"))
+        {
+            return Err(ScenarioError::Invalid {
+                path: path.to_path_buf(),
+                field: "kind".into(),
+                message: format!("is {kind}: an effort game, not a warehouse"),
+            });
+        }
         Self::from_config(parse_toml(text, path)?, path)
     }
 
@@ -186,7 +165,7 @@ impl Scenario {
         // The values are checked before the layout is even read.
         config.validate().map_err(|v| v.in_file(path))?;
         let layout_text = read(&layout_path(path, &config))?;
-        Self::from_config_and_layout(config, &layout_text, path)
+        Self::checked_with_layout(config, &layout_text, path)
     }
 
     /// Checks a configuration and the text of its layout (errors name the layout file the
@@ -198,6 +177,16 @@ impl Scenario {
     ) -> Result<Scenario, ScenarioError> {
         let invalid = |v: RangeViolation| v.in_file(path);
         config.validate().map_err(invalid)?;
+        Self::checked_with_layout(config, layout_text, path)
+    }
+
+    /// [`Self::from_config_and_layout`] for a configuration already checked.
+    fn checked_with_layout(
+        config: ScenarioConfig,
+        layout_text: &str,
+        path: &Path,
+    ) -> Result<Scenario, ScenarioError> {
+        let invalid = |v: RangeViolation| v.in_file(path);
         let layout_path = layout_path(path, &config);
         let located = |p: LayoutProblem| ScenarioError::Layout {
             path: layout_path.clone(),
@@ -257,7 +246,7 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(
 }
 
 /// Reads a scenario or layout file (at most [`limits::MAX_TEXT_FILE_BYTES`], a regular file).
-fn read(path: &Path) -> Result<String, ScenarioError> {
+pub(crate) fn read(path: &Path) -> Result<String, ScenarioError> {
     crate::files::read_bounded(path, limits::MAX_TEXT_FILE_BYTES).map_err(|source| {
         ScenarioError::Io {
             path: path.to_path_buf(),
@@ -266,7 +255,7 @@ fn read(path: &Path) -> Result<String, ScenarioError> {
     })
 }
 
-fn resolve(name_or_path: &str) -> Result<PathBuf, ScenarioError> {
+pub(crate) fn resolve(name_or_path: &str) -> Result<PathBuf, ScenarioError> {
     let direct = PathBuf::from(name_or_path);
     // A path that exists is the scenario, or the reason it cannot be read (a folder, a FIFO).
     if direct.exists() {
@@ -300,45 +289,4 @@ fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     (line, column)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn warehouse8(overrides: &[(&str, toml::Value)]) -> Result<ScenarioKind, ScenarioError> {
-        let o: Vec<Override> = overrides
-            .iter()
-            .map(|(k, v)| Override {
-                key: k.to_string(),
-                value: v.clone(),
-            })
-            .collect();
-        load_with("warehouse8", &o)
-    }
-
-    #[test]
-    fn overrides_replace_values_and_are_checked_like_the_file() {
-        let Ok(ScenarioKind::Warehouse(s)) = warehouse8(&[
-            ("episode_s", toml::Value::Float(60.0)),
-            ("orders.arrival_rate_per_s", toml::Value::Float(0.3)),
-            ("robots.count", toml::Value::Integer(4)),
-        ]) else {
-            panic!("a warehouse");
-        };
-        assert_eq!(s.config.episode_s, 60.0);
-        assert_eq!(s.config.orders.arrival_rate_per_s, 0.3);
-        assert_eq!(s.config.robots.count, 4);
-        let err = |o: &[(&str, toml::Value)]| warehouse8(o).unwrap_err().to_string();
-        assert!(err(&[("episode_s", toml::Value::Float(-1.0))]).contains("`episode_s` must be"));
-        let unknown = err(&[("orders.speed", toml::Value::Float(1.0))]);
-        assert!(unknown.contains("`orders.speed`") && unknown.contains("unknown field `speed`"));
-        assert!(
-            err(&[("episode_s.x", toml::Value::Float(1.0))]).contains("is a value, not a table")
-        );
-        assert!(err(&[("orders", toml::Value::Float(1.0))]).contains("is a table"));
-        assert!(err(&[("", toml::Value::Float(1.0))]).contains("dotted path"));
-        // No overrides: the file as it is, errors with their line and column.
-        assert!(warehouse8(&[]).is_ok());
-    }
 }

@@ -1,6 +1,10 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+use fleetcredit::detect::Detector;
+use fleetcredit::experiment::{
+    Experiment, HeuristicConfig, Request, TrainingConfig, load_warehouse,
+};
 use fleetcredit::scenario::Scenario;
 use fleetcredit::sim::Statics;
 use std::path::{Path, PathBuf};
@@ -12,6 +16,32 @@ pub fn statics(name: &str) -> Arc<Statics> {
     Arc::new(Statics::new(
         Scenario::load(name).expect("the scenario loads"),
     ))
+}
+
+/// The experiment a warehouse scenario (a name or a path) runs by default, as the command
+/// line loads it without flags.
+pub fn experiment(name: &str) -> Experiment {
+    load_warehouse(&Request {
+        scenario: name,
+        experiment: None,
+        overrides: &[],
+    })
+    .expect("the experiment loads")
+}
+
+/// The learner's settings of a warehouse scenario's default experiment.
+pub fn training(name: &str) -> TrainingConfig {
+    experiment(name).training
+}
+
+/// The freeloader detector of a warehouse scenario's default experiment.
+pub fn detector(name: &str) -> Detector {
+    Detector::new(&experiment(name).detector)
+}
+
+/// The scripted reference's settings of a warehouse scenario's default experiment.
+pub fn heuristic(name: &str) -> HeuristicConfig {
+    experiment(name).heuristic
 }
 
 /// The fleetcredit binary, run from the crate folder.
@@ -84,4 +114,26 @@ pub fn warehouse8_toml() -> String {
         "layout = \"../assets/layouts/warehouse8.txt\"",
         &format!("layout = {:?}", layout.display().to_string()),
     )
+}
+
+/// The bundled warehouse experiment file's text (experiments/warehouse.toml), to edit and
+/// write to a temp folder for `--experiment PATH`.
+pub fn warehouse_experiment_toml() -> String {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::read_to_string(dir.join("experiments/warehouse.toml")).unwrap()
+}
+
+/// `text` with `from` replaced by `to`, asserting `from` is in it (so an edit to a bundled
+/// file cannot silently stop applying).
+pub fn replaced(text: &str, from: &str, to: &str) -> String {
+    assert!(text.contains(from), "{from:?} is not in the text");
+    text.replace(from, to)
+}
+
+/// Whether the binary's error message (stderr after its `error: ` prefix) starts with
+/// `start`: a flag's error names the flag first.
+pub fn error_starts(stderr: &str, start: &str) -> bool {
+    stderr
+        .strip_prefix("error: ")
+        .is_some_and(|message| message.starts_with(start))
 }

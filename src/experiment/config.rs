@@ -1,0 +1,140 @@
+//! The experiment file's tables as a user writes them (`experiments/NAME.toml`): what is
+//! learned (`[training]`), how fleets are judged (`[detector]`), the scripted reference
+//! (`[heuristic]`). Every table rejects unknown keys; every range is checked.
+
+use crate::scenario::limits::{
+    MAX_BATCH_EPISODES, MAX_ENTROPY, MAX_EVAL_EPISODES, MAX_GRAD_CLIP, MAX_HIDDEN,
+    MAX_LEARNING_RATE, MAX_TRAINING_EPISODES, count, distinct, positive, real,
+};
+use crate::scenario::{CreditKind, CriticHeads, RangeViolation};
+use serde::{Deserialize, Serialize};
+
+/// The scripted `heuristic` policy.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct HeuristicConfig {
+    /// Charge when the battery fraction is below this, else pick.
+    pub charge_below: f64,
+}
+
+impl Default for HeuristicConfig {
+    fn default() -> Self {
+        Self { charge_below: 0.4 }
+    }
+}
+
+/// Hyperparameters of the learners (used by the training job).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainingConfig {
+    /// Credit modules trained by the main job.
+    pub credit: Vec<CreditKind>,
+    /// Training episodes per module.
+    pub episodes: usize,
+    /// Episodes rolled out per update.
+    pub batch_episodes: usize,
+    pub lr_actor: f64,
+    pub lr_critic: f64,
+    pub entropy: f64,
+    pub gamma: f64,
+    pub lambda: f64,
+    pub grad_clip: f64,
+    /// Hidden width of the centralized critics.
+    pub critic_hidden: usize,
+    /// Output heads of COMA's critic: `shared` (default) or `per-agent`.
+    pub critic_heads: CriticHeads,
+    /// Hidden width of the actors (0 = linear policies).
+    pub actor_hidden: usize,
+    /// One actor shared by every robot instead of one each.
+    pub share_actor: bool,
+    /// Horizon of the difference reward's re-simulation, in seconds.
+    pub difference_horizon_s: f64,
+    /// Evaluation episodes per fleet.
+    pub eval_episodes: usize,
+}
+
+impl Default for TrainingConfig {
+    fn default() -> Self {
+        Self {
+            credit: vec![CreditKind::Shared, CreditKind::Coma],
+            episodes: 200,
+            batch_episodes: 8,
+            lr_actor: 5e-3,
+            lr_critic: 5e-4,
+            entropy: 0.01,
+            gamma: 0.99,
+            lambda: 0.8,
+            grad_clip: 10.0,
+            critic_hidden: 64,
+            critic_heads: CriticHeads::Shared,
+            actor_hidden: 0,
+            share_actor: false,
+            difference_horizon_s: 60.0,
+            eval_episodes: 4,
+        }
+    }
+}
+
+/// The freeloader detector.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct DetectorConfig {
+    /// A robot idle for more than this fraction of the time orders were pending is a freeloader.
+    pub idle_threshold: f64,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        Self {
+            idle_threshold: 0.3,
+        }
+    }
+}
+
+impl TrainingConfig {
+    /// Checks every value against its bound (see [`crate::scenario::limits`]).
+    pub fn validate(&self) -> Result<(), RangeViolation> {
+        distinct("training.credit", &self.credit)?;
+        count("training.episodes", self.episodes, 1, MAX_TRAINING_EPISODES)?;
+        count(
+            "training.batch_episodes",
+            self.batch_episodes,
+            1,
+            MAX_BATCH_EPISODES,
+        )?;
+        count(
+            "training.eval_episodes",
+            self.eval_episodes,
+            1,
+            MAX_EVAL_EPISODES,
+        )?;
+        count("training.critic_hidden", self.critic_hidden, 1, MAX_HIDDEN)?;
+        count("training.actor_hidden", self.actor_hidden, 0, MAX_HIDDEN)?;
+        real(
+            "training.lr_actor",
+            self.lr_actor,
+            0.0,
+            MAX_LEARNING_RATE,
+            true,
+        )?;
+        real(
+            "training.lr_critic",
+            self.lr_critic,
+            0.0,
+            MAX_LEARNING_RATE,
+            true,
+        )?;
+        real("training.entropy", self.entropy, 0.0, MAX_ENTROPY, false)?;
+        real("training.gamma", self.gamma, 0.0, 1.0, false)?;
+        real("training.lambda", self.lambda, 0.0, 1.0, false)?;
+        real(
+            "training.grad_clip",
+            self.grad_clip,
+            0.0,
+            MAX_GRAD_CLIP,
+            true,
+        )?;
+        // Clamped to one episode where it is used.
+        positive("training.difference_horizon_s", self.difference_horizon_s)
+    }
+}

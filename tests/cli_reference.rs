@@ -1,0 +1,59 @@
+//! docs/cli.md is the command line's own reference (`fleetcredit help-markdown`, generated
+//! from the flags' doc comments): this test fails when a flag changes and the file does not.
+//! `FLEETCREDIT_BLESS=1` writes the file instead of comparing.
+
+use crate::common;
+
+use common::{fleetcredit, stderr, stdout};
+use std::path::Path;
+
+#[test]
+fn cli_reference_is_current() {
+    let out = fleetcredit(&["help-markdown"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let generated = stdout(&out);
+    for heading in [
+        "## `fleetcredit`",
+        "`fleetcredit sweep`",
+        "`fleetcredit bench`",
+        "`fleetcredit team-size`",
+        "`fleetcredit fidelity`",
+    ] {
+        assert!(
+            generated.contains(heading),
+            "missing {heading:?} in\n{generated}"
+        );
+    }
+    for flag in [
+        "--experiment",
+        "--set",
+        "--budgets",
+        "--eval-seed",
+        "--seeds",
+    ] {
+        assert!(generated.contains(flag), "{flag} is not documented");
+    }
+    assert!(
+        !generated.contains("help-markdown`"),
+        "the hidden subcommand is not documented"
+    );
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/cli.md");
+    if std::env::var("FLEETCREDIT_BLESS").as_deref() == Ok("1") {
+        std::fs::write(&path, &generated).expect("docs/cli.md is writable");
+        return;
+    }
+    let stored = std::fs::read_to_string(&path).unwrap_or_default();
+    if stored != generated {
+        let line = stored
+            .lines()
+            .zip(generated.lines())
+            .position(|(a, b)| a != b)
+            .unwrap_or_else(|| stored.lines().count().min(generated.lines().count()));
+        panic!(
+            "docs/cli.md is not the current command-line reference (first difference at line \
+             {}): run `FLEETCREDIT_BLESS=1 cargo test --release cli_reference` (or `cargo run \
+             --release -- help-markdown > docs/cli.md`) and commit the result",
+            line + 1
+        );
+    }
+}
