@@ -33,11 +33,11 @@ PORT = 6390
 
 
 def without_times(text):
-    """The CSV's rows without train_seconds (column 7), the one field a rerun changes."""
+    """The CSV's rows without train_seconds (column 9), the one field a rerun changes."""
     rows = []
     for line in text.splitlines():
         fields = line.split(",")
-        del fields[6]
+        del fields[8]
         rows.append(",".join(fields))
     return rows
 
@@ -176,7 +176,7 @@ def test_the_sweep_refuses_bad_arguments_before_starting_ray(tmp_path):
     out = run("--budgets", "2", "--csv", str(tmp_path / "x.csv"), "--credit", "sharde")
     assert out.returncode == 2 and "sharde" in out.stderr, out.stderr
     out = run("--budgets", "2", "--csv", str(tmp_path / "x.csv"), "--seeds", "5..3")
-    assert out.returncode == 2 and "names no seeds" in out.stderr, out.stderr
+    assert out.returncode == 2 and "holds no seed" in out.stderr, out.stderr
     not_a_sweep = tmp_path / "notes.csv"
     not_a_sweep.write_text("my,own,file\n")
     out = run("--budgets", "2", "--csv", str(not_a_sweep))
