@@ -11,6 +11,7 @@ corpus=$(mktemp -d)
 trap 'rm -rf "$corpus"' EXIT
 mkdir -p "$corpus"/{scenario_toml,layout_map,world_ticks}
 cp ../scenarios/*.toml "$corpus/scenario_toml/"
+for f in ../experiments/*.toml; do cp "$f" "$corpus/scenario_toml/experiment-$(basename "$f")"; done
 for f in ../assets/layouts/*.txt; do
   # layout_map: one byte of fleet size, then the map; world_ticks: fleet size, seed, map.
   { printf '\001'; cat "$f"; } > "$corpus/layout_map/$(basename "$f")"

@@ -173,7 +173,12 @@ fn an_interrupt_keeps_what_was_finished_and_marks_the_report_partial() {
     let dir = TempDir::new("sigint");
     let json = dir.path().join("report.json");
     std::fs::write(&json, "the previous report").unwrap();
-    let args = long_job(&json);
+    // A fleet stored by an earlier run: the module interrupted in training must not replace it.
+    let fleets = dir.path().join("fleets");
+    std::fs::create_dir(&fleets).unwrap();
+    std::fs::write(fleets.join("shared.json"), "an earlier complete fleet").unwrap();
+    let mut args = long_job(&json);
+    args.extend(["--save-policy".to_string(), fleets.display().to_string()]);
     let child = spawn(&args.iter().map(String::as_str).collect::<Vec<_>>());
     // Well after the heuristic's evaluation (a fraction of a second), well before the first
     // module's 100,000 training episodes end.
@@ -201,10 +206,16 @@ fn an_interrupt_keeps_what_was_finished_and_marks_the_report_partial() {
         "the module being trained is not reported"
     );
     assert_eq!(
-        std::fs::read_dir(dir.path()).unwrap().count(),
-        1,
-        "no temporary left"
+        std::fs::read_to_string(fleets.join("shared.json")).unwrap(),
+        "an earlier complete fleet",
+        "a fleet interrupted in training is not saved"
     );
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        2,
+        "no temporary left (the report and the fleets' folder)"
+    );
+    assert_eq!(std::fs::read_dir(&fleets).unwrap().count(), 1);
 }
 
 #[test]

@@ -1,7 +1,9 @@
-//! Any text as a scenario file (every kind): a clean error or a checked scenario, never a
-//! panic. Warehouse scenarios are checked against warehouse8's layout.
+//! Any text as a scenario file (every kind) or a warehouse experiment file: a clean error or
+//! a checked value, never a panic. Warehouse scenarios are checked against warehouse8's
+//! layout.
 #![no_main]
 
+use fleetcredit::experiment::ExperimentConfig;
 use fleetcredit::scenario::{EffortConfig, ScalingConfig, Scenario, ScenarioConfig, parse_toml};
 use libfuzzer_sys::fuzz_target;
 use std::path::Path;
@@ -18,6 +20,9 @@ fuzz_target!(|data: &[u8]| {
     }
     let _ = EffortConfig::from_toml(text, path);
     let _ = ScalingConfig::from_toml(text, path);
+    if let Ok(experiment) = parse_toml::<ExperimentConfig>(text, path) {
+        let _ = experiment.validate().map_err(|v| v.in_file(path).to_string());
+    }
 });
 
 /// Touches every error message and the loaded scenario's derived figures.

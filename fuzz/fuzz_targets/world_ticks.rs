@@ -3,6 +3,7 @@
 #![no_main]
 
 use fleetcredit::env::WarehouseEnv;
+use fleetcredit::experiment::HeuristicConfig;
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
 use fleetcredit::rollout::{Observer, Rollout};
 use fleetcredit::scenario::{Scenario, ScenarioConfig, parse_toml};
@@ -44,7 +45,7 @@ fuzz_target!(|data: &[u8]| {
     };
     let statics = Arc::new(Statics::new(scenario));
     let mut env = WarehouseEnv::new(statics, *seed as u64);
-    let policy = ScriptedPolicy::new(ScriptedKind::Random);
+    let policy = ScriptedPolicy::new(ScriptedKind::Random, &HeuristicConfig::default());
     Rollout::new(&policy, *seed as u64)
         .horizon(5)
         .run(&mut env, &mut Invariants);

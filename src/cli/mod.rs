@@ -407,6 +407,11 @@ pub enum CliError {
     Policy(#[from] PolicyFileError),
     #[error("training stopped early (the results above cover what was computed)")]
     Training(#[from] TrainError),
+    #[error(
+        "training stopped early for {} (the warnings above say why; the results cover the fleets as trained)",
+        .which.join(", ")
+    )]
+    StoppedEarly { which: Vec<String> },
     #[error(transparent)]
     Interrupted(#[from] Interrupted),
     #[error(transparent)]

@@ -28,7 +28,7 @@ use crate::rollout::Batch;
 use crate::scenario::limits;
 use crate::sim::Statics;
 use crate::stats::mean_sd;
-use crate::train::{Trained, UpdateLog};
+use crate::train::{TrainError, Trained, UpdateLog};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -126,15 +126,11 @@ pub(super) fn scripted(args: &RunArgs, experiment: Experiment) -> Result<(), Cli
     finish_recorder(recorder)
 }
 
-/// The main job's progress: a bar per module, training curves into the recording, and each
-/// trained fleet stored as soon as it is trained.
+/// The main job's progress: a bar per module and training curves into the recording.
 struct MainProgress<'a> {
     detector: Detector,
-    scenario: String,
     bar: Option<ProgressBar>,
     recorder: Option<&'a mut Recorder>,
-    save_dir: Option<&'a Path>,
-    save_failed: Option<CliError>,
 }
 
 impl Progress for MainProgress<'_> {
@@ -169,22 +165,10 @@ impl Progress for MainProgress<'_> {
         if let Some(bar) = self.bar.take() {
             bar.finish_and_clear();
         }
-        if let Some(dir) = self.save_dir {
-            let file = PolicyFile {
-                format: POLICY_FORMAT,
-                scenario: self.scenario.clone(),
-                module,
-                fleet: trained.fleet.clone(),
-            };
-            if let Err(e) = file.write(&PolicyFile::path(dir, module)) {
-                // Keep going: the results are still worth reporting.
-                let e = CliError::from(e);
-                eprintln!("warning: {e}");
-                self.save_failed.get_or_insert(e);
-            }
-        }
-        if let Some(e) = &trained.error {
-            eprintln!("warning: {e}; evaluating the fleet as trained so far");
+        // Said once, here; the job's error at the end names the module, not the cause again.
+        match &trained.error {
+            Some(TrainError::Interrupted { .. }) | None => {}
+            Some(e) => eprintln!("warning: {module}: {e}; evaluating the fleet as trained so far"),
         }
     }
 }
@@ -212,11 +196,8 @@ pub(super) fn main_job(args: &RunArgs, mut experiment: Experiment) -> Result<(),
     let seed = experiment.eval_seed;
     let mut progress = MainProgress {
         detector: detector(&experiment),
-        scenario: name.clone(),
         bar: None,
         recorder: recorder.as_mut(),
-        save_dir: args.save_policy.as_deref(),
-        save_failed: None,
     };
     let comparison = Compare {
         statics: &statics,
@@ -228,7 +209,6 @@ pub(super) fn main_job(args: &RunArgs, mut experiment: Experiment) -> Result<(),
             .then_some(args.shapley_orderings as usize),
     }
     .run(&mut progress);
-    let save_failed = progress.save_failed.take();
     drop(progress);
     let report = &comparison.report;
     println!(
@@ -270,15 +250,32 @@ pub(super) fn main_job(args: &RunArgs, mut experiment: Experiment) -> Result<(),
         }
     }
     finish_recorder(recorder)?;
-    if let Some(e) = save_failed {
-        return Err(e);
+    // The last step: each fleet trained to its budget is stored (one interrupted or stopped
+    // early is not, so an earlier complete file stays).
+    if let Some(dir) = &args.save_policy {
+        for (module, fleet) in &comparison.trained {
+            let file = PolicyFile {
+                format: POLICY_FORMAT,
+                scenario: name.clone(),
+                module: *module,
+                fleet: fleet.clone(),
+            };
+            file.write(&PolicyFile::path(dir, *module))?;
+        }
     }
     if comparison.interrupted {
         return Err(Interrupted.into());
     }
-    match comparison.stopped {
-        Some(e) => Err(e.into()),
-        None => Ok(()),
+    stopped_early(comparison.stopped.iter().map(|(m, _)| m.to_string()))
+}
+
+/// The job's error when some training stopped early: the modules or runs, each already
+/// reported as a warning with its cause.
+fn stopped_early(which: impl Iterator<Item = String>) -> Result<(), CliError> {
+    let which: Vec<String> = which.collect();
+    match which.is_empty() {
+        true => Ok(()),
+        false => Err(CliError::StoppedEarly { which }),
     }
 }
 
@@ -338,7 +335,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         "train s (mean)",
         "decisions played + re-simulated"
     );
-    let mut stopped = None;
+    let mut stopped = Vec::new();
     let mut all_rows = Vec::new();
     run_sweep(
         &statics,
@@ -350,8 +347,9 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         &done,
         |row, trained| {
             if let Some(e) = &trained.error {
-                eprintln!("warning: {e}");
-                stopped.get_or_insert(e.clone());
+                let run = format!("{} {} seed {}", row.module, row.episodes, row.seed);
+                eprintln!("warning: {run}: {e}");
+                stopped.push(run);
             }
             if let Some(csv) = csv.as_mut() {
                 csv.append(row)?;
@@ -411,10 +409,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     if let Some(out) = idle_figure_out {
         out.commit(idle_figure(&statics.config().name, &all_rows)?.as_bytes())?;
     }
-    match stopped {
-        Some(e) => Err(e.into()),
-        None => Ok(()),
-    }
+    stopped_early(stopped.into_iter())
 }
 
 /// The warehouse team-size study: one budget sweep per scenario, each resumable from its CSV,

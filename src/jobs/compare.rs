@@ -57,9 +57,12 @@ pub struct Comparison {
     pub report: RunReport,
     /// Empty unless [`Compare::capture`].
     pub captured: Vec<Captured>,
-    /// The first module whose training stopped early (its fleet was evaluated as trained so
+    /// The modules whose training stopped early (their fleets were evaluated as trained so
     /// far).
-    pub stopped: Option<TrainError>,
+    pub stopped: Vec<(CreditKind, TrainError)>,
+    /// Each module's fleet trained to its budget without error (not the stored ones), the
+    /// fleets worth saving.
+    pub trained: Vec<(CreditKind, ActorFleet)>,
     /// An interrupt stopped the job: `report` has the fleets finished before it
     /// (`report.partial`).
     pub interrupted: bool,
@@ -77,8 +80,9 @@ impl Compare<'_> {
         let seed = experiment.eval_seed;
         let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic, &experiment.heuristic);
         let mut fleets = Vec::new();
-        let mut stopped = None;
-        let finish = |fleets, captured, stopped, interrupted| Comparison {
+        let mut stopped = Vec::new();
+        let mut complete = Vec::new();
+        let finish = |fleets, captured, stopped, trained, interrupted| Comparison {
             report: RunReport {
                 scenario: statics.config().name.clone(),
                 version: statics.config().version,
@@ -89,10 +93,11 @@ impl Compare<'_> {
             },
             captured,
             stopped,
+            trained,
             interrupted,
         };
         let Ok((report, capture)) = self.evaluate("heuristic", &heuristic, &eval_seeds) else {
-            return finish(fleets, captured, stopped, true);
+            return finish(fleets, captured, stopped, complete, true);
         };
         captured.extend(capture);
         fleets.push(report);
@@ -109,12 +114,10 @@ impl Compare<'_> {
                     match &trained.error {
                         // Interrupted: the module is not finished, so it is not reported.
                         Some(TrainError::Interrupted { .. }) => {
-                            return finish(fleets, captured, stopped, true);
+                            return finish(fleets, captured, stopped, complete, true);
                         }
-                        Some(e) => {
-                            stopped.get_or_insert(e.clone());
-                        }
-                        None => {}
+                        Some(e) => stopped.push((module, e.clone())),
+                        None => complete.push((module, trained.fleet.clone())),
                     }
                     (trained.fleet.clone(), Some((trained, credit)))
                 }
@@ -127,7 +130,8 @@ impl Compare<'_> {
                 None => self.evaluate(root, &fleet, &eval_seeds),
             };
             let Ok((mut report, capture)) = evaluated else {
-                return finish(fleets, captured, stopped, true);
+                complete.retain(|(m, _)| *m != module);
+                return finish(fleets, captured, stopped, complete, true);
             };
             if let Some((trained, _)) = &trained {
                 report.train_seconds = Some(trained.seconds);
@@ -136,7 +140,7 @@ impl Compare<'_> {
             captured.extend(capture);
             fleets.push(report);
         }
-        finish(fleets, captured, stopped, false)
+        finish(fleets, captured, stopped, complete, false)
     }
 
     /// Measures the episode Shapley value into `detection` if asked.
