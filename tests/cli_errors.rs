@@ -536,3 +536,26 @@ fn a_job_that_trains_once_takes_one_budget_and_one_seed() {
     let err = fails(&["--experiment", "no-such-experiment"]);
     assert!(err.contains("no-such-experiment"), "{err}");
 }
+
+/// The subcommands that name a kind run only scenarios of that kind, and say which command
+/// runs the other.
+#[test]
+fn a_subcommand_of_one_kind_refuses_a_scenario_of_another() {
+    for (args, says) in [
+        (
+            &["effort", "--scenario", "warehouse8"][..],
+            "warehouse8 is a warehouse",
+        ),
+        (
+            &["train", "--scenario", "effort4"][..],
+            "effort4 is an effort game",
+        ),
+        (
+            &["effort-study", "--scenario", "effort4"][..],
+            "`fleetcredit effort-study` runs another kind",
+        ),
+    ] {
+        let err = common::fails(args);
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+}

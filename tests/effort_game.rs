@@ -1,5 +1,6 @@
 //! The source chapter's effort game, reproduced honestly.
 
+use crate::common;
 use fleetcredit::credit::{self, CreditContext, CreditKind, CriticHeads, CriticSettings};
 use fleetcredit::effort::{
     Baseline, EFFORT, EffortGame, NOOP, chapter_learner, module_learner, scaling_study,
@@ -256,4 +257,13 @@ fn with_128_agents_and_500_plays_shared_freeloaders_work_more_than_difference_on
         shared > difference,
         "freeloaders' P(effort): shared {shared:.4}, difference {difference:.4}"
     );
+}
+
+/// `fleetcredit effort` runs effort4 by default, as `--scenario effort4` does.
+#[test]
+fn the_effort_subcommand_runs_the_chapters_game() {
+    let plain = common::fleetcredit(&["--scenario", "effort4"]);
+    let sub = common::fleetcredit(&["effort"]);
+    assert!(plain.status.success() && sub.status.success());
+    assert_eq!(common::stdout(&plain), common::stdout(&sub));
 }

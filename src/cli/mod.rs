@@ -47,6 +47,16 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Train a fleet with each credit module of a warehouse experiment and compare them with
+    /// the heuristic (what `fleetcredit --scenario WAREHOUSE` runs); with --policy, run that
+    /// scripted fleet instead.
+    Train(RunArgs),
+    /// Run every method on one of the source chapter's effort games (default scenario
+    /// effort4).
+    Effort(RunArgs),
+    /// Run the source chapter's team-size study of the effort game (default scenario
+    /// effort-scaling).
+    EffortStudy(RunArgs),
     /// Sweep the training budget: for each module, budget and training seed, train and count
     /// freeloaders and orders/hour on the evaluation seeds; print mean and spread, write a CSV.
     Sweep(SweepArgs),
@@ -272,8 +282,9 @@ pub struct BenchArgs {
 #[derive(Debug, Args)]
 pub struct RunArgs {
     /// Scenario to run: a NAME found as scenarios/NAME.toml, or a path to a scenario file.
-    #[arg(long, default_value = "warehouse8")]
-    pub scenario: String,
+    /// Default: warehouse8 (`effort`: effort4; `effort-study`: effort-scaling).
+    #[arg(long)]
+    pub scenario: Option<String>,
 
     #[command(flatten)]
     pub experiment: ExperimentArgs,
@@ -387,6 +398,14 @@ pub enum CliError {
         "{scenario} is an effort game: --policy, --loiter, --episode-shapley, --record, --save-policy and --load-policy apply to warehouse scenarios"
     )]
     NotForEffortGame { scenario: String },
+    #[error(
+        "{scenario} is {kind}: `fleetcredit {command}` runs another kind (`fleetcredit --scenario {scenario}` runs any)"
+    )]
+    WrongKind {
+        command: String,
+        scenario: String,
+        kind: &'static str,
+    },
     #[error("{scenario} is an effort game: sweep and bench run on warehouse scenarios")]
     NotAWarehouse { scenario: String },
     #[error("{what} {} is also {other}: refusing to overwrite it", .path.display())]
@@ -435,14 +454,40 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
             print!("{}", reference::markdown(&Cli::command()));
             Ok(())
         }
-        None => match cli.run.experiment.load(&cli.run.scenario)? {
-            Loaded::Warehouse(experiment) if cli.run.policy.is_some() => {
-                scripted(&cli.run, *experiment)
-            }
-            Loaded::Warehouse(experiment) => main_job(&cli.run, *experiment),
-            Loaded::Effort(config) => effort_job(&cli.run, &config),
-            Loaded::EffortScaling(config) => scaling_job(&cli.run, &config),
-        },
+        Some(Command::Train(args)) => run_scenario(args, Some("train"), "warehouse8"),
+        Some(Command::Effort(args)) => run_scenario(args, Some("effort"), "effort4"),
+        Some(Command::EffortStudy(args)) => {
+            run_scenario(args, Some("effort-study"), "effort-scaling")
+        }
+        None => run_scenario(&cli.run, None, "warehouse8"),
+    }
+}
+
+/// Runs the scenario's job by its kind; `command`, when given, is the subcommand that names
+/// the kind it expects (another kind is an error).
+fn run_scenario(args: &RunArgs, command: Option<&str>, default: &str) -> Result<(), CliError> {
+    let name = args.scenario.as_deref().unwrap_or(default);
+    let loaded = args.experiment.load(name)?;
+    let (kind, fits) = match (&loaded, command) {
+        (Loaded::Warehouse(_), c) => ("a warehouse", matches!(c, None | Some("train"))),
+        (Loaded::Effort(_), c) => ("an effort game", matches!(c, None | Some("effort"))),
+        (Loaded::EffortScaling(_), c) => (
+            "the effort game's team-size study",
+            matches!(c, None | Some("effort-study")),
+        ),
+    };
+    if !fits {
+        return Err(CliError::WrongKind {
+            command: command.unwrap_or_default().to_string(),
+            scenario: name.to_string(),
+            kind,
+        });
+    }
+    match loaded {
+        Loaded::Warehouse(experiment) if args.policy.is_some() => scripted(args, *experiment),
+        Loaded::Warehouse(experiment) => main_job(args, *experiment),
+        Loaded::Effort(config) => effort_job(args, &config),
+        Loaded::EffortScaling(config) => scaling_job(args, &config),
     }
 }
 

@@ -14,6 +14,9 @@ use super::orders::OrderBook;
 use super::physics::{PhysicsScratch, PhysicsState};
 use super::robot::{Robot, RobotTally, Task};
 use crate::scenario::{Cell, CellKind, ScenarioConfig};
+use parry2d::bounding_volume::Aabb;
+use parry2d::math::Vector;
+use parry2d::query::PointQuery;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -342,10 +345,10 @@ impl World {
                 if layout.is_walkable(c, r) {
                     continue;
                 }
-                // Distance from the robot centre to the solid cell's box.
-                let nx = x.clamp(c as f32, c as f32 + 1.0);
-                let ny = y.clamp(r as f32, r as f32 + 1.0);
-                let d = ((x - nx).powi(2) + (y - ny).powi(2)).sqrt();
+                // Distance from the robot centre to the solid cell's box (world frame).
+                let (lo, hi) = (c as f32, r as f32);
+                let cell = Aabb::new(Vector::new(lo, hi), Vector::new(lo + 1.0, hi + 1.0));
+                let d = cell.distance_to_local_point(Vector::new(x, y), true);
                 worst = worst.max(radius - d);
             }
         }
