@@ -43,7 +43,7 @@ fn strandings(statics: &Arc<Statics>) -> (usize, usize) {
     for seed in SEEDS {
         let mut before: Vec<Task> = Vec::new();
         run_episode_with(statics, &policy, seed, |w| {
-            for (r, prev) in w.robots.iter().zip(&before) {
+            for (r, prev) in w.robots().iter().zip(&before) {
                 if r.task == Task::Stranded && *prev != Task::Stranded {
                     all += 1;
                     mid_job += matches!(
@@ -55,7 +55,7 @@ fn strandings(statics: &Arc<Statics>) -> (usize, usize) {
                     ) as usize;
                 }
             }
-            before = w.robots.iter().map(|r| r.task).collect();
+            before = w.robots().iter().map(|r| r.task).collect();
         });
     }
     (mid_job, all)
@@ -91,8 +91,12 @@ fn pick_and_park_are_offered_exactly_while_the_charge_covers_the_job() {
     let layout = &statics.scenario.layout;
     let grid = &statics.grid;
     let mut world = fleetcredit::sim::World::new(Arc::clone(&statics), 7);
-    assert!(!world.orders.pending.is_empty(), "the fixture needs orders");
-    let from = world.robot_cell(0);
+    assert!(
+        !world.orders().pending().is_empty(),
+        "the fixture needs orders"
+    );
+    let first = fleetcredit::sim::RobotId::new(0);
+    let from = world.robot_cell(first);
     let nearest = |from, to: &[fleetcredit::scenario::Cell]| {
         to.iter()
             .filter_map(|&c| Some((grid.distance_m(from, c)?, c)))
@@ -100,10 +104,10 @@ fn pick_and_park_are_offered_exactly_while_the_charge_covers_the_job() {
             .unwrap()
     };
     let faces: Vec<_> = world
-        .orders
-        .pending
+        .orders()
+        .pending()
         .iter()
-        .map(|&o| world.orders.orders[o].face)
+        .map(|&o| world.orders().get(o).face)
         .collect();
     let (a, face) = nearest(from, &faces);
     let (b, drop) = nearest(face, &layout.drop_points);
@@ -115,17 +119,17 @@ fn pick_and_park_are_offered_exactly_while_the_charge_covers_the_job() {
     let need = cfg.battery.pick_reserve * job;
     assert!(need > 1.0 && need < cfg.battery.capacity);
     for (battery, offered) in [(need + 0.01, true), (need - 0.01, false), (0.0, false)] {
-        world.robots[0].battery = battery;
+        world.set_battery(first, battery);
         for cmd in [
             fleetcredit::sim::Command::Pick,
             fleetcredit::sim::Command::Park,
         ] {
             assert_eq!(
-                world.can(0, cmd),
+                world.can(first, cmd),
                 offered,
                 "{cmd:?}, battery {battery:.3} against a need of {need:.3}"
             );
         }
-        assert!(world.can(0, fleetcredit::sim::Command::Charge));
+        assert!(world.can(first, fleetcredit::sim::Command::Charge));
     }
 }

@@ -92,13 +92,13 @@ fn the_global_state_holds_orders_pads_targets_and_timers() {
             env.global_state(&mut s);
             assert!(s.iter().all(|v| (0.0..=1.0).contains(v)), "{s:?}");
             let scaled = |(x, y): (f32, f32)| (x / layout.width as f32, y / layout.height as f32);
-            for (i, robot) in w.robots.iter().enumerate() {
+            for (i, robot) in w.robots().iter().enumerate() {
                 let o = &s[i * per_robot..(i + 1) * per_robot];
                 let k = 3 + Phase::ALL.len();
                 if let Task::ToPick { order } | Task::Picking { order, .. } = robot.task {
                     assert_eq!(
                         (o[k], o[k + 1]),
-                        scaled(w.orders.orders[order].face.center())
+                        scaled(w.orders().get(order).face.center())
                     );
                 }
                 let timed = matches!(
@@ -118,10 +118,10 @@ fn the_global_state_holds_orders_pads_targets_and_timers() {
             }
             let orders = &s[per_robot * n..per_robot * n + 3 * max_pending];
             let present = orders.chunks(3).filter(|c| c[0] == 1.0).count();
-            assert_eq!(present, w.orders.pending.len());
-            for (slot, &order) in w.orders.pending.iter().enumerate() {
+            assert_eq!(present, w.orders().pending().len());
+            for (slot, &order) in w.orders().pending().iter().enumerate() {
                 let c = &orders[3 * slot..3 * slot + 3];
-                assert_eq!((c[1], c[2]), scaled(w.orders.orders[order].face.center()));
+                assert_eq!((c[1], c[2]), scaled(w.orders().get(order).face.center()));
             }
             self.saw_orders |= present > 0;
             let claimed =

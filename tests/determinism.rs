@@ -48,13 +48,13 @@ impl Observer<WarehouseEnv> for Twin {
         let b = self.branch.step(&d.actions, &mut self.events).unwrap();
         assert_eq!(*t, b);
         assert_eq!(
-            env.world().robots,
-            self.branch.world().robots,
+            env.world().robots(),
+            self.branch.world().robots(),
             "robots diverged"
         );
         assert_eq!(
-            env.world().orders,
-            self.branch.world().orders,
+            env.world().orders(),
+            self.branch.world().orders(),
             "orders diverged"
         );
         assert_eq!(events, &self.events[..], "events diverged");

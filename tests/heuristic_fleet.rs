@@ -18,7 +18,7 @@ fn heuristic_fleet_delivers_steadily_without_deadlock() {
             &ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic("warehouse8")),
             seed,
             |w| {
-                let done = w.orders.counts().completed;
+                let done = w.orders().counts().completed;
                 let q = ((w.time_s() / episode_s * 4.0) as usize).min(3);
                 per_quarter[q] += done - last;
                 last = done;

@@ -38,7 +38,7 @@ fn assert_robots_stay_out_of_solids(statics: &Arc<Statics>) {
             let mut ticks = 0;
             run_episode_with(statics, &ScriptedPolicy::new(kind, &heuristic), seed, |w| {
                 ticks += 1;
-                for r in &w.robots {
+                for r in w.robots() {
                     worst = worst.max(w.solid_penetration_m(r.id));
                 }
             });
@@ -65,19 +65,20 @@ fn batteries_stay_in_range_and_charging_raises_them() {
             &ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic("warehouse8")),
             seed,
             |w| {
-                for r in &w.robots {
+                for r in w.robots() {
                     assert!(
                         (0.0..=capacity).contains(&r.battery),
                         "seed {seed}: robot {} battery {} outside [0, {capacity}]",
                         r.id,
                         r.battery
                     );
-                    let was_charging = matches!(before.get(r.id), Some((_, Task::Charging { .. })));
+                    let was_charging =
+                        matches!(before.get(r.id.index()), Some((_, Task::Charging { .. })));
                     let still_on_pad =
                         matches!(r.task, Task::Charging { .. } | Task::DockDwell { .. });
                     if was_charging && still_on_pad {
                         charging_ticks += 1;
-                        let prev = before[r.id].0;
+                        let prev = before[r.id.index()].0;
                         assert!(
                             r.battery > prev,
                             "seed {seed}: robot {} charged but its battery fell",
@@ -85,7 +86,7 @@ fn batteries_stay_in_range_and_charging_raises_them() {
                         );
                     }
                 }
-                before = w.robots.iter().map(|r| (r.battery, r.task)).collect();
+                before = w.robots().iter().map(|r| (r.battery, r.task)).collect();
             },
         );
         assert!(
@@ -105,7 +106,7 @@ fn orders_are_conserved_at_every_tick() {
             &ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic("warehouse8")),
             seed,
             |w| {
-                let c = w.orders.counts();
+                let c = w.orders().counts();
                 assert_eq!(
                     c.created,
                     c.pending + c.in_progress + c.completed,
@@ -113,16 +114,21 @@ fn orders_are_conserved_at_every_tick() {
                 );
                 // Recount from the orders themselves rather than trusting the counters.
                 let recount_done = w
-                    .orders
-                    .orders
+                    .orders()
+                    .all()
                     .iter()
                     .filter(|o| o.completed_s.is_some())
                     .count();
-                let recount_pending = w.orders.orders.iter().filter(|o| o.robot.is_none()).count();
+                let recount_pending = w
+                    .orders()
+                    .all()
+                    .iter()
+                    .filter(|o| o.robot.is_none())
+                    .count();
                 assert_eq!((recount_done, recount_pending), (c.completed, c.pending));
                 assert!(c.completed >= last_completed);
                 last_completed = c.completed;
-                for o in w.orders.orders.iter().filter(|o| o.completed_s.is_some()) {
+                for o in w.orders().all().iter().filter(|o| o.completed_s.is_some()) {
                     let (claimed, picked, done) = (
                         o.claimed_s.unwrap(),
                         o.picked_s.unwrap(),
@@ -140,8 +146,8 @@ fn orders_are_conserved_at_every_tick() {
 }
 
 /// Orders held by robots, recounted from the robots' own tasks.
-fn held_orders(w: &fleetcredit::sim::World) -> Vec<usize> {
-    w.robots
+fn held_orders(w: &fleetcredit::sim::World) -> Vec<fleetcredit::sim::OrderId> {
+    w.robots()
         .iter()
         .filter_map(|r| match r.task {
             Task::ToPick { order }
@@ -178,13 +184,13 @@ fn stranded_robots_release_unpicked_orders_and_the_books_still_balance() {
         ),
         4,
         |w| {
-            for (r, prev) in w.robots.iter().zip(&before) {
+            for (r, prev) in w.robots().iter().zip(&before) {
                 stranded_picking +=
                     (r.task == Task::Stranded && matches!(prev, Task::Picking { .. })) as usize;
             }
-            before = w.robots.iter().map(|r| r.task).collect();
+            before = w.robots().iter().map(|r| r.task).collect();
             let held = held_orders(w);
-            for o in &w.orders.orders {
+            for o in w.orders().all() {
                 match (o.robot, o.picked_s, o.completed_s) {
                     // Pending: nobody holds it.
                     (None, _, _) => {
@@ -198,7 +204,7 @@ fn stranded_robots_release_unpicked_orders_and_the_books_still_balance() {
                     ),
                     // Picked, not completed: carried, or lost with a stranded robot.
                     (Some(r), Some(_), None) => {
-                        let lost = w.robots[r].task == Task::Stranded;
+                        let lost = w.robot(r).task == Task::Stranded;
                         assert!(
                             held.contains(&o.id) || lost,
                             "order {} picked by {r} but carried by nobody",

@@ -53,7 +53,7 @@ impl Observer<WarehouseEnv> for Invariants {
         let w = env.world();
         let cfg = w.config();
         let layout = &w.statics().scenario.layout;
-        for r in &w.robots {
+        for r in w.robots() {
             assert!(
                 (0.0..=cfg.battery.capacity).contains(&r.battery),
                 "battery {}",
@@ -68,7 +68,7 @@ impl Observer<WarehouseEnv> for Invariants {
                 r.id
             );
         }
-        let c = w.orders.counts();
+        let c = w.orders().counts();
         assert_eq!(c.created, c.pending + c.in_progress + c.completed);
         self.ticks += 1;
     }

@@ -19,11 +19,11 @@ struct Invariants;
 impl Observer<WarehouseEnv> for Invariants {
     fn after_tick(&mut self, env: &WarehouseEnv) {
         let w = env.world();
-        for r in &w.robots {
+        for r in w.robots() {
             assert!((0.0..=w.config().battery.capacity).contains(&r.battery));
             assert!(r.world_from_robot.0.is_finite() && r.world_from_robot.1.is_finite());
         }
-        let c = w.orders.counts();
+        let c = w.orders().counts();
         assert_eq!(c.created, c.pending + c.in_progress + c.completed);
     }
 }

@@ -447,7 +447,12 @@ impl Env {
         let info = PyDict::new(py);
         let transition = match &mut self.game {
             Game::Warehouse(env) => {
-                let before: Vec<f64> = env.world().robots.iter().map(|r| r.tally.energy).collect();
+                let before: Vec<f64> = env
+                    .world()
+                    .robots()
+                    .iter()
+                    .map(|r| r.tally.energy)
+                    .collect();
                 let mut events = Vec::new();
                 let t = py
                     .detach(|| env.step(&actions, &mut events))
@@ -456,14 +461,14 @@ impl Env {
                 let mut stranded = Vec::new();
                 for ev in &events {
                     match ev {
-                        Event::OrderCompleted { robot, .. } => completed_by.push(*robot),
-                        Event::RobotStranded { robot } => stranded.push(*robot),
+                        Event::OrderCompleted { robot, .. } => completed_by.push(robot.index()),
+                        Event::RobotStranded { robot } => stranded.push(robot.index()),
                         _ => {}
                     }
                 }
                 let energy: Vec<f64> = env
                     .world()
-                    .robots
+                    .robots()
                     .iter()
                     .zip(&before)
                     .map(|(r, b)| r.tally.energy - b)
@@ -578,24 +583,30 @@ impl Env {
         };
         let w = env.world();
         let d = PyDict::new(py);
-        let counts = w.orders.counts();
+        let counts = w.orders().counts();
         d.set_item("orders_completed", counts.completed)?;
         d.set_item("orders_rejected", counts.rejected)?;
         d.set_item("time_s", w.time_s())?;
         d.set_item(
             "deliveries",
-            w.robots
+            w.robots()
                 .iter()
                 .map(|r| r.tally.deliveries)
                 .collect::<Vec<_>>(),
         )?;
         d.set_item(
             "energy",
-            w.robots.iter().map(|r| r.tally.energy).collect::<Vec<_>>(),
+            w.robots()
+                .iter()
+                .map(|r| r.tally.energy)
+                .collect::<Vec<_>>(),
         )?;
         d.set_item(
             "idle_s",
-            w.robots.iter().map(|r| r.tally.idle_s).collect::<Vec<_>>(),
+            w.robots()
+                .iter()
+                .map(|r| r.tally.idle_s)
+                .collect::<Vec<_>>(),
         )?;
         Ok(d)
     }

@@ -3,7 +3,9 @@
 
 use super::{ActionMask, EnvError, MultiAgentEnv, Transition};
 use crate::scenario::CellKind;
-use crate::sim::{Command, Event, Phase, Statics, Task, TickOutcome, World};
+use crate::sim::{
+    Command, Event, OrderId, PadId, Phase, RobotId, Statics, Task, TickOutcome, World,
+};
 use std::sync::Arc;
 
 /// Action indices of the warehouse.
@@ -67,7 +69,7 @@ impl MultiAgentEnv for WarehouseEnv {
     type Event = Event;
 
     fn n_agents(&self) -> usize {
-        self.world.robots.len()
+        self.world.robots().len()
     }
 
     fn n_actions(&self) -> usize {
@@ -106,16 +108,17 @@ impl MultiAgentEnv for WarehouseEnv {
         let cfg = w.config();
         let layout = &w.statics().scenario.layout;
         let diameter = w.statics().grid.diameter_m();
-        let robot = &w.robots[agent];
+        let id = RobotId::new(agent);
+        let robot = w.robot(id);
         let (x, y) = robot.world_from_robot;
         let battery = (robot.battery / cfg.battery.capacity) as f32;
         out[0] = battery;
         out[1] = (robot.task == Task::Free) as u8 as f32;
-        out[2] = w.orders.pending.len() as f32 / cfg.orders.max_pending as f32;
-        out[3] = w.nearest_order_m(agent).map_or(1.0, |d| d / diameter);
-        out[4] = w.nearest_free_pad_m(agent).map_or(1.0, |d| d / diameter);
+        out[2] = w.orders().pending().len() as f32 / cfg.orders.max_pending as f32;
+        out[3] = w.nearest_order_m(id).map_or(1.0, |d| d / diameter);
+        out[4] = w.nearest_free_pad_m(id).map_or(1.0, |d| d / diameter);
         out[5] = w.free_pad_count() as f32 / layout.charging_pads.len() as f32;
-        out[6] = (layout.kind(w.robot_cell(agent)) == CellKind::ChargingPad) as u8 as f32;
+        out[6] = (layout.kind(w.robot_cell(id)) == CellKind::ChargingPad) as u8 as f32;
         out[7] = x / layout.width as f32;
         out[8] = y / layout.height as f32;
         out[9] = (1.0 - w.time_s() / cfg.episode_s).max(0.0) as f32;
@@ -146,8 +149,8 @@ impl MultiAgentEnv for WarehouseEnv {
             .max(cfg.robots.park_s)
             .max(1e-9);
         let now = w.time_s();
-        let face = |order: usize| w.orders.orders[order].face;
-        for (i, robot) in w.robots.iter().enumerate() {
+        let face = |order: OrderId| w.orders().get(order).face;
+        for (i, robot) in w.robots().iter().enumerate() {
             let o = &mut out[i * STATE_PER_ROBOT..(i + 1) * STATE_PER_ROBOT];
             o[0] = robot.world_from_robot.0 / width;
             o[1] = robot.world_from_robot.1 / height;
@@ -159,15 +162,15 @@ impl MultiAgentEnv for WarehouseEnv {
             let (target, until_s) = match robot.task {
                 Task::ToPick { order } => (Some(face(order)), None),
                 Task::Picking { order, until_s } => (Some(face(order)), Some(until_s)),
-                Task::ToDrop { drop, .. } => (Some(layout.drop_points[drop]), None),
+                Task::ToDrop { drop, .. } => (Some(layout.drop_points[drop.index()]), None),
                 Task::Dropping { drop, until_s, .. } => {
-                    (Some(layout.drop_points[drop]), Some(until_s))
+                    (Some(layout.drop_points[drop.index()]), Some(until_s))
                 }
                 Task::ToPad { pad } | Task::Charging { pad } => {
-                    (Some(layout.charging_pads[pad]), None)
+                    (Some(layout.charging_pads[pad.index()]), None)
                 }
                 Task::DockDwell { pad, until_s } => {
-                    (Some(layout.charging_pads[pad]), Some(until_s))
+                    (Some(layout.charging_pads[pad.index()]), Some(until_s))
                 }
                 Task::Parked { until_s } => (None, Some(until_s)),
                 Task::Free | Task::AwaitPad | Task::Stranded => (None, None),
@@ -181,10 +184,10 @@ impl MultiAgentEnv for WarehouseEnv {
             }
             o[k + 2] = until_s.map_or(0.0, |u| ((u - now) / longest_timer).clamp(0.0, 1.0) as f32);
         }
-        let mut at = w.robots.len() * STATE_PER_ROBOT;
+        let mut at = w.robots().len() * STATE_PER_ROBOT;
         for slot in 0..cfg.orders.max_pending {
             let o = &mut out[at..at + STATE_PER_ORDER];
-            match w.orders.pending.get(slot) {
+            match w.orders().pending().get(slot) {
                 Some(&order) => {
                     let (x, y) = face(order).center();
                     (o[0], o[1], o[2]) = (1.0, x / width, y / height);
@@ -193,19 +196,19 @@ impl MultiAgentEnv for WarehouseEnv {
             }
             at += STATE_PER_ORDER;
         }
-        for pad in 0..layout.charging_pads.len() {
+        for pad in PadId::all(layout.charging_pads.len()) {
             out[at] = w.pad_claimed(pad) as u8 as f32;
             at += 1;
         }
         let t = &mut out[at..at + STATE_TEAM];
-        t[0] = w.orders.pending.len() as f32 / cfg.orders.max_pending as f32;
+        t[0] = w.orders().pending().len() as f32 / cfg.orders.max_pending as f32;
         t[1] = w.free_pad_count() as f32 / layout.charging_pads.len() as f32;
         t[2] = (1.0 - w.time_s() / cfg.episode_s).max(0.0) as f32;
     }
 
     fn available_actions(&self, agent: usize) -> ActionMask {
         let mut mask = ActionMask::default();
-        let offered = self.world.offered(agent);
+        let offered = self.world.offered(RobotId::new(agent));
         for action in [
             WarehouseAction::Pick,
             WarehouseAction::Charge,
@@ -253,7 +256,7 @@ impl MultiAgentEnv for WarehouseEnv {
             if let Some(cmd) =
                 WarehouseAction::from_index(action).and_then(WarehouseAction::command)
             {
-                self.world.command(agent, cmd);
+                self.world.command(RobotId::new(agent), cmd);
             }
         }
         let mut total = TickOutcome::default();

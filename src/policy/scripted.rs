@@ -4,6 +4,7 @@
 use super::{Decision, FleetPolicy};
 use crate::env::{WarehouseAction, WarehouseEnv};
 use crate::experiment::HeuristicConfig;
+use crate::sim::RobotId;
 use serde::Serialize;
 
 /// Which scripted policy drives the robots that are not forced to loiter.
@@ -82,7 +83,7 @@ impl FleetPolicy<WarehouseEnv> for ScriptedPolicy {
             } else {
                 match self.kind {
                     ScriptedKind::Heuristic => {
-                        let battery = world.robots[agent].battery;
+                        let battery = world.robot(RobotId::new(agent)).battery;
                         let low = battery < charge_below * capacity;
                         // Low with every pad taken: keep working while above half the
                         // threshold, else queue for a pad.

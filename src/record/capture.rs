@@ -151,8 +151,8 @@ impl Observer<WarehouseEnv> for EpisodeCapture {
     fn before_decision(&mut self, env: &WarehouseEnv, decision: &Decision) {
         let world = env.world();
         let now = world.time_s();
-        for robot in &world.robots {
-            let r = &mut self.robots[robot.id];
+        for robot in world.robots() {
+            let r = &mut self.robots[robot.id.index()];
             r.times.push(now);
             r.battery.push(robot.battery);
             r.states.push(StateCode::of(&robot.task));
@@ -168,25 +168,25 @@ impl Observer<WarehouseEnv> for EpisodeCapture {
                     )
                     .collect(),
             );
-            if decision.masks[robot.id].is_choice() {
+            if decision.masks[robot.id.index()].is_choice() {
                 r.choices.push((now, decision.step as usize));
             }
         }
         self.team.times.push(now);
         self.team.pending.push(
             world
-                .orders
-                .pending
+                .orders()
+                .pending()
                 .iter()
-                .map(|&o| world.orders.orders[o].face.center())
+                .map(|&o| world.orders().get(o).face.center())
                 .collect(),
         );
     }
 
     fn after_tick(&mut self, env: &WarehouseEnv) {
         let world = env.world();
-        for robot in &world.robots {
-            self.poses[robot.id].push(world, robot, self.radius);
+        for robot in world.robots() {
+            self.poses[robot.id.index()].push(world, robot, self.radius);
         }
     }
 

@@ -38,9 +38,9 @@ impl EpisodeSummary {
             episode_s: world.time_s(),
             pending_s: world.pending_s(),
             team_return,
-            orders: world.orders.counts(),
-            robots: world.robots.iter().map(|r| r.tally.clone()).collect(),
-            longest_stuck_s: world.robots.iter().map(|r| r.longest_stuck_s).collect(),
+            orders: world.orders().counts(),
+            robots: world.robots().iter().map(|r| r.tally.clone()).collect(),
+            longest_stuck_s: world.robots().iter().map(|r| r.longest_stuck_s).collect(),
             decisions,
         }
     }

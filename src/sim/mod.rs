@@ -1,6 +1,7 @@
 //! The simulated warehouse: navigation grid, rapier physics, robots, batteries and orders.
 
 pub mod grid;
+mod ids;
 pub mod nav;
 pub mod orders;
 pub mod physics;
@@ -9,6 +10,7 @@ mod statics;
 pub mod world;
 
 pub use grid::NavGrid;
+pub use ids::{DropId, OrderId, PadId, RobotId};
 pub use orders::{Order, OrderBook, OrderCounts, OrderStage};
 pub use robot::{Phase, Robot, RobotTally, Task};
 pub use statics::Statics;

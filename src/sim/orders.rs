@@ -1,20 +1,21 @@
 //! The order stream: Poisson arrivals at pick faces, a bounded queue of unclaimed orders, and
 //! every order's life (created, claimed, picked, completed) with its times.
 
+use super::{OrderId, RobotId};
 use crate::scenario::Cell;
 use serde::Serialize;
 
 /// One customer order: a pick at a face, delivered to the pack station.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Order {
-    pub id: usize,
+    pub id: OrderId,
     pub face: Cell,
     pub created_s: f64,
     pub claimed_s: Option<f64>,
     pub picked_s: Option<f64>,
     pub completed_s: Option<f64>,
     /// The robot that holds the order, once claimed.
-    pub robot: Option<usize>,
+    pub robot: Option<RobotId>,
 }
 
 /// Where an order is in its life.
@@ -38,9 +39,10 @@ impl Order {
 /// All orders of an episode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OrderBook {
-    pub orders: Vec<Order>,
+    /// Every order of the episode, by id.
+    orders: Vec<Order>,
     /// Ids of unclaimed orders, oldest first.
-    pub pending: Vec<usize>,
+    pending: Vec<OrderId>,
     /// Arrivals turned away because the pending queue was full.
     pub rejected: usize,
     /// Orders completed so far.
@@ -71,8 +73,8 @@ impl OrderBook {
     }
 
     /// Adds an order at `face` created at `now_s`; returns its id.
-    pub fn create(&mut self, face: Cell, now_s: f64) -> usize {
-        let id = self.orders.len();
+    pub fn create(&mut self, face: Cell, now_s: f64) -> OrderId {
+        let id = OrderId::new(self.orders.len());
         self.orders.push(Order {
             id,
             face,
@@ -87,24 +89,25 @@ impl OrderBook {
     }
 
     /// Gives pending order `id` to `robot`.
-    pub fn claim(&mut self, id: usize, robot: usize, now_s: f64) {
+    pub fn claim(&mut self, id: OrderId, robot: RobotId, now_s: f64) {
         self.pending.retain(|&o| o != id);
-        let order = &mut self.orders[id];
+        let order = &mut self.orders[id.index()];
         order.robot = Some(robot);
         order.claimed_s = Some(now_s);
     }
 
     /// Returns a claimed, not yet picked order to the queue (its robot was stranded).
-    pub fn unclaim(&mut self, id: usize) {
-        let order = &mut self.orders[id];
+    pub fn unclaim(&mut self, id: OrderId) {
+        let order = &mut self.orders[id.index()];
         order.robot = None;
         order.claimed_s = None;
         let pos = self.pending.partition_point(|&o| o < id);
         self.pending.insert(pos, id);
     }
 
-    pub fn complete(&mut self, id: usize, now_s: f64) {
-        self.orders[id].completed_s = Some(now_s);
+    /// Order `id` delivered at `now_s`.
+    pub fn complete(&mut self, id: OrderId, now_s: f64) {
+        self.orders[id.index()].completed_s = Some(now_s);
         self.completed += 1;
     }
 
@@ -114,6 +117,26 @@ impl OrderBook {
             .iter()
             .rev()
             .any(|o| o.face == face && o.picked_s.is_none() && o.completed_s.is_none())
+    }
+
+    /// Order `id`.
+    pub fn get(&self, id: OrderId) -> &Order {
+        &self.orders[id.index()]
+    }
+
+    /// Order `id`, to record its pick.
+    pub(crate) fn get_mut(&mut self, id: OrderId) -> &mut Order {
+        &mut self.orders[id.index()]
+    }
+
+    /// Every order of the episode so far, by id.
+    pub fn all(&self) -> &[Order] {
+        &self.orders
+    }
+
+    /// The unclaimed orders' ids, oldest first.
+    pub fn pending(&self) -> &[OrderId] {
+        &self.pending
     }
 
     pub fn counts(&self) -> OrderCounts {

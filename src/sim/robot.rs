@@ -1,6 +1,7 @@
 //! A robot's task-level state, its battery and its per-episode tallies.
 
 use super::nav::Nav;
+use super::{DropId, OrderId, PadId, RobotId};
 use serde::Serialize;
 
 /// What a robot is doing. `Free` robots wait for a decision; all others are busy.
@@ -9,25 +10,25 @@ pub enum Task {
     /// Waiting for a decision.
     Free,
     /// Driving to the pick face of `order`.
-    ToPick { order: usize },
+    ToPick { order: OrderId },
     /// Picking `order` until `until_s`.
-    Picking { order: usize, until_s: f64 },
+    Picking { order: OrderId, until_s: f64 },
     /// Carrying `order` to drop point index `drop`.
-    ToDrop { order: usize, drop: usize },
+    ToDrop { order: OrderId, drop: DropId },
     /// Dropping `order` at drop point `drop` until `until_s`.
     Dropping {
-        order: usize,
-        drop: usize,
+        order: OrderId,
+        drop: DropId,
         until_s: f64,
     },
     /// Waiting where it stands for a charging pad to free up.
     AwaitPad,
     /// Driving to charging pad index `pad`.
-    ToPad { pad: usize },
+    ToPad { pad: PadId },
     /// Charging on `pad` until full.
-    Charging { pad: usize },
+    Charging { pad: PadId },
     /// Full, sitting on `pad` until `until_s`.
-    DockDwell { pad: usize, until_s: f64 },
+    DockDwell { pad: PadId, until_s: f64 },
     /// Idle where it stands until `until_s` (the no-op decision).
     Parked { until_s: f64 },
     /// Battery empty: out for the rest of the episode.
@@ -51,7 +52,7 @@ impl Task {
     }
 
     /// The pad this task holds, if any.
-    pub fn pad(&self) -> Option<usize> {
+    pub fn pad(&self) -> Option<PadId> {
         match *self {
             Task::ToPad { pad } | Task::Charging { pad } | Task::DockDwell { pad, .. } => Some(pad),
             _ => None,
@@ -104,7 +105,7 @@ pub struct RobotTally {
 /// One robot of the fleet.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Robot {
-    pub id: usize,
+    pub id: RobotId,
     pub battery: f64,
     pub task: Task,
     /// Heading in radians (world frame, x east, y down), the direction it last drove.

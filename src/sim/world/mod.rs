@@ -13,6 +13,7 @@ use super::nav::Nav;
 use super::orders::OrderBook;
 use super::physics::{PhysicsScratch, PhysicsState};
 use super::robot::{Robot, RobotTally, Task};
+use super::{OrderId, PadId, RobotId};
 use crate::scenario::{Cell, CellKind, ScenarioConfig};
 use parry2d::bounding_volume::Aabb;
 use parry2d::math::Vector;
@@ -55,10 +56,10 @@ impl Offered {
 /// Something that happened during a tick.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum Event {
-    OrderCreated { order: usize, face: Cell },
+    OrderCreated { order: OrderId, face: Cell },
     OrderRejected,
-    OrderCompleted { order: usize, robot: usize },
-    RobotStranded { robot: usize },
+    OrderCompleted { order: OrderId, robot: RobotId },
+    RobotStranded { robot: RobotId },
 }
 
 /// What one tick added to the team's account.
@@ -83,10 +84,10 @@ pub struct World {
     statics: Arc<Statics>,
     physics: PhysicsState,
     scratch: PhysicsScratch,
-    pub robots: Vec<Robot>,
-    pub orders: OrderBook,
+    robots: Vec<Robot>,
+    orders: OrderBook,
     /// Robot holding each charging pad.
-    pad_claims: Vec<Option<usize>>,
+    pad_claims: Vec<Option<RobotId>>,
     /// Robots heading to or dropping at each drop point.
     drop_claims: Vec<u32>,
     /// Drives order arrivals only, so a counterfactual branch sees the same stream.
@@ -104,7 +105,7 @@ impl World {
         let mut order_rng = ChaCha8Rng::seed_from_u64(seed);
         let cfg = statics.config();
         let layout = &statics.scenario.layout;
-        let robots = (0..cfg.robots.count)
+        let robots = RobotId::all(cfg.robots.count)
             .map(|id| {
                 let frac =
                     order_rng.random_range(cfg.battery.initial_min..=cfg.battery.initial_max);
@@ -118,7 +119,7 @@ impl World {
                     stuck_s: 0.0,
                     longest_stuck_s: 0.0,
                     stalled_s: 0.0,
-                    world_from_robot: layout.robot_starts[id].center(),
+                    world_from_robot: layout.robot_starts[id.index()].center(),
                 }
             })
             .collect();
@@ -145,6 +146,27 @@ impl World {
 
     pub fn statics(&self) -> &Arc<Statics> {
         &self.statics
+    }
+
+    /// Every robot, by id.
+    pub fn robots(&self) -> &[Robot] {
+        &self.robots
+    }
+
+    /// Robot `id`.
+    pub fn robot(&self, id: RobotId) -> &Robot {
+        &self.robots[id]
+    }
+
+    /// Sets robot `id`'s charge (energy units): a fixture for tests and what-if studies, as
+    /// if the robot had driven until then.
+    pub fn set_battery(&mut self, id: RobotId, charge: f64) {
+        self.robots[id].battery = charge;
+    }
+
+    /// The episode's orders.
+    pub fn orders(&self) -> &OrderBook {
+        &self.orders
     }
 
     pub fn config(&self) -> &ScenarioConfig {
@@ -177,14 +199,14 @@ impl World {
     }
 
     /// The walkable cell a robot stands in (its centre's cell, or the nearest walkable one).
-    pub fn robot_cell(&self, id: usize) -> Cell {
+    pub fn robot_cell(&self, id: RobotId) -> Cell {
         let layout = &self.statics.scenario.layout;
         let (x, y) = self.robots[id].world_from_robot;
         let here = layout.cell_at(x, y);
         if let Some(c) = here.filter(|c| layout.kind(*c).is_walkable()) {
             return c;
         }
-        let mut best = layout.robot_starts[id];
+        let mut best = layout.robot_starts[id.index()];
         let mut best_d = f32::MAX;
         let (col, row) = (x.floor() as isize, y.floor() as isize);
         for dr in -1..=1 {
@@ -205,16 +227,18 @@ impl World {
         best
     }
 
-    fn occupied_by_other(&self, cell: Cell, me: usize) -> bool {
-        (0..self.robots.len()).any(|j| j != me && self.robot_cell(j) == cell)
+    fn occupied_by_other(&self, cell: Cell, me: RobotId) -> bool {
+        RobotId::all(self.robots.len()).any(|j| j != me && self.robot_cell(j) == cell)
     }
 
     /// The nearest pad nobody holds or stands on, by path length from robot `id`.
-    fn free_pad(&self, id: usize) -> Option<usize> {
+    fn free_pad(&self, id: RobotId) -> Option<PadId> {
         let pads = &self.statics.scenario.layout.charging_pads;
-        let free = (0..pads.len())
-            .filter(|&p| self.pad_claims[p].is_none() && !self.occupied_by_other(pads[p], id))
-            .map(|p| (pads[p], p));
+        let free = PadId::all(pads.len())
+            .filter(|&p| {
+                self.pad_claims[p].is_none() && !self.occupied_by_other(pads[p.index()], id)
+            })
+            .map(|p| (pads[p.index()], p));
         let (_, pad) = self.statics.grid.nearest(self.robot_cell(id), free)?;
         Some(pad)
     }
@@ -232,7 +256,7 @@ impl World {
             self.arrive_order(now, events);
         }
         // Robots waiting for a pad take free ones in id order.
-        for id in 0..self.robots.len() {
+        for id in RobotId::all(self.robots.len()) {
             if self.robots[id].task == Task::AwaitPad
                 && let Some(pad) = self.free_pad(id)
             {
@@ -242,12 +266,13 @@ impl World {
 
         let mut commanded = std::mem::take(&mut self.commanded);
         commanded.clear();
-        for id in 0..self.robots.len() {
+        for id in RobotId::all(self.robots.len()) {
             // The navigation's wish; the safety field may slow the wheels below it, and the
             // shortfall is what counts as being blocked.
             let (vx, vy) = self.steer(statics, id, now);
             let slow = self.safety_factor(id, vx, vy);
-            self.physics.command_velocity(id, vx * slow, vy * slow);
+            self.physics
+                .command_velocity(id.index(), vx * slow, vy * slow);
             commanded.push((vx, vy));
         }
         self.physics.step(&mut self.scratch);
@@ -255,13 +280,14 @@ impl World {
         let after = self.time_s();
 
         let mut out = TickOutcome::default();
-        let orders_waiting = !self.orders.pending.is_empty();
+        let orders_waiting = !self.orders.pending().is_empty();
         if orders_waiting {
             self.pending_s += dt;
         }
-        for (id, &(vx, vy)) in commanded.iter().enumerate() {
+        for (k, &(vx, vy)) in commanded.iter().enumerate() {
+            let id = RobotId::new(k);
             let previous = self.robots[id].world_from_robot;
-            let world_from_robot = self.physics.robot_position(id);
+            let world_from_robot = self.physics.robot_position(k);
             let robot = &mut self.robots[id];
             robot.world_from_robot = world_from_robot;
             if robot.task == Task::Stranded {
@@ -309,7 +335,7 @@ impl World {
         out
     }
 
-    fn tally_time(&mut self, id: usize, orders_waiting: bool, dt: f64) {
+    fn tally_time(&mut self, id: RobotId, orders_waiting: bool, dt: f64) {
         let cell = self.robot_cell(id);
         let on_pad = self.statics.scenario.layout.kind(cell) == CellKind::ChargingPad;
         let full = self.robots[id].battery >= self.config().battery.capacity - 1e-9;
@@ -333,7 +359,7 @@ impl World {
 
     /// How far robot `id`'s footprint reaches into walls, racks or the pack station (metres,
     /// 0 when clear), measured against the map, not against rapier's own contacts.
-    pub fn solid_penetration_m(&self, id: usize) -> f32 {
+    pub fn solid_penetration_m(&self, id: RobotId) -> f32 {
         let layout = &self.statics.scenario.layout;
         let radius = self.config().robots.radius_m as f32;
         let (x, y) = self.robots[id].world_from_robot;
@@ -356,8 +382,10 @@ impl World {
     }
 
     /// Whether some robot holds charging pad `pad` (driving to it, charging or dwelling).
-    pub fn pad_claimed(&self, pad: usize) -> bool {
-        self.pad_claims.get(pad).is_some_and(|c| c.is_some())
+    pub fn pad_claimed(&self, pad: PadId) -> bool {
+        self.pad_claims
+            .get(pad.index())
+            .is_some_and(|c| c.is_some())
     }
 
     /// Pads nobody holds.
@@ -366,26 +394,26 @@ impl World {
     }
 
     /// Path length (m) from robot `id` to the nearest unclaimed order's face.
-    pub fn nearest_order_m(&self, id: usize) -> Option<f32> {
+    pub fn nearest_order_m(&self, id: RobotId) -> Option<f32> {
         self.nearest_order(id).map(|(metres, _)| metres)
     }
 
     /// The unclaimed order whose face robot `id` reaches by the shortest path, with that
     /// path's length (m): the order a Pick claims (the first of equals, in queue order).
-    pub fn nearest_order(&self, id: usize) -> Option<(f32, usize)> {
-        let waiting = self.orders.pending.iter();
+    pub fn nearest_order(&self, id: RobotId) -> Option<(f32, OrderId)> {
+        let waiting = self.orders.pending().iter();
         self.statics.grid.nearest(
             self.robot_cell(id),
-            waiting.map(|&o| (self.orders.orders[o].face, o)),
+            waiting.map(|&o| (self.orders.get(o).face, o)),
         )
     }
 
     /// Path length (m) from robot `id` to the nearest free pad.
-    pub fn nearest_free_pad_m(&self, id: usize) -> Option<f32> {
+    pub fn nearest_free_pad_m(&self, id: RobotId) -> Option<f32> {
         let pad = self.free_pad(id)?;
         self.statics.grid.distance_m(
             self.robot_cell(id),
-            self.statics.scenario.layout.charging_pads[pad],
+            self.statics.scenario.layout.charging_pads[pad.index()],
         )
     }
 }

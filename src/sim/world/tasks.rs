@@ -4,22 +4,23 @@
 use super::{Command, Event, Offered, TickOutcome, World};
 use crate::sim::Statics;
 use crate::sim::robot::Task;
+use crate::sim::{DropId, PadId, RobotId};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 impl World {
     /// Whether robot `id` may be given `cmd` now.
-    pub fn can(&self, id: usize, cmd: Command) -> bool {
+    pub fn can(&self, id: RobotId, cmd: Command) -> bool {
         self.offered(id).contains(cmd)
     }
 
     /// The macro-actions robot `id` may be given now (none unless it is free), the battery
     /// reserve judged once.
-    pub fn offered(&self, id: usize) -> Offered {
+    pub fn offered(&self, id: RobotId) -> Offered {
         if self.robots[id].task != Task::Free {
             return Offered::default();
         }
-        let waiting = !self.orders.pending.is_empty();
+        let waiting = !self.orders.pending().is_empty();
         let within = self.pick_within_reserve(id);
         Offered {
             pick: waiting && within,
@@ -37,7 +38,7 @@ impl World {
     /// traffic can slow it. Always true with a reserve of 0, and when no waiting order is
     /// reachable from the robot (there is no job to judge; a Pick then fails as it would
     /// without a reserve).
-    pub fn pick_within_reserve(&self, id: usize) -> bool {
+    pub fn pick_within_reserve(&self, id: RobotId) -> bool {
         let cfg = self.config();
         let reserve = cfg.battery.pick_reserve;
         if reserve <= 0.0 {
@@ -47,7 +48,7 @@ impl World {
         let Some((to_face_m, order)) = self.nearest_order(id) else {
             return true;
         };
-        let face = self.orders.orders[order].face;
+        let face = self.orders.get(order).face;
         let Some((to_drop_m, drop)) =
             grid.nearest(face, layout.drop_points.iter().map(|&c| (c, c)))
         else {
@@ -64,7 +65,7 @@ impl World {
 
     /// Gives a free robot a macro-action. Returns false (and changes nothing) if it is not
     /// available; see [`World::can`].
-    pub fn command(&mut self, id: usize, cmd: Command) -> bool {
+    pub fn command(&mut self, id: RobotId, cmd: Command) -> bool {
         if !self.can(id, cmd) {
             return false;
         }
@@ -75,7 +76,7 @@ impl World {
                     return false;
                 };
                 self.orders.claim(order, id, now);
-                let face = self.orders.orders[order].face;
+                let face = self.orders.get(order).face;
                 let robot = &mut self.robots[id];
                 robot.task = Task::ToPick { order };
                 robot.nav.set_goal(face);
@@ -96,9 +97,9 @@ impl World {
         true
     }
 
-    pub(super) fn head_to_pad(&mut self, id: usize, pad: usize) {
+    pub(super) fn head_to_pad(&mut self, id: RobotId, pad: PadId) {
         self.pad_claims[pad] = Some(id);
-        let cell = self.statics.scenario.layout.charging_pads[pad];
+        let cell = self.statics.scenario.layout.charging_pads[pad.index()];
         let robot = &mut self.robots[id];
         robot.task = Task::ToPad { pad };
         robot.nav.set_goal(cell);
@@ -116,7 +117,7 @@ impl World {
     pub(super) fn place_order(&mut self, now: f64, events: &mut Vec<Event>) {
         let faces = &self.statics.scenario.layout.pick_faces;
         let start = self.order_rng.random_range(0..faces.len());
-        if self.orders.pending.len() >= self.config().orders.max_pending {
+        if self.orders.pending().len() >= self.config().orders.max_pending {
             self.orders.rejected += 1;
             events.push(Event::OrderRejected);
             return;
@@ -125,7 +126,7 @@ impl World {
             .map(|k| faces[(start + k) % faces.len()])
             .find(|&f| {
                 !self.orders.face_has_open_order(f)
-                    && !(0..self.robots.len()).any(|j| self.robot_cell(j) == f)
+                    && !RobotId::all(self.robots.len()).any(|j| self.robot_cell(j) == f)
             });
         match free_face {
             Some(face) => {
@@ -140,7 +141,7 @@ impl World {
     }
 
     /// Robot `id` reached its drive's goal.
-    pub(super) fn arrive(&mut self, id: usize, now: f64) {
+    pub(super) fn arrive(&mut self, id: RobotId, now: f64) {
         let cfg = self.statics.config();
         let robot = &mut self.robots[id];
         robot.nav.clear();
@@ -165,7 +166,7 @@ impl World {
     pub(super) fn advance_task(
         &mut self,
         statics: &Statics,
-        id: usize,
+        id: RobotId,
         now: f64,
         out: &mut TickOutcome,
         events: &mut Vec<Event>,
@@ -174,17 +175,13 @@ impl World {
         let layout = &statics.scenario.layout;
         match self.robots[id].task {
             Task::Picking { order, until_s } if now >= until_s - 1e-9 => {
-                self.orders.orders[order].picked_s = Some(now);
+                self.orders.get_mut(order).picked_s = Some(now);
                 let from = self.robot_cell(id);
-                let drop = (0..layout.drop_points.len())
+                let drop = DropId::all(layout.drop_points.len())
                     .filter_map(|d| {
-                        let busy = self.drop_claims[d] > 0
-                            || self.occupied_by_other(layout.drop_points[d], id);
-                        Some((
-                            busy,
-                            statics.grid.distance_m(from, layout.drop_points[d])?,
-                            d,
-                        ))
+                        let at = layout.drop_points[d.index()];
+                        let busy = self.drop_claims[d] > 0 || self.occupied_by_other(at, id);
+                        Some((busy, statics.grid.distance_m(from, at)?, d))
                     })
                     .min_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)))
                     .map(|(_, _, d)| d)
@@ -192,7 +189,7 @@ impl World {
                 self.drop_claims[drop] += 1;
                 let robot = &mut self.robots[id];
                 robot.task = Task::ToDrop { order, drop };
-                robot.nav.set_goal(layout.drop_points[drop]);
+                robot.nav.set_goal(layout.drop_points[drop.index()]);
             }
             Task::Dropping {
                 order,
@@ -228,7 +225,7 @@ impl World {
     }
 
     /// Robot `id` ran out of battery: it releases what it held and stays where it is.
-    pub(super) fn strand(&mut self, id: usize, now: f64) {
+    pub(super) fn strand(&mut self, id: RobotId, now: f64) {
         let task = self.robots[id].task;
         if let Some(pad) = task.pad() {
             self.pad_claims[pad] = None;

@@ -3,12 +3,13 @@
 
 use super::World;
 use crate::scenario::Cell;
+use crate::sim::RobotId;
 use crate::sim::Statics;
 use crate::sim::nav::Steer;
 
 impl World {
     /// The velocity command of robot `id` for this tick; handles arrivals and re-planning.
-    pub(super) fn steer(&mut self, statics: &Statics, id: usize, now: f64) -> (f32, f32) {
+    pub(super) fn steer(&mut self, statics: &Statics, id: RobotId, now: f64) -> (f32, f32) {
         let cfg = statics.config();
         let dt = cfg.physics_dt_s as f32;
         let max_speed = cfg.robots.max_speed_mps as f32;
@@ -53,7 +54,7 @@ impl World {
     /// the one with the higher id steps aside (the lower id keeps its path and waits); a
     /// robot blocked for three times as long steps aside whatever its id. A robot blocked by
     /// one that is not driving (picking, parked, stranded) re-plans around it.
-    pub(super) fn resolve_blockage(&mut self, id: usize) {
+    pub(super) fn resolve_blockage(&mut self, id: RobotId) {
         let replan_after = self.config().robots.replan_after_s;
         self.robots[id].stalled_s = 0.0;
         let heading = self.robots[id].heading;
@@ -75,7 +76,7 @@ impl World {
 
     /// The nearest other robot within `range` metres ahead of robot `id` (within 37 degrees
     /// of the direction `(dx, dy)`, a unit vector).
-    pub(super) fn robot_ahead(&self, id: usize, dx: f32, dy: f32, range: f32) -> Option<usize> {
+    pub(super) fn robot_ahead(&self, id: RobotId, dx: f32, dy: f32, range: f32) -> Option<RobotId> {
         let (x, y) = self.robots[id].world_from_robot;
         self.robots
             .iter()
@@ -91,7 +92,7 @@ impl World {
 
     /// A neighbouring cell of robot `id` clear of every other robot, as far as possible from
     /// `blocker`.
-    pub(super) fn side_step_cell(&self, id: usize, blocker: usize) -> Option<Cell> {
+    pub(super) fn side_step_cell(&self, id: RobotId, blocker: RobotId) -> Option<Cell> {
         let clearance = 3.0 * self.config().robots.radius_m as f32;
         let (bx, by) = self.robots[blocker].world_from_robot;
         self.statics
@@ -115,7 +116,7 @@ impl World {
     /// Speed factor in [0, 1] from the robot's safety field: it slows for, and stops short
     /// of, a robot ahead of it (within 37 degrees of its heading), as real fleets do, so
     /// robots queue instead of ramming. A stop shows as no progress, which leads to a re-plan.
-    pub(super) fn safety_factor(&self, id: usize, vx: f32, vy: f32) -> f32 {
+    pub(super) fn safety_factor(&self, id: RobotId, vx: f32, vy: f32) -> f32 {
         let diameter = 2.0 * self.config().robots.radius_m as f32;
         let (stop_at, slow_from) = (diameter + 0.05, diameter + 0.45);
         let speed = (vx * vx + vy * vy).sqrt();
@@ -131,14 +132,14 @@ impl World {
         ((dist - stop_at) / (slow_from - stop_at)).clamp(0.0, 1.0)
     }
 
-    pub(super) fn plan(&mut self, id: usize) {
+    pub(super) fn plan(&mut self, id: RobotId) {
         let goal = self.robots[id].nav.goal.expect("planning needs a goal");
         let from = self.robot_cell(id);
         let avoid = self.robots[id].nav.avoid_others;
         // Routing around the others: a cell is blocked if standing on its centre would
         // overlap another robot (with a margin), except the cell the robot is in.
         let others: Vec<(f32, f32)> = if avoid {
-            (0..self.robots.len())
+            RobotId::all(self.robots.len())
                 .filter(|&j| j != id)
                 .map(|j| self.robots[j].world_from_robot)
                 .collect()
@@ -163,7 +164,7 @@ impl World {
                 // Boxed in: wait a moment (staggered by id so two robots do not mirror each
                 // other), then take the ordinary path.
                 robot.nav.avoid_others = false;
-                robot.nav.wait_s = 0.5 + 0.25 * (id % 4) as f64;
+                robot.nav.wait_s = 0.5 + 0.25 * (id.index() % 4) as f64;
             }
             None => robot.nav.wait_s = 1.0,
         }
