@@ -5,7 +5,7 @@
 
 mod effort;
 mod fidelity;
-pub mod reference;
+mod reference;
 mod warehouse;
 
 use crate::credit::CreditKind;
@@ -40,13 +40,13 @@ use warehouse::{bench_job, main_job, scripted, sweep, team_size};
 #[command(name = "fleetcredit", version, args_conflicts_with_subcommands = true)]
 pub struct Cli {
     #[command(subcommand)]
-    pub command: Option<Command>,
+    command: Option<Command>,
     #[command(flatten)]
-    pub run: RunArgs,
+    run: RunArgs,
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {
+pub(crate) enum Command {
     /// Train a fleet with each credit module of a warehouse experiment and compare them with
     /// the heuristic (what `fleetcredit --scenario WAREHOUSE` runs); with --policy, run that
     /// scripted fleet instead.
@@ -78,96 +78,96 @@ pub enum Command {
 
 /// `fleetcredit fidelity`.
 #[derive(Debug, Args)]
-pub struct FidelityArgs {
+pub(crate) struct FidelityArgs {
     /// Scenario (the world): a NAME found as scenarios/NAME.toml, or a path.
     #[arg(long, default_value = "warehouse8")]
-    pub scenario: String,
+    pub(crate) scenario: String,
 
     #[command(flatten)]
-    pub experiment: ExperimentArgs,
+    pub(crate) experiment: ExperimentArgs,
 
     /// Decisions sampled per evaluation episode after training (those with a chooser,
     /// evenly spread), at most 10000.
     #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(1..=10_000))]
-    pub decisions: u64,
+    pub(crate) decisions: u64,
 
     /// Evaluation episodes the fidelity after training is measured on (the detector's
     /// first ones), at most 100.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=100))]
-    pub fidelity_episodes: u64,
+    pub(crate) fidelity_episodes: u64,
 
     /// Measure fidelity during training every this many updates (0: only after training),
     /// on the first evaluation episode.
     #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(0..=100_000))]
-    pub every: u64,
+    pub(crate) every: u64,
 
     /// Decisions sampled at each measurement during training, at most 10000.
     #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..=10_000))]
-    pub train_decisions: u64,
+    pub(crate) train_decisions: u64,
 
     /// Write the report (every run, its curve and its fidelity) to this JSON file.
     #[arg(long, value_name = "PATH")]
-    pub json: Option<PathBuf>,
+    pub(crate) json: Option<PathBuf>,
 
     /// Write one row per (run, measurement, truth) to this CSV file.
     #[arg(long, value_name = "PATH")]
-    pub csv: Option<PathBuf>,
+    pub(crate) csv: Option<PathBuf>,
 
     /// Draw fidelity against training episodes, per module and truth, to this SVG file.
     #[arg(long, value_name = "PATH")]
-    pub svg: Option<PathBuf>,
+    pub(crate) svg: Option<PathBuf>,
 
     /// Write the fidelity curves to this rerun recording (`training/<module>/fidelity`).
     #[arg(long, value_name = "PATH")]
-    pub record: Option<PathBuf>,
+    pub(crate) record: Option<PathBuf>,
 
     /// Measure the fleets stored in DIR (MODULE.json, from --save-policy) instead of
     /// training: the actors stay as stored, and a module's critic learns on the fleet's own
     /// batches for the training budget.
     #[arg(long, value_name = "DIR")]
-    pub load_policy: Option<PathBuf>,
+    pub(crate) load_policy: Option<PathBuf>,
 }
 
 /// The experiment every command that trains runs: the experiment file and the flags that
 /// change it, the same in every command. Each flag is an override of an experiment key.
 #[derive(Debug, Args, Default)]
-pub struct ExperimentArgs {
+pub(crate) struct ExperimentArgs {
     /// Experiment file: a NAME found as experiments/NAME.toml, or a path. Default:
     /// experiments/SCENARIO.toml where there is one, else the default of the scenario's kind
     /// (experiments/warehouse.toml for a warehouse).
     #[arg(long, value_name = "NAME|PATH")]
-    pub experiment: Option<String>,
+    pub(crate) experiment: Option<String>,
 
     /// Credit modules to train, comma-separated (shared, shared-td, difference, coma,
     /// aristocrat, shapley). Default: the experiment's `training.credit`.
     #[arg(long, value_delimiter = ',', value_name = "MODULES", value_parser = parse_credit)]
-    pub credit: Vec<CreditKind>,
+    pub(crate) credit: Vec<CreditKind>,
 
     /// Training seeds: N (seed N alone), A..B (B excluded) or A..=B; at most 10000 seeds,
     /// each at most 2^32 - 1. Default: the experiment's `seeds`, else the evaluation seed.
     #[arg(long, value_name = "SEEDS", value_parser = parse_seeds)]
-    pub seeds: Option<Seeds>,
+    pub(crate) seeds: Option<Seeds>,
 
     /// Evaluation seed: every fleet is evaluated on episodes seed, seed + 1, ... Default:
     /// the experiment's `eval_seed`.
     #[arg(long, alias = "seed", value_name = "SEED", value_parser = clap::value_parser!(u64).range(..=u32::MAX as u64))]
-    pub eval_seed: Option<u64>,
+    pub(crate) eval_seed: Option<u64>,
 
     /// Evaluation episodes per fleet (with --policy, the episodes run). Default: the
     /// experiment's `training.eval_episodes`.
     #[arg(long, alias = "episodes", value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
-    pub eval_episodes: Option<u64>,
+    pub(crate) eval_episodes: Option<u64>,
 
     /// Training budgets in episodes, comma-separated (a job that trains each module once
     /// takes one). Default: the experiment's `budgets`, else `training.episodes`.
     #[arg(long, value_delimiter = ',', value_name = "EPISODES", value_parser = clap::value_parser!(u64).range(1..))]
-    pub budgets: Vec<u64>,
+    pub(crate) budgets: Vec<u64>,
 
     /// Set any scenario or experiment key, VALUE read as TOML (or else as a string); may be
     /// repeated, e.g. --set training.lr_actor=0.01 --set orders.arrival_rate_per_s=0.5.
     /// Applied after the files; the flags above apply after it.
     #[arg(long = "set", value_name = "KEY=VALUE", value_parser = Override::parse_assignment)]
-    pub set: Vec<Override>,
+    pub(crate) set: Vec<Override>,
 }
 
 fn parse_credit(text: &str) -> Result<CreditKind, String> {
@@ -185,7 +185,7 @@ fn parse_seeds(text: &str) -> Result<Seeds, String> {
 
 impl ExperimentArgs {
     /// Every override these flags make, `--set` first.
-    pub fn overrides(&self) -> Vec<Override> {
+    pub(crate) fn overrides(&self) -> Vec<Override> {
         let mut o = self.set.clone();
         let int = |n: u64| toml::Value::Integer(i64::try_from(n).unwrap_or(i64::MAX));
         if !self.credit.is_empty() {
@@ -213,7 +213,7 @@ impl ExperimentArgs {
     }
 
     /// The experiment in `scenario`, of any kind.
-    pub fn load(&self, scenario: &str) -> Result<Loaded, CliError> {
+    pub(crate) fn load(&self, scenario: &str) -> Result<Loaded, CliError> {
         let overrides = self.overrides();
         Ok(crate::experiment::load(&Request {
             scenario,
@@ -223,7 +223,7 @@ impl ExperimentArgs {
     }
 
     /// The warehouse experiment in `scenario`; an effort game is an error.
-    pub fn warehouse(&self, scenario: &str) -> Result<Experiment, CliError> {
+    pub(crate) fn warehouse(&self, scenario: &str) -> Result<Experiment, CliError> {
         match self.load(scenario)? {
             Loaded::Warehouse(e) => Ok(*e),
             Loaded::Effort(c) => Err(CliError::NotAWarehouse { scenario: c.name }),
@@ -234,101 +234,101 @@ impl ExperimentArgs {
 
 /// `fleetcredit team-size`.
 #[derive(Debug, Args)]
-pub struct TeamSizeArgs {
+pub(crate) struct TeamSizeArgs {
     /// Warehouse scenarios, smallest fleet first, comma-separated.
     #[arg(
         long,
         value_delimiter = ',',
         default_value = "warehouse2,warehouse4,warehouse8,warehouse16"
     )]
-    pub scenarios: Vec<String>,
+    pub(crate) scenarios: Vec<String>,
 
     /// Each scenario runs this experiment (by default its own, as --scenario does).
     #[command(flatten)]
-    pub experiment: ExperimentArgs,
+    pub(crate) experiment: ExperimentArgs,
 
     /// Folder of the per-scenario CSVs, `scaling_SCENARIO.csv` (created; existing rows are
     /// kept and skipped). Without it nothing is written but the figure.
     #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
+    pub(crate) out: Option<PathBuf>,
 
     /// Draw freeloaders and orders/hour per robot against the fleet size to this SVG file.
     #[arg(long, value_name = "PATH")]
-    pub svg: Option<PathBuf>,
+    pub(crate) svg: Option<PathBuf>,
 }
 
 /// `fleetcredit bench`.
 #[derive(Debug, Args)]
-pub struct BenchArgs {
+pub(crate) struct BenchArgs {
     /// Scenario to measure: a NAME found as scenarios/NAME.toml, or a path.
     #[arg(long, default_value = "warehouse8")]
-    pub scenario: String,
+    pub(crate) scenario: String,
 
     /// The experiment: its modules' training iteration and a whole training run at its
     /// budget are timed (seeds and evaluation flags do not apply).
     #[command(flatten)]
-    pub experiment: ExperimentArgs,
+    pub(crate) experiment: ExperimentArgs,
 
     /// Repeats per measurement (the median is reported), at most 1000.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=1000))]
-    pub repeats: u64,
+    pub(crate) repeats: u64,
 
     /// Write the figures to this JSON file (checked before anything runs).
     #[arg(long, value_name = "PATH")]
-    pub json: Option<PathBuf>,
+    pub(crate) json: Option<PathBuf>,
 }
 
 /// The main job and scripted runs.
 #[derive(Debug, Args)]
-pub struct RunArgs {
+pub(crate) struct RunArgs {
     /// Scenario to run: a NAME found as scenarios/NAME.toml, or a path to a scenario file.
     /// Default: warehouse8 (`effort`: effort4; `effort-study`: effort-scaling).
     #[arg(long)]
-    pub scenario: Option<String>,
+    pub(crate) scenario: Option<String>,
 
     #[command(flatten)]
-    pub experiment: ExperimentArgs,
+    pub(crate) experiment: ExperimentArgs,
 
     /// Run this scripted fleet instead of training (heuristic, random).
     #[arg(long, value_parser = parse_scripted)]
-    pub policy: Option<ScriptedKind>,
+    pub(crate) policy: Option<ScriptedKind>,
 
     /// Also measure every robot's episode Shapley value (v(S): the team return with the robots
     /// outside S parked all episode), printed beside the knockout marginal: exact for 8
     /// robots or fewer (2^n coalitions per evaluation episode), else from sampled orderings.
     #[arg(long)]
-    pub episode_shapley: bool,
+    pub(crate) episode_shapley: bool,
 
     /// Orderings sampled per evaluation episode for the episode Shapley value when it is
     /// not exact (more than 8 robots), at most 10000.
     #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u64).range(1..=10_000))]
-    pub shapley_orderings: u64,
+    pub(crate) shapley_orderings: u64,
 
     /// Write a machine-readable report to this file (checked before anything runs).
     #[arg(long, value_name = "PATH")]
-    pub json: Option<PathBuf>,
+    pub(crate) json: Option<PathBuf>,
 
     /// With --policy: force these robots (comma-separated ids, e.g. 2,5) to loiter at the dock.
     #[arg(long, value_delimiter = ',', value_name = "IDS", requires = "policy")]
-    pub loiter: Vec<usize>,
+    pub(crate) loiter: Vec<usize>,
 
     /// Save each trained fleet as DIR/MODULE.json.
     #[arg(long, value_name = "DIR")]
-    pub save_policy: Option<PathBuf>,
+    pub(crate) save_policy: Option<PathBuf>,
 
     /// Record the run for the rerun viewer: training curves and one evaluation episode per
     /// fleet (checked before anything runs).
     #[arg(long, value_name = "PATH.rrd")]
-    pub record: Option<PathBuf>,
+    pub(crate) record: Option<PathBuf>,
 
     /// Folder for the team-size study's CSV and SVG (scenarios of kind effort-scaling);
     /// without it they are not written.
     #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
+    pub(crate) out: Option<PathBuf>,
 
     /// Evaluate fleets stored in DIR (MODULE.json for each module) instead of training.
     #[arg(long, value_name = "DIR", conflicts_with = "save_policy")]
-    pub load_policy: Option<PathBuf>,
+    pub(crate) load_policy: Option<PathBuf>,
 }
 
 fn parse_scripted(text: &str) -> Result<ScriptedKind, String> {
@@ -337,49 +337,49 @@ fn parse_scripted(text: &str) -> Result<ScriptedKind, String> {
 
 /// `fleetcredit sweep`.
 #[derive(Debug, Args)]
-pub struct SweepArgs {
+pub(crate) struct SweepArgs {
     /// Scenario to run: a NAME found as scenarios/NAME.toml, or a path to a scenario file.
     #[arg(long, default_value = "warehouse8")]
-    pub scenario: String,
+    pub(crate) scenario: String,
 
     /// Every (module, budget, training seed) is a run.
     #[command(flatten)]
-    pub experiment: ExperimentArgs,
+    pub(crate) experiment: ExperimentArgs,
 
     /// Write one row per (module, budget, seed) to this CSV file; rerun with the same file to
     /// resume (runs already in it are skipped).
     #[arg(long, value_name = "PATH")]
-    pub csv: Option<PathBuf>,
+    pub(crate) csv: Option<PathBuf>,
 
     /// Draw the distribution of every trained robot's idle fraction, per budget and module,
     /// to this SVG file.
     #[arg(long, value_name = "PATH")]
-    pub idle_svg: Option<PathBuf>,
+    pub(crate) idle_svg: Option<PathBuf>,
 
     /// Write one row per (module, budget) to this CSV file: means with 95% bootstrap
     /// intervals over the training seeds and one-sided permutation p-values against shared.
     #[arg(long, value_name = "PATH")]
-    pub summary: Option<PathBuf>,
+    pub(crate) summary: Option<PathBuf>,
 
     /// Draw freeloaders and orders/hour against the budget, per module with 95% intervals
     /// over the training seeds, to this SVG file.
     #[arg(long, value_name = "PATH")]
-    pub svg: Option<PathBuf>,
+    pub(crate) svg: Option<PathBuf>,
 
     /// Draw freeloaders and orders/hour against the simulation training saw (decisions
     /// played plus decisions re-simulated in counterfactual branches), per module, to this
     /// SVG file.
     #[arg(long, value_name = "PATH")]
-    pub simulation_svg: Option<PathBuf>,
+    pub(crate) simulation_svg: Option<PathBuf>,
 
     /// Run only run INDEX of the sweep (0-based, in the order of `--list-cells`), print its
     /// row and append it to `--csv` unless it is there already: one task of a SLURM array.
     #[arg(long, value_name = "INDEX", conflicts_with_all = ["svg", "idle_svg", "simulation_svg", "summary", "list_cells"])]
-    pub cell: Option<usize>,
+    pub(crate) cell: Option<usize>,
 
     /// Print the sweep's runs (index, module, episodes, seed) and stop.
     #[arg(long)]
-    pub list_cells: bool,
+    pub(crate) list_cells: bool,
 }
 
 /// Everything the command line can fail on. Each message says what is wrong once: the
