@@ -81,8 +81,11 @@ pub fn idle_fraction(episodes: &[EpisodeSummary], id: usize) -> f64 {
 /// A robot the detector flagged.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Flag {
+    /// The flagged robot's id.
     pub robot: usize,
+    /// Share of the time orders were pending that the robot spent idle, averaged over the episodes.
     pub idle_fraction: f64,
+    /// Mean team return as is minus with the robot parked all episode, where measured.
     pub knockout_marginal: Option<f64>,
 }
 
@@ -223,6 +226,7 @@ pub struct EpisodeShapley {
     pub std_error: Vec<f64>,
     /// Exact (every coalition) or from `orderings` sampled orderings per seed.
     pub exact: bool,
+    /// Orderings sampled per seed (0 when exact).
     pub orderings: usize,
     /// Episodes simulated (coalitions x seeds).
     pub episodes: usize,

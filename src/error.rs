@@ -10,14 +10,18 @@ pub enum ScenarioError {
     /// No scenario file by that name or path.
     #[error("scenario '{name}' not found (looked for {})", .searched.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "))]
     NotFound {
+        /// The name or path asked for.
         name: String,
+        /// The paths tried, in order.
         searched: Vec<PathBuf>,
     },
 
     /// A file could not be read.
     #[error("cannot read {}", .path.display())]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The underlying error.
         #[source]
         source: std::io::Error,
     },
@@ -25,17 +29,24 @@ pub enum ScenarioError {
     /// The scenario file is not valid TOML, or has unknown keys or wrong types.
     #[error("{}:{line}:{column}: {message}", .path.display())]
     Toml {
+        /// The file.
         path: PathBuf,
+        /// 1-based line of the problem.
         line: usize,
+        /// 1-based column of the problem.
         column: usize,
+        /// What is wrong, as the TOML parser says it.
         message: String,
     },
 
     /// A value is out of its allowed range.
     #[error("{}: `{field}` {message}", .path.display())]
     Invalid {
+        /// The file the value comes from.
         path: PathBuf,
+        /// The value's dotted key.
         field: String,
+        /// What is wrong with it (follows the key in the message).
         message: String,
     },
 
@@ -43,19 +54,24 @@ pub enum ScenarioError {
     /// `--set KEY=VALUE`) is out of range or of the wrong type.
     #[error("{origin}: `{field}` {message}")]
     Override {
+        /// The flag or override that set the value.
         origin: String,
+        /// The value's dotted key.
         field: String,
+        /// What is wrong with it (follows the key in the message).
         message: String,
     },
 
     /// The layout map is malformed or describes an impossible warehouse.
     #[error("{}:{line}:{column}: {message}", .path.display())]
     Layout {
+        /// The layout file.
         path: PathBuf,
         /// 1-based line in the layout file (0 when the problem is the map as a whole).
         line: usize,
         /// 1-based column in the layout file (0 when the problem is a whole line or the map).
         column: usize,
+        /// What is wrong with the map.
         message: String,
     },
 }

@@ -40,70 +40,156 @@ pub fn read_bounded(path: &Path, limit: u64) -> std::io::Result<String> {
 /// that the target can be written, without touching it; the content goes to a temporary file
 /// in the same folder, which [`AtomicFile::commit`] syncs and renames over the target. Dropped
 /// without a commit, the temporary file is removed and the target is as it was.
+///
+/// A symbolic link is followed: the file it names is replaced, the link stays. A character
+/// device or a FIFO (`/dev/null`, `/dev/stdout`, a named pipe) is never replaced: the content
+/// is kept in memory and written to it directly at the commit. A socket or a block device is
+/// refused.
 pub struct AtomicFile {
     target: PathBuf,
-    temp: PathBuf,
-    file: Option<File>,
+    sink: Sink,
 }
+
+enum Sink {
+    /// A regular file, or a new one: a temporary file beside it, renamed over it.
+    Replace { temp: PathBuf, file: Option<File> },
+    /// A device or FIFO: the content, written to it at the commit.
+    Direct(Vec<u8>),
+}
+
+/// Links followed at most, as the kernel does.
+const MAX_LINKS: usize = 40;
 
 impl AtomicFile {
     /// Prepares to write `target`: its folder must exist and be writable, and the target must
     /// not be a folder or a read-only file.
     pub fn create(target: &Path) -> std::io::Result<AtomicFile> {
-        if let Ok(meta) = std::fs::metadata(target) {
+        // What the path names, links followed (a device or FIFO is then opened through the
+        // path itself: `/dev/stdout` names a link the kernel alone can follow).
+        let meta = std::fs::metadata(target);
+        let target = match &meta {
+            Ok(m) if m.is_file() => target.canonicalize()?,
+            Ok(_) => target.to_path_buf(),
+            // A new file, or a link to one: the file is created where the link points.
+            Err(_) => followed(target)?,
+        };
+        if let Ok(meta) = meta {
+            use std::os::unix::fs::FileTypeExt;
+            let kind = meta.file_type();
             if meta.is_dir() {
                 return Err(Error::new(ErrorKind::IsADirectory, "is a folder"));
+            }
+            if kind.is_socket() || kind.is_block_device() {
+                return Err(Error::new(
+                    ErrorKind::InvalidInput,
+                    "is a socket or a block device, not a file to write a report to",
+                ));
             }
             if meta.permissions().readonly() {
                 return Err(Error::new(ErrorKind::PermissionDenied, "is read-only"));
             }
+            if kind.is_char_device() || kind.is_fifo() {
+                return Ok(AtomicFile {
+                    target,
+                    sink: Sink::Direct(Vec::new()),
+                });
+            }
         }
-        let temp = temp_path(target);
+        let temp = temp_path(&target);
         let file = std::fs::OpenOptions::new()
             .write(true)
             .create_new(true)
             .open(&temp)?;
         Ok(AtomicFile {
-            target: target.to_path_buf(),
-            temp,
-            file: Some(file),
+            target,
+            sink: Sink::Replace {
+                temp,
+                file: Some(file),
+            },
         })
     }
 
-    /// Where the content goes until the commit.
-    pub fn temp_path(&self) -> &Path {
-        &self.temp
+    /// Where the content goes until the commit, for a writer that opens its own file; `None`
+    /// for a device or FIFO, written directly.
+    #[cfg_attr(not(feature = "record"), allow(dead_code))] // the recorder's
+    pub fn temp_path(&self) -> Option<&Path> {
+        match &self.sink {
+            Sink::Replace { temp, .. } => Some(temp),
+            Sink::Direct(_) => None,
+        }
     }
 
-    /// Syncs the content and renames it over the target.
+    /// Syncs the content and renames it over the target (or writes it to the device).
     pub fn commit(mut self) -> std::io::Result<()> {
-        let file = self.file.take().expect("committed once");
-        file.sync_all()?;
-        drop(file);
-        std::fs::rename(&self.temp, &self.target)?;
-        // The rename itself is durable once the folder is synced (best effort).
-        if let Some(dir) = self.target.parent().filter(|d| !d.as_os_str().is_empty()) {
-            let _ = File::open(dir).and_then(|d| d.sync_all());
+        match &mut self.sink {
+            Sink::Direct(bytes) => {
+                // Opened now, not before: a FIFO's open waits for its reader.
+                let mut out = std::fs::OpenOptions::new().write(true).open(&self.target)?;
+                out.write_all(bytes)?;
+                out.flush()
+            }
+            Sink::Replace { temp, file } => {
+                let file = file.take().expect("committed once");
+                file.sync_all()?;
+                drop(file);
+                std::fs::rename(&*temp, &self.target)?;
+                // The rename itself is durable once the folder is synced (best effort).
+                if let Some(dir) = self.target.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    let _ = File::open(dir).and_then(|d| d.sync_all());
+                }
+                Ok(())
+            }
         }
-        Ok(())
     }
 }
 
 impl Write for AtomicFile {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.file.as_mut().expect("not committed").write(buf)
+        match &mut self.sink {
+            Sink::Replace { file, .. } => file.as_mut().expect("not committed").write(buf),
+            Sink::Direct(bytes) => {
+                bytes.extend_from_slice(buf);
+                Ok(buf.len())
+            }
+        }
     }
     fn flush(&mut self) -> std::io::Result<()> {
-        self.file.as_mut().expect("not committed").flush()
+        match &mut self.sink {
+            Sink::Replace { file, .. } => file.as_mut().expect("not committed").flush(),
+            Sink::Direct(_) => Ok(()),
+        }
     }
 }
 
 impl Drop for AtomicFile {
     fn drop(&mut self) {
-        if self.file.take().is_some() {
-            let _ = std::fs::remove_file(&self.temp);
+        if let Sink::Replace { temp, file } = &mut self.sink
+            && file.take().is_some()
+        {
+            let _ = std::fs::remove_file(&*temp);
         }
     }
+}
+
+/// `path` with its symbolic links followed to the file they name (which need not exist).
+fn followed(path: &Path) -> std::io::Result<PathBuf> {
+    let mut here = path.to_path_buf();
+    for _ in 0..MAX_LINKS {
+        match std::fs::symlink_metadata(&here) {
+            Ok(meta) if meta.file_type().is_symlink() => {
+                let to = std::fs::read_link(&here)?;
+                here = match here.parent() {
+                    Some(dir) if to.is_relative() => dir.join(to),
+                    _ => to,
+                };
+            }
+            _ => return Ok(here),
+        }
+    }
+    Err(Error::new(
+        ErrorKind::InvalidInput,
+        format!("more than {MAX_LINKS} symbolic links in a row"),
+    ))
 }
 
 /// Writes `bytes` to `path` atomically.
@@ -164,6 +250,46 @@ mod tests {
         write_atomic(&target, b"new").unwrap();
         assert_eq!(std::fs::read_to_string(&target).unwrap(), "new");
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_device_is_written_not_replaced_and_a_link_is_followed() {
+        let mut null = AtomicFile::create(Path::new("/dev/null")).unwrap();
+        assert!(null.temp_path().is_none());
+        null.write_all(b"a report").unwrap();
+        null.commit().unwrap();
+        let meta = std::fs::metadata("/dev/null").unwrap();
+        use std::os::unix::fs::FileTypeExt;
+        assert!(
+            meta.file_type().is_char_device(),
+            "/dev/null is still a device"
+        );
+        let mut full = AtomicFile::create(Path::new("/dev/full")).unwrap();
+        full.write_all(b"a report").unwrap();
+        assert!(
+            full.commit().is_err(),
+            "a full device is an error, not a success"
+        );
+
+        let dir = std::env::temp_dir().join(format!("fleetcredit-link-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (real, link) = (dir.join("real.json"), dir.join("link.json"));
+        std::fs::write(&real, "old").unwrap();
+        std::os::unix::fs::symlink("real.json", &link).unwrap();
+        write_atomic(&link, b"new").unwrap();
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert_eq!(std::fs::read_to_string(&real).unwrap(), "new");
+        assert_eq!(
+            std::fs::read_dir(&dir).unwrap().count(),
+            2,
+            "no temporary left"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 

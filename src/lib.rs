@@ -20,6 +20,8 @@
 //! - [`jobs`]: the experiments the command line runs, as library calls.
 //! - [`cli`]: the command line.
 
+#![warn(missing_docs)]
+
 pub mod cli;
 pub mod credit;
 pub mod detect;

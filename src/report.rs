@@ -8,9 +8,13 @@ use std::fmt::Write as _;
 /// One robot's figures, averaged over the evaluated episodes.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RobotReport {
+    /// The robot's id.
     pub id: usize,
+    /// Orders delivered per episode.
     pub deliveries: f64,
+    /// Metres driven per episode.
     pub metres: f64,
+    /// Battery energy used per episode, in energy units.
     pub energy: f64,
     /// Share of the time orders were pending that the robot spent idle.
     pub idle_fraction: f64,
@@ -41,14 +45,20 @@ pub struct RobotReport {
 /// One evaluated fleet (a scripted policy or a trained credit module).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FleetReport {
+    /// The fleet's name (the scripted policy or the credit module).
     pub name: String,
+    /// Evaluation episodes averaged over.
     pub episodes: usize,
+    /// Orders completed per simulated hour, mean over episodes.
     pub orders_per_hour: f64,
+    /// Undiscounted team return per episode, mean over episodes.
     #[serde(rename = "return")]
     pub team_return: f64,
+    /// Orders completed per episode, mean over episodes.
     pub orders_completed: f64,
     /// Arrivals turned away because the pending queue was full, per episode.
     pub orders_rejected: f64,
+    /// Per robot, its figures.
     pub robots: Vec<RobotReport>,
     /// Robots the detector flagged.
     pub freeloaders: Vec<usize>,
@@ -65,22 +75,29 @@ pub struct FleetReport {
 /// One episode's team figures.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EpisodeLine {
+    /// The episode's seed.
     pub seed: u64,
+    /// Undiscounted team return of the episode.
     #[serde(rename = "return")]
     pub team_return: f64,
+    /// Orders completed in the episode.
     pub orders_completed: usize,
+    /// Orders completed per simulated hour.
     pub orders_per_hour: f64,
 }
 
 /// A whole run's report, the `--json` output.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunReport {
+    /// The scenario's name.
     pub scenario: String,
     /// The scenario's version.
     pub version: u32,
     /// The evaluation seed: episode k uses seed + k.
     pub seed: u64,
+    /// Evaluation episodes per fleet.
     pub episodes: usize,
+    /// The heuristic first, then each module's fleet.
     pub fleets: Vec<FleetReport>,
     /// An interrupt stopped the run: `fleets` are those finished before it.
     #[serde(skip_serializing_if = "std::ops::Not::not")]

@@ -25,12 +25,19 @@ use std::time::Instant;
 /// Learner hyperparameters (every module trains with the same ones).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainSettings {
+    /// Training episodes (the budget).
     pub episodes: usize,
+    /// Episodes rolled out per update.
     pub batch_episodes: usize,
+    /// Adam learning rate of the actors.
     pub lr_actor: f64,
+    /// Weight beta of the entropy bonus in the actor loss.
     pub entropy: f64,
+    /// Largest gradient norm of an actor step; larger gradients are scaled down to it.
     pub grad_clip: f64,
+    /// Discount factor per decision.
     pub gamma: f64,
+    /// TD(lambda) mixing parameter of the critics' targets.
     pub lambda: f64,
     /// Difference-reward horizon in decisions.
     pub horizon: usize,
@@ -40,6 +47,7 @@ pub struct TrainSettings {
     pub actor_hidden: usize,
     /// One actor for all robots instead of one each.
     pub share_actor: bool,
+    /// The credit module's critic settings.
     pub critic: CriticSettings,
 }
 
@@ -85,6 +93,7 @@ pub fn training_episode_seed(seed: u64, k: usize) -> u64 {
 /// What one update did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UpdateLog {
+    /// Index of the update, from 0.
     pub update: usize,
     /// Training episodes rolled out so far.
     pub episodes: usize,
@@ -97,25 +106,45 @@ pub struct UpdateLog {
 /// Training stopped early.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TrainError {
+    /// The credit module could not compute its signal.
     #[error("module '{module}', update {update}: {cause}")]
     Credit {
+        /// The module being trained.
         module: CreditKind,
+        /// The update it failed at.
         update: usize,
+        /// What went wrong.
         cause: CreditError,
     },
+    /// The actor loss, a gradient or a weight came out NaN or infinite.
     #[error(
         "module '{module}', update {update}: the actor update is not finite (loss, gradient or weights)"
     )]
-    ActorLoss { module: CreditKind, update: usize },
+    ActorLoss {
+        /// The module being trained.
+        module: CreditKind,
+        /// The update it failed at.
+        update: usize,
+    },
+    /// A stop was asked for (Ctrl-C); the fleet is as trained so far.
     #[error("module '{module}', update {update}: interrupted")]
-    Interrupted { module: CreditKind, update: usize },
+    Interrupted {
+        /// The module being trained.
+        module: CreditKind,
+        /// The update it stopped at.
+        update: usize,
+    },
 }
 
 /// The result of training: the actors as far as training got, and why it stopped early.
 pub struct Trained {
+    /// The actors as trained so far.
     pub fleet: ActorFleet,
+    /// One line per update done.
     pub log: Vec<UpdateLog>,
+    /// Wall time of training, in seconds.
     pub seconds: f64,
+    /// Why training stopped early, if it did.
     pub error: Option<TrainError>,
 }
 

@@ -351,3 +351,77 @@ fn a_sweep_resumes_from_its_csv_and_never_keeps_a_half_row() {
         );
     }
 }
+
+/// An output that is not a regular file is never replaced: a link is followed (the link
+/// stays, the file it names is written), a FIFO and a device are written directly, and a
+/// device that refuses the bytes is an error, not a success.
+#[test]
+fn an_output_that_is_a_link_a_fifo_or_a_device_is_written_not_replaced() {
+    use std::os::unix::fs::FileTypeExt;
+    let dir = TempDir::new("special-outputs");
+    let quick = ["--policy", "heuristic", "--eval-episodes", "1", "--json"];
+    let run = |json: &std::path::Path| {
+        let mut args = quick.to_vec();
+        args.push(json.to_str().unwrap());
+        fleetcredit(&args)
+    };
+
+    let (real, link) = (dir.path().join("real.json"), dir.path().join("link.json"));
+    std::fs::write(&real, "old").unwrap();
+    std::os::unix::fs::symlink(&real, &link).unwrap();
+    assert!(run(&link).status.success());
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        std::fs::read_to_string(&real)
+            .unwrap()
+            .contains("\"fleets\"")
+    );
+
+    let null = dir.path().join("null");
+    std::os::unix::fs::symlink("/dev/null", &null).unwrap();
+    assert!(run(&null).status.success());
+    assert!(
+        std::fs::symlink_metadata(&null)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        std::fs::metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+
+    let full = dir.path().join("full");
+    std::os::unix::fs::symlink("/dev/full", &full).unwrap();
+    let out = run(&full);
+    assert!(!out.status.success(), "a full device is not a success");
+    assert!(stderr(&out).contains("No space left"), "{}", stderr(&out));
+
+    let fifo = dir.path().join("fifo");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
+    };
+    assert!(run(&fifo).status.success());
+    assert!(reader.join().unwrap().contains("\"fleets\""));
+    assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        5,
+        "no temporary left"
+    );
+}

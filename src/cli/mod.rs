@@ -386,57 +386,104 @@ pub(crate) struct SweepArgs {
 /// causes it names are not repeated as sources.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
+    /// The scenario or experiment could not be loaded.
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
+    /// `--loiter` names a robot the scenario does not have.
     #[error("--loiter {id}: the scenario has robots 0..{count}")]
-    NoSuchRobot { id: usize, count: usize },
+    NoSuchRobot {
+        /// The robot named.
+        id: usize,
+        /// How many robots the scenario has.
+        count: usize,
+    },
+    /// `--loiter` names the same robot twice.
     #[error("--loiter names robot {id} twice")]
-    DuplicateLoiter { id: usize },
+    DuplicateLoiter {
+        /// The robot named twice.
+        id: usize,
+    },
+    /// A flag's value is out of range or does not apply to this job.
     #[error("--{flag}: {message}")]
-    BadFlag { flag: &'static str, message: String },
+    BadFlag {
+        /// The flag, without its leading `--`.
+        flag: &'static str,
+        /// What is wrong with its value.
+        message: String,
+    },
+    /// A warehouse-only flag is given with an effort-game scenario.
     #[error(
         "{scenario} is an effort game: --policy, --loiter, --episode-shapley, --record, --save-policy and --load-policy apply to warehouse scenarios"
     )]
-    NotForEffortGame { scenario: String },
+    NotForEffortGame {
+        /// The scenario's name.
+        scenario: String,
+    },
+    /// The subcommand runs another kind of scenario than the one named.
     #[error(
         "{scenario} is {kind}: `fleetcredit {command}` runs another kind (`fleetcredit --scenario {scenario}` runs any)"
     )]
     WrongKind {
+        /// The subcommand given (empty when none).
         command: String,
+        /// The scenario's name.
         scenario: String,
+        /// The scenario's kind, as a phrase ("a warehouse", "an effort game", ...).
         kind: &'static str,
     },
+    /// `sweep` or `bench` is given an effort-game scenario.
     #[error("{scenario} is an effort game: sweep and bench run on warehouse scenarios")]
-    NotAWarehouse { scenario: String },
+    NotAWarehouse {
+        /// The scenario's name.
+        scenario: String,
+    },
+    /// An output path is also an input or another output.
     #[error("{what} {} is also {other}: refusing to overwrite it", .path.display())]
     Aliased {
+        /// The output flag.
         what: String,
+        /// The path as given.
         path: PathBuf,
+        /// The input or output it clashes with.
         other: String,
     },
+    /// An output file or directory cannot be created or written.
     #[error("cannot write {}", .path.display())]
     Output {
+        /// The file or directory.
         path: PathBuf,
+        /// The underlying error.
         #[source]
         source: std::io::Error,
     },
+    /// The sweep's CSV could not be read, resumed or written.
     #[error(transparent)]
     SweepCsv(#[from] SweepCsvError),
+    /// A stored fleet could not be read or written.
     #[error(transparent)]
     Policy(#[from] PolicyFileError),
+    /// A training run failed or stopped early; the results printed cover what was computed.
     #[error("training stopped early (the results above cover what was computed)")]
     Training(#[from] TrainError),
+    /// Some trainings stopped early; the results cover the fleets as trained.
     #[error(
         "training stopped early for {} (the warnings above say why; the results cover the fleets as trained)",
         .which.join(", ")
     )]
-    StoppedEarly { which: Vec<String> },
+    StoppedEarly {
+        /// The modules or runs that stopped early.
+        which: Vec<String>,
+    },
+    /// A stop was asked for (Ctrl-C) before the job finished.
     #[error(transparent)]
     Interrupted(#[from] Interrupted),
+    /// A rerun recording could not be made or finished.
     #[error(transparent)]
     Record(#[from] RecordError),
+    /// A figure could not be drawn or written.
     #[error(transparent)]
     Figure(#[from] crate::plot::PlotError),
+    /// The fidelity job stopped on an error; the results printed cover what was computed.
     #[error("{0} (the results above cover what was computed)")]
     Fidelity(crate::jobs::fidelity::FidelityError),
 }

@@ -30,6 +30,8 @@ use rand_chacha::ChaCha8Rng;
 /// choice, topped up with a random sample of the forced ones.
 const CRITIC_SAMPLES: usize = CRITIC_STEPS * MINIBATCH;
 
+/// The `coma` module: a centralized action-value critic whose counterfactual baseline marginalises
+/// each robot's own action out.
 pub struct Coma {
     critic: Critic,
     heads: CriticHeads,
@@ -37,6 +39,7 @@ pub struct Coma {
 }
 
 impl Coma {
+    /// A COMA module for environments shaped like `env`, its critic built from `settings`.
     pub fn new<E: MultiAgentEnv>(env: &E, settings: CriticSettings) -> Coma {
         let inputs =
             env.state_dim() + env.obs_dim() + env.n_agents() * env.n_actions() + env.n_agents();

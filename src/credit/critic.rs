@@ -18,6 +18,7 @@ pub const CRITIC_STEPS: usize = 16;
 
 /// A critic network predicting standardised values, with a target copy.
 pub struct Critic {
+    /// The network being trained.
     pub net: Mlp,
     /// Frozen copy used for bootstrapped targets; refreshed at the start of every update.
     pub target: Mlp,
@@ -32,6 +33,8 @@ pub struct Critic {
 }
 
 impl Critic {
+    /// A critic with two hidden layers of `s.hidden` units, `inputs` inputs and `outputs` outputs,
+    /// seeded by `s.seed`.
     pub fn new(inputs: usize, outputs: usize, s: CriticSettings) -> Critic {
         let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
         let net = Mlp::new(&[inputs, s.hidden, s.hidden, outputs], 0.1, &mut rng);

@@ -43,14 +43,21 @@ pub const SHAPLEY_ORDERINGS: usize = 64;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Truth {
+    /// The difference reward D_i: the team return minus that of the branch where robot i parks
+    /// instead.
     Difference,
+    /// The aristocrat utility AU_i: the team return minus its expectation over robot i's own
+    /// policy.
     Aristocrat,
+    /// Shapley credit phi_i over the robots with a choice, exact or from sampled orderings.
     Shapley,
 }
 
 impl Truth {
+    /// Every truth: difference, aristocrat, Shapley, in the order reports and arrays use.
     pub const ALL: [Truth; 3] = [Truth::Difference, Truth::Aristocrat, Truth::Shapley];
 
+    /// The truth's name in files, flags and reports (`difference`, `aristocrat`, `shapley`).
     pub fn name(self) -> &'static str {
         match self {
             Truth::Difference => "difference",
@@ -202,6 +209,7 @@ impl<'a, E: MultiAgentEnv> Branches<'a, E> {
         self
     }
 
+    /// The decision the branches start from.
     pub fn point(&self) -> &DecisionPoint<'a, E> {
         &self.point
     }

@@ -27,7 +27,9 @@ use crate::rollout::Batch;
 pub struct CreditContext<'a> {
     /// The policies that collected the batch (the difference reward re-simulates with them).
     pub fleet: &'a ActorFleet,
+    /// Discount factor per decision.
     pub gamma: f64,
+    /// TD(lambda) mixing parameter for bootstrapped returns.
     pub lambda: f64,
     /// The difference reward's re-simulation horizon, in decisions.
     pub horizon: usize,
@@ -41,8 +43,12 @@ pub struct CreditContext<'a> {
 /// A credit signal could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CreditError {
+    /// A return, target, loss or advantage came out NaN or infinite.
     #[error("{what} is not finite")]
-    NonFinite { what: String },
+    NonFinite {
+        /// What was not finite.
+        what: String,
+    },
 }
 
 /// Per-robot advantages: `advantages[e][t * n_agents + i]`, zero where robot i had no choice.
@@ -52,11 +58,14 @@ pub type Advantages = Vec<Vec<f32>>;
 /// the decisions they ran (cumulative over its calls).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Simulated {
+    /// Counterfactual branches simulated.
     pub branches: u64,
+    /// Decisions run in those branches.
     pub decisions: u64,
 }
 
 impl Simulated {
+    /// Adds `other`'s counts to these.
     pub fn add(&mut self, other: Simulated) {
         self.branches += other.branches;
         self.decisions += other.decisions;
@@ -65,6 +74,7 @@ impl Simulated {
 
 /// A way of assigning the team's credit to its members.
 pub trait CreditModule<E: MultiAgentEnv>: Send {
+    /// Which module this is.
     fn kind(&self) -> CreditKind;
 
     /// Whether episodes must carry environment snapshots (modules that re-simulate).
@@ -107,11 +117,15 @@ pub trait CreditModule<E: MultiAgentEnv>: Send {
 /// Hyperparameters a module's critic takes from the `[training]` table.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CriticSettings {
+    /// Units in each of the critic's two hidden layers.
     pub hidden: usize,
     /// Output heads of COMA's Q (shared's V has one output whatever this says).
     pub heads: CriticHeads,
+    /// The critic's Adam learning rate.
     pub lr: f64,
+    /// Largest gradient norm of a critic step; larger gradients are scaled down to it.
     pub grad_clip: f64,
+    /// Seed of the critic's initial weights and minibatch order.
     pub seed: u64,
 }
 

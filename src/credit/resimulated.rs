@@ -51,6 +51,7 @@ pub struct Resimulated {
 }
 
 impl Resimulated {
+    /// The module that uses `truth` as its advantage.
     pub fn new(truth: Truth) -> Resimulated {
         Resimulated {
             truth,

@@ -19,6 +19,7 @@ use crate::env::MultiAgentEnv;
 use crate::rollout::Batch;
 use nalgebra::DMatrix;
 
+/// The `shared` and `shared-td` modules: the team return with a learned state-value baseline.
 pub struct Shared {
     critic: Critic,
     /// Use the TD(lambda) return of the context instead of the Monte Carlo team return.

@@ -72,7 +72,9 @@ pub fn chapter_learner(
 /// One method's result.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MethodResult {
+    /// The method, as the report prints it.
     pub name: String,
+    /// Each agent's probability of effort after training.
     pub p_effort: Vec<f64>,
 }
 

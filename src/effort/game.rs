@@ -16,6 +16,7 @@ pub struct EffortGame {
     pub values: Vec<f64>,
     /// Cost of one unit of effort, charged into the team reward.
     pub cost: f64,
+    /// Standard deviation of the Gaussian noise added to the team reward.
     pub noise_sd: f64,
     noise: f64,
     done: bool,
@@ -27,6 +28,7 @@ pub const EFFORT: usize = 0;
 pub const NOOP: usize = 1;
 
 impl EffortGame {
+    /// A game with these effort values, cost and noise, before its first play.
     pub fn new(values: Vec<f64>, cost: f64, noise_sd: f64) -> EffortGame {
         EffortGame {
             values,

@@ -10,11 +10,17 @@ use serde::Serialize;
 /// One cell of the team-size study.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ScalingRow {
+    /// The learner.
     pub method: StudyMethod,
+    /// Team size (agents).
     pub n: usize,
+    /// Training budget, in plays (one decision each).
     pub steps: usize,
+    /// Seed of the run.
     pub seed: u64,
+    /// The useful agent 0's probability of effort after training.
     pub p_agent0: f64,
+    /// The other agents' mean probability of effort after training.
     pub p_others: f64,
 }
 

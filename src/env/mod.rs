@@ -18,10 +18,12 @@ impl ActionMask {
         Self(1 << action)
     }
 
+    /// This mask with `action` also allowed.
     pub fn with(self, action: usize) -> Self {
         Self(self.0 | (1 << action))
     }
 
+    /// Whether `action` is available.
     pub fn contains(self, action: usize) -> bool {
         action < 32 && self.0 & (1 << action) != 0
     }
@@ -54,10 +56,23 @@ pub struct Transition {
 /// A joint action the environment cannot take.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EnvError {
+    /// The joint action does not have one action per agent.
     #[error("expected {expected} actions (one per agent), got {got}")]
-    WrongActionCount { expected: usize, got: usize },
+    WrongActionCount {
+        /// The number of agents.
+        expected: usize,
+        /// The number of actions given.
+        got: usize,
+    },
+    /// An agent is given an action its mask does not allow.
     #[error("agent {agent} was given action {action}, which is not available to it")]
-    UnavailableAction { agent: usize, action: usize },
+    UnavailableAction {
+        /// The agent.
+        agent: usize,
+        /// The action it was given.
+        action: usize,
+    },
+    /// A step is asked for after the episode ended.
     #[error("the episode is over; reset the environment")]
     EpisodeOver,
 }
@@ -67,7 +82,9 @@ pub trait MultiAgentEnv: Clone + Send + Sync {
     /// Domain events a step can report (orders completed, robots stranded, ...).
     type Event: Clone + std::fmt::Debug;
 
+    /// Number of agents.
     fn n_agents(&self) -> usize;
+    /// Number of actions per agent (mask bits).
     fn n_actions(&self) -> usize;
     /// Length of one agent's observation vector.
     fn obs_dim(&self) -> usize;
@@ -84,6 +101,7 @@ pub trait MultiAgentEnv: Clone + Send + Sync {
     fn observe(&self, agent: usize, out: &mut [f32]);
     /// Writes the global state into `out` (length [`MultiAgentEnv::state_dim`]).
     fn global_state(&self, out: &mut [f32]);
+    /// The actions agent `agent` may take at this decision.
     fn available_actions(&self, agent: usize) -> ActionMask;
     /// Applies one action per agent and advances to the next decision.
     fn step(
@@ -106,5 +124,6 @@ pub trait MultiAgentEnv: Clone + Send + Sync {
         on_tick(self);
         Ok(t)
     }
+    /// Whether the episode is over.
     fn is_done(&self) -> bool;
 }

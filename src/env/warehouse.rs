@@ -12,14 +12,20 @@ use std::sync::Arc;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(usize)]
 pub enum WarehouseAction {
+    /// Claim the nearest unclaimed pending order and deliver it.
     Pick = 0,
+    /// Go to the nearest free pad, charge to full, then sit for the park period.
     Charge = 1,
+    /// Stay idle where it stands for the park period (the no-op).
     Park = 2,
+    /// Carry on with the current task (the only action of a busy robot).
     Continue = 3,
 }
 
 impl WarehouseAction {
+    /// Number of actions.
     pub const COUNT: usize = 4;
+    /// Action names by index, as reports and recordings print them.
     pub const NAMES: [&'static str; 4] = ["pick", "charge", "park", "continue"];
 
     fn command(self) -> Option<Command> {
@@ -54,12 +60,15 @@ pub struct WarehouseEnv {
 }
 
 impl WarehouseEnv {
+    /// A fresh episode of the warehouse `statics` describes, its batteries and order stream drawn
+    /// from `seed`.
     pub fn new(statics: Arc<Statics>, seed: u64) -> Self {
         Self {
             world: World::new(statics, seed),
         }
     }
 
+    /// The simulated world.
     pub fn world(&self) -> &World {
         &self.world
     }

@@ -33,11 +33,17 @@ pub struct TrainingConfig {
     pub episodes: usize,
     /// Episodes rolled out per update.
     pub batch_episodes: usize,
+    /// Adam learning rate of the actors.
     pub lr_actor: f64,
+    /// Adam learning rate of the critics.
     pub lr_critic: f64,
+    /// Weight beta of the entropy bonus in the actor loss.
     pub entropy: f64,
+    /// Discount factor per decision.
     pub gamma: f64,
+    /// TD(lambda) mixing parameter of the critics' targets.
     pub lambda: f64,
+    /// Largest gradient norm of an actor or critic step; larger gradients are scaled down to it.
     pub grad_clip: f64,
     /// Hidden width of the centralized critics.
     pub critic_hidden: usize,

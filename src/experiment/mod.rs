@@ -148,8 +148,11 @@ pub struct ExperimentConfig {
     /// Training budgets, episodes; by default `training.episodes`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub budgets: Option<Vec<usize>>,
+    /// The `[training]` table: how every module learns.
     pub training: TrainingConfig,
+    /// The `[detector]` table: the freeloader rule.
     pub detector: DetectorConfig,
+    /// The `[heuristic]` table: the scripted fleet's settings.
     pub heuristic: HeuristicConfig,
 }
 

@@ -17,16 +17,23 @@ use std::time::Instant;
 /// What `bench` measured.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BenchReport {
+    /// The scenario's name.
     pub scenario: String,
+    /// Threads of the "all threads" measurements (rayon's pool).
     pub threads: usize,
     /// Episodes per rollout measurement.
     pub episodes: usize,
+    /// Physics steps (ticks) simulated per wall second, on one thread.
     pub physics_steps_per_sec_1t: f64,
+    /// Physics steps (ticks) simulated per wall second, on all threads.
     pub physics_steps_per_sec_all: f64,
     /// Simulated seconds per wall second.
     pub realtime_factor_1t: f64,
+    /// Simulated seconds per wall second, on all threads.
     pub realtime_factor_all: f64,
+    /// Decisions played per wall second, on one thread.
     pub decisions_per_sec_1t: f64,
+    /// Decisions played per wall second, on all threads.
     pub decisions_per_sec_all: f64,
     /// physics_steps_per_sec_all / physics_steps_per_sec_1t.
     pub parallel_speedup: f64,
@@ -48,8 +55,11 @@ pub struct BenchReport {
 /// What a re-simulating module's training runs simulated beyond the episodes they played.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Resimulation {
+    /// The module.
     pub module: CreditKind,
+    /// Counterfactual branches simulated per decision played.
     pub branches_per_decision: f64,
+    /// Decisions re-simulated in those branches per decision played.
     pub decisions_per_decision: f64,
 }
 

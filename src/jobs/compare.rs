@@ -33,7 +33,9 @@ pub struct Compare<'a> {
 
 /// What the job tells its caller as it goes. Every hook defaults to nothing.
 pub trait Progress {
+    /// A module starts training for `episodes` episodes.
     fn training_started(&mut self, _module: CreditKind, _episodes: usize) {}
+    /// A module finished one update: its log line and the batch it learned from.
     fn update(&mut self, _module: CreditKind, _log: &UpdateLog, _batch: &Batch<WarehouseEnv>) {}
     /// A module finished training, as far as it got (the place to store the fleet).
     fn trained(&mut self, _module: CreditKind, _trained: &Trained) {}
@@ -45,7 +47,9 @@ impl Progress for () {}
 pub struct Captured {
     /// The fleet's root entity path.
     pub root: String,
+    /// The evaluated episode.
     pub episode: EpisodeCapture,
+    /// The robots the detector flagged in the fleet.
     pub flags: Vec<Flag>,
     /// The module's credit signal per decision and robot (trained fleets).
     pub credit: Option<Result<Vec<f32>, CreditError>>,
@@ -69,6 +73,8 @@ pub struct Comparison {
 }
 
 impl Compare<'_> {
+    /// Trains (or loads) every module's fleet, evaluates it and the heuristic, and compares them;
+    /// an interrupt stops it between fleets.
     pub fn run(mut self, progress: &mut impl Progress) -> Comparison {
         let statics = self.statics;
         let experiment = self.experiment;

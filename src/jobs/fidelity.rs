@@ -45,9 +45,13 @@ fn sign(x: f64) -> i8 {
 /// One credited choice: a chooser at a sampled decision.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CreditSample {
+    /// World seed of the evaluation episode.
     pub seed: u64,
+    /// Index of the decision in the episode.
     pub step: usize,
+    /// The chooser.
     pub robot: usize,
+    /// The action it chose.
     pub action: &'static str,
     /// Robots with a choice at this decision.
     pub choosers: usize,
@@ -80,12 +84,17 @@ pub struct RankAgreement {
 /// One module's fidelity to one ground truth.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Fidelity {
+    /// The ground truth compared with.
     pub truth: Truth,
+    /// Credited choices compared.
     pub samples: usize,
     /// `None` where undefined (no spread in one of the two).
     pub pearson: Option<f64>,
+    /// Spearman rank correlation of the module's credit with the truth (`None` where undefined).
     pub spearman: Option<f64>,
+    /// Share of choices where the module's credit has the truth's sign.
     pub sign_agreement: f64,
+    /// How the module ranks the choosers at each decision against the truth.
     pub rank: RankAgreement,
 }
 
@@ -153,11 +162,15 @@ impl Fidelity {
 /// choices of one action.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct HorizonBias {
+    /// The action chosen.
     pub action: &'static str,
+    /// Choices of that action sampled.
     pub samples: usize,
     /// Choices whose D_i has another sign at the horizon than to the episode's end.
     pub sign_flips: usize,
+    /// Mean D_i at the horizon.
     pub mean_at_horizon: f64,
+    /// Mean D_i with the branches run to the episode's end.
     pub mean_to_end: f64,
 }
 
@@ -188,6 +201,7 @@ impl HorizonBias {
 /// What one measurement cost and found.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Measurement {
+    /// Every credited choice at the sampled decisions.
     pub samples: Vec<CreditSample>,
     /// Decisions sampled (with at least one chooser).
     pub decisions: usize,
@@ -196,6 +210,7 @@ pub struct Measurement {
 }
 
 impl Measurement {
+    /// The fidelity of the samples to each ground truth, in [`Truth::ALL`] order.
     pub fn fidelity(&self) -> Vec<Fidelity> {
         Truth::ALL
             .into_iter()
@@ -314,14 +329,20 @@ pub fn measure(
 /// A fidelity run could not finish.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FidelityError {
+    /// The credit module failed while its signal was measured.
     #[error("module '{module}', seed {seed}: {cause}")]
     Credit {
+        /// The module measured.
         module: CreditKind,
+        /// The training seed of the run.
         seed: u64,
+        /// What went wrong.
         cause: CreditError,
     },
+    /// Training stopped early.
     #[error(transparent)]
     Training(#[from] TrainError),
+    /// A stop was asked for (Ctrl-C) before the job finished.
     #[error(transparent)]
     Interrupted(#[from] Interrupted),
 }
@@ -329,7 +350,9 @@ pub enum FidelityError {
 /// Fidelity measured during training, after `episodes` training episodes.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CurvePoint {
+    /// Training episodes rolled out when measured.
     pub episodes: usize,
+    /// Fidelity to each ground truth, in [`Truth::ALL`] order.
     pub fidelity: Vec<Fidelity>,
 }
 
@@ -337,22 +360,33 @@ pub struct CurvePoint {
 /// detector found of the fleet.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FidelityRun {
+    /// The credit module trained.
     pub module: CreditKind,
+    /// Training seed.
     pub seed: u64,
     /// Training episodes (the budget).
     pub episodes: usize,
+    /// Fidelity measured during training, one point per measurement.
     pub curve: Vec<CurvePoint>,
     /// On the evaluation episodes, after training.
     pub fidelity: Vec<Fidelity>,
+    /// Sign flips of D_i between the horizon and the episode's end, per action (Pick, Charge).
     pub horizon_bias: Vec<HorizonBias>,
+    /// Decisions sampled after training (with at least one chooser).
     pub decisions: usize,
+    /// Credited choices measured after training.
     pub samples: usize,
     /// Ground-truth branches simulated after training.
     pub branches: u64,
+    /// Robots the detector flagged in the trained fleet.
     pub freeloaders: usize,
+    /// Orders completed per simulated hour, mean over the evaluation episodes.
     pub orders_per_hour: f64,
+    /// Undiscounted team return per episode, mean over the evaluation episodes.
     pub team_return: f64,
+    /// Wall time of training, in seconds, without the measurements during training.
     pub train_seconds: f64,
+    /// Wall time of the measurement after training, in seconds.
     pub fidelity_seconds: f64,
     /// Every credited choice after training.
     #[serde(skip)]
@@ -361,21 +395,28 @@ pub struct FidelityRun {
 
 /// The fidelity job: every module of `modules`, trained on every seed of `seeds`.
 pub struct FidelityJob<'a> {
+    /// The world.
     pub statics: &'a Arc<Statics>,
+    /// How every module trains (`[training]`).
     pub training: &'a TrainingConfig,
+    /// The freeloader rule applied to the trained fleets.
     pub detector: Detector,
+    /// The credit modules.
     pub modules: &'a [CreditKind],
     /// Training seeds.
     pub seeds: &'a [u64],
     /// The detector's evaluation seeds; fidelity after training is measured on the first
     /// `fidelity_episodes` of them, during training on the first.
     pub eval_seeds: &'a [u64],
+    /// Evaluation episodes fidelity after training is measured on (at least 1, at most every
+    /// evaluation seed).
     pub fidelity_episodes: usize,
     /// Decisions sampled per evaluation episode after training.
     pub decisions: usize,
     /// Measure during training every this many updates (0: never), at `train_decisions`
     /// decisions of one episode.
     pub every: usize,
+    /// Decisions sampled in the one episode of each measurement during training.
     pub train_decisions: usize,
     /// Stored fleets, one per module of `modules`, measured instead of trained: their
     /// actors stay as stored and only the module's critic (if any) learns, on the same

@@ -18,18 +18,27 @@ use std::sync::Arc;
 pub struct SweepRow {
     /// The scenario's name and version.
     pub scenario: String,
+    /// The scenario's version.
     pub version: u32,
+    /// The credit module trained.
     pub module: CreditKind,
+    /// Training budget, in episodes.
     pub episodes: usize,
+    /// Training seed.
     pub seed: u64,
+    /// Robots the detector flagged at the experiment's idle threshold.
     pub freeloaders: usize,
+    /// Orders completed per simulated hour, mean over the evaluation episodes.
     pub orders_per_hour: f64,
+    /// Undiscounted team return per episode, mean over the evaluation episodes.
     #[serde(rename = "return")]
     pub team_return: f64,
+    /// Wall time of training, in seconds.
     pub train_seconds: f64,
     /// The detector's count at idle thresholds 0.2 and 0.4 (`freeloaders` is at the
     /// scenario's threshold), for the threshold's sensitivity.
     pub freeloaders_at_0_2: usize,
+    /// Robots flagged at idle threshold 0.4.
     pub freeloaders_at_0_4: usize,
     /// Every robot's idle fraction, by id.
     pub idle_fractions: Vec<f64>,
@@ -96,8 +105,11 @@ pub fn sweep_cell(
 /// One run of a sweep: `module` trained for `budget` episodes from training seed `seed`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SweepCell {
+    /// The credit module.
     pub module: CreditKind,
+    /// Training budget, in episodes.
     pub budget: usize,
+    /// Training seed.
     pub seed: u64,
 }
 
@@ -176,14 +188,18 @@ pub const GOOD_FLEET_SHARE: f64 = 0.95;
 /// How soon a module's training seeds reach a good fleet on the sweep's budget grid.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TimeToGood {
+    /// The credit module.
     pub module: CreditKind,
     /// Training seeds in the sweep, and how many reached a good fleet at some budget.
     pub seeds: usize,
+    /// Seeds that reached a good fleet at some budget.
     pub reached: usize,
     /// Over the seeds that reached one, at the smallest such budget: the median budget, wall
     /// seconds of training and decisions simulated (played + re-simulated).
     pub median_episodes: Option<f64>,
+    /// Median wall time of training to that budget, in seconds.
     pub median_seconds: Option<f64>,
+    /// Median decisions simulated to that budget (played plus re-simulated).
     pub median_decisions: Option<f64>,
 }
 
@@ -239,12 +255,16 @@ pub fn time_to_good(rows: &[SweepRow], heuristic_orders_per_hour: f64) -> Vec<Ti
 /// A mean with its 95% bootstrap interval over training seeds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Interval {
+    /// Mean over the training seeds.
     pub mean: f64,
+    /// Lower end of the 95% interval.
     pub low: f64,
+    /// Upper end of the 95% interval.
     pub high: f64,
 }
 
 impl Interval {
+    /// The mean of `xs` with its 95% bootstrap interval.
     pub fn of(xs: &[f64]) -> Interval {
         let (mean, low, high) = mean_ci95(xs);
         Interval { mean, low, high }
@@ -263,17 +283,27 @@ impl std::fmt::Display for Interval {
 /// freeloaders, and reaches more orders/hour and a higher return.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CellSummary {
+    /// The credit module.
     pub module: CreditKind,
+    /// Training budget, in episodes.
     pub episodes: usize,
+    /// Training seeds in the cell.
     pub seeds: usize,
+    /// Robots flagged at the experiment's idle threshold.
     pub freeloaders: Interval,
+    /// Orders completed per simulated hour.
     pub orders_per_hour: Interval,
+    /// Undiscounted team return per episode.
     pub team_return: Interval,
+    /// Robots flagged at idle threshold 0.2.
     pub freeloaders_at_0_2: Interval,
+    /// Robots flagged at idle threshold 0.4.
     pub freeloaders_at_0_4: Interval,
     /// `None` for `shared` itself, or where `shared` was not run at this budget.
     pub p_fewer_freeloaders: Option<f64>,
+    /// One-sided permutation p-value that the module completes more orders per hour than `shared`.
     pub p_more_orders: Option<f64>,
+    /// One-sided permutation p-value that the module reaches a higher team return than `shared`.
     pub p_higher_return: Option<f64>,
 }
 
@@ -368,14 +398,13 @@ pub fn idle_figure(scenario: &str, rows: &[SweepRow]) -> Result<String, PlotErro
     })
 }
 
-/// The sweep's figure: freeloaders and orders/hour against the training budget, one line per
-/// module with 95% bootstrap intervals over its training seeds (and the heuristic's
-/// orders/hour as a reference line).
 /// The x axis of a sweep figure: the training budget in real episodes, or the simulation the
 /// training saw (decisions played plus decisions re-simulated in branches).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SweepAxis {
+    /// The training budget, in episodes.
     Episodes,
+    /// Decisions simulated in training: played plus re-simulated in counterfactual branches.
     SimulatedDecisions,
 }
 
@@ -397,6 +426,9 @@ impl SweepAxis {
     }
 }
 
+/// The sweep's figure as SVG: freeloaders and orders/hour against `axis`, one line per module with
+/// 95% bootstrap intervals over its training seeds, and the heuristic's orders/hour as a reference
+/// line.
 pub fn sweep_figure(
     scenario: &str,
     rows: &[SweepRow],
@@ -476,8 +508,11 @@ pub fn sweep_figure(
 
 /// One fleet size of the team-size study: its sweep rows at one budget.
 pub struct TeamSizePoint {
+    /// Robots in the fleet.
     pub robots: usize,
+    /// The heuristic fleet's orders completed per simulated hour.
     pub heuristic_orders_per_hour: f64,
+    /// The sweep rows of every module and seed at this fleet size.
     pub rows: Vec<SweepRow>,
 }
 

@@ -15,14 +15,23 @@ pub const SWEEP_HEADER: &str = "scenario,version,module,episodes,seed,freeloader
 /// Why a sweep CSV cannot be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepCsvError {
+    /// The file cannot be opened, read or written.
     #[error("cannot write {}", .path.display())]
     Io {
+        /// The CSV file.
         path: PathBuf,
+        /// The underlying error.
         #[source]
         source: std::io::Error,
     },
+    /// An existing file cannot be resumed: another header, another world, or a malformed line.
     #[error("{}: {message}", .path.display())]
-    Resume { path: PathBuf, message: String },
+    Resume {
+        /// The CSV file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
 }
 
 /// A sweep CSV open for appending.

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Actor {
+    /// Maps an observation to one logit per action.
     pub net: Mlp,
 }
 
@@ -44,10 +45,15 @@ pub fn masked_softmax(logits: &[f32], mask: ActionMask, probs: &mut [f32]) {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActorFleet {
+    /// The actors: one per robot, or the one shared by all.
     pub actors: Vec<Actor>,
+    /// Whether one actor serves every robot.
     pub shared: bool,
+    /// Robots in the fleet.
     pub n_agents: usize,
+    /// Length of one robot's observation.
     pub obs_dim: usize,
+    /// Actions per robot.
     pub n_actions: usize,
     /// Name shown in reports (the credit module that trained it).
     pub name: String,
@@ -89,6 +95,7 @@ impl ActorFleet {
         if self.shared { 0 } else { agent }
     }
 
+    /// Agent `agent`'s policy.
     pub fn actor(&self, agent: usize) -> &Actor {
         &self.actors[self.actor_index(agent)]
     }

@@ -117,7 +117,9 @@ pub fn sample_masked(probs: &[f32], mask: ActionMask, u: f32) -> usize {
 /// A fleet policy with one robot knocked out: it parks (the no-op) at every decision where
 /// it has a choice. Its teammates act as `inner` would.
 pub struct Knockout<'a, E: MultiAgentEnv> {
+    /// The fleet policy the teammates follow.
     pub inner: &'a dyn FleetPolicy<E>,
+    /// The robot knocked out.
     pub robot: usize,
 }
 
@@ -139,7 +141,9 @@ impl<E: MultiAgentEnv> FleetPolicy<E> for Knockout<'_, E> {
 /// `members` (bit i: robot i) parks at every decision where it has a choice. The episode
 /// Shapley value plays the coalition game with it.
 pub struct Coalition<'a, E: MultiAgentEnv> {
+    /// The fleet policy the members follow.
     pub inner: &'a dyn FleetPolicy<E>,
+    /// The working robots, as a bit set (bit i: robot i).
     pub members: u64,
 }
 

@@ -34,6 +34,7 @@ impl std::str::FromStr for ScriptedKind {
 /// A scripted fleet: one kind for everyone, except the robots in `loiter`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScriptedPolicy {
+    /// The policy every robot but the loiterers follows.
     pub kind: ScriptedKind,
     /// Robots forced to loiter at the dock: they always choose Charge, so they sit on a pad
     /// (or wait for one) at full battery.

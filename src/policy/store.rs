@@ -15,28 +15,51 @@ pub const POLICY_FORMAT: u32 = 1;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PolicyFile {
+    /// Format version of the file ([`POLICY_FORMAT`] when written).
     pub format: u32,
+    /// Name of the scenario the fleet was trained on.
     pub scenario: String,
+    /// The credit module that trained it.
     pub module: CreditKind,
+    /// The actors.
     pub fleet: ActorFleet,
 }
 
 /// A policy file could not be read, does not fit, or could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum PolicyFileError {
+    /// The file cannot be read.
     #[error("cannot read the policy file {}", .path.display())]
     Read {
+        /// The policy file.
         path: PathBuf,
+        /// The underlying error.
         #[source]
         source: std::io::Error,
     },
+    /// The file is not valid JSON of a policy file.
     #[error("{}: not a fleetcredit policy file ({message})", .path.display())]
-    Corrupt { path: PathBuf, message: String },
+    Corrupt {
+        /// The policy file.
+        path: PathBuf,
+        /// What the JSON parser says is wrong.
+        message: String,
+    },
+    /// The file is another format, module or scenario than asked for, or its actors do not fit the
+    /// scenario.
     #[error("{}: {message}", .path.display())]
-    Mismatch { path: PathBuf, message: String },
+    Mismatch {
+        /// The policy file.
+        path: PathBuf,
+        /// What does not fit.
+        message: String,
+    },
+    /// The file cannot be written.
     #[error("cannot write {}", .path.display())]
     Write {
+        /// The policy file.
         path: PathBuf,
+        /// The underlying error.
         #[source]
         source: std::io::Error,
     },

@@ -9,17 +9,24 @@ use crate::sim::{Event, Phase, Robot, Task, World};
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u8)]
 pub enum StateCode {
+    /// Free, waiting for a decision.
     Idle = 0,
+    /// Driving to a pick face or picking.
     ToPick = 1,
+    /// Carrying an order to a drop point or dropping it.
     Carrying = 2,
+    /// Waiting for, driving to, charging on or sitting on a charging pad.
     Charging = 3,
+    /// Idle after a Park decision.
     Parked = 4,
+    /// Out of battery for the rest of the episode.
     Stranded = 5,
     /// Any state of a robot the detector flagged.
     Freeloader = 6,
 }
 
 impl StateCode {
+    /// The code of a robot doing `task` (never [`StateCode::Freeloader`]).
     pub fn of(task: &Task) -> StateCode {
         match task.phase() {
             Phase::Free => StateCode::Idle,
@@ -124,8 +131,11 @@ pub struct TeamColumns {
 /// One warehouse episode as the recording shows it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EpisodeCapture {
+    /// Per robot, its decisions.
     pub robots: Vec<DecisionColumns>,
+    /// Per robot, its pose at every physics tick.
     pub poses: Vec<PoseColumns>,
+    /// The team's rows.
     pub team: TeamColumns,
     /// Time at the end of the episode.
     pub end_s: f64,
@@ -134,6 +144,7 @@ pub struct EpisodeCapture {
 }
 
 impl EpisodeCapture {
+    /// An empty capture for an episode of `env`, to be filled by watching it.
     pub fn new(env: &WarehouseEnv) -> EpisodeCapture {
         let n = env.n_agents();
         EpisodeCapture {

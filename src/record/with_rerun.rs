@@ -21,14 +21,23 @@ fn color(code: StateCode) -> Color {
 /// A recording could not be made or finished.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
+    /// The recording file cannot be created or its stream started.
     #[error("cannot record to {}", .path.display())]
     Open {
+        /// The recording file.
         path: PathBuf,
+        /// The underlying error.
         #[source]
         source: std::io::Error,
     },
+    /// Logging to the recording, flushing it or putting the file in place failed.
     #[error("recording to {}: {message}", .path.display())]
-    Write { path: PathBuf, message: String },
+    Write {
+        /// The recording file.
+        path: PathBuf,
+        /// The first error, as text.
+        message: String,
+    },
 }
 
 /// An open recording. The first logging error is kept and reported by [`Recorder::finish`];
@@ -62,8 +71,17 @@ impl Recorder {
             path: path.to_path_buf(),
             source,
         })?;
+        let Some(temp) = file.temp_path() else {
+            return Err(RecordError::Open {
+                path: path.to_path_buf(),
+                source: std::io::Error::new(
+                    std::io::ErrorKind::InvalidInput,
+                    "is a device or FIFO: a recording is written to a file",
+                ),
+            });
+        };
         let rec = rerun::RecordingStreamBuilder::new("fleetcredit")
-            .save(file.temp_path())
+            .save(temp)
             .map_err(|e| RecordError::Open {
                 path: path.to_path_buf(),
                 source: std::io::Error::other(e.to_string()),

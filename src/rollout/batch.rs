@@ -22,6 +22,7 @@ pub struct Episode<E> {
     pub states: Vec<f32>,
     /// `len x n_agents`.
     pub actions: Vec<usize>,
+    /// `len x n_agents`: every agent's available actions at each decision.
     pub masks: Vec<ActionMask>,
     /// `len x n_agents x n_actions`: the behaviour policy's probabilities.
     pub probs: Vec<f32>,
@@ -36,10 +37,15 @@ pub struct Episode<E> {
 
 /// A batch of episodes and the dimensions needed to read them.
 pub struct Batch<E> {
+    /// The recorded episodes.
     pub episodes: Vec<Episode<E>>,
+    /// Agents per episode.
     pub n_agents: usize,
+    /// Actions per agent.
     pub n_actions: usize,
+    /// Length of one agent's observation.
     pub obs_dim: usize,
+    /// Length of the global state.
     pub state_dim: usize,
 }
 
@@ -58,23 +64,28 @@ impl<E> Batch<E> {
         }
     }
 
+    /// Agent `agent`'s observation before decision `t` of episode `e`.
     pub fn obs(&self, e: usize, t: usize, agent: usize) -> &[f32] {
         let start = (t * self.n_agents + agent) * self.obs_dim;
         &self.episodes[e].obs[start..start + self.obs_dim]
     }
 
+    /// The global state before decision `t` of episode `e` (`t = len`: the final state).
     pub fn state(&self, e: usize, t: usize) -> &[f32] {
         &self.episodes[e].states[t * self.state_dim..(t + 1) * self.state_dim]
     }
 
+    /// The action agent `agent` took at decision `t` of episode `e`.
     pub fn action(&self, e: usize, t: usize, agent: usize) -> usize {
         self.episodes[e].actions[t * self.n_agents + agent]
     }
 
+    /// Agent `agent`'s available actions at decision `t` of episode `e`.
     pub fn mask(&self, e: usize, t: usize, agent: usize) -> ActionMask {
         self.episodes[e].masks[t * self.n_agents + agent]
     }
 
+    /// Agent `agent`'s behaviour probabilities over every action at decision `t` of episode `e`.
     pub fn probs(&self, e: usize, t: usize, agent: usize) -> &[f32] {
         let start = (t * self.n_agents + agent) * self.n_actions;
         &self.episodes[e].probs[start..start + self.n_actions]

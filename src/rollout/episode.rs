@@ -89,12 +89,15 @@ impl<E: MultiAgentEnv, A: Observer<E>, B: Observer<E>> Observer<E> for (A, B) {
 /// The discounted team return of the steps it sees: sum_k gamma^k r_k.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DiscountedReturn {
+    /// Discount factor per step.
     pub gamma: f64,
+    /// The discounted return so far.
     pub total: f64,
     discount: f64,
 }
 
 impl DiscountedReturn {
+    /// A return of zero, discounting by `gamma` per step.
     pub fn new(gamma: f64) -> Self {
         Self {
             gamma,

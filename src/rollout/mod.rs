@@ -16,13 +16,17 @@ use std::sync::Arc;
 /// What one episode produced.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EpisodeSummary {
+    /// The world seed of the episode.
     pub seed: u64,
+    /// Simulated length of the episode, in seconds.
     pub episode_s: f64,
     /// Seconds during which some order waited unclaimed.
     pub pending_s: f64,
     /// Sum of the team rewards.
     pub team_return: f64,
+    /// The order book's counts at the end of the episode.
     pub orders: OrderCounts,
+    /// Per robot, its tallies.
     pub robots: Vec<RobotTally>,
     /// Longest continuous stretch each robot spent unable to make progress on a drive.
     pub longest_stuck_s: Vec<f64>,
@@ -45,6 +49,7 @@ impl EpisodeSummary {
         }
     }
 
+    /// Orders completed per simulated hour.
     pub fn orders_per_hour(&self) -> f64 {
         self.orders.completed as f64 / self.episode_s * 3600.0
     }

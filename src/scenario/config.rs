@@ -26,9 +26,13 @@ pub struct ScenarioConfig {
     pub decision_interval_s: f64,
     /// Physics time step in seconds.
     pub physics_dt_s: f64,
+    /// The robots (`[robots]`): how many, how big, how fast, how they navigate.
     pub robots: RobotConfig,
+    /// Batteries (`[battery]`): capacity, drain and charge rates, initial charge.
     pub battery: BatteryConfig,
+    /// The order stream (`[orders]`): arrivals, queue bound, pick and drop times.
     pub orders: OrderConfig,
+    /// Weights of the one shared team reward (`[reward]`).
     pub reward: RewardConfig,
 }
 
@@ -36,9 +40,11 @@ pub struct ScenarioConfig {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RobotConfig {
+    /// Robots in the fleet (one start cell each).
     pub count: usize,
     /// Radius of the round footprint in metres (0.3 gives the 0.6 m robot).
     pub radius_m: f64,
+    /// Top driving speed, in metres per second.
     pub max_speed_mps: f64,
     /// How long a Park decision keeps a robot idle, and how long a charged robot sits on its pad.
     pub park_s: f64,
@@ -50,12 +56,17 @@ pub struct RobotConfig {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct BatteryConfig {
+    /// Full charge, in energy units.
     pub capacity: f64,
+    /// Energy drained per metre driven.
     pub drain_per_m: f64,
+    /// Energy drained per second of simulated time, moving or not.
     pub drain_per_s: f64,
+    /// Energy charged per second on a pad.
     pub charge_per_s: f64,
     /// Initial charge is drawn uniformly in [initial_min, initial_max] x capacity.
     pub initial_min: f64,
+    /// Upper end of the initial charge, as a fraction of capacity.
     pub initial_max: f64,
     /// Battery reserve of a Pick: a free robot is offered Pick only while its charge covers
     /// this many times the energy of the nearest order's whole job (drive to its face, pick,
@@ -77,7 +88,9 @@ pub struct OrderConfig {
     /// Orders already waiting when the shift starts.
     #[serde(default)]
     pub initial_pending: usize,
+    /// Time a pick takes at the face, in seconds.
     pub pick_s: f64,
+    /// Time a drop takes at the drop point, in seconds.
     pub drop_s: f64,
 }
 
@@ -85,8 +98,11 @@ pub struct OrderConfig {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RewardConfig {
+    /// Reward per completed order.
     pub order_value: f64,
+    /// Reward cost per energy unit drained.
     pub energy_cost: f64,
+    /// Reward cost per robot that runs out of battery.
     pub stranded_penalty: f64,
 }
 
@@ -172,7 +188,9 @@ impl std::str::FromStr for CreditKind {
 /// One failed range check: the dotted key and what is wrong with it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RangeViolation {
+    /// The dotted key.
     pub field: &'static str,
+    /// What is wrong with its value.
     pub message: String,
 }
 

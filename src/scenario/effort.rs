@@ -17,26 +17,34 @@ pub struct EffortConfig {
     /// The file it was loaded from (not a key).
     #[serde(skip)]
     pub path: std::path::PathBuf,
+    /// Always `"effort"`.
     pub kind: String,
+    /// The game's name, as reports print it.
     pub name: String,
     /// The game's version (see [`super::ScenarioConfig::version`]).
     pub version: u32,
     /// Default seed (the experiment's `eval_seed`; overridden by `--eval-seed`).
     #[serde(default, rename = "eval_seed")]
     pub seed: u64,
+    /// The `[game]` table: the game itself.
     pub game: GameConfig,
+    /// The `[training]` table: how its learners train.
     pub training: EffortTraining,
 }
 
+/// The effort game's `[game]` table: each agent's value of effort, its cost and the reward noise.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GameConfig {
     /// Gross value of each agent's effort (one entry per agent).
     pub values: Vec<f64>,
+    /// Cost of one agent's effort, charged into the team reward.
     pub cost: f64,
+    /// Standard deviation of the Gaussian noise added to the team reward.
     pub noise_sd: f64,
 }
 
+/// The effort game's `[training]` table: budget and step sizes of its learners.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EffortTraining {
@@ -48,7 +56,9 @@ pub struct EffortTraining {
     /// Adam step size of the credit modules' actors (every module the same), if not `lr`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lr_actor: Option<f64>,
+    /// Adam step size of the credit modules' critics.
     pub lr_critic: f64,
+    /// Units in each hidden layer of the credit modules' critics.
     pub critic_hidden: usize,
     /// Output heads of COMA's critic (default `shared`).
     #[serde(default)]
@@ -119,7 +129,9 @@ impl EffortTraining {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
 pub enum StudyMethod {
+    /// The chapter's learner with a running-mean baseline.
     RunningMean,
+    /// The testbed's learner with this credit module.
     Module(CreditKind),
 }
 
@@ -161,7 +173,9 @@ pub struct ScalingConfig {
     /// The file it was loaded from (not a key).
     #[serde(skip)]
     pub path: std::path::PathBuf,
+    /// Always `"effort-scaling"`.
     pub kind: String,
+    /// The study's name, as reports print it.
     pub name: String,
     /// The study's version (see [`super::ScenarioConfig::version`]).
     pub version: u32,
@@ -171,16 +185,22 @@ pub struct ScalingConfig {
     pub steps: Vec<usize>,
     /// Seeds per cell.
     pub seeds: u64,
+    /// Gross value of agent 0's effort.
     pub useful_value: f64,
+    /// Gross value of every other agent's effort.
     pub freeloader_value: f64,
+    /// Cost of one agent's effort, charged into the team reward.
     pub cost: f64,
+    /// Standard deviation of the Gaussian noise added to the team reward.
     pub noise_sd: f64,
     /// Step size of the chapter's learner, and of the modules' actors without `lr_actor`.
     pub lr: f64,
     /// Adam step size of the credit modules' actors, if not `lr`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lr_actor: Option<f64>,
+    /// Adam step size of the credit modules' critics.
     pub lr_critic: f64,
+    /// Units in each hidden layer of the credit modules' critics.
     pub critic_hidden: usize,
     /// Output heads of COMA's critic (default `shared`).
     #[serde(default)]

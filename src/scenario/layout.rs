@@ -72,7 +72,9 @@ pub struct SolidRect {
 /// A cell of the grid by column and row.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 pub struct Cell {
+    /// Column, 0 the leftmost.
     pub col: usize,
+    /// Row, 0 the first map line.
     pub row: usize,
 }
 
@@ -92,20 +94,29 @@ impl std::fmt::Display for Cell {
 /// A layout problem, located by 1-based line and column of the file (0 = not one place).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LayoutProblem {
+    /// 1-based line of the file (0 when the problem is the map as a whole).
     pub line: usize,
+    /// 1-based column of the file (0 when the problem is a whole line or the map).
     pub column: usize,
+    /// What is wrong.
     pub message: String,
 }
 
 /// A parsed map: its cells and the special cells listed in reading order.
 #[derive(Debug, Clone, Serialize)]
 pub struct Layout {
+    /// Width of the map in cells (a cell is 1 m square).
     pub width: usize,
+    /// Height of the map in cells (map lines).
     pub height: usize,
     cells: Vec<CellKind>,
+    /// The pick faces, where orders are picked.
     pub pick_faces: Vec<Cell>,
+    /// The drop points, where orders are delivered.
     pub drop_points: Vec<Cell>,
+    /// The charging pads.
     pub charging_pads: Vec<Cell>,
+    /// The cells where robots start an episode.
     pub robot_starts: Vec<Cell>,
     /// File line (1-based) of each map row, for error messages.
     #[serde(skip)]

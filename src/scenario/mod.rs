@@ -20,7 +20,9 @@ use std::path::{Path, PathBuf};
 /// A checked scenario: its configuration and its parsed layout.
 #[derive(Debug, Clone)]
 pub struct Scenario {
+    /// The checked configuration.
     pub config: ScenarioConfig,
+    /// The parsed layout map.
     pub layout: Layout,
     /// The file the scenario was loaded from.
     pub path: PathBuf,
@@ -31,7 +33,9 @@ pub struct Scenario {
 /// TOML value.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Override {
+    /// The dotted key, such as `episode_s` or `training.lr_actor`.
     pub key: String,
+    /// The value it is set to.
     pub value: toml::Value,
     /// Where the override comes from (a flag, `--set KEY=VALUE`, a keyword argument), named
     /// in its errors; `None` for a plain override.

@@ -33,7 +33,12 @@ pub struct Nav {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Steer {
     /// Drive with this velocity (m/s, world frame).
-    Drive { vx: f32, vy: f32 },
+    Drive {
+        /// Velocity along x (east), in metres per second.
+        vx: f32,
+        /// Velocity along y (down), in metres per second.
+        vy: f32,
+    },
     /// At the goal.
     Arrived,
     /// A path is needed before driving.

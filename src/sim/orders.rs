@@ -8,11 +8,17 @@ use serde::Serialize;
 /// One customer order: a pick at a face, delivered to the pack station.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Order {
+    /// The order's id, its index in the order book.
     pub id: OrderId,
+    /// The pick face it is picked at.
     pub face: Cell,
+    /// Simulated time it arrived, in seconds.
     pub created_s: f64,
+    /// Simulated time a robot claimed it, in seconds (`None` while unclaimed).
     pub claimed_s: Option<f64>,
+    /// Simulated time its pick finished, in seconds.
     pub picked_s: Option<f64>,
+    /// Simulated time it was delivered, in seconds.
     pub completed_s: Option<f64>,
     /// The robot that holds the order, once claimed.
     pub robot: Option<RobotId>,
@@ -21,12 +27,16 @@ pub struct Order {
 /// Where an order is in its life.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum OrderStage {
+    /// Waiting for a robot to claim it.
     Pending,
+    /// Claimed by a robot and not yet delivered.
     InProgress,
+    /// Delivered at a drop point.
     Completed,
 }
 
 impl Order {
+    /// Where the order is in its life now.
     pub fn stage(&self) -> OrderStage {
         match (self.robot, self.completed_s) {
             (_, Some(_)) => OrderStage::Completed,
@@ -54,14 +64,20 @@ pub struct OrderBook {
 /// Order counts by stage; `created == pending + in_progress + completed` always holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct OrderCounts {
+    /// Orders arrived so far (rejected arrivals not included).
     pub created: usize,
+    /// Orders waiting unclaimed.
     pub pending: usize,
+    /// Orders claimed and not yet delivered.
     pub in_progress: usize,
+    /// Orders delivered.
     pub completed: usize,
+    /// Arrivals turned away because the pending queue was full.
     pub rejected: usize,
 }
 
 impl OrderBook {
+    /// An empty order book whose first arrival is at `first_arrival_s` seconds.
     pub fn new(first_arrival_s: f64) -> Self {
         Self {
             orders: Vec::new(),
@@ -139,6 +155,7 @@ impl OrderBook {
         &self.pending
     }
 
+    /// The orders by stage, and the arrivals turned away.
     pub fn counts(&self) -> OrderCounts {
         let completed = self.completed;
         let pending = self.pending.len();

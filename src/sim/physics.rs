@@ -39,6 +39,7 @@ pub struct PhysicsScratch {
 }
 
 impl PhysicsScratch {
+    /// A fresh pipeline and CCD solver.
     pub fn new() -> Self {
         Self {
             pipeline: PhysicsPipeline::new(),

@@ -8,7 +8,9 @@ use crate::scenario::{Scenario, ScenarioConfig};
 /// physics of an empty-handed start. Shared by every clone of a world.
 #[derive(Clone)]
 pub struct Statics {
+    /// The checked scenario.
     pub scenario: Scenario,
+    /// The navigation graph of the layout, with its all-pairs path lengths.
     pub grid: NavGrid,
     /// Physics at the start of an episode (robots at their starts).
     pub initial_physics: PhysicsState,
@@ -19,6 +21,7 @@ pub struct Statics {
 }
 
 impl Statics {
+    /// The statics of `scenario`: its navigation graph, start physics and tick counts.
     pub fn new(scenario: Scenario) -> Statics {
         let cfg = &scenario.config;
         let grid = NavGrid::new(&scenario.layout);
@@ -43,6 +46,7 @@ impl Statics {
         }
     }
 
+    /// The scenario's configuration.
     pub fn config(&self) -> &ScenarioConfig {
         &self.scenario.config
     }

@@ -38,12 +38,16 @@ pub enum Command {
 /// Which macro-actions a robot may be given now ([`World::offered`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Offered {
+    /// Pick is offered.
     pub pick: bool,
+    /// Charge is offered.
     pub charge: bool,
+    /// Park is offered.
     pub park: bool,
 }
 
 impl Offered {
+    /// Whether `cmd` is offered.
     pub fn contains(self, cmd: Command) -> bool {
         match cmd {
             Command::Pick => self.pick,
@@ -56,21 +60,42 @@ impl Offered {
 /// Something that happened during a tick.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum Event {
-    OrderCreated { order: OrderId, face: Cell },
+    /// An order arrived at a pick face.
+    OrderCreated {
+        /// The new order.
+        order: OrderId,
+        /// The pick face it waits at.
+        face: Cell,
+    },
+    /// An arrival was turned away because the pending queue was full.
     OrderRejected,
-    OrderCompleted { order: OrderId, robot: RobotId },
-    RobotStranded { robot: RobotId },
+    /// A robot delivered an order.
+    OrderCompleted {
+        /// The order delivered.
+        order: OrderId,
+        /// The robot that delivered it.
+        robot: RobotId,
+    },
+    /// A robot's battery ran out.
+    RobotStranded {
+        /// The robot stranded.
+        robot: RobotId,
+    },
 }
 
 /// What one tick added to the team's account.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TickOutcome {
+    /// Orders delivered.
     pub completed: usize,
+    /// Battery energy drained by the whole fleet, in energy units.
     pub energy: f64,
+    /// Robots that ran out of battery.
     pub stranded: usize,
 }
 
 impl TickOutcome {
+    /// Adds `other`'s counts to these.
     pub fn add(&mut self, other: TickOutcome) {
         self.completed += other.completed;
         self.energy += other.energy;
@@ -144,6 +169,7 @@ impl World {
         world
     }
 
+    /// What never changes in the episode, shared with every clone.
     pub fn statics(&self) -> &Arc<Statics> {
         &self.statics
     }
@@ -169,6 +195,7 @@ impl World {
         &self.orders
     }
 
+    /// The scenario's configuration.
     pub fn config(&self) -> &ScenarioConfig {
         self.statics.config()
     }
