@@ -1,12 +1,11 @@
 //! The effort game's jobs as the command line runs them: one game with every method, and the
 //! team-size study.
 
-use super::{CliError, Output, RunArgs, check_no_aliases, named, open_optional};
+use super::{CliError, OutputPlan, RunArgs};
 use crate::effort::{self, ScalingRow};
 use crate::scenario::{EffortConfig, ScalingConfig};
 use crate::stats::mean_ci95;
 use indicatif::{ProgressBar, ProgressStyle};
-use std::path::PathBuf;
 
 /// The chapter's team-size study: CSV, SVG and a summary table.
 pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), CliError> {
@@ -17,25 +16,17 @@ pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), 
             out.join(format!("{}.svg", config.name)),
         )
     });
-    let outputs: Vec<(String, PathBuf)> = paths
-        .iter()
-        .flat_map(|(csv, svg)| [("--out".into(), csv.clone()), ("--out".into(), svg.clone())])
-        .collect();
-    check_no_aliases(
-        &[("the scenario file".into(), config.path.clone())],
-        &outputs,
-    )?;
+    let mut plan = OutputPlan::default();
+    let csv = plan.file("--out", paths.as_ref().map(|p| &p.0));
+    let svg = plan.file("--out", paths.as_ref().map(|p| &p.1));
     if let Some(out) = &args.out {
         std::fs::create_dir_all(out).map_err(|source| CliError::Output {
             path: out.clone(),
             source,
         })?;
     }
-    let files = match &paths {
-        Some((csv, svg)) => Some((Output::create(csv)?, Output::create(svg)?)),
-        None => None,
-    };
-    let (csv, svg) = files.unzip();
+    let mut outputs = plan.open(&[("the scenario file".into(), config.path.clone())])?;
+    let (csv, svg) = (outputs.take(csv), outputs.take(svg));
     let mut text = String::from("method,n,steps,seed,p_agent0,p_others\n");
     let cells = config.methods.len() * config.agents.len() * config.steps.len();
     let bar = ProgressBar::new((cells as u64) * config.seeds).with_style(
@@ -112,11 +103,11 @@ fn refuse_warehouse_flags(args: &RunArgs, scenario: &str) -> Result<(), CliError
 /// The source chapter's effort game: P(effort) per agent for every method.
 pub(super) fn effort_job(args: &RunArgs, config: &EffortConfig) -> Result<(), CliError> {
     refuse_warehouse_flags(args, &config.name)?;
-    check_no_aliases(
-        &[("the scenario file".into(), config.path.clone())],
-        &named("--json", args.json.as_ref()),
-    )?;
-    let json = open_optional(args.json.as_ref())?;
+    let mut plan = OutputPlan::default();
+    let json = plan.file("--json", args.json.as_ref());
+    let json = plan
+        .open(&[("the scenario file".into(), config.path.clone())])?
+        .take(json);
     let seed = config.seed;
     let methods = effort::run_all(config, seed);
     let net: Vec<String> = config

@@ -2,8 +2,7 @@
 //! command line runs it and prints it.
 
 use super::{
-    CliError, FidelityArgs, check_no_aliases, experiment_inputs, named, open_optional,
-    read_stored_fleets, stored_fleet_inputs,
+    CliError, FidelityArgs, OutputPlan, experiment_inputs, read_stored_fleets, stored_fleet_inputs,
 };
 use crate::detect::Detector;
 use crate::jobs::fidelity::{
@@ -35,16 +34,17 @@ pub(super) fn fidelity_job(args: &FidelityArgs) -> Result<(), CliError> {
     let mut experiment = args.experiment.warehouse(&args.scenario)?;
     experiment.single_budget("fidelity")?;
     let t = experiment.training.clone();
-    let mut outputs = named("--json", args.json.as_ref());
-    outputs.extend(named("--csv", args.csv.as_ref()));
-    outputs.extend(named("--svg", args.svg.as_ref()));
-    outputs.extend(named("--record", args.record.as_ref()));
+    let mut plan = OutputPlan::default();
+    let json = plan.file("--json", args.json.as_ref());
+    let csv = plan.file("--csv", args.csv.as_ref());
+    let figure = plan.file("--svg", args.svg.as_ref());
+    if let Some(p) = &args.record {
+        plan.other("--record", p);
+    }
     let mut inputs = experiment_inputs(&experiment);
     inputs.extend(stored_fleet_inputs(args.load_policy.as_deref(), &t.credit));
-    check_no_aliases(&inputs, &outputs)?;
-    let json = open_optional(args.json.as_ref())?;
-    let csv = open_optional(args.csv.as_ref())?;
-    let figure = open_optional(args.svg.as_ref())?;
+    let mut outputs = plan.open(&inputs)?;
+    let (json, csv, figure) = (outputs.take(json), outputs.take(csv), outputs.take(figure));
     let mut recorder = args.record.as_deref().map(Recorder::to_file).transpose()?;
 
     let statics = Arc::new(Statics::new(experiment.scenario.clone()));

@@ -62,7 +62,7 @@ pub(crate) enum Command {
     Sweep(SweepArgs),
     /// Measure heuristic rollouts on one thread and on all threads (physics steps, simulated
     /// seconds and decisions per second), and per module one training iteration and one whole
-    /// training run at the scenario's budget.
+    /// training run at the experiment's budget.
     Bench(BenchArgs),
     /// The team-size study in the warehouse: a budget sweep of each scenario (one CSV each,
     /// resumable), then freeloaders and orders/hour per robot against the fleet size.
@@ -595,9 +595,58 @@ impl Output {
     }
 }
 
-/// Opens an optional output now.
-fn open_optional(path: Option<&PathBuf>) -> Result<Option<Output>, CliError> {
-    path.map(|p| Output::create(p)).transpose()
+/// Every output a run names, each declared once: the files written whole at the end
+/// ([`OutputPlan::file`], opened by [`OutputPlan::open`]) and the paths their own writers
+/// open (a sweep CSV appended to, a recording, stored fleets: [`OutputPlan::other`]). `open`
+/// checks them all, against the run's inputs and each other, before any work.
+#[derive(Default)]
+struct OutputPlan {
+    /// (flag, path, written whole by the plan).
+    entries: Vec<(String, PathBuf, bool)>,
+}
+
+/// A file output of a plan, once declared (`None`: the flag was not given).
+type Slot = Option<usize>;
+
+impl OutputPlan {
+    /// A file the run writes whole at the end, if its flag names one.
+    fn file(&mut self, flag: &str, path: Option<&PathBuf>) -> Slot {
+        let path = path?;
+        self.entries.push((flag.to_string(), path.clone(), true));
+        Some(self.entries.len() - 1)
+    }
+
+    /// A path the run writes through its own writer, checked with the rest.
+    fn other(&mut self, flag: &str, path: &Path) {
+        self.entries
+            .push((flag.to_string(), path.to_path_buf(), false));
+    }
+
+    /// Refuses outputs that name an input or each other, then opens every file output.
+    fn open(self, inputs: &[(String, PathBuf)]) -> Result<Opened, CliError> {
+        let named: Vec<(String, PathBuf)> = self
+            .entries
+            .iter()
+            .map(|(flag, path, _)| (flag.clone(), path.clone()))
+            .collect();
+        check_no_aliases(inputs, &named)?;
+        let files = self
+            .entries
+            .iter()
+            .map(|(_, path, whole)| whole.then(|| Output::create(path)).transpose())
+            .collect::<Result<_, _>>()?;
+        Ok(Opened(files))
+    }
+}
+
+/// The opened file outputs of a plan, taken by their slots.
+struct Opened(Vec<Option<Output>>);
+
+impl Opened {
+    /// The output of `slot`, once.
+    fn take(&mut self, slot: Slot) -> Option<Output> {
+        slot.and_then(|k| self.0[k].take())
+    }
 }
 
 /// Refuses a run whose outputs name one of its inputs or each other: the inputs a file
@@ -630,13 +679,6 @@ fn check_no_aliases(
         }
     }
     Ok(())
-}
-
-/// An optional output flag's (what, path) pair, for [`check_no_aliases`].
-fn named(flag: &str, path: Option<&PathBuf>) -> Vec<(String, PathBuf)> {
-    path.map(|p| (flag.to_string(), p.clone()))
-        .into_iter()
-        .collect()
 }
 
 /// A flag's value checked against its bound, the error naming the flag.

@@ -2,9 +2,8 @@
 //! the budget sweep and the benchmark.
 
 use super::{
-    BenchArgs, CliError, RunArgs, SweepArgs, TeamSizeArgs, check_no_aliases, experiment_inputs,
-    finish_recorder, flag_check, named, open_optional, open_recorder, read_stored_fleets,
-    stored_fleet_inputs,
+    BenchArgs, CliError, OutputPlan, RunArgs, Slot, SweepArgs, TeamSizeArgs, experiment_inputs,
+    finish_recorder, flag_check, open_recorder, read_stored_fleets, stored_fleet_inputs,
 };
 use crate::credit::CreditKind;
 use crate::detect::{Detector, detect_with_progress, episodes_to_run};
@@ -33,25 +32,25 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// The outputs of a main job or scripted run, as (what, path) pairs.
-fn run_outputs(args: &RunArgs, modules: &[CreditKind]) -> Vec<(String, PathBuf)> {
-    let mut outputs = Vec::new();
-    if let Some(p) = &args.json {
-        outputs.push(("--json".to_string(), p.clone()));
-    }
+/// The outputs of a main job or scripted run: the JSON report (its slot), the recording and
+/// the stored fleets.
+fn run_outputs(args: &RunArgs, modules: &[CreditKind]) -> (OutputPlan, Slot) {
+    let mut plan = OutputPlan::default();
+    let json = plan.file("--json", args.json.as_ref());
     if let Some(p) = &args.record {
-        outputs.push(("--record".to_string(), p.clone()));
+        plan.other("--record", p);
     }
     if let Some(dir) = &args.save_policy {
         for &m in modules {
-            outputs.push(("--save-policy".to_string(), PolicyFile::path(dir, m)));
+            plan.other("--save-policy", &PolicyFile::path(dir, m));
         }
     }
-    outputs
+    (plan, json)
 }
 
 pub(super) fn scripted(args: &RunArgs, experiment: Experiment) -> Result<(), CliError> {
-    check_no_aliases(&experiment_inputs(&experiment), &run_outputs(args, &[]))?;
+    let (plan, json) = run_outputs(args, &[]);
+    let mut outputs = plan.open(&experiment_inputs(&experiment))?;
     let statics = Arc::new(Statics::new(experiment.scenario.clone()));
     let count = statics.config().robots.count;
     if let Some(&id) = args.loiter.iter().find(|&&id| id >= count) {
@@ -65,7 +64,7 @@ pub(super) fn scripted(args: &RunArgs, experiment: Experiment) -> Result<(), Cli
     {
         return Err(CliError::DuplicateLoiter { id });
     }
-    let json = open_optional(args.json.as_ref())?;
+    let json = outputs.take(json);
     let seed = experiment.eval_seed;
     let seeds = experiment.eval_seeds();
     let episodes = seeds.len();
@@ -179,10 +178,10 @@ pub(super) fn main_job(args: &RunArgs, mut experiment: Experiment) -> Result<(),
     let t = experiment.training.clone();
     let mut inputs = experiment_inputs(&experiment);
     inputs.extend(stored_fleet_inputs(args.load_policy.as_deref(), &t.credit));
-    check_no_aliases(&inputs, &run_outputs(args, &t.credit))?;
+    let (plan, json) = run_outputs(args, &t.credit);
+    let json = plan.open(&inputs)?.take(json);
     let statics = Arc::new(Statics::new(experiment.scenario.clone()));
     let name = statics.config().name.clone();
-    let json = open_optional(args.json.as_ref())?;
     // Every output and every stored fleet is checked before any work; the policy folder is
     // created last, so a failed check leaves nothing behind.
     let mut recorder = open_recorder(args)?;
@@ -282,12 +281,15 @@ fn stopped_early(which: impl Iterator<Item = String>) -> Result<(), CliError> {
 pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     let experiment = args.experiment.warehouse(&args.scenario)?;
     let t = &experiment.training;
-    let mut outputs = named("--csv", args.csv.as_ref());
-    outputs.extend(named("--svg", args.svg.as_ref()));
-    outputs.extend(named("--summary", args.summary.as_ref()));
-    outputs.extend(named("--idle-svg", args.idle_svg.as_ref()));
-    outputs.extend(named("--simulation-svg", args.simulation_svg.as_ref()));
-    check_no_aliases(&experiment_inputs(&experiment), &outputs)?;
+    let mut plan = OutputPlan::default();
+    if let Some(csv) = &args.csv {
+        plan.other("--csv", csv);
+    }
+    let figure = plan.file("--svg", args.svg.as_ref());
+    let summary_csv = plan.file("--summary", args.summary.as_ref());
+    let idle_figure_out = plan.file("--idle-svg", args.idle_svg.as_ref());
+    let simulation_figure = plan.file("--simulation-svg", args.simulation_svg.as_ref());
+    let mut outputs = plan.open(&experiment_inputs(&experiment))?;
     let cells = sweep_cells(&experiment.budgets, &t.credit, &experiment.seeds.to_vec());
     if args.list_cells {
         println!("index,module,episodes,seed");
@@ -299,10 +301,10 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     if let Some(index) = args.cell {
         return sweep_one_cell(args, &experiment, &cells, index);
     }
-    let figure = open_optional(args.svg.as_ref())?;
-    let simulation_figure = open_optional(args.simulation_svg.as_ref())?;
-    let idle_figure_out = open_optional(args.idle_svg.as_ref())?;
-    let summary_csv = open_optional(args.summary.as_ref())?;
+    let figure = outputs.take(figure);
+    let simulation_figure = outputs.take(simulation_figure);
+    let idle_figure_out = outputs.take(idle_figure_out);
+    let summary_csv = outputs.take(summary_csv);
     let statics = Arc::new(Statics::new(experiment.scenario.clone()));
     let (mut csv, done) = open_sweep_csv(args.csv.as_deref(), &statics)?;
     if !done.is_empty() {
@@ -424,24 +426,24 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
         inputs.extend(experiment_inputs(&experiment));
         experiments.push(experiment);
     }
-    let mut outputs = named("--svg", args.svg.as_ref());
+    let mut plan = OutputPlan::default();
+    let figure = plan.file("--svg", args.svg.as_ref());
     let csv_paths: Vec<Option<PathBuf>> = experiments
         .iter()
         .map(|e| {
             let name = &e.scenario.config.name;
             let path = args.out.as_ref()?.join(format!("scaling_{name}.csv"));
-            outputs.push(("--out".to_string(), path.clone()));
+            plan.other("--out", &path);
             Some(path)
         })
         .collect();
-    check_no_aliases(&inputs, &outputs)?;
+    let figure = plan.open(&inputs)?.take(figure);
     if let Some(out) = &args.out {
         std::fs::create_dir_all(out).map_err(|source| CliError::Output {
             path: out.clone(),
             source,
         })?;
     }
-    let figure = open_optional(args.svg.as_ref())?;
     let mut points = Vec::new();
     for (experiment, csv_path) in experiments.iter().zip(&csv_paths) {
         let t = &experiment.training;
@@ -680,11 +682,9 @@ pub(super) fn bench_job(args: &BenchArgs) -> Result<(), CliError> {
     }
     let mut experiment = a.warehouse(&args.scenario)?;
     experiment.single_budget("bench")?;
-    check_no_aliases(
-        &experiment_inputs(&experiment),
-        &named("--json", args.json.as_ref()),
-    )?;
-    let json = open_optional(args.json.as_ref())?;
+    let mut plan = OutputPlan::default();
+    let json = plan.file("--json", args.json.as_ref());
+    let json = plan.open(&experiment_inputs(&experiment))?.take(json);
     let statics = Arc::new(Statics::new(experiment.scenario.clone()));
     let report = bench(&statics, &experiment, args.repeats as usize);
     print!("{}", report.table());

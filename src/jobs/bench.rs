@@ -1,6 +1,6 @@
 //! `fleetcredit bench`: throughput of heuristic rollouts on one thread and on all threads,
 //! and per credit module the wall time of one training iteration and of one whole training
-//! run at the scenario's budget. Medians of repeats, all measured in one run so ratios
+//! run at the experiment's budget. Medians of repeats, all measured in one run so ratios
 //! compare like with like.
 
 use crate::credit::CreditKind;

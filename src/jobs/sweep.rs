@@ -36,7 +36,7 @@ pub struct SweepRow {
     /// Wall time of training, in seconds.
     pub train_seconds: f64,
     /// The detector's count at idle thresholds 0.2 and 0.4 (`freeloaders` is at the
-    /// scenario's threshold), for the threshold's sensitivity.
+    /// experiment's threshold), for the threshold's sensitivity.
     pub freeloaders_at_0_2: usize,
     /// Robots flagged at idle threshold 0.4.
     pub freeloaders_at_0_4: usize,
