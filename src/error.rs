@@ -3,6 +3,21 @@
 
 use std::path::PathBuf;
 
+/// An error and its causes, as one line: each cause after a colon, unless the message
+/// already says it (how the binary and the Python package print every error).
+pub fn chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        let s_text = s.to_string();
+        if !text.contains(&s_text) {
+            text += &format!(": {s_text}");
+        }
+        source = s.source();
+    }
+    text
+}
+
 /// Anything that can go wrong while loading a scenario or an experiment: reading files,
 /// parsing the TOML, checking values, or parsing and checking the layout map.
 #[derive(Debug, thiserror::Error)]

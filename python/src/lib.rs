@@ -27,19 +27,7 @@ use pyo3::types::{PyBool, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
-/// An error and its causes, as one message.
-fn message(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut source = e.source();
-    while let Some(s) = source {
-        let s_text = s.to_string();
-        if !text.contains(&s_text) {
-            text += &format!(": {s_text}");
-        }
-        source = s.source();
-    }
-    text
-}
+use fleetcredit::error::chain as message;
 
 fn value_error(e: impl std::error::Error) -> PyErr {
     PyValueError::new_err(message(&e))
@@ -93,18 +81,12 @@ fn overrides(items: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<Override>> {
 /// The warehouse experiment in scenario `name` (the experiment file `experiment`, or the
 /// scenario's default, with overrides), or a ValueError naming what is wrong.
 fn warehouse(name: &str, experiment: Option<&str>, over: &[Override]) -> PyResult<Experiment> {
-    match experiment::load(&Request {
+    experiment::load_warehouse(&Request {
         scenario: name,
         experiment,
         overrides: over,
     })
-    .map_err(value_error)?
-    {
-        Loaded::Warehouse(e) => Ok(*e),
-        _ => Err(PyValueError::new_err(format!(
-            "{name} is an effort game: this runs on warehouse scenarios"
-        ))),
-    }
+    .map_err(value_error)
 }
 
 /// An override a keyword argument makes.

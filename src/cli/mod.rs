@@ -224,11 +224,12 @@ impl ExperimentArgs {
 
     /// The warehouse experiment in `scenario`; an effort game is an error.
     pub(crate) fn warehouse(&self, scenario: &str) -> Result<Experiment, CliError> {
-        match self.load(scenario)? {
-            Loaded::Warehouse(e) => Ok(*e),
-            Loaded::Effort(c) => Err(CliError::NotAWarehouse { scenario: c.name }),
-            Loaded::EffortScaling(c) => Err(CliError::NotAWarehouse { scenario: c.name }),
-        }
+        let overrides = self.overrides();
+        Ok(crate::experiment::load_warehouse(&Request {
+            scenario,
+            experiment: self.experiment.as_deref(),
+            overrides: &overrides,
+        })?)
     }
 }
 
@@ -430,12 +431,6 @@ pub enum CliError {
         scenario: String,
         /// The scenario's kind, as a phrase ("a warehouse", "an effort game", ...).
         kind: &'static str,
-    },
-    /// `sweep` or `bench` is given an effort-game scenario.
-    #[error("{scenario} is an effort game: sweep and bench run on warehouse scenarios")]
-    NotAWarehouse {
-        /// The scenario's name.
-        scenario: String,
     },
     /// An output path is also an input or another output.
     #[error("{what} {} is also {other}: refusing to overwrite it", .path.display())]
