@@ -425,3 +425,70 @@ fn an_output_that_is_a_link_a_fifo_or_a_device_is_written_not_replaced() {
         "no temporary left"
     );
 }
+
+/// Whatever happens to stdout, the report file is written: a reader that leaves early (a
+/// broken pipe) ends the run quietly with success, a full stdout is a clean error; a closed
+/// stderr leaves the exit status, not a panic.
+#[test]
+fn stdout_and_stderr_faults_keep_the_report_and_never_panic() {
+    let dir = TempDir::new("stdout-faults");
+    let run = |json: &std::path::Path, stdout: Stdio| {
+        Command::new(env!("CARGO_BIN_EXE_fleetcredit"))
+            .args(["--policy", "heuristic", "--eval-episodes", "1", "--json"])
+            .arg(json)
+            .stdout(stdout)
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap()
+    };
+
+    // A reader that has gone: the pipe's read end is closed before the run prints.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let gone = dir.path().join("gone.json");
+    let out = run(&gone, Stdio::from(writer));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        std::fs::read_to_string(&gone)
+            .unwrap()
+            .contains("\"fleets\"")
+    );
+
+    let full = dir.path().join("full.json");
+    let out = run(
+        &full,
+        Stdio::from(std::fs::File::create("/dev/full").unwrap()),
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("cannot write to stdout"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        std::fs::read_to_string(&full)
+            .unwrap()
+            .contains("\"fleets\"")
+    );
+
+    let closed = Command::new("sh")
+        .arg("-c")
+        .arg(format!(
+            "exec 2>&-; '{}' --scenario no-such-scenario",
+            env!("CARGO_BIN_EXE_fleetcredit")
+        ))
+        .status()
+        .unwrap();
+    assert_eq!(
+        closed.code(),
+        Some(1),
+        "an ordinary error with stderr closed"
+    );
+}

@@ -48,16 +48,20 @@ pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), 
         csv.commit(text.as_bytes())?;
     }
     let rows = study?;
-    println!(
+    sayln!(
         "{} (mean [95% bootstrap interval] over {} seeds, {}..{})",
         config.name,
         config.seeds,
         config.first_seed,
         config.first_seed + config.seeds
     );
-    println!(
+    sayln!(
         "{:>13} {:>5} {:>6} {:>24} {:>24}",
-        "method", "n", "steps", "P(effort) agent 0", "P(effort) others"
+        "method",
+        "n",
+        "steps",
+        "P(effort) agent 0",
+        "P(effort) others"
     );
     for method in &config.methods {
         for &n in &config.agents {
@@ -72,13 +76,13 @@ pub(super) fn scaling_job(args: &RunArgs, config: &ScalingConfig) -> Result<(), 
                 };
                 let a = interval(cell.iter().map(|r| r.p_agent0).collect());
                 let o = interval(cell.iter().map(|r| r.p_others).collect());
-                println!("{method:>13} {n:>5} {steps:>6} {a:>24} {o:>24}");
+                sayln!("{method:>13} {n:>5} {steps:>6} {a:>24} {o:>24}");
             }
         }
     }
     if let (Some(svg), Some((csv_path, svg_path))) = (svg, &paths) {
         svg.commit(effort::scaling_svg(config, &rows)?.as_bytes())?;
-        println!("wrote {} and {}", csv_path.display(), svg_path.display());
+        sayln!("wrote {} and {}", csv_path.display(), svg_path.display());
     }
     Ok(())
 }
@@ -116,24 +120,25 @@ pub(super) fn effort_job(args: &RunArgs, config: &EffortConfig) -> Result<(), Cl
         .iter()
         .map(|v| format!("{:+.2}", v - config.game.cost))
         .collect();
-    println!(
+    sayln!(
         "scenario {}, seed {seed}, {} plays per learner",
-        config.name, config.training.steps
+        config.name,
+        config.training.steps
     );
-    println!(
+    sayln!(
         "{:>56}  [{}]",
         "net marginal value of each agent's effort",
         net.join(", ")
     );
     for m in &methods {
         let p: Vec<String> = m.p_effort.iter().map(|p| format!("{p:.3}")).collect();
-        println!(
+        sayln!(
             "{:>56}  [{}]",
             format!("{} -> P(effort)", m.name),
             p.join(", ")
         );
     }
-    println!(
+    sayln!(
         "note: the chapter's naive result is an artifact: its advantage is the shared reward minus its own mean \
          over agents, which is identically zero, so its logits never move from 0 (P = 0.5)."
     );

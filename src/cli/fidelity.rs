@@ -54,7 +54,7 @@ pub(super) fn fidelity_job(args: &FidelityArgs) -> Result<(), CliError> {
     let eval_seeds = experiment.eval_seeds();
     let seeds = experiment.seeds.to_vec();
     let horizon = TrainSettings::new(&statics, &t, seed).horizon;
-    println!(
+    sayln!(
         "fidelity on {}: {} training seed(s) {}..={} ({} episodes each), detector on {} evaluation episodes from seed {seed}",
         experiment.world_name(),
         seeds.len(),
@@ -63,7 +63,7 @@ pub(super) fn fidelity_job(args: &FidelityArgs) -> Result<(), CliError> {
         t.episodes,
         eval_seeds.len(),
     );
-    println!(
+    sayln!(
         "credit measured on {} evaluation episode(s), {} decisions each; ground truths re-simulate {horizon} decisions with common random numbers",
         (args.fidelity_episodes as usize).min(eval_seeds.len()),
         args.decisions
@@ -82,10 +82,10 @@ pub(super) fn fidelity_job(args: &FidelityArgs) -> Result<(), CliError> {
         stored: stored.as_deref(),
     };
     if args.load_policy.is_some() {
-        println!("stored fleets: actors as stored, critics fitted on their batches");
+        sayln!("stored fleets: actors as stored, critics fitted on their batches");
     }
     let (runs, error) = match job.run(|run| {
-        eprintln!(
+        note!(
             "{:>10} seed {}: trained in {:.1} s, fidelity measured in {:.1} s ({} decisions, {} choices, {} branches)",
             run.module.name(),
             run.seed,
@@ -99,13 +99,13 @@ pub(super) fn fidelity_job(args: &FidelityArgs) -> Result<(), CliError> {
         Ok(runs) => (runs, None),
         Err((runs, e)) => (runs, Some(e)),
     };
-    print!("{}", fidelity_table(&runs));
-    print!("{}", horizon_table(&runs));
+    say!("{}", fidelity_table(&runs));
+    say!("{}", horizon_table(&runs));
     let predicts: Vec<(Truth, Option<f64>)> = Truth::ALL
         .into_iter()
         .map(|truth| (truth, fidelity_predicts_freeloaders(&runs, truth)))
         .collect();
-    println!(
+    sayln!(
         "does fidelity predict freeloaders? Spearman's correlation over {} runs of final fidelity with freeloaders left: {}",
         runs.len(),
         predicts

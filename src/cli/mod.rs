@@ -3,6 +3,8 @@
 //! `warehouse.rs` and `effort.rs` run them for each scenario kind. The binary only parses,
 //! calls [`run`], and prints errors.
 
+#[macro_use]
+mod console;
 mod effort;
 mod fidelity;
 mod reference;
@@ -472,6 +474,10 @@ pub enum CliError {
     /// A stop was asked for (Ctrl-C) before the job finished.
     #[error(transparent)]
     Interrupted(#[from] Interrupted),
+    /// stdout could not be written (a full disk, a closed descriptor; not a reader that
+    /// left): the report files were still written.
+    #[error("cannot write to stdout (the report files named were written)")]
+    Stdout(#[source] std::io::Error),
     /// A rerun recording could not be made or finished.
     #[error(transparent)]
     Record(#[from] RecordError),
@@ -486,6 +492,17 @@ pub enum CliError {
 /// Runs the job the flags ask for, printing the report to stdout.
 pub fn run(cli: &Cli) -> Result<(), CliError> {
     handle_signals();
+    let result = dispatch(cli);
+    // The tables went to stdout as the job went; its files are committed by now.
+    match (result, console::finish()) {
+        (Err(e), _) => Err(e),
+        (Ok(()), Some(source)) => Err(CliError::Stdout(source)),
+        (Ok(()), None) => Ok(()),
+    }
+}
+
+/// The job the flags ask for.
+fn dispatch(cli: &Cli) -> Result<(), CliError> {
     match &cli.command {
         Some(Command::Sweep(args)) => sweep(args),
         Some(Command::Bench(args)) => bench_job(args),
@@ -493,7 +510,7 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
         Some(Command::Fidelity(args)) => fidelity::fidelity_job(args),
         Some(Command::HelpMarkdown) => {
             use clap::CommandFactory;
-            print!("{}", reference::markdown(&Cli::command()));
+            say!("{}", reference::markdown(&Cli::command()));
             Ok(())
         }
         Some(Command::Train(args)) => run_scenario(args, Some("train"), "warehouse8"),

@@ -96,8 +96,8 @@ pub(super) fn scripted(args: &RunArgs, experiment: Experiment) -> Result<(), Cli
     let detection = detection?;
     let fleet = FleetReport::new(&policy.name(), &detection);
     let name = statics.config().name.clone();
-    println!("scenario {}, seed {seed}", experiment.world_name());
-    print!("{}", fleet.table());
+    sayln!("scenario {}, seed {seed}", experiment.world_name());
+    say!("{}", fleet.table());
     let report = RunReport {
         scenario: name,
         version: statics.config().version,
@@ -167,7 +167,7 @@ impl Progress for MainProgress<'_> {
         // Said once, here; the job's error at the end names the module, not the cause again.
         match &trained.error {
             Some(TrainError::Interrupted { .. }) | None => {}
-            Some(e) => eprintln!("warning: {module}: {e}; evaluating the fleet as trained so far"),
+            Some(e) => warn!("{module}: {e}; evaluating the fleet as trained so far"),
         }
     }
 }
@@ -210,20 +210,20 @@ pub(super) fn main_job(args: &RunArgs, mut experiment: Experiment) -> Result<(),
     .run(&mut progress);
     drop(progress);
     let report = &comparison.report;
-    println!(
+    sayln!(
         "scenario {}, seed {seed}, {} evaluation episodes per fleet",
         experiment.world_name(),
         report.episodes
     );
     for fleet in &report.fleets {
-        print!("{}", fleet.table());
+        say!("{}", fleet.table());
     }
-    print!(
+    say!(
         "{}",
         comparison_table(&report.fleets, experiment.detector.idle_threshold)
     );
     if comparison.interrupted {
-        println!("interrupted: the report covers the fleets finished before the interrupt");
+        sayln!("interrupted: the report covers the fleets finished before the interrupt");
     }
     if let Some(out) = json {
         out.commit_json(report)?;
@@ -233,7 +233,7 @@ pub(super) fn main_job(args: &RunArgs, mut experiment: Experiment) -> Result<(),
         for c in &comparison.captured {
             let credit = match &c.credit {
                 Some(Err(e)) => {
-                    eprintln!("warning: no credit signal recorded for {}: {e}", c.root);
+                    warn!("no credit signal recorded for {}: {e}", c.root);
                     None
                 }
                 Some(Ok(signal)) => Some(signal.as_slice()),
@@ -292,9 +292,9 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     let mut outputs = plan.open(&experiment_inputs(&experiment))?;
     let cells = sweep_cells(&experiment.budgets, &t.credit, &experiment.seeds.to_vec());
     if args.list_cells {
-        println!("index,module,episodes,seed");
+        sayln!("index,module,episodes,seed");
         for (k, c) in cells.iter().enumerate() {
-            println!("{k},{},{},{}", c.module, c.budget, c.seed);
+            sayln!("{k},{},{},{}", c.module, c.budget, c.seed);
         }
         return Ok(());
     }
@@ -308,7 +308,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     let statics = Arc::new(Statics::new(experiment.scenario.clone()));
     let (mut csv, done) = open_sweep_csv(args.csv.as_deref(), &statics)?;
     if !done.is_empty() {
-        eprintln!(
+        note!(
             "resuming: {} runs already in {}",
             done.len(),
             args.csv.as_ref().expect("rows come from a file").display()
@@ -318,7 +318,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     let detector = detector(&experiment);
     let heuristic = evaluate_heuristic(&statics, detector, &experiment.heuristic, &eval_seeds)?;
     let seeds = experiment.seeds.to_vec();
-    println!(
+    sayln!(
         "scenario {}, training seeds {}, evaluation seeds {}..{}; heuristic: {:.1} orders/hour, return {:.2}, {} freeloaders",
         experiment.world_name(),
         experiment.seeds,
@@ -328,7 +328,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         heuristic.team_return,
         heuristic.freeloaders.len()
     );
-    println!(
+    sayln!(
         "{:>10} {:>8} {:>22} {:>24} {:>16} {:>30}",
         "module",
         "episodes",
@@ -350,7 +350,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         |row, trained| {
             if let Some(e) = &trained.error {
                 let run = format!("{} {} seed {}", row.module, row.episodes, row.seed);
-                eprintln!("warning: {run}: {e}");
+                warn!("{run}: {e}");
                 stopped.push(run);
             }
             if let Some(csv) = csv.as_mut() {
@@ -376,7 +376,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
                 mean_of(|r| r.decisions_played),
                 mean_of(|r| r.decisions_simulated),
             );
-            println!(
+            sayln!(
                 "{module:>10} {budget:>8} {:>15.2} ({fl_sd:.2}) {:>17.1} ({oph_sd:>5.1}) {secs:>16.2} {:>30}",
                 fl,
                 oph,
@@ -385,11 +385,11 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         },
     )?;
     let summary = summarize(&all_rows);
-    print!("{}", summary_table(&summary));
+    say!("{}", summary_table(&summary));
     if let Some(out) = summary_csv {
         out.commit(summary_csv_text(&summary).as_bytes())?;
     }
-    print!(
+    say!(
         "{}",
         time_to_good_table(&time_to_good(&all_rows, heuristic.orders_per_hour))
     );
@@ -468,7 +468,7 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
             |_, _, cell| rows.extend_from_slice(cell),
         )?;
         let robots = statics.config().robots.count;
-        println!(
+        sayln!(
             "{}: {robots} robots, heuristic {:.1} orders/hour per robot",
             statics.config().name,
             heuristic.orders_per_hour / robots as f64
@@ -479,7 +479,7 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
         let per_robot = robots as f64;
         for c in summarize(&rows) {
             let (f, o) = (&c.freeloaders, &c.orders_per_hour);
-            println!(
+            sayln!(
                 "{:>12}: freeloaders {:.2} [{:.2}, {:.2}] (p fewer {}), orders/hour per robot {:.1} [{:.1}, {:.1}] (p more {})",
                 c.module.name(),
                 f.mean,
@@ -500,7 +500,7 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
     }
     if let (Some(out), Some(path)) = (figure, &args.svg) {
         out.commit(team_size_figure(&points)?.as_bytes())?;
-        println!("wrote {}", path.display());
+        sayln!("wrote {}", path.display());
     }
     Ok(())
 }
@@ -541,7 +541,7 @@ fn sweep_one_cell(
     let (mut csv, done) = open_sweep_csv(args.csv.as_deref(), &statics)?;
     let row = match find_run(&done, cell) {
         Some(row) => {
-            eprintln!("run {index} is already in the CSV; not run again");
+            note!("run {index} is already in the CSV; not run again");
             row.clone()
         }
         None => {
@@ -563,7 +563,7 @@ fn sweep_one_cell(
             row
         }
     };
-    print!("{SWEEP_HEADER}\n{}", row_line(&row));
+    say!("{SWEEP_HEADER}\n{}", row_line(&row));
     Ok(())
 }
 
@@ -687,7 +687,7 @@ pub(super) fn bench_job(args: &BenchArgs) -> Result<(), CliError> {
     let json = plan.open(&experiment_inputs(&experiment))?.take(json);
     let statics = Arc::new(Statics::new(experiment.scenario.clone()));
     let report = bench(&statics, &experiment, args.repeats as usize);
-    print!("{}", report.table());
+    say!("{}", report.table());
     if let Some(out) = json {
         out.commit_json(&report)?;
     }
