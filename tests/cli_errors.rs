@@ -559,3 +559,26 @@ fn a_subcommand_of_one_kind_refuses_a_scenario_of_another() {
         assert!(err.contains(says), "{args:?}: {err}");
     }
 }
+
+/// A scenario's name becomes part of output file names: a path, an empty name or a dotted one
+/// is refused before anything runs, so no output lands outside the folder named.
+#[test]
+fn a_scenario_name_that_is_not_a_plain_file_name_is_refused() {
+    let dir = common::TempDir::new("names");
+    for name in ["../x", "/tmp/x", "", ".hidden", "a\\\\b"] {
+        let set = format!("name={}", toml::Value::String(name.into()));
+        let out = dir.path().join("out");
+        let err = common::fails(&[
+            "--scenario",
+            "effort-scaling",
+            "--set",
+            &set,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(err.contains("`name`"), "{name:?}: {err}");
+        assert!(!out.exists(), "{name:?}: nothing is written");
+    }
+    let err = common::fails(&["--scenario", "warehouse8", "--set", "name=\"a/b\""]);
+    assert!(err.contains("plain file name"), "{err}");
+}

@@ -113,6 +113,20 @@ fn stored_fleets_that_do_not_fit_are_refused() {
     v["fleet"]["actors"][0]["net"]["params"][0] = serde_json::json!(1e39);
     std::fs::write(policies.join("shared.json"), v.to_string()).unwrap();
     assert!(load("shared").contains("finite"));
+    // Finite weights whose logits overflow: every probability would be NaN.
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for w in v["fleet"]["actors"][3]["net"]["params"]
+        .as_array_mut()
+        .unwrap()
+    {
+        *w = serde_json::json!(3.4e38);
+    }
+    std::fs::write(policies.join("shared.json"), v.to_string()).unwrap();
+    let err = load("shared");
+    assert!(
+        err.contains("robot 3's policy gives non-finite probabilities"),
+        "{err}"
+    );
 }
 
 /// Starts the binary with `args`, its output captured.

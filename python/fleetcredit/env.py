@@ -46,7 +46,16 @@ def _scalar(value: Any) -> Any:
 def _overrides(overrides: Mapping[str, Any] | None, extra: Mapping[str, Any]) -> dict:
     """Scenario overrides: a dict of dotted keys, plus keyword arguments in which ``__``
     stands for the dot (``orders__arrival_rate_per_s=0.2``)."""
-    merged = {k: _scalar(v) for k, v in (overrides or {}).items()}
+    if overrides is not None and not isinstance(overrides, Mapping):
+        raise ValueError(
+            f"overrides must be a mapping of dotted keys to values, such as "
+            f"{{'orders.arrival_rate_per_s': 0.2}}, not {type(overrides).__name__}"
+        )
+    merged = {}
+    for k, v in (overrides or {}).items():
+        if not isinstance(k, str):
+            raise ValueError(f"overrides: a key is a dotted name (a str), not {k!r}")
+        merged[k] = _scalar(v)
     for key, value in extra.items():
         merged[key.replace("__", ".")] = _scalar(value)
     return merged

@@ -124,6 +124,8 @@ def test_overrides_change_the_scenario():
         (lambda: fleetcredit.parallel_env("warehouse8", seed=-1), "seed must be in"),
         (lambda: fleetcredit.parallel_env("effort-scaling"), "team-size study"),
         (lambda: fleetcredit.FleetEnv("warehouse8", illegal_actions="ignore"), "illegal_actions"),
+        (lambda: fleetcredit.parallel_env("warehouse8", overrides="x"), "overrides must be a mapping"),
+        (lambda: fleetcredit.parallel_env("warehouse8", overrides={1: 2}), "overrides: a key is a dotted name"),
     ],
 )
 def test_bad_construction_raises_the_rust_message(make, expected):

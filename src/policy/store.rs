@@ -151,6 +151,26 @@ impl PolicyFile {
                 "a weight is {w} (every weight must be a finite 32-bit number)"
             )));
         }
+        // Finite weights can still overflow (3.4e38 is finite): every robot's policy must give
+        // finite probabilities on observations of this scenario (the first decision's, and
+        // the corners of the observation box, every feature 0 or 1).
+        let (mut obs, mut logits) = (vec![0.0f32; env.obs_dim()], Vec::new());
+        let mut probs = vec![0.0f32; env.n_actions()];
+        for agent in 0..robots {
+            let mask = env.available_actions(agent);
+            env.observe(agent, &mut obs);
+            let first = obs.clone();
+            for sample in [first, vec![0.0; obs.len()], vec![1.0; obs.len()]] {
+                file.fleet
+                    .actor(agent)
+                    .probs(&sample, mask, &mut logits, &mut probs);
+                if probs.iter().any(|p| !p.is_finite()) {
+                    return Err(mismatch(format!(
+                        "robot {agent}'s policy gives non-finite probabilities (its weights overflow)"
+                    )));
+                }
+            }
+        }
         Ok(file)
     }
 

@@ -212,6 +212,7 @@ impl ScenarioConfig {
         use super::limits::*;
         let fail = |field: &'static str, message: String| Err(RangeViolation { field, message });
         count("version", self.version, 1, u32::MAX)?;
+        file_name("name", &self.name)?;
         real("episode_s", self.episode_s, 0.0, MAX_EPISODE_S, true)?;
         real(
             "physics_dt_s",

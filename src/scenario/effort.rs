@@ -3,7 +3,7 @@
 
 use super::limits::{
     MAX_AGENTS, MAX_HIDDEN, MAX_LEARNING_RATE, MAX_MAGNITUDE, MAX_PLAYS, MAX_SEEDS, count,
-    distinct, real,
+    distinct, file_name, real,
 };
 use super::{CreditKind, CriticHeads, RangeViolation, parse_toml};
 use crate::error::ScenarioError;
@@ -84,6 +84,7 @@ impl EffortConfig {
     /// Checks every value against its bound (see [`super::limits`]).
     pub fn validate(&self) -> Result<(), RangeViolation> {
         count("version", self.version, 1, u32::MAX)?;
+        file_name("name", &self.name)?;
         count("game.values", self.game.values.len(), 1, MAX_AGENTS)?;
         for &v in &self.game.values {
             real("game.values", v, -MAX_MAGNITUDE, MAX_MAGNITUDE, false)?;
@@ -229,6 +230,7 @@ impl ScalingConfig {
     /// Checks every value against its bound (see [`super::limits`]).
     pub fn validate(&self) -> Result<(), RangeViolation> {
         count("version", self.version, 1, u32::MAX)?;
+        file_name("name", &self.name)?;
         count("agents", self.agents.len(), 1, usize::MAX)?;
         for &n in &self.agents {
             count("agents", n, 2, MAX_AGENTS)?;

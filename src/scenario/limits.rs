@@ -146,3 +146,36 @@ pub fn distinct<T: PartialEq + std::fmt::Display>(
         None => Ok(()),
     }
 }
+
+/// The longest scenario name: it names output files.
+pub const MAX_NAME_CHARS: usize = 64;
+
+/// A name that becomes part of a file name (`scaling_NAME.csv`, `NAME.svg`): not empty, at
+/// most [`MAX_NAME_CHARS`] characters, no path separator, no leading dot, no control
+/// character, so an output stays in the folder the user named.
+pub fn file_name(field: &'static str, name: &str) -> Result<(), RangeViolation> {
+    let fail = |why: &str| {
+        Err(RangeViolation {
+            field,
+            message: format!("{why} (got {:?}): it names output files", excerpt(name)),
+        })
+    };
+    if name.is_empty() {
+        return fail("must not be empty");
+    }
+    if name.chars().count() > MAX_NAME_CHARS {
+        return fail(&format!("must be at most {MAX_NAME_CHARS} characters"));
+    }
+    if name.contains(['/', '\\']) || name.starts_with('.') || name.chars().any(char::is_control) {
+        return fail("must be a plain file name: no '/', no leading '.', no control character");
+    }
+    Ok(())
+}
+
+/// At most the first 80 characters of `text`, for an error message.
+pub fn excerpt(text: &str) -> String {
+    match text.char_indices().nth(80) {
+        Some((end, _)) => format!("{}...", &text[..end]),
+        None => text.to_string(),
+    }
+}
