@@ -5,7 +5,24 @@
 use std::fs::File;
 use std::io::{Error, ErrorKind, Read, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The temporary files of outputs not yet committed, so an exit that skips destructors (a
+/// second Ctrl-C) can remove them: [`remove_temporaries`].
+static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn temporaries() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    TEMPORARIES.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Removes every output's temporary file (before an exit that skips destructors); the
+/// targets are left as they were.
+pub fn remove_temporaries() {
+    for temp in temporaries().drain(..) {
+        let _ = std::fs::remove_file(temp);
+    }
+}
 
 /// Reads a text file of at most `limit` bytes. A FIFO, a device or a folder is refused before
 /// anything is read, so nothing blocks or fills memory.
@@ -96,10 +113,13 @@ impl AtomicFile {
             }
         }
         let temp = temp_path(&target);
+        let mut live = temporaries();
         let file = std::fs::OpenOptions::new()
             .write(true)
             .create_new(true)
             .open(&temp)?;
+        live.push(temp.clone());
+        drop(live);
         Ok(AtomicFile {
             target,
             sink: Sink::Replace {
@@ -132,7 +152,14 @@ impl AtomicFile {
                 let file = file.take().expect("committed once");
                 file.sync_all()?;
                 drop(file);
-                std::fs::rename(&*temp, &self.target)?;
+                let mut live = temporaries();
+                let renamed = std::fs::rename(&*temp, &self.target);
+                live.retain(|t| t != temp);
+                drop(live);
+                if let Err(e) = renamed {
+                    let _ = std::fs::remove_file(&*temp);
+                    return Err(e);
+                }
                 // The rename itself is durable once the folder is synced (best effort).
                 if let Some(dir) = self.target.parent().filter(|d| !d.as_os_str().is_empty()) {
                     let _ = File::open(dir).and_then(|d| d.sync_all());
@@ -166,7 +193,9 @@ impl Drop for AtomicFile {
         if let Sink::Replace { temp, file } = &mut self.sink
             && file.take().is_some()
         {
+            let mut live = temporaries();
             let _ = std::fs::remove_file(&*temp);
+            live.retain(|t| t != temp);
         }
     }
 }

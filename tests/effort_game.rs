@@ -67,7 +67,7 @@ fn an_honest_shared_baseline_learns_the_four_agent_game() {
         p[1..].iter().all(|&x| x < 0.05),
         "running-mean baseline: {p:?}"
     );
-    let p = module_learner(&c, CreditKind::Shared, 0);
+    let p = module_learner(&c, CreditKind::Shared, 0).unwrap();
     assert!(p[0] > 0.9, "shared module: {p:?}");
     assert!(p[1..].iter().all(|&x| x < 0.05), "shared module: {p:?}");
 }
@@ -75,7 +75,7 @@ fn an_honest_shared_baseline_learns_the_four_agent_game() {
 #[test]
 fn the_difference_learner_separates_the_useful_agent_from_the_freeloaders() {
     let c = effort4();
-    let p = module_learner(&c, CreditKind::Difference, 0);
+    let p = module_learner(&c, CreditKind::Difference, 0).unwrap();
     assert!(p[0] > 0.99, "{p:?}");
     assert!(p[1..].iter().all(|&x| x < 0.05), "{p:?}");
 }
@@ -85,7 +85,7 @@ fn coma_separates_the_useful_agent_from_the_freeloaders_on_five_seeds() {
     // Reporting seeds 0..=4; effort4's actor step was chosen on seeds 100..=139.
     let c = effort4();
     for seed in 0..5 {
-        let p = module_learner(&c, CreditKind::Coma, seed);
+        let p = module_learner(&c, CreditKind::Coma, seed).unwrap();
         assert!(p[0] > 0.95, "seed {seed}: {p:?}");
         assert!(p[1..].iter().all(|&x| x < 0.05), "seed {seed}: {p:?}");
     }
@@ -266,4 +266,50 @@ fn the_effort_subcommand_runs_the_chapters_game() {
     let sub = common::fleetcredit(&["effort"]);
     assert!(plain.status.success() && sub.status.success());
     assert_eq!(common::stdout(&plain), common::stdout(&sub));
+}
+
+/// Ctrl-C during `--scenario effort4`: the methods finished before it are printed and
+/// reported as partial, the run exits non-zero, and no method after it is reported untrained.
+#[test]
+fn an_interrupt_stops_the_effort_game_and_marks_the_report_partial() {
+    use std::process::{Command, Stdio};
+    let dir = common::TempDir::new("effort-sigint");
+    let json = dir.path().join("effort.json");
+    let child = Command::new(env!("CARGO_BIN_EXE_fleetcredit"))
+        .args([
+            "--scenario",
+            "effort4",
+            "--set",
+            "training.steps=10000000",
+            "--json",
+        ])
+        .arg(&json)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let out = child.wait_with_output().unwrap();
+    assert!(!out.status.success(), "an interrupted run exits non-zero");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(report["partial"], true);
+    // 10^7 plays of a learner take far longer than 1.5 s: the modules never finished.
+    let names: Vec<&str> = report["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["name"].as_str().unwrap())
+        .collect();
+    assert!(
+        !names.contains(&"coma"),
+        "an unfinished module is not reported: {names:?}"
+    );
 }

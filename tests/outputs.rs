@@ -250,6 +250,8 @@ fn a_second_signal_exits_at_once_and_a_kill_leaves_the_previous_report() {
 
     // One update of 64 episodes with re-simulated branches takes seconds: the first signal
     // waits for its end, the second does not.
+    let slow_json = dir.path().join("slow.json");
+    std::fs::write(&slow_json, "an earlier report").unwrap();
     let slow = [
         "--credit",
         "difference",
@@ -257,6 +259,8 @@ fn a_second_signal_exits_at_once_and_a_kill_leaves_the_previous_report() {
         "training.batch_episodes=64",
         "--budgets",
         "100000",
+        "--json",
+        slow_json.to_str().unwrap(),
     ];
     let child = spawn(&slow);
     std::thread::sleep(Duration::from_millis(2000));
@@ -265,6 +269,21 @@ fn a_second_signal_exits_at_once_and_a_kill_leaves_the_previous_report() {
     signal(&child, "TERM");
     let (status, _, _) = wait(child, Duration::from_secs(5));
     assert_eq!(status.code(), Some(130), "{status:?}");
+    assert_eq!(
+        std::fs::read_to_string(&slow_json).unwrap(),
+        "an earlier report"
+    );
+    // (A kill, which nothing can catch, leaves the first run's temporary; the second signal
+    // leaves none of its own.)
+    let left: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|name| name.starts_with(".slow.json"))
+        .collect();
+    assert!(
+        left.is_empty(),
+        "the second signal leaves no temporary: {left:?}"
+    );
 }
 
 #[test]

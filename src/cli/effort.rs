@@ -113,7 +113,7 @@ pub(super) fn effort_job(args: &RunArgs, config: &EffortConfig) -> Result<(), Cl
         .open(&[("the scenario file".into(), config.path.clone())])?
         .take(json);
     let seed = config.seed;
-    let methods = effort::run_all(config, seed);
+    let (methods, interrupted) = effort::run_all(config, seed);
     let net: Vec<String> = config
         .game
         .values
@@ -138,6 +138,9 @@ pub(super) fn effort_job(args: &RunArgs, config: &EffortConfig) -> Result<(), Cl
             p.join(", ")
         );
     }
+    if interrupted.is_some() {
+        sayln!("interrupted: the methods above finished before the interrupt");
+    }
     sayln!(
         "note: the chapter's naive result is an artifact: its advantage is the shared reward minus its own mean \
          over agents, which is identically zero, so its logits never move from 0 (P = 0.5)."
@@ -146,14 +149,23 @@ pub(super) fn effort_job(args: &RunArgs, config: &EffortConfig) -> Result<(), Cl
         #[derive(serde::Serialize)]
         struct EffortReport<'a> {
             scenario: &'a str,
+            version: u32,
             seed: u64,
             methods: &'a [effort::MethodResult],
+            /// An interrupt stopped the run: `methods` are those finished before it.
+            #[serde(skip_serializing_if = "std::ops::Not::not")]
+            partial: bool,
         }
         out.commit_json(&EffortReport {
             scenario: &config.name,
+            version: config.version,
             seed,
             methods: &methods,
+            partial: interrupted.is_some(),
         })?;
     }
-    Ok(())
+    match interrupted {
+        Some(i) => Err(i.into()),
+        None => Ok(()),
+    }
 }

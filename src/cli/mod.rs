@@ -551,17 +551,25 @@ fn run_scenario(args: &RunArgs, command: Option<&str>, default: &str) -> Result<
 }
 
 /// SIGINT and SIGTERM ask the running job to stop at its next safe point (see
-/// [`crate::interrupt`]); a second one exits at once, with status 130.
+/// [`crate::interrupt`]); a second one exits at once, with status 130, after removing the
+/// temporary files of outputs not yet written (the targets stay as they were). The signals
+/// are handled on a thread of their own, where removing files is safe.
 fn handle_signals() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         use signal_hook::consts::{SIGINT, SIGTERM};
+        let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+            return;
+        };
         let flag = crate::interrupt::flag();
-        for signal in [SIGINT, SIGTERM] {
-            // Registered first, so it sees the flag as it was before this signal.
-            let _ = signal_hook::flag::register_conditional_shutdown(signal, 130, flag.clone());
-            let _ = signal_hook::flag::register(signal, flag.clone());
-        }
+        std::thread::spawn(move || {
+            for _ in signals.forever() {
+                if flag.swap(true, std::sync::atomic::Ordering::SeqCst) {
+                    crate::files::remove_temporaries();
+                    std::process::exit(130);
+                }
+            }
+        });
     });
 }
 

@@ -8,8 +8,9 @@
 use super::game::{EFFORT, EffortGame, standard_normal};
 use crate::credit::{self, CreditKind, CriticSettings};
 use crate::env::ActionMask;
+use crate::interrupt::Interrupted;
 use crate::scenario::EffortConfig;
-use crate::train::{TrainSettings, train};
+use crate::train::{TrainError, TrainSettings, train};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -106,14 +107,22 @@ pub fn module_settings(config: &EffortConfig, seed: u64) -> TrainSettings {
 }
 
 /// Trains the testbed's credit module `module` on the game (the same trainer as the
-/// warehouse, one play per update) and returns P(effort) per agent.
-pub fn module_learner(config: &EffortConfig, module: CreditKind, seed: u64) -> Vec<f64> {
+/// warehouse, one play per update) and returns P(effort) per agent; an interrupt stops it
+/// unfinished, and then nothing is returned.
+pub fn module_learner(
+    config: &EffortConfig,
+    module: CreditKind,
+    seed: u64,
+) -> Result<Vec<f64>, Interrupted> {
     let game = EffortGame::from_config(&config.game);
     let settings = module_settings(config, seed);
     let mut credit = credit::build(module, &game, settings.critic);
     let trained = train(&game, credit.as_mut(), &settings, |_, _, _, _| {});
+    if let Some(TrainError::Interrupted { .. }) = trained.error {
+        return Err(Interrupted);
+    }
     let mut logits = Vec::new();
-    (0..game.values.len())
+    Ok((0..game.values.len())
         .map(|i| {
             let mut p = [0.0f32; 2];
             trained
@@ -122,12 +131,15 @@ pub fn module_learner(config: &EffortConfig, module: CreditKind, seed: u64) -> V
                 .probs(&[0.0], ActionMask::only(0).with(1), &mut logits, &mut p);
             p[EFFORT] as f64
         })
-        .collect()
+        .collect())
 }
 
 /// Every method on the game: the chapter's learner as written, the honest shared baseline,
 /// and the testbed's shared, difference and COMA modules.
-pub fn run_all(config: &EffortConfig, seed: u64) -> Vec<MethodResult> {
+///
+/// An interrupt stops it between methods (or in a module's training): the methods finished
+/// before it, and the interrupt.
+pub fn run_all(config: &EffortConfig, seed: u64) -> (Vec<MethodResult>, Option<Interrupted>) {
     let game = EffortGame::from_config(&config.game);
     let t = &config.training;
     let mut out = vec![
@@ -141,10 +153,14 @@ pub fn run_all(config: &EffortConfig, seed: u64) -> Vec<MethodResult> {
         },
     ];
     for module in [CreditKind::Shared, CreditKind::Difference, CreditKind::Coma] {
-        out.push(MethodResult {
-            name: module.name().into(),
-            p_effort: module_learner(config, module, seed),
-        });
+        let learned = crate::interrupt::check().and_then(|_| module_learner(config, module, seed));
+        match learned {
+            Ok(p_effort) => out.push(MethodResult {
+                name: module.name().into(),
+                p_effort,
+            }),
+            Err(i) => return (out, Some(i)),
+        }
     }
-    out
+    (out, None)
 }

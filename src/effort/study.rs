@@ -45,7 +45,7 @@ pub fn scaling_study(
                             Baseline::RunningMean,
                             seed,
                         ),
-                        StudyMethod::Module(module) => module_learner(&cell, module, seed),
+                        StudyMethod::Module(module) => module_learner(&cell, module, seed)?,
                     };
                     let row = ScalingRow {
                         method: *method,
