@@ -525,3 +525,107 @@ fn stdout_and_stderr_faults_keep_the_report_and_never_panic() {
         "an ordinary error with stderr closed"
     );
 }
+
+/// A sweep CSV is resumed only from rows that could be: impossible figures, conflicting
+/// duplicates and over-long fields are refused with their line (the file kept as it was), an
+/// identical duplicate is one run, a header cut before its newline is repaired, a link is
+/// followed, and a second sweep on a CSV another one holds is refused.
+#[test]
+fn a_sweep_csv_is_resumed_only_from_rows_that_could_be() {
+    let dir = TempDir::new("csv-faults");
+    let sweep = |csv: &std::path::Path| {
+        fleetcredit(&[
+            "sweep",
+            "--credit",
+            "shared",
+            "--budgets",
+            "2",
+            "--seeds",
+            "1..=2",
+            "--eval-episodes",
+            "1",
+            "--csv",
+            csv.to_str().unwrap(),
+        ])
+    };
+    let good = dir.path().join("good.csv");
+    assert!(sweep(&good).status.success());
+    let text = std::fs::read_to_string(&good).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let (header, row) = (lines[0], lines[1]);
+    let fields: Vec<&str> = row.split(',').collect();
+    let with = |k: usize, v: &str| {
+        let mut f = fields.clone();
+        f[k] = v;
+        f.join(",")
+    };
+    let long = "x".repeat(100_000);
+    for (bad, says) in [
+        (with(6, "NaN"), "orders_per_hour NaN"),
+        (with(6, "-5"), "orders_per_hour -5"),
+        (with(7, "inf"), "return inf"),
+        (with(5, "99"), "more than the 8 robots"),
+        (with(11, "1.5;0;0;0;0;0;0;0"), "outside [0, 1]"),
+        (with(6, &long), "..."),
+    ] {
+        let csv = dir.path().join("bad.csv");
+        let content = format!("{header}\n{bad}\n");
+        std::fs::write(&csv, &content).unwrap();
+        let out = sweep(&csv);
+        let err = stderr(&out);
+        assert!(
+            !out.status.success() && err.contains("line 2") && err.contains(says),
+            "{err}"
+        );
+        assert!(err.len() < 2000, "a bounded message: {} bytes", err.len());
+        assert_eq!(
+            std::fs::read_to_string(&csv).unwrap(),
+            content,
+            "kept as it was"
+        );
+    }
+    // The same run twice with other figures; and twice the same.
+    let csv = dir.path().join("dup.csv");
+    std::fs::write(&csv, format!("{header}\n{row}\n{}\n", with(6, "1.00"))).unwrap();
+    let err = stderr(&sweep(&csv));
+    assert!(err.contains("lines 2 and 3 hold the same run"), "{err}");
+    std::fs::write(&csv, format!("{header}\n{row}\n{row}\n")).unwrap();
+    assert!(sweep(&csv).status.success());
+    // A header a kill cut before its newline.
+    let csv = dir.path().join("cut.csv");
+    std::fs::write(&csv, header).unwrap();
+    assert!(sweep(&csv).status.success(), "the header is repaired");
+    let repaired = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(repaired.lines().count(), 3, "{repaired}");
+    assert_eq!(repaired.lines().next(), Some(header));
+    // A link to the CSV stays a link.
+    let link = dir.path().join("link.csv");
+    std::os::unix::fs::symlink(&good, &link).unwrap();
+    assert!(sweep(&link).status.success());
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    // Two sweeps on one CSV: the second refuses while the first holds it.
+    let shared = dir.path().join("shared.csv");
+    let first = spawn(&[
+        "sweep",
+        "--credit",
+        "shared",
+        "--budgets",
+        "100000",
+        "--csv",
+        shared.to_str().unwrap(),
+    ]);
+    std::thread::sleep(Duration::from_millis(1500));
+    let second = sweep(&shared);
+    let err = stderr(&second);
+    signal(&first, "KILL");
+    wait(first, Duration::from_secs(10));
+    assert!(
+        !second.status.success() && err.contains("another sweep has it open"),
+        "{err}"
+    );
+}

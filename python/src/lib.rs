@@ -876,7 +876,7 @@ fn sweep_csv_runs(
     scenario: &str,
     version: u32,
 ) -> PyResult<Vec<(String, usize, u64)>> {
-    let (_, rows) = SweepCsv::open(&path, scenario, version).map_err(value_error)?;
+    let (_, rows) = SweepCsv::open_waiting(&path, scenario, version).map_err(value_error)?;
     Ok(rows
         .iter()
         .map(|r| (r.module.to_string(), r.episodes, r.seed))
@@ -888,7 +888,8 @@ fn sweep_csv_runs(
 #[pyfunction]
 fn sweep_csv_append(path: std::path::PathBuf, line: &str) -> PyResult<bool> {
     let row = parse_row(line.trim_end()).map_err(PyValueError::new_err)?;
-    let (mut csv, rows) = SweepCsv::open(&path, &row.scenario, row.version).map_err(value_error)?;
+    let (mut csv, rows) =
+        SweepCsv::open_waiting(&path, &row.scenario, row.version).map_err(value_error)?;
     let cell = SweepCell {
         module: row.module,
         budget: row.episodes,

@@ -538,7 +538,14 @@ fn sweep_one_cell(
         });
     };
     let statics = Arc::new(Statics::new(experiment.scenario.clone()));
-    let (mut csv, done) = open_sweep_csv(args.csv.as_deref(), &statics)?;
+    let config = statics.config();
+    // The CSV is held only to read it and, after training, to append the row: the tasks of
+    // an array share the file, waiting for each other's brief hold.
+    let open = |path: &Path| SweepCsv::open_waiting(path, &config.name, config.version);
+    let done = match args.csv.as_deref() {
+        Some(path) => open(path)?.1,
+        None => Vec::new(),
+    };
     let row = match find_run(&done, cell) {
         Some(row) => {
             note!("run {index} is already in the CSV; not run again");
@@ -557,8 +564,12 @@ fn sweep_one_cell(
             if let Some(e) = &trained.error {
                 return Err(CliError::Training(e.clone()));
             }
-            if let Some(csv) = csv.as_mut() {
-                csv.append(&row)?;
+            if let Some(path) = args.csv.as_deref() {
+                let (mut csv, now) = open(path)?;
+                // Another task may have run the same run meanwhile.
+                if find_run(&now, cell).is_none() {
+                    csv.append(&row)?;
+                }
             }
             row
         }

@@ -4,8 +4,8 @@
 //! all write through it, so their files are the same row for row.
 
 use super::sweep::SweepRow;
-use crate::files::{read_bounded, write_atomic};
 use crate::scenario::{UnknownCreditKind, limits};
+use std::io::Read;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -42,11 +42,32 @@ pub struct SweepCsv {
 
 impl SweepCsv {
     /// Opens (or creates) the CSV for runs in world `scenario` at `version`, and returns the
-    /// runs already in it; a run of another world is an error.
+    /// runs already in it; a run of another world is an error, and so is a CSV another sweep
+    /// holds open (its lock): a sweep holds its CSV while it runs.
     pub fn open(
         path: &Path,
         scenario: &str,
         version: u32,
+    ) -> Result<(SweepCsv, Vec<SweepRow>), SweepCsvError> {
+        Self::open_locked(path, scenario, version, false)
+    }
+
+    /// [`SweepCsv::open`], waiting for another holder's lock instead of refusing: for writers
+    /// that hold the CSV only to read it or to append one row (a sweep's `--cell`, the Ray
+    /// driver), so many of them share one file.
+    pub fn open_waiting(
+        path: &Path,
+        scenario: &str,
+        version: u32,
+    ) -> Result<(SweepCsv, Vec<SweepRow>), SweepCsvError> {
+        Self::open_locked(path, scenario, version, true)
+    }
+
+    fn open_locked(
+        path: &Path,
+        scenario: &str,
+        version: u32,
+        wait: bool,
     ) -> Result<(SweepCsv, Vec<SweepRow>), SweepCsvError> {
         let io = |source| SweepCsvError::Io {
             path: path.to_path_buf(),
@@ -56,47 +77,108 @@ impl SweepCsv {
             path: path.to_path_buf(),
             message,
         };
-        let mut rows = Vec::new();
-        match std::fs::metadata(path) {
-            Ok(_) => {
-                let text = read_bounded(path, limits::MAX_SWEEP_CSV_BYTES).map_err(io)?;
-                let mut lines = text.split_inclusive('\n');
-                if lines.next().map(str::trim_end) != Some(SWEEP_HEADER) {
-                    return Err(resume(format!(
-                        "exists but is not a sweep CSV (its first line is not `{SWEEP_HEADER}`); \
-                         name another file or remove it"
-                    )));
-                }
-                let mut complete = true;
-                for (k, line) in lines.enumerate() {
-                    if !line.ends_with('\n') {
-                        complete = false; // a half row from a killed run
-                        break;
-                    }
-                    let row = parse_row(line.trim_end())
-                        .map_err(|e| resume(format!("line {}: {e}", k + 2)))?;
-                    if (row.scenario.as_str(), row.version) != (scenario, version) {
-                        return Err(resume(format!(
-                            "line {}: a run of {} version {}, not of {scenario} version {version}; name another file",
-                            k + 2,
-                            row.scenario,
-                            row.version
-                        )));
-                    }
-                    rows.push(row);
-                }
-                if !complete {
-                    let mut whole = format!("{SWEEP_HEADER}\n");
-                    rows.iter().for_each(|r| whole += &row_line(r));
-                    write_atomic(path, whole.as_bytes()).map_err(io)?;
-                }
-            }
-            Err(_) => write_atomic(path, format!("{SWEEP_HEADER}\n").as_bytes()).map_err(io)?,
+        // A FIFO, device or folder is refused before it is opened (opening a FIFO blocks);
+        // a symbolic link is followed.
+        if let Ok(meta) = std::fs::metadata(path)
+            && !meta.is_file()
+        {
+            return Err(io(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "not a regular file",
+            )));
         }
-        let file = std::fs::OpenOptions::new()
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
             .append(true)
+            .create(true)
             .open(path)
             .map_err(io)?;
+        // One writer at a time: the lock is held while the CSV is open, so two sweeps on one
+        // file neither run a run twice nor lose a row.
+        let locked = match wait {
+            true => file.lock().map_err(std::fs::TryLockError::Error),
+            false => file.try_lock(),
+        };
+        match locked {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(resume(
+                    "another sweep has it open (it holds the file's lock); wait for it to finish or name another file"
+                        .into(),
+                ));
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+        }
+        if file.metadata().map_err(io)?.len() > limits::MAX_SWEEP_CSV_BYTES {
+            return Err(resume(format!(
+                "is larger than the {} bytes a sweep CSV may be",
+                limits::MAX_SWEEP_CSV_BYTES
+            )));
+        }
+        let mut text = String::new();
+        file.read_to_string(&mut text).map_err(io)?;
+        let mut rows: Vec<SweepRow> = Vec::new();
+        if text.is_empty() || text == SWEEP_HEADER {
+            // New, or a header a kill cut before its newline: the header, whole.
+            let missing = &format!("{SWEEP_HEADER}\n")[text.len()..];
+            file.write_all(missing.as_bytes())
+                .and_then(|_| file.sync_data())
+                .map_err(io)?;
+            return Ok((
+                SweepCsv {
+                    path: path.to_path_buf(),
+                    file,
+                },
+                rows,
+            ));
+        }
+        let mut lines = text.split_inclusive('\n');
+        if lines.next() != Some(&format!("{SWEEP_HEADER}\n")) {
+            return Err(resume(format!(
+                "exists but is not a sweep CSV (its first line is not `{SWEEP_HEADER}`); \
+                 name another file or remove it"
+            )));
+        }
+        let mut whole = SWEEP_HEADER.len() + 1;
+        let mut seen: Vec<usize> = Vec::new();
+        for (k, line) in lines.enumerate() {
+            if !line.ends_with('\n') {
+                break; // a half row from a killed run
+            }
+            let at = k + 2;
+            let row = parse_row(line.trim_end()).map_err(|e| resume(format!("line {at}: {e}")))?;
+            if (row.scenario.as_str(), row.version) != (scenario, version) {
+                return Err(resume(format!(
+                    "line {at}: a run of {} version {}, not of {scenario} version {version}; name another file",
+                    limits::excerpt(&row.scenario),
+                    row.version
+                )));
+            }
+            let same_run = |r: &SweepRow| {
+                (r.module, r.episodes, r.seed) == (row.module, row.episodes, row.seed)
+            };
+            match rows.iter().position(same_run) {
+                Some(i) if !same_figures(&rows[i], &row) => {
+                    return Err(resume(format!(
+                        "lines {} and {at} hold the same run ({} {} seed {}) with different figures; remove one",
+                        seen[i], row.module, row.episodes, row.seed
+                    )));
+                }
+                // The same row twice: one run, kept once.
+                Some(_) => {}
+                None => {
+                    rows.push(row);
+                    seen.push(at);
+                }
+            }
+            whole += line.len();
+        }
+        if whole < text.len() {
+            // Cut the half row, in place (the lock stays on this file).
+            file.set_len(whole as u64)
+                .and_then(|_| file.sync_data())
+                .map_err(io)?;
+        }
         Ok((
             SweepCsv {
                 path: path.to_path_buf(),
@@ -150,9 +232,9 @@ pub fn parse_row(line: &str) -> Result<SweepRow, String> {
     if all.len() != 14 {
         return Err(format!("expected 14 fields, found {}", all.len()));
     }
-    let bad = |what: &str| format!("`{line}`: {what} is not a number");
+    let bad = |what: &str| format!("`{}`: {what} is not a number", limits::excerpt(line));
     let f = &all[2..];
-    Ok(SweepRow {
+    SweepRow {
         scenario: all[0].to_string(),
         version: all[1].parse().map_err(|_| bad("version"))?,
         module: f[0].parse().map_err(|e: UnknownCreditKind| e.to_string())?,
@@ -170,5 +252,55 @@ pub fn parse_row(line: &str) -> Result<SweepRow, String> {
             .collect::<Result<_, _>>()?,
         decisions_played: f[10].parse().map_err(|_| bad("decisions_played"))?,
         decisions_simulated: f[11].parse().map_err(|_| bad("decisions_simulated"))?,
-    })
+    }
+    .checked()
+    .map_err(|what| format!("`{}`: {what}", limits::excerpt(line)))
+}
+
+impl SweepRow {
+    /// The row, if its figures are possible: finite, not negative, idle fractions in [0, 1],
+    /// counts of robots within the fleet.
+    fn checked(self) -> Result<SweepRow, String> {
+        let robots = self.idle_fractions.len();
+        if !(self.orders_per_hour.is_finite() && self.orders_per_hour >= 0.0) {
+            return Err(format!(
+                "orders_per_hour {} is impossible",
+                self.orders_per_hour
+            ));
+        }
+        if !self.team_return.is_finite() {
+            return Err(format!("return {} is not finite", self.team_return));
+        }
+        if !(self.train_seconds.is_finite() && self.train_seconds >= 0.0) {
+            return Err(format!(
+                "train_seconds {} is impossible",
+                self.train_seconds
+            ));
+        }
+        if let Some(f) = self
+            .idle_fractions
+            .iter()
+            .find(|f| !(0.0..=1.0).contains(*f))
+        {
+            return Err(format!("an idle fraction of {f} is outside [0, 1]"));
+        }
+        for (what, n) in [
+            ("freeloaders", self.freeloaders),
+            ("freeloaders_at_0_2", self.freeloaders_at_0_2),
+            ("freeloaders_at_0_4", self.freeloaders_at_0_4),
+        ] {
+            if n > robots {
+                return Err(format!("{what} {n} is more than the {robots} robots"));
+            }
+        }
+        Ok(self)
+    }
+}
+
+/// Whether two rows of one run hold the same figures (the wall time aside, which a rerun
+/// changes).
+fn same_figures(a: &SweepRow, b: &SweepRow) -> bool {
+    let mut b = b.clone();
+    b.train_seconds = a.train_seconds;
+    *a == b
 }
