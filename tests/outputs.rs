@@ -312,11 +312,14 @@ fn a_sweep_resumes_from_its_csv_and_never_keeps_a_half_row() {
     assert_eq!(lines.len(), 3, "{full}");
     assert_eq!(
         lines[0],
-        "scenario,version,module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds,\
+        "scenario,version,settings,module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds,\
          freeloaders_at_0_2,freeloaders_at_0_4,idle_fractions,decisions_played,decisions_simulated"
     );
-    assert!(lines[1].starts_with("warehouse8,2,shared,2,1,"), "{full}");
-    assert!(lines[2].starts_with("warehouse8,2,shared,2,2,"), "{full}");
+    for (line, seed) in [(lines[1], 1), (lines[2], 2)] {
+        let f: Vec<&str> = line.split(',').collect();
+        assert_eq!((f[0], f[1], f[2].len()), ("warehouse8", "2", 16), "{full}");
+        assert_eq!(f[3..6], ["shared", "2", &seed.to_string()], "{full}");
+    }
     // As a kill during the second run leaves it: the first row, and half of the second.
     let half = format!(
         "{}\n{}\n{}",
@@ -334,11 +337,11 @@ fn a_sweep_resumes_from_its_csv_and_never_keeps_a_half_row() {
     );
     let again = std::fs::read_to_string(&csv).unwrap();
     let strip = |t: &str| -> Vec<String> {
-        // Every field but the ninth, train_seconds.
+        // Every field but the tenth, train_seconds.
         t.lines()
             .map(|l| {
                 let mut f: Vec<&str> = l.split(',').collect();
-                f.remove(8);
+                f.remove(9);
                 f.join(",")
             })
             .collect()
@@ -561,12 +564,13 @@ fn a_sweep_csv_is_resumed_only_from_rows_that_could_be() {
     };
     let long = "x".repeat(100_000);
     for (bad, says) in [
-        (with(6, "NaN"), "orders_per_hour NaN"),
-        (with(6, "-5"), "orders_per_hour -5"),
-        (with(7, "inf"), "return inf"),
-        (with(5, "99"), "more than the 8 robots"),
-        (with(11, "1.5;0;0;0;0;0;0;0"), "outside [0, 1]"),
-        (with(6, &long), "..."),
+        (with(7, "NaN"), "orders_per_hour NaN"),
+        (with(7, "-5"), "orders_per_hour -5"),
+        (with(8, "inf"), "return inf"),
+        (with(6, "99"), "more than the 8 robots"),
+        (with(12, "1.5;0;0;0;0;0;0;0"), "outside [0, 1]"),
+        (with(7, &long), "..."),
+        (with(2, "0123456789abcdef"), "other settings"),
     ] {
         let csv = dir.path().join("bad.csv");
         let content = format!("{header}\n{bad}\n");
@@ -586,7 +590,7 @@ fn a_sweep_csv_is_resumed_only_from_rows_that_could_be() {
     }
     // The same run twice with other figures; and twice the same.
     let csv = dir.path().join("dup.csv");
-    std::fs::write(&csv, format!("{header}\n{row}\n{}\n", with(6, "1.00"))).unwrap();
+    std::fs::write(&csv, format!("{header}\n{row}\n{}\n", with(7, "1.00"))).unwrap();
     let err = stderr(&sweep(&csv));
     assert!(err.contains("lines 2 and 3 hold the same run"), "{err}");
     std::fs::write(&csv, format!("{header}\n{row}\n{row}\n")).unwrap();

@@ -82,16 +82,17 @@ fn the_csv_counts_the_simulation_and_a_figure_draws_against_it() {
     assert!(out.status.success(), "{}", stderr(&out));
     let text = std::fs::read_to_string(&csv).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    assert_eq!(header.len(), 14, "{text}");
-    assert_eq!(&header[..3], ["scenario", "version", "module"]);
-    assert_eq!(&header[12..], ["decisions_played", "decisions_simulated"]);
+    assert_eq!(header.len(), 15, "{text}");
+    assert_eq!(&header[..4], ["scenario", "version", "settings", "module"]);
+    assert_eq!(&header[13..], ["decisions_played", "decisions_simulated"]);
     for line in text.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
         assert_eq!((f[0], f[1]), ("warehouse2", "2"), "{line}");
-        let (played, simulated): (u64, u64) = (f[12].parse().unwrap(), f[13].parse().unwrap());
+        assert_eq!(f[2].len(), 16, "a settings fingerprint: {line}");
+        let (played, simulated): (u64, u64) = (f[13].parse().unwrap(), f[14].parse().unwrap());
         assert!(played > 0, "{line}");
         // The shared reward re-simulates nothing; the difference reward a branch per choice.
-        assert_eq!(simulated == 0, f[2] == "shared", "{line}");
+        assert_eq!(simulated == 0, f[3] == "shared", "{line}");
     }
     let svg = std::fs::read_to_string(&svg).unwrap();
     assert!(svg.contains("<svg") && svg.contains("decisions simulated in training"));
@@ -111,12 +112,12 @@ fn a_sweep_refuses_an_empty_seed_range() {
     );
 }
 
-/// The CSV's rows without `train_seconds` (column 9), the one field a rerun changes.
+/// The CSV's rows without `train_seconds` (column 10), the one field a rerun changes.
 fn without_times(csv: &str) -> Vec<String> {
     csv.lines()
         .map(|l| {
             let mut f: Vec<&str> = l.split(',').collect();
-            f.remove(8);
+            f.remove(9);
             f.join(",")
         })
         .collect()
@@ -169,7 +170,7 @@ fn cells_run_one_by_one_make_the_sweeps_csv_row_for_row() {
     for index in ["0", "1", "2", "3", "4", "5", "6", "7", "3"] {
         let out = run(args(&["--cell", index, "--csv", cells.to_str().unwrap()]));
         assert!(out.status.success(), "{}", stderr(&out));
-        assert!(stdout(&out).starts_with("scenario,version,module,episodes,seed"));
+        assert!(stdout(&out).starts_with("scenario,version,settings,module,episodes,seed"));
     }
     let whole = std::fs::read_to_string(&whole).unwrap();
     let cells = std::fs::read_to_string(&cells).unwrap();

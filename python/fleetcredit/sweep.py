@@ -161,7 +161,7 @@ def main(argv=None) -> int:
     args = parser().parse_args(argv)
     try:
         overrides = assignments(args.set)
-        plan, eval_seeds, world, version = _core.sweep_plan(
+        plan, eval_seeds, made_under = _core.sweep_plan(
             args.scenario, args.budgets, args.seeds, args.credit, args.eval_seed, args.experiment, overrides
         )
     except ValueError as e:
@@ -176,7 +176,7 @@ def main(argv=None) -> int:
         print("error: --csv is required: the file the runs are written to", file=sys.stderr)
         return 2
     try:
-        done = set(_core.sweep_csv_runs(args.csv, world, version))
+        done = set(_core.sweep_csv_runs(args.csv, made_under))
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -14,7 +14,7 @@ use fleetcredit::env::{ActionMask, MultiAgentEnv, WarehouseEnv};
 use fleetcredit::experiment::{self, Experiment, HeuristicConfig, Loaded, Request, Seeds};
 use fleetcredit::jobs::evaluate;
 use fleetcredit::jobs::sweep::{SweepCell, find_run, sweep_cell, sweep_cells};
-use fleetcredit::jobs::sweep_csv::{SWEEP_HEADER, SweepCsv, parse_row, row_line};
+use fleetcredit::jobs::sweep_csv::{RunsOf, SWEEP_HEADER, SweepCsv, parse_row, row_line};
 use fleetcredit::policy::{
     Decision, FleetPolicy, ScriptedKind, ScriptedPolicy, sample_seed, uniform,
 };
@@ -752,11 +752,15 @@ fn evaluate_scripted(
     serde_json::to_string(&report).map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
+/// What a sweep's runs are made under: (scenario, version, settings fingerprint).
+type MadeUnder = (String, u32, String);
+
 /// (index, module, episodes, training seed) of one run of a sweep.
 type PlannedRun = (usize, String, usize, u64);
 
 /// A sweep's plan: its runs (index, module, episodes, seed) in the order the Rust `sweep`
-/// runs and writes them, its evaluation seeds, and the scenario's name and version. `seeds`
+/// runs and writes them, its evaluation seeds, and what its runs are made under (the
+/// scenario's name, version and settings fingerprint, for [`sweep_csv_runs`]). `seeds`
 /// is the training seeds in the grammar of `--seeds` (`N`, `A..B`, `A..=B`); every argument
 /// left out is the experiment's.
 #[pyfunction]
@@ -770,7 +774,7 @@ fn sweep_plan(
     eval_seed: Option<u64>,
     experiment: Option<&str>,
     overrides: Option<&Bound<'_, PyDict>>,
-) -> PyResult<(Vec<PlannedRun>, Vec<u64>, String, u32)> {
+) -> PyResult<(Vec<PlannedRun>, Vec<u64>, MadeUnder)> {
     let mut over = self::overrides(overrides)?;
     over.extend(plan_overrides(budgets, seeds, credit, eval_seed));
     let e = warehouse(scenario, experiment, &over)?;
@@ -782,8 +786,15 @@ fn sweep_plan(
             .map(|(k, c)| (k, c.module.to_string(), c.budget, c.seed))
             .collect(),
         e.eval_seeds(),
-        e.scenario.config.name.clone(),
-        e.scenario.config.version,
+        {
+            let of = RunsOf::new(
+                &e.scenario.config,
+                &e.training,
+                Detector::new(&e.detector),
+                &e.eval_seeds(),
+            );
+            (of.scenario, of.version, of.settings)
+        },
     ))
 }
 
@@ -867,16 +878,22 @@ fn sweep_header() -> &'static str {
     SWEEP_HEADER
 }
 
-/// Opens (or creates) a sweep CSV for runs of `scenario` at `version` as the Rust `sweep`
-/// does (a half row a killed run left is dropped, a file that is not a sweep CSV of that world
-/// refused) and returns the (module, episodes, seed) of the runs in it.
+/// Opens (or creates) a sweep CSV for runs made under `made_under` (the plan's scenario,
+/// version and settings fingerprint) as the Rust `sweep` does (a half row a killed run left
+/// is dropped, a file that is not a sweep CSV of those runs refused) and returns the
+/// (module, episodes, seed) of the runs in it.
 #[pyfunction]
 fn sweep_csv_runs(
     path: std::path::PathBuf,
-    scenario: &str,
-    version: u32,
+    made_under: MadeUnder,
 ) -> PyResult<Vec<(String, usize, u64)>> {
-    let (_, rows) = SweepCsv::open_waiting(&path, scenario, version).map_err(value_error)?;
+    let (scenario, version, settings) = made_under;
+    let of = RunsOf {
+        scenario,
+        version,
+        settings,
+    };
+    let (_, rows) = SweepCsv::open_waiting(&path, &of).map_err(value_error)?;
     Ok(rows
         .iter()
         .map(|r| (r.module.to_string(), r.episodes, r.seed))
@@ -888,8 +905,15 @@ fn sweep_csv_runs(
 #[pyfunction]
 fn sweep_csv_append(path: std::path::PathBuf, line: &str) -> PyResult<bool> {
     let row = parse_row(line.trim_end()).map_err(PyValueError::new_err)?;
-    let (mut csv, rows) =
-        SweepCsv::open_waiting(&path, &row.scenario, row.version).map_err(value_error)?;
+    let (mut csv, rows) = SweepCsv::open_waiting(
+        &path,
+        &RunsOf {
+            scenario: row.scenario.clone(),
+            version: row.version,
+            settings: row.settings.clone(),
+        },
+    )
+    .map_err(value_error)?;
     let cell = SweepCell {
         module: row.module,
         budget: row.episodes,

@@ -33,11 +33,11 @@ PORT = 6390
 
 
 def without_times(text):
-    """The CSV's rows without train_seconds (column 9), the one field a rerun changes."""
+    """The CSV's rows without train_seconds (column 10), the one field a rerun changes."""
     rows = []
     for line in text.splitlines():
         fields = line.split(",")
-        del fields[8]
+        del fields[9]
         rows.append(",".join(fields))
     return rows
 

@@ -18,7 +18,7 @@ use crate::jobs::sweep::{
     find_run, idle_figure, run_sweep, summarize, sweep_cell, sweep_cells, sweep_figure,
     team_size_figure, time_to_good,
 };
-use crate::jobs::sweep_csv::{SWEEP_HEADER, SweepCsv, row_line};
+use crate::jobs::sweep_csv::{RunsOf, SWEEP_HEADER, SweepCsv, row_line};
 use crate::policy::store::{POLICY_FORMAT, PolicyFile};
 use crate::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
 use crate::record::{EpisodeCapture, Recorder};
@@ -306,7 +306,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     let idle_figure_out = outputs.take(idle_figure_out);
     let summary_csv = outputs.take(summary_csv);
     let statics = Arc::new(Statics::new(experiment.scenario.clone()));
-    let (mut csv, done) = open_sweep_csv(args.csv.as_deref(), &statics)?;
+    let (mut csv, done) = open_sweep_csv(args.csv.as_deref(), &experiment)?;
     if !done.is_empty() {
         note!(
             "resuming: {} runs already in {}",
@@ -448,7 +448,7 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
     for (experiment, csv_path) in experiments.iter().zip(&csv_paths) {
         let t = &experiment.training;
         let statics = Arc::new(Statics::new(experiment.scenario.clone()));
-        let (mut csv, done) = open_sweep_csv(csv_path.as_deref(), &statics)?;
+        let (mut csv, done) = open_sweep_csv(csv_path.as_deref(), experiment)?;
         let eval_seeds = experiment.eval_seeds();
         let detector = detector(experiment);
         let heuristic = evaluate_heuristic(&statics, detector, &experiment.heuristic, &eval_seeds)?;
@@ -508,16 +508,25 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
 /// The sweep's `--csv`, if it names one, opened for appending, and the runs already in it.
 fn open_sweep_csv(
     path: Option<&Path>,
-    statics: &Statics,
+    experiment: &Experiment,
 ) -> Result<(Option<SweepCsv>, Vec<SweepRow>), CliError> {
     match path {
         Some(path) => {
-            let config = statics.config();
-            let (csv, done) = SweepCsv::open(path, &config.name, config.version)?;
+            let (csv, done) = SweepCsv::open(path, &runs_of(experiment))?;
             Ok((Some(csv), done))
         }
         None => Ok((None, Vec::new())),
     }
+}
+
+/// What the experiment's sweep runs are made under.
+fn runs_of(experiment: &Experiment) -> RunsOf {
+    RunsOf::new(
+        &experiment.scenario.config,
+        &experiment.training,
+        detector(experiment),
+        &experiment.eval_seeds(),
+    )
 }
 
 /// `sweep --cell INDEX`: trains and evaluates run `index` of `cells` alone, prints its row and
@@ -538,10 +547,10 @@ fn sweep_one_cell(
         });
     };
     let statics = Arc::new(Statics::new(experiment.scenario.clone()));
-    let config = statics.config();
     // The CSV is held only to read it and, after training, to append the row: the tasks of
     // an array share the file, waiting for each other's brief hold.
-    let open = |path: &Path| SweepCsv::open_waiting(path, &config.name, config.version);
+    let of = runs_of(experiment);
+    let open = |path: &Path| SweepCsv::open_waiting(path, &of);
     let done = match args.csv.as_deref() {
         Some(path) => open(path)?.1,
         None => Vec::new(),

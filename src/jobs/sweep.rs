@@ -1,6 +1,7 @@
 //! The budget sweep: for each training budget, module and training seed, train and evaluate
 //! on the same evaluation seeds; one row per run.
 
+use super::sweep_csv::RunsOf;
 use super::{evaluate, first_seen};
 use crate::credit::CreditKind;
 use crate::detect::Detector;
@@ -20,6 +21,8 @@ pub struct SweepRow {
     pub scenario: String,
     /// The scenario's version.
     pub version: u32,
+    /// The fingerprint of the settings that change the run's figures (see [`RunsOf`]).
+    pub settings: String,
     /// The credit module trained.
     pub module: CreditKind,
     /// Training budget, in episodes.
@@ -83,9 +86,11 @@ pub fn sweep_cell(
             .filter(|&&f| detector.is_freeloader(f))
             .count()
     };
+    let made_under = RunsOf::new(statics.config(), t, detector, eval_seeds);
     let row = SweepRow {
-        scenario: statics.config().name.clone(),
-        version: statics.config().version,
+        scenario: made_under.scenario,
+        version: made_under.version,
+        settings: made_under.settings,
         freeloaders_at_0_2: above(SENSITIVITY_THRESHOLDS[0]),
         freeloaders_at_0_4: above(SENSITIVITY_THRESHOLDS[1]),
         idle_fractions: idle_fractions.clone(),
@@ -593,6 +598,7 @@ mod tests {
         SweepRow {
             scenario: "warehouse8".into(),
             version: 2,
+            settings: "0".into(),
             module,
             episodes,
             seed,

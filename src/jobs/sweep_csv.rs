@@ -4,13 +4,16 @@
 //! all write through it, so their files are the same row for row.
 
 use super::sweep::SweepRow;
+use crate::detect::Detector;
+use crate::experiment::TrainingConfig;
+use crate::scenario::ScenarioConfig;
 use crate::scenario::{UnknownCreditKind, limits};
 use std::io::Read;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The first line of every sweep CSV.
-pub const SWEEP_HEADER: &str = "scenario,version,module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds,freeloaders_at_0_2,freeloaders_at_0_4,idle_fractions,decisions_played,decisions_simulated";
+pub const SWEEP_HEADER: &str = "scenario,version,settings,module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds,freeloaders_at_0_2,freeloaders_at_0_4,idle_fractions,decisions_played,decisions_simulated";
 
 /// Why a sweep CSV cannot be read or written.
 #[derive(Debug, thiserror::Error)]
@@ -34,6 +37,53 @@ pub enum SweepCsvError {
     },
 }
 
+/// What a sweep's runs were made under: the world, its version, and a fingerprint of every
+/// setting that changes a run's figures besides its module, budget and training seed (the
+/// world's values, the learner's settings, the detector's threshold, the evaluation seed
+/// and episodes). A resume takes only rows made under the same.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunsOf {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The scenario's version.
+    pub version: u32,
+    /// 16 hexadecimal digits (FNV-1a of the settings as JSON).
+    pub settings: String,
+}
+
+impl RunsOf {
+    /// What runs of `world` trained with `t` and evaluated by `detector` on `eval_seeds` are
+    /// made under.
+    pub fn new(
+        world: &ScenarioConfig,
+        t: &TrainingConfig,
+        detector: Detector,
+        eval_seeds: &[u64],
+    ) -> RunsOf {
+        // The modules and the budget are each row's own.
+        let mut learner = t.clone();
+        learner.credit.clear();
+        learner.episodes = 0;
+        learner.eval_episodes = eval_seeds.len();
+        let text = serde_json::json!({
+            "world": world,
+            "training": learner,
+            "idle_threshold": detector.idle_threshold,
+            "eval_seed": eval_seeds.first(),
+        })
+        .to_string();
+        // FNV-1a, 64 bits: stable across builds and machines, unlike std's hasher.
+        let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+        });
+        RunsOf {
+            scenario: world.name.clone(),
+            version: world.version,
+            settings: format!("{hash:016x}"),
+        }
+    }
+}
+
 /// A sweep CSV open for appending.
 pub struct SweepCsv {
     path: PathBuf,
@@ -44,12 +94,8 @@ impl SweepCsv {
     /// Opens (or creates) the CSV for runs in world `scenario` at `version`, and returns the
     /// runs already in it; a run of another world is an error, and so is a CSV another sweep
     /// holds open (its lock): a sweep holds its CSV while it runs.
-    pub fn open(
-        path: &Path,
-        scenario: &str,
-        version: u32,
-    ) -> Result<(SweepCsv, Vec<SweepRow>), SweepCsvError> {
-        Self::open_locked(path, scenario, version, false)
+    pub fn open(path: &Path, of: &RunsOf) -> Result<(SweepCsv, Vec<SweepRow>), SweepCsvError> {
+        Self::open_locked(path, of, false)
     }
 
     /// [`SweepCsv::open`], waiting for another holder's lock instead of refusing: for writers
@@ -57,18 +103,17 @@ impl SweepCsv {
     /// driver), so many of them share one file.
     pub fn open_waiting(
         path: &Path,
-        scenario: &str,
-        version: u32,
+        of: &RunsOf,
     ) -> Result<(SweepCsv, Vec<SweepRow>), SweepCsvError> {
-        Self::open_locked(path, scenario, version, true)
+        Self::open_locked(path, of, true)
     }
 
     fn open_locked(
         path: &Path,
-        scenario: &str,
-        version: u32,
+        of: &RunsOf,
         wait: bool,
     ) -> Result<(SweepCsv, Vec<SweepRow>), SweepCsvError> {
+        let (scenario, version) = (of.scenario.as_str(), of.version);
         let io = |source| SweepCsvError::Io {
             path: path.to_path_buf(),
             source,
@@ -154,6 +199,13 @@ impl SweepCsv {
                     row.version
                 )));
             }
+            if row.settings != of.settings {
+                return Err(resume(format!(
+                    "line {at}: a run made under other settings (fingerprint {}, this sweep's is {}: another evaluation seed, evaluation episode count, learner setting or world value); name another file",
+                    limits::excerpt(&row.settings),
+                    of.settings
+                )));
+            }
             let same_run = |r: &SweepRow| {
                 (r.module, r.episodes, r.seed) == (row.module, row.episodes, row.seed)
             };
@@ -208,9 +260,10 @@ pub fn row_line(row: &SweepRow) -> String {
         .map(|f| format!("{f:.4}"))
         .collect();
     format!(
-        "{},{},{},{},{},{},{:.2},{:.3},{:.3},{},{},{},{},{}\n",
+        "{},{},{},{},{},{},{},{:.2},{:.3},{:.3},{},{},{},{},{}\n",
         row.scenario,
         row.version,
+        row.settings,
         row.module,
         row.episodes,
         row.seed,
@@ -229,14 +282,15 @@ pub fn row_line(row: &SweepRow) -> String {
 /// A CSV line (without its newline) as a run.
 pub fn parse_row(line: &str) -> Result<SweepRow, String> {
     let all: Vec<&str> = line.split(',').collect();
-    if all.len() != 14 {
-        return Err(format!("expected 14 fields, found {}", all.len()));
+    if all.len() != 15 {
+        return Err(format!("expected 15 fields, found {}", all.len()));
     }
     let bad = |what: &str| format!("`{}`: {what} is not a number", limits::excerpt(line));
-    let f = &all[2..];
+    let f = &all[3..];
     SweepRow {
         scenario: all[0].to_string(),
         version: all[1].parse().map_err(|_| bad("version"))?,
+        settings: all[2].to_string(),
         module: f[0].parse().map_err(|e: UnknownCreditKind| e.to_string())?,
         episodes: f[1].parse().map_err(|_| bad("episodes"))?,
         seed: f[2].parse().map_err(|_| bad("seed"))?,
