@@ -633,3 +633,93 @@ fn a_sweep_csv_is_resumed_only_from_rows_that_could_be() {
         "{err}"
     );
 }
+
+/// Every long command notices Ctrl-C at its next safe point: it exits non-zero, writes only
+/// what finished (no unfinished run as a row, no cut-short timing), and leaves no temporary.
+#[test]
+fn bench_team_size_and_fidelity_stop_at_an_interrupt_keeping_only_what_finished() {
+    let dir = TempDir::new("sigint-jobs");
+    let bench_json = dir.path().join("bench.json");
+    let out = dir.path().join("team");
+    let fidelity_json = dir.path().join("fidelity.json");
+    let runs: [Vec<String>; 3] = [
+        [
+            "bench",
+            "--credit",
+            "shared",
+            "--budgets",
+            "100000",
+            "--json",
+        ]
+        .map(String::from)
+        .into_iter()
+        .chain([bench_json.display().to_string()])
+        .collect(),
+        [
+            "team-size",
+            "--scenarios",
+            "warehouse2",
+            "--credit",
+            "shared",
+            "--budgets",
+            "100000",
+            "--out",
+        ]
+        .map(String::from)
+        .into_iter()
+        .chain([out.display().to_string()])
+        .collect(),
+        [
+            "fidelity",
+            "--scenario",
+            "warehouse2",
+            "--credit",
+            "shared",
+            "--budgets",
+            "100000",
+            "--json",
+        ]
+        .map(String::from)
+        .into_iter()
+        .chain([fidelity_json.display().to_string()])
+        .collect(),
+    ];
+    for args in &runs {
+        let child = spawn(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        std::thread::sleep(Duration::from_millis(2500));
+        signal(&child, "INT");
+        let (status, _, stderr) = wait(child, Duration::from_secs(60));
+        assert!(
+            !status.success(),
+            "{}: an interrupted run exits non-zero",
+            args[0]
+        );
+        assert!(stderr.contains("interrupted"), "{}: {stderr}", args[0]);
+    }
+    assert!(!bench_json.exists(), "no bench report of cut-short timings");
+    let csv = std::fs::read_to_string(out.join("scaling_warehouse2.csv")).unwrap();
+    assert_eq!(
+        csv.lines().count(),
+        1,
+        "the unfinished run is not a row: {csv}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&fidelity_json).unwrap()).unwrap();
+    assert_eq!(report["partial"], true);
+    assert_eq!(
+        report["runs"].as_array().unwrap().len(),
+        0,
+        "no unfinished run"
+    );
+    let temporaries = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .starts_with('.')
+        })
+        .count();
+    assert_eq!(temporaries, 0);
+}

@@ -706,7 +706,7 @@ pub(super) fn bench_job(args: &BenchArgs) -> Result<(), CliError> {
     let json = plan.file("--json", args.json.as_ref());
     let json = plan.open(&experiment_inputs(&experiment))?.take(json);
     let statics = Arc::new(Statics::new(experiment.scenario.clone()));
-    let report = bench(&statics, &experiment, args.repeats as usize);
+    let report = bench(&statics, &experiment, args.repeats as usize)?;
     say!("{}", report.table());
     if let Some(out) = json {
         out.commit_json(&report)?;

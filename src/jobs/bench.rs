@@ -5,6 +5,7 @@
 
 use crate::credit::CreditKind;
 use crate::experiment::{Experiment, HeuristicConfig};
+use crate::interrupt::Interrupted;
 use crate::policy::{ScriptedKind, ScriptedPolicy};
 use crate::rollout::run_episode;
 use crate::sim::Statics;
@@ -98,8 +99,13 @@ fn rollouts(
 }
 
 /// Runs the benchmark on `statics` (the world of `experiment`) for the experiment's modules,
-/// a whole training run at its budget.
-pub fn bench(statics: &Arc<Statics>, experiment: &Experiment, repeats: usize) -> BenchReport {
+/// a whole training run at its budget. An interrupt stops it (a timing cut short by it is
+/// never reported).
+pub fn bench(
+    statics: &Arc<Statics>,
+    experiment: &Experiment,
+    repeats: usize,
+) -> Result<BenchReport, Interrupted> {
     let modules = &experiment.training.credit[..];
     let threads = rayon::current_num_threads();
     let one = rayon::ThreadPoolBuilder::new()
@@ -113,7 +119,9 @@ pub fn bench(statics: &Arc<Statics>, experiment: &Experiment, repeats: usize) ->
     let episodes = 8 * threads;
     let episode_s = statics.config().episode_s;
     let (t1, ticks, decisions) = rollouts(statics, &experiment.heuristic, &one, episodes, repeats);
+    crate::interrupt::check()?;
     let (ta, _, _) = rollouts(statics, &experiment.heuristic, &all, episodes, repeats);
+    crate::interrupt::check()?;
     let sim_s = episode_s * episodes as f64;
     let t = &experiment.training;
     // Decisions played and what each module re-simulated, over the timed whole runs.
@@ -149,8 +157,11 @@ pub fn bench(statics: &Arc<Statics>, experiment: &Experiment, repeats: usize) ->
             .collect()
     };
     let train_iteration_seconds = time_training(None);
+    crate::interrupt::check()?;
     let train_run_seconds = time_training(Some(t.episodes));
-    BenchReport {
+    // Training stops at an interrupt: its timings would be of shorter runs.
+    crate::interrupt::check()?;
+    Ok(BenchReport {
         scenario: statics.config().name.clone(),
         threads,
         episodes,
@@ -165,7 +176,7 @@ pub fn bench(statics: &Arc<Statics>, experiment: &Experiment, repeats: usize) ->
         train_budget_episodes: t.episodes,
         train_run_seconds,
         resimulation,
-    }
+    })
 }
 
 impl BenchReport {
