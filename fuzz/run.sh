@@ -9,7 +9,7 @@ seconds=${1:-60}
 export CARGO_TARGET_DIR="${FUZZ_TARGET_DIR:-$HOME/.cache/fleetcredit/fuzz-target}"
 corpus=$(mktemp -d)
 trap 'rm -rf "$corpus"' EXIT
-mkdir -p "$corpus"/{scenario_toml,layout_map,world_ticks}
+mkdir -p "$corpus"/{scenario_toml,layout_map,world_ticks,sweep_csv}
 cp ../scenarios/*.toml "$corpus/scenario_toml/"
 for f in ../experiments/*.toml; do cp "$f" "$corpus/scenario_toml/experiment-$(basename "$f")"; done
 for f in ../assets/layouts/*.txt; do
@@ -17,7 +17,9 @@ for f in ../assets/layouts/*.txt; do
   { printf '\001'; cat "$f"; } > "$corpus/layout_map/$(basename "$f")"
   { printf '\001\007'; cat "$f"; } > "$corpus/world_ticks/$(basename "$f")"
 done
-for target in scenario_toml layout_map world_ticks; do
+head -3 ../results/sweep_warehouse8.csv > "$corpus/sweep_csv/three_rows.csv"
+head -1 ../results/sweep_warehouse8.csv > "$corpus/sweep_csv/header.csv"
+for target in scenario_toml layout_map world_ticks sweep_csv; do
   log="$corpus/$target.log"
   if ! cargo +nightly fuzz run "$target" "$corpus/$target" -- \
       -max_total_time="$seconds" -rss_limit_mb=4096 -timeout=20 > "$log" 2>&1; then
