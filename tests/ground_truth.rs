@@ -9,7 +9,7 @@ use fleetcredit::credit::{
     self, CreditContext, CreditKind, CriticHeads, CriticSettings, ground_truth::branch_return,
 };
 use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
-use fleetcredit::jobs::evaluation_seeds;
+use fleetcredit::experiment::evaluation_seeds;
 use fleetcredit::jobs::fidelity::{FidelityJob, Truth};
 use fleetcredit::policy::{ActorFleet, sample_seed};
 use fleetcredit::rollout::{Batch, collect_batch};

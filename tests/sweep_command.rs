@@ -185,8 +185,9 @@ fn cells_run_one_by_one_make_the_sweeps_csv_row_for_row() {
 
 #[test]
 fn one_number_is_one_seed_and_a_range_is_a_range() {
-    let cells = |seeds: &str| {
-        let out = fleetcredit(&[
+    // The runs a sweep of warehouse2 lists with these flags.
+    let cells = |flags: &[&str]| {
+        let mut args = vec![
             "sweep",
             "--scenario",
             "warehouse2",
@@ -194,10 +195,10 @@ fn one_number_is_one_seed_and_a_range_is_a_range() {
             "shared",
             "--budgets",
             "2",
-            "--seeds",
-            seeds,
             "--list-cells",
-        ]);
+        ];
+        args.extend_from_slice(flags);
+        let out = fleetcredit(&args);
         assert!(out.status.success(), "{}", stderr(&out));
         stdout(&out)
             .lines()
@@ -205,28 +206,19 @@ fn one_number_is_one_seed_and_a_range_is_a_range() {
             .map(String::from)
             .collect::<Vec<_>>()
     };
-    assert_eq!(cells("5"), ["0,shared,2,5"], "--seeds 5 is seed 5 alone");
     assert_eq!(
-        cells("1..=3"),
+        cells(&["--seeds", "5"]),
+        ["0,shared,2,5"],
+        "--seeds 5 is seed 5 alone"
+    );
+    assert_eq!(
+        cells(&["--seeds", "1..=3"]),
         ["0,shared,2,1", "1,shared,2,2", "2,shared,2,3"]
     );
-    assert_eq!(cells("1..3"), ["0,shared,2,1", "1,shared,2,2"]);
-    // Without --seeds, the evaluation seed alone.
-    let out = fleetcredit(&[
-        "sweep",
-        "--scenario",
-        "warehouse2",
-        "--credit",
-        "shared",
-        "--budgets",
-        "2",
-        "--eval-seed",
-        "9",
-        "--list-cells",
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
     assert_eq!(
-        stdout(&out).lines().skip(1).collect::<Vec<_>>(),
-        ["0,shared,2,9"]
+        cells(&["--seeds", "1..3"]),
+        ["0,shared,2,1", "1,shared,2,2"]
     );
+    // Without --seeds, the evaluation seed alone.
+    assert_eq!(cells(&["--eval-seed", "9"]), ["0,shared,2,9"]);
 }

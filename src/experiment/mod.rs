@@ -107,9 +107,7 @@ impl Experiment {
 
     /// Evaluation seeds `eval_seed, eval_seed + 1, ...`, `training.eval_episodes` of them.
     pub fn eval_seeds(&self) -> Vec<u64> {
-        (0..self.training.eval_episodes as u64)
-            .map(|k| self.eval_seed + k)
-            .collect()
+        evaluation_seeds(self.eval_seed, self.training.eval_episodes)
     }
 
     /// The scenario's name and version, as reports print it: `warehouse8 v2`.
@@ -130,6 +128,11 @@ impl Experiment {
             self.files.first().map_or(&self.scenario.path, |p| p),
         )
     }
+}
+
+/// Evaluation episode k uses seed `seed + k`: the seeds of `episodes` episodes.
+pub fn evaluation_seeds(seed: u64, episodes: usize) -> Vec<u64> {
+    (0..episodes as u64).map(|k| seed + k).collect()
 }
 
 /// An experiment file of a warehouse, as written.

@@ -30,11 +30,6 @@ pub fn first_seen<T: PartialEq>(items: impl IntoIterator<Item = T>) -> Vec<T> {
     seen
 }
 
-/// Evaluation episode k uses seed + k.
-pub fn evaluation_seeds(seed: u64, episodes: usize) -> Vec<u64> {
-    (0..episodes as u64).map(|k| seed + k).collect()
-}
-
 /// Evaluates a fleet on `seeds` with the freeloader detector (knockout marginals included
 /// if `knockout`).
 pub fn evaluate(
