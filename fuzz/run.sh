@@ -9,7 +9,7 @@ seconds=${1:-60}
 export CARGO_TARGET_DIR="${FUZZ_TARGET_DIR:-$HOME/.cache/fleetcredit/fuzz-target}"
 corpus=$(mktemp -d)
 trap 'rm -rf "$corpus"' EXIT
-mkdir -p "$corpus"/{scenario_toml,layout_map,world_ticks,sweep_csv}
+mkdir -p "$corpus"/{scenario_toml,layout_map,world_ticks,sweep_csv,policy_file}
 cp ../scenarios/*.toml "$corpus/scenario_toml/"
 for f in ../experiments/*.toml; do cp "$f" "$corpus/scenario_toml/experiment-$(basename "$f")"; done
 for f in ../assets/layouts/*.txt; do
@@ -19,7 +19,9 @@ for f in ../assets/layouts/*.txt; do
 done
 head -3 ../results/sweep_warehouse8.csv > "$corpus/sweep_csv/three_rows.csv"
 head -1 ../results/sweep_warehouse8.csv > "$corpus/sweep_csv/header.csv"
-for target in scenario_toml layout_map world_ticks sweep_csv; do
+# Two stored warehouse2 coma fleets (linear actors, and one hidden layer of 3).
+cp seeds/policy_file/*.json "$corpus/policy_file/"
+for target in scenario_toml layout_map world_ticks sweep_csv policy_file; do
   log="$corpus/$target.log"
   if ! cargo +nightly fuzz run "$target" "$corpus/$target" -- \
       -max_total_time="$seconds" -rss_limit_mb=4096 -timeout=20 > "$log" 2>&1; then

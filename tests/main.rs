@@ -23,3 +23,4 @@ mod properties;
 mod recording;
 mod sweep_command;
 mod training;
+mod unprivileged;

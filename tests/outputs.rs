@@ -124,9 +124,22 @@ fn stored_fleets_that_do_not_fit_are_refused() {
     std::fs::write(policies.join("shared.json"), v.to_string()).unwrap();
     let err = load("shared");
     assert!(
-        err.contains("robot 3's policy gives non-finite probabilities"),
+        err.contains("robot 3's actor can reach a logit of") && err.contains("overflow"),
         "{err}"
     );
+    // Weights that stay finite on the all-0 and all-1 observations (-3e38 + 3e38 + 3e38
+    // ... cancels) but overflow on others, such as (0, 1, 1, ...).
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let net = &mut v["fleet"]["actors"][5]["net"];
+    let actions = net["sizes"][1].as_u64().unwrap() as usize;
+    let params = net["params"].as_array_mut().unwrap();
+    for input in 0..3 {
+        let w = if input == 0 { -3e38 } else { 3e38 };
+        params[input * actions] = serde_json::json!(w);
+    }
+    std::fs::write(policies.join("shared.json"), v.to_string()).unwrap();
+    let err = load("shared");
+    assert!(err.contains("robot 5's actor can reach a logit"), "{err}");
 }
 
 /// Starts the binary with `args`, its output captured.

@@ -4,8 +4,8 @@
 
 use crate::common;
 
-use fleetcredit::env::WarehouseEnv;
-use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
+use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
+use fleetcredit::policy::{Decision, ScriptedKind, ScriptedPolicy};
 use fleetcredit::rollout::{Observer, Rollout};
 use fleetcredit::scenario::{Scenario, ScenarioConfig, parse_toml};
 use fleetcredit::sim::Statics;
@@ -49,6 +49,18 @@ struct Invariants {
 }
 
 impl Observer<WarehouseEnv> for Invariants {
+    /// Every observation lies in [0, 1] (what the stored-fleet check relies on).
+    fn before_decision(&mut self, env: &WarehouseEnv, _decision: &Decision) {
+        let mut obs = vec![0.0; env.obs_dim()];
+        for agent in 0..env.n_agents() {
+            env.observe(agent, &mut obs);
+            assert!(
+                obs.iter().all(|v| (0.0..=1.0).contains(v)),
+                "robot {agent} observes {obs:?}"
+            );
+        }
+    }
+
     fn after_tick(&mut self, env: &WarehouseEnv) {
         let w = env.world();
         let cfg = w.config();

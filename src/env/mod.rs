@@ -97,7 +97,8 @@ pub trait MultiAgentEnv: Clone + Send + Sync {
 
     /// Starts a new episode.
     fn reset(&mut self, seed: u64);
-    /// Writes agent `agent`'s observation into `out` (length [`MultiAgentEnv::obs_dim`]).
+    /// Writes agent `agent`'s observation into `out` (length [`MultiAgentEnv::obs_dim`]),
+    /// every feature in [0, 1] (stored fleets are checked against that box).
     fn observe(&self, agent: usize, out: &mut [f32]);
     /// Writes the global state into `out` (length [`MultiAgentEnv::state_dim`]).
     fn global_state(&self, out: &mut [f32]);

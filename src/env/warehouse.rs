@@ -123,7 +123,8 @@ impl MultiAgentEnv for WarehouseEnv {
         let battery = (robot.battery / cfg.battery.capacity) as f32;
         out[0] = battery;
         out[1] = (robot.task == Task::Free) as u8 as f32;
-        out[2] = w.orders().pending().len() as f32 / cfg.orders.max_pending as f32;
+        // At most 1: a stranded robot's order goes back to a queue that may be full.
+        out[2] = (w.orders().pending().len() as f32 / cfg.orders.max_pending as f32).min(1.0);
         out[3] = w.nearest_order_m(id).map_or(1.0, |d| d / diameter);
         out[4] = w.nearest_free_pad_m(id).map_or(1.0, |d| d / diameter);
         out[5] = w.free_pad_count() as f32 / layout.charging_pads.len() as f32;
@@ -210,7 +211,7 @@ impl MultiAgentEnv for WarehouseEnv {
             at += 1;
         }
         let t = &mut out[at..at + STATE_TEAM];
-        t[0] = w.orders().pending().len() as f32 / cfg.orders.max_pending as f32;
+        t[0] = (w.orders().pending().len() as f32 / cfg.orders.max_pending as f32).min(1.0);
         t[1] = w.free_pad_count() as f32 / layout.charging_pads.len() as f32;
         t[2] = (1.0 - w.time_s() / cfg.episode_s).max(0.0) as f32;
     }

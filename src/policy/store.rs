@@ -151,24 +151,23 @@ impl PolicyFile {
                 "a weight is {w} (every weight must be a finite 32-bit number)"
             )));
         }
-        // Finite weights can still overflow (3.4e38 is finite): every robot's policy must give
-        // finite probabilities on observations of this scenario (the first decision's, and
-        // the corners of the observation box, every feature 0 or 1).
-        let (mut obs, mut logits) = (vec![0.0f32; env.obs_dim()], Vec::new());
-        let mut probs = vec![0.0f32; env.n_actions()];
-        for agent in 0..robots {
-            let mask = env.available_actions(agent);
-            env.observe(agent, &mut obs);
-            let first = obs.clone();
-            for sample in [first, vec![0.0; obs.len()], vec![1.0; obs.len()]] {
-                file.fleet
-                    .actor(agent)
-                    .probs(&sample, mask, &mut logits, &mut probs);
-                if probs.iter().any(|p| !p.is_finite()) {
-                    return Err(mismatch(format!(
-                        "robot {agent}'s policy gives non-finite probabilities (its weights overflow)"
-                    )));
-                }
+        // Finite weights can still overflow (3.4e38 is finite). Every observation lies in
+        // the box [0, 1]^obs_dim, so a bound on each unit's magnitude over the whole box
+        // (|b_j| + sum_i |w_ji| * bound_i, layer by layer, in f64) bounds every partial
+        // sum the forward pass computes; logits within LOGIT_BOUND give finite
+        // probabilities on every observation the scenario can produce.
+        for (index, actor) in file.fleet.actors.iter().enumerate() {
+            let bound = logit_bound(&actor.net);
+            if bound > LOGIT_BOUND {
+                let whose = if file.fleet.shared {
+                    "the shared actor".to_string()
+                } else {
+                    format!("robot {index}'s actor")
+                };
+                return Err(mismatch(format!(
+                    "{whose} can reach a logit of {bound:.3e} on observations in [0, 1] \
+                     (at most {LOGIT_BOUND:e}): its weights overflow"
+                )));
             }
         }
         Ok(file)
@@ -182,4 +181,38 @@ impl PolicyFile {
             source,
         })
     }
+}
+
+/// The largest logit magnitude a stored actor may reach on an observation in the box
+/// [0, 1]^obs_dim: far below `f32::MAX` (3.4e38), so the forward pass and the softmax stay
+/// finite, and far above anything training produces.
+pub const LOGIT_BOUND: f64 = 1e30;
+
+/// An upper bound on |output| of `net` over inputs in [0, 1]^inputs (ReLU hidden layers):
+/// per unit, |b| + sum |w| * (the bound of its input), in f64; infinite when it overflows.
+fn logit_bound(net: &crate::nn::Mlp) -> f64 {
+    let mut bounds = vec![1.0f64; net.sizes[0]];
+    for l in 0..net.sizes.len() - 1 {
+        let (fan_in, fan_out) = (net.sizes[l], net.sizes[l + 1]);
+        let start: usize = net
+            .sizes
+            .windows(2)
+            .take(l)
+            .map(|w| w[0] * w[1] + w[1])
+            .sum();
+        let (weights, bias) = net.params[start..].split_at(fan_in * fan_out);
+        // Column-major, as the forward pass reads it: input i's weights are
+        // weights[i * fan_out..(i + 1) * fan_out].
+        let mut next: Vec<f64> = bias[..fan_out].iter().map(|b| (*b as f64).abs()).collect();
+        for (i, &bound_i) in bounds.iter().enumerate() {
+            for (n, w) in next
+                .iter_mut()
+                .zip(&weights[i * fan_out..(i + 1) * fan_out])
+            {
+                *n += (*w as f64).abs() * bound_i;
+            }
+        }
+        bounds = next;
+    }
+    bounds.into_iter().fold(0.0, f64::max)
 }
