@@ -33,7 +33,11 @@ fuzz_target!(|data: &[u8]| {
     std::fs::write(&path, data).expect("a temporary file");
     let mut env = WarehouseEnv::new(statics(), 7);
     let read = PolicyFile::read(&path, CreditKind::Coma, "warehouse2", &env);
-    assert_eq!(std::fs::read(&path).expect("still there"), data, "reading keeps the file");
+    assert_eq!(
+        std::fs::read(&path).expect("still there"),
+        data,
+        "reading keeps the file"
+    );
     let _ = std::fs::remove_file(&path);
     let Ok(file) = read else {
         return;
@@ -54,10 +58,15 @@ fuzz_target!(|data: &[u8]| {
             file.fleet
                 .actor(agent)
                 .probs(obs, mask, &mut logits, &mut probs);
-            assert!(probs.iter().all(|p| p.is_finite() && *p >= 0.0), "{probs:?}");
+            assert!(
+                probs.iter().all(|p| p.is_finite() && *p >= 0.0),
+                "{probs:?}"
+            );
             let sum: f32 = probs.iter().sum();
             assert!((sum - 1.0).abs() < 1e-3, "probabilities sum to {sum}");
         }
     }
-    Rollout::new(&file.fleet, 7).horizon(5).run(&mut env, &mut ());
+    Rollout::new(&file.fleet, 7)
+        .horizon(5)
+        .run(&mut env, &mut ());
 });

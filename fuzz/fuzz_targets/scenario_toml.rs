@@ -21,7 +21,9 @@ fuzz_target!(|data: &[u8]| {
     let _ = EffortConfig::from_toml(text, path);
     let _ = ScalingConfig::from_toml(text, path);
     if let Ok(experiment) = parse_toml::<ExperimentConfig>(text, path) {
-        let _ = experiment.validate().map_err(|v| v.in_file(path).to_string());
+        let _ = experiment
+            .validate()
+            .map_err(|v| v.in_file(path).to_string());
     }
 });
 

@@ -24,7 +24,11 @@ fuzz_target!(|data: &[u8]| {
         settings: "9b2002000fc6e600".into(),
     };
     if SweepCsv::open(&path, &of).is_err() {
-        assert_eq!(std::fs::read(&path).expect("still there"), data, "a refused file is kept");
+        assert_eq!(
+            std::fs::read(&path).expect("still there"),
+            data,
+            "a refused file is kept"
+        );
     }
     let _ = std::fs::remove_file(&path);
 });
