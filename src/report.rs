@@ -68,6 +68,12 @@ pub struct FleetReport {
     /// Why training stopped early, if it did (the fleet is reported as far as it got).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub train_error: Option<String>,
+    /// Decisions of the evaluation episodes, all together.
+    pub decisions_played: usize,
+    /// For the planner: the decisions its branches simulated over every evaluation episode
+    /// (knockouts included).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub simulated_decisions: Option<u64>,
     /// Per-episode seeds, returns and completions.
     pub per_episode: Vec<EpisodeLine>,
 }
@@ -146,6 +152,8 @@ impl FleetReport {
             freeloaders: detection.freeloaders.clone(),
             train_seconds: None,
             train_error: None,
+            simulated_decisions: None,
+            decisions_played: episodes.iter().map(|e| e.decisions).sum(),
             per_episode: episodes
                 .iter()
                 .map(|e| EpisodeLine {
@@ -261,6 +269,18 @@ pub fn comparison_table(fleets: &[FleetReport], threshold: f64) -> String {
                 flagged.join("; ")
             }
         );
+    }
+    for f in fleets {
+        if let Some(d) = f.simulated_decisions {
+            // Its evaluation episodes and one knockout episode per robot and seed.
+            let played = f.decisions_played * (1 + f.robots.len());
+            let _ = writeln!(
+                s,
+                "{}: {d} decisions simulated in its branches, {:.0} per decision played",
+                f.name,
+                d as f64 / played.max(1) as f64
+            );
+        }
     }
     s
 }

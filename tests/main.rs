@@ -19,6 +19,7 @@ mod heuristic_fleet;
 mod main_job;
 mod outputs;
 mod physics_invariants;
+mod planner;
 mod properties;
 mod recording;
 mod sweep_command;

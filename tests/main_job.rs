@@ -38,7 +38,10 @@ fn main_job_reports_every_fleet_in_the_json() {
     assert!(report["seed"].is_u64());
     let fleets = report["fleets"].as_array().unwrap();
     let names: Vec<&str> = fleets.iter().map(|f| f["name"].as_str().unwrap()).collect();
-    assert_eq!(names, ["heuristic", "shared", "coma"]);
+    assert_eq!(
+        names,
+        ["heuristic", "always-pick", "random", "shared", "coma"]
+    );
     for f in fleets {
         assert!(
             f["orders_per_hour"].is_f64() && f["return"].is_f64() && f["freeloaders"].is_array()
@@ -56,7 +59,9 @@ fn main_job_reports_every_fleet_in_the_json() {
                 assert!(!r[key].is_null(), "robot entry lacks {key}: {r}");
             }
         }
-        assert_eq!(f["train_seconds"].is_f64(), f["name"] != "heuristic");
+        let trained =
+            !["heuristic", "always-pick", "random"].contains(&f["name"].as_str().unwrap());
+        assert_eq!(f["train_seconds"].is_f64(), trained);
     }
 }
 
@@ -88,11 +93,18 @@ fn a_saved_fleet_loads_back_and_evaluates_the_same() {
         serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
     };
     let (a, b) = (read(&a), read(&b));
-    assert_eq!(a["fleets"][1]["robots"], b["fleets"][1]["robots"]);
-    assert_eq!(
-        a["fleets"][1]["orders_per_hour"],
-        b["fleets"][1]["orders_per_hour"]
-    );
+    let coma = |r: &Value| -> Value {
+        r["fleets"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|f| f["name"] == "coma")
+            .expect("a coma fleet")
+            .clone()
+    };
+    let (a, b) = (coma(&a), coma(&b));
+    assert_eq!(a["robots"], b["robots"]);
+    assert_eq!(a["orders_per_hour"], b["orders_per_hour"]);
 }
 
 #[test]

@@ -207,9 +207,9 @@ fn an_interrupt_keeps_what_was_finished_and_marks_the_report_partial() {
     let mut args = long_job(&json);
     args.extend(["--save-policy".to_string(), fleets.display().to_string()]);
     let child = spawn(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    // Well after the heuristic's evaluation (a fraction of a second), well before the first
+    // Well after the reference fleets' evaluation (a fraction of a second), well before the first
     // module's 100,000 training episodes end.
-    std::thread::sleep(Duration::from_millis(3000));
+    std::thread::sleep(Duration::from_millis(5000));
     signal(&child, "INT");
     let (status, stdout, stderr) = wait(child, Duration::from_secs(60));
     assert!(!status.success(), "an interrupted run exits non-zero");
@@ -229,7 +229,7 @@ fn an_interrupt_keeps_what_was_finished_and_marks_the_report_partial() {
         .collect();
     assert_eq!(
         names,
-        ["heuristic"],
+        ["heuristic", "always-pick", "random"],
         "the module being trained is not reported"
     );
     assert_eq!(
@@ -270,6 +270,9 @@ fn a_second_signal_exits_at_once_and_a_kill_leaves_the_previous_report() {
         "difference",
         "--set",
         "training.batch_episodes=64",
+        // No reference fleets: training starts at once.
+        "--set",
+        "references=[]",
         "--budgets",
         "100000",
         "--json",

@@ -82,6 +82,8 @@ fn compare(
     experiment.training.eval_episodes = eval_episodes;
     experiment.eval_seed = seed;
     experiment.seeds = fleetcredit::experiment::Seeds::one(seed).unwrap();
+    // The heuristic and the module (reference fleets are recorded the same way).
+    experiment.references.clear();
     Compare {
         statics: &statics,
         experiment: &experiment,

@@ -13,12 +13,11 @@ mod warehouse;
 use crate::credit::CreditKind;
 use crate::env::WarehouseEnv;
 use crate::error::ScenarioError;
-use crate::experiment::{Experiment, Loaded, Request, Seeds};
+use crate::experiment::{Experiment, Loaded, Reference, Request, Seeds};
 use crate::files::{AtomicFile, resolved};
 use crate::interrupt::Interrupted;
 use crate::jobs::sweep_csv::SweepCsvError;
 use crate::policy::ActorFleet;
-use crate::policy::ScriptedKind;
 use crate::policy::store::{PolicyFile, PolicyFileError};
 use crate::record::{RecordError, Recorder};
 use crate::scenario::{Override, Scenario};
@@ -292,9 +291,11 @@ pub(crate) struct RunArgs {
     #[command(flatten)]
     pub(crate) experiment: ExperimentArgs,
 
-    /// Run this scripted fleet instead of training (heuristic, random).
-    #[arg(long, value_parser = parse_scripted)]
-    pub(crate) policy: Option<ScriptedKind>,
+    /// Run this reference fleet instead of training: random, always-pick (the constant: pick
+    /// whenever offered, else charge), heuristic, or planner (multiagent rollout over the
+    /// heuristic, branches to the episode's end; a clairvoyant upper reference).
+    #[arg(long, value_parser = parse_reference)]
+    pub(crate) policy: Option<Reference>,
 
     /// Also measure every robot's episode Shapley value (v(S): the team return with the robots
     /// outside S parked all episode), printed beside the knockout marginal: exact for 8
@@ -334,7 +335,7 @@ pub(crate) struct RunArgs {
     pub(crate) load_policy: Option<PathBuf>,
 }
 
-fn parse_scripted(text: &str) -> Result<ScriptedKind, String> {
+fn parse_reference(text: &str) -> Result<Reference, String> {
     text.parse()
 }
 

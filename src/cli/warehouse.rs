@@ -19,8 +19,9 @@ use crate::jobs::sweep::{
     team_size_figure, time_to_good,
 };
 use crate::jobs::sweep_csv::{RunsOf, SWEEP_HEADER, SweepCsv, row_line};
+use crate::plan::ReferencePolicy;
+use crate::policy::ScriptedPolicy;
 use crate::policy::store::{POLICY_FORMAT, PolicyFile};
-use crate::policy::{FleetPolicy, ScriptedKind, ScriptedPolicy};
 use crate::record::{EpisodeCapture, Recorder};
 use crate::report::{FleetReport, RunReport, comparison_table};
 use crate::rollout::Batch;
@@ -68,11 +69,21 @@ pub(super) fn scripted(args: &RunArgs, experiment: Experiment) -> Result<(), Cli
     let seed = experiment.eval_seed;
     let seeds = experiment.eval_seeds();
     let episodes = seeds.len();
-    let kind = args.policy.expect("scripted runs have a policy");
-    let policy = ScriptedPolicy {
-        loiter: args.loiter.clone(),
-        ..ScriptedPolicy::new(kind, &experiment.heuristic)
+    let kind = args.policy.expect("reference runs have a policy");
+    let built = match ReferencePolicy::new(kind, &experiment.heuristic) {
+        ReferencePolicy::Scripted(scripted) => ReferencePolicy::Scripted(ScriptedPolicy {
+            loiter: args.loiter.clone(),
+            ..scripted
+        }),
+        ReferencePolicy::Planner(_) if !args.loiter.is_empty() => {
+            return Err(CliError::BadFlag {
+                flag: "loiter",
+                message: "forces robots of a scripted fleet; the planner plans every robot".into(),
+            });
+        }
+        planner => planner,
     };
+    let policy = built.as_policy();
     let mut recorder = open_recorder(args)?;
     let env = WarehouseEnv::new(Arc::clone(&statics), seeds[0]);
     let mut capture = recorder.is_some().then(|| EpisodeCapture::new(&env));
@@ -86,7 +97,7 @@ pub(super) fn scripted(args: &RunArgs, experiment: Experiment) -> Result<(), Cli
     let detection = detect_with_progress(
         &statics,
         detector(&experiment),
-        &policy,
+        policy,
         &seeds,
         true,
         &mut capture,
@@ -110,10 +121,7 @@ pub(super) fn scripted(args: &RunArgs, experiment: Experiment) -> Result<(), Cli
         out.commit_json(&report)?;
     }
     if let (Some(r), Some(capture)) = (recorder.as_mut(), &capture) {
-        let root = match kind {
-            ScriptedKind::Heuristic => "heuristic",
-            ScriptedKind::Random => "random",
-        };
+        let root = kind.name();
         r.episode(
             &statics.scenario.layout,
             root,

@@ -9,6 +9,63 @@ use crate::scenario::limits::{
 use crate::scenario::{CreditKind, CriticHeads, RangeViolation};
 use serde::{Deserialize, Serialize};
 
+/// A reference fleet a table lists beside the learners (see `plan::ReferencePolicy`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Reference {
+    /// Uniform over the available actions.
+    Random,
+    /// The constant policy: Pick whenever it is offered, else Charge.
+    AlwaysPick,
+    /// The scripted heuristic (`[heuristic]`).
+    Heuristic,
+    /// Multiagent rollout over the heuristic, branches to the episode's end: a clairvoyant
+    /// upper reference.
+    Planner,
+}
+
+impl Reference {
+    /// Every reference, cheapest first.
+    pub const ALL: [Reference; 4] = [
+        Reference::Random,
+        Reference::AlwaysPick,
+        Reference::Heuristic,
+        Reference::Planner,
+    ];
+
+    /// The reference's name in flags, files and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Reference::Random => "random",
+            Reference::AlwaysPick => "always-pick",
+            Reference::Heuristic => "heuristic",
+            Reference::Planner => "planner",
+        }
+    }
+}
+
+impl std::fmt::Display for Reference {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Reference {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Reference::ALL
+            .into_iter()
+            .find(|r| r.name() == s)
+            .ok_or_else(|| {
+                let known: Vec<&str> = Reference::ALL.iter().map(|r| r.name()).collect();
+                format!(
+                    "unknown reference fleet '{s}' (known: {})",
+                    known.join(", ")
+                )
+            })
+    }
+}
+
 /// The scripted `heuristic` policy.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]

@@ -14,7 +14,7 @@
 mod config;
 mod seeds;
 
-pub use config::{DetectorConfig, HeuristicConfig, TrainingConfig};
+pub use config::{DetectorConfig, HeuristicConfig, Reference, TrainingConfig};
 pub use seeds::Seeds;
 
 use crate::error::ScenarioError;
@@ -63,6 +63,8 @@ pub struct Experiment {
     pub detector: DetectorConfig,
     /// The scripted reference.
     pub heuristic: HeuristicConfig,
+    /// Reference fleets the main job evaluates after the heuristic.
+    pub references: Vec<Reference>,
     /// Evaluation episode k uses seed `eval_seed + k`.
     pub eval_seed: u64,
     /// Training seeds (by default the evaluation seed alone).
@@ -157,6 +159,9 @@ pub struct ExperimentConfig {
     pub detector: DetectorConfig,
     /// The `[heuristic]` table: the scripted fleet's settings.
     pub heuristic: HeuristicConfig,
+    /// Reference fleets the main job evaluates beside the heuristic (always listed first)
+    /// and the trained fleets.
+    pub references: Vec<Reference>,
 }
 
 impl Default for ExperimentConfig {
@@ -169,13 +174,14 @@ impl Default for ExperimentConfig {
             training: TrainingConfig::default(),
             detector: DetectorConfig::default(),
             heuristic: HeuristicConfig::default(),
+            references: Vec::new(),
         }
     }
 }
 
 /// The top-level keys of a warehouse experiment file: an override whose key starts with one
 /// of them changes the experiment; any other changes the world.
-pub const EXPERIMENT_KEYS: [&str; 7] = [
+pub const EXPERIMENT_KEYS: [&str; 8] = [
     "extends",
     "eval_seed",
     "seeds",
@@ -183,6 +189,7 @@ pub const EXPERIMENT_KEYS: [&str; 7] = [
     "training",
     "detector",
     "heuristic",
+    "references",
 ];
 
 impl ExperimentConfig {
@@ -197,6 +204,13 @@ impl ExperimentConfig {
             limits::distinct("budgets", budgets)?;
         }
         self.training.validate()?;
+        limits::distinct("references", &self.references)?;
+        if self.references.contains(&Reference::Heuristic) {
+            return Err(RangeViolation {
+                field: "references",
+                message: "names heuristic, which every comparison lists first anyway".into(),
+            });
+        }
         limits::real(
             "heuristic.charge_below",
             self.heuristic.charge_below,
@@ -316,6 +330,7 @@ pub fn load(request: &Request) -> Result<Loaded, ScenarioError> {
                 training: parsed.training,
                 detector: parsed.detector,
                 heuristic: parsed.heuristic,
+                references: parsed.references,
                 eval_seed: parsed.eval_seed,
                 seeds,
                 budgets,

@@ -6,6 +6,7 @@ use crate::detect::{Detection, Detector, Flag, detect, episode_shapley};
 use crate::env::WarehouseEnv;
 use crate::experiment::Experiment;
 use crate::interrupt::Interrupted;
+use crate::plan::ReferencePolicy;
 use crate::policy::{ActorFleet, FleetPolicy, ScriptedKind, ScriptedPolicy, sample_seed};
 use crate::record::EpisodeCapture;
 use crate::report::{FleetReport, RunReport};
@@ -57,7 +58,7 @@ pub struct Captured {
 
 /// The job's result.
 pub struct Comparison {
-    /// The heuristic first, then each module's fleet.
+    /// The heuristic first, then the experiment's reference fleets, then each module's fleet.
     pub report: RunReport,
     /// Empty unless [`Compare::capture`].
     pub captured: Vec<Captured>,
@@ -107,6 +108,18 @@ impl Compare<'_> {
         };
         captured.extend(capture);
         fleets.push(report);
+        for &kind in &experiment.references {
+            let reference = ReferencePolicy::new(kind, &experiment.heuristic);
+            let Ok((mut report, capture)) =
+                self.evaluate(kind.name(), reference.as_policy(), &eval_seeds)
+            else {
+                return finish(fleets, captured, stopped, complete, true);
+            };
+            report.name = kind.name().into();
+            report.simulated_decisions = reference.cost().map(|c| c.decisions());
+            captured.extend(capture);
+            fleets.push(report);
+        }
         for &module in &t.credit {
             let (fleet, mut trained) = match stored.as_mut().and_then(Iterator::next) {
                 Some(fleet) => (fleet, None),

@@ -1,5 +1,6 @@
-//! Scripted fleet policies for reference and calibration: `heuristic`, `random`, and forced
-//! loiterers that sit at the dock (to calibrate the freeloader detector).
+//! Scripted fleet policies for reference and calibration: `heuristic`, the constant
+//! `always-pick`, `random`, and forced loiterers that sit at the dock (to calibrate the
+//! freeloader detector).
 
 use super::{Decision, FleetPolicy};
 use crate::env::{WarehouseAction, WarehouseEnv};
@@ -9,25 +10,45 @@ use serde::Serialize;
 
 /// Which scripted policy drives the robots that are not forced to loiter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "kebab-case")]
 pub enum ScriptedKind {
     /// Pick when the battery is above `heuristic.charge_below`, else charge; park when there
     /// is nothing to do.
     Heuristic,
+    /// The constant policy: Pick whenever it is offered, else Charge (the battery reserve, where
+    /// the world has one, decides when Pick stops being offered).
+    AlwaysPick,
     /// Uniform over the available actions.
     Random,
+}
+
+impl ScriptedKind {
+    /// Every kind, in the order tables list them.
+    pub const ALL: [ScriptedKind; 3] = [
+        ScriptedKind::Heuristic,
+        ScriptedKind::AlwaysPick,
+        ScriptedKind::Random,
+    ];
+
+    /// The kind's name in flags, files and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            ScriptedKind::Heuristic => "heuristic",
+            ScriptedKind::AlwaysPick => "always-pick",
+            ScriptedKind::Random => "random",
+        }
+    }
 }
 
 impl std::str::FromStr for ScriptedKind {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "heuristic" => Ok(ScriptedKind::Heuristic),
-            "random" => Ok(ScriptedKind::Random),
-            _ => Err(format!(
-                "unknown scripted policy '{s}' (known: heuristic, random)"
-            )),
-        }
+        ScriptedKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                format!("unknown scripted policy '{s}' (known: heuristic, always-pick, random)")
+            })
     }
 }
 
@@ -57,10 +78,7 @@ impl ScriptedPolicy {
 impl FleetPolicy<WarehouseEnv> for ScriptedPolicy {
     /// `heuristic`, or `heuristic+loiter[2,5]`.
     fn name(&self) -> String {
-        let base = match self.kind {
-            ScriptedKind::Heuristic => "heuristic",
-            ScriptedKind::Random => "random",
-        };
+        let base = self.kind.name();
         if self.loiter.is_empty() {
             base.to_string()
         } else {
@@ -97,6 +115,15 @@ impl FleetPolicy<WarehouseEnv> for ScriptedPolicy {
                             WarehouseAction::Charge as usize
                         } else {
                             WarehouseAction::Park as usize
+                        }
+                    }
+                    ScriptedKind::AlwaysPick => {
+                        if has(WarehouseAction::Pick) {
+                            WarehouseAction::Pick as usize
+                        } else if has(WarehouseAction::Charge) {
+                            WarehouseAction::Charge as usize
+                        } else {
+                            mask.iter().next().expect("a mask is never empty")
                         }
                     }
                     ScriptedKind::Random => {
