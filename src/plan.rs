@@ -158,6 +158,7 @@ impl ReferencePolicy {
         match kind {
             Reference::Random => ReferencePolicy::Scripted(scripted(ScriptedKind::Random)),
             Reference::AlwaysPick => ReferencePolicy::Scripted(scripted(ScriptedKind::AlwaysPick)),
+            Reference::PickOrPark => ReferencePolicy::Scripted(scripted(ScriptedKind::PickOrPark)),
             Reference::Heuristic => ReferencePolicy::Scripted(scripted(ScriptedKind::Heuristic)),
             Reference::Planner => {
                 ReferencePolicy::Planner(Planner::new(scripted(ScriptedKind::Heuristic)))

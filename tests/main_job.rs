@@ -40,7 +40,14 @@ fn main_job_reports_every_fleet_in_the_json() {
     let names: Vec<&str> = fleets.iter().map(|f| f["name"].as_str().unwrap()).collect();
     assert_eq!(
         names,
-        ["heuristic", "always-pick", "random", "shared", "coma"]
+        [
+            "heuristic",
+            "always-pick",
+            "pick-or-park",
+            "random",
+            "shared",
+            "coma"
+        ]
     );
     for f in fleets {
         assert!(
@@ -59,8 +66,8 @@ fn main_job_reports_every_fleet_in_the_json() {
                 assert!(!r[key].is_null(), "robot entry lacks {key}: {r}");
             }
         }
-        let trained =
-            !["heuristic", "always-pick", "random"].contains(&f["name"].as_str().unwrap());
+        let trained = !["heuristic", "always-pick", "pick-or-park", "random"]
+            .contains(&f["name"].as_str().unwrap());
         assert_eq!(f["train_seconds"].is_f64(), trained);
     }
 }

@@ -229,7 +229,7 @@ fn an_interrupt_keeps_what_was_finished_and_marks_the_report_partial() {
         .collect();
     assert_eq!(
         names,
-        ["heuristic", "always-pick", "random"],
+        ["heuristic", "always-pick", "pick-or-park", "random"],
         "the module being trained is not reported"
     );
     assert_eq!(

@@ -132,3 +132,62 @@ fn the_main_job_lists_the_reference_fleets_the_experiment_names() {
         "{err}"
     );
 }
+
+/// The margin a regime's scenario file states: "reference margin: ... by at least X".
+fn stated_margin(name: &str) -> f64 {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml"));
+    let text = std::fs::read_to_string(path).unwrap();
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("# reference margin:"))
+        .unwrap_or_else(|| panic!("{name} states no reference margin"));
+    let after = line.split("by at least ").nth(1).expect("a margin");
+    after
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .parse()
+        .expect("a number")
+}
+
+#[test]
+fn in_each_regime_the_planner_beats_the_best_constant_by_the_margin_its_file_states() {
+    use rayon::prelude::*;
+    let regimes = [
+        "warehouse8-lowload",
+        "warehouse8-battery",
+        "warehouse8-rush",
+    ];
+    // Two of the three tuning seeds the margins were measured on.
+    let jobs: Vec<(&str, u64)> = regimes
+        .iter()
+        .flat_map(|&r| [1u64, 2].map(move |s| (r, s)))
+        .collect();
+    let gaps: Vec<(&str, u64, f64, f64)> = jobs
+        .par_iter()
+        .map(|&(name, seed)| {
+            let statics = common::statics(name);
+            let heuristic = common::heuristic(name);
+            let constant = [
+                ScriptedKind::AlwaysPick,
+                ScriptedKind::PickOrPark,
+                ScriptedKind::Random,
+            ]
+            .map(|k| run_episode(&statics, &ScriptedPolicy::new(k, &heuristic), seed).team_return)
+            .into_iter()
+            .fold(f64::NEG_INFINITY, f64::max);
+            let planner = Planner::new(ScriptedPolicy::new(ScriptedKind::Heuristic, &heuristic));
+            let planned = run_episode(&statics, &planner, seed).team_return;
+            (name, seed, planned, constant)
+        })
+        .collect();
+    for (name, seed, planned, constant) in gaps {
+        let margin = stated_margin(name);
+        assert!(margin > 0.0, "{name}: margin {margin}");
+        assert!(
+            planned - constant >= margin,
+            "{name}, seed {seed}: planner {planned:.2}, best constant {constant:.2}, stated margin {margin}"
+        );
+    }
+}

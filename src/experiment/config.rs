@@ -17,6 +17,8 @@ pub enum Reference {
     Random,
     /// The constant policy: Pick whenever it is offered, else Charge.
     AlwaysPick,
+    /// The other constant: Pick whenever it is offered, else Park, else Charge.
+    PickOrPark,
     /// The scripted heuristic (`[heuristic]`).
     Heuristic,
     /// Multiagent rollout over the heuristic, branches to the episode's end: a clairvoyant
@@ -26,9 +28,10 @@ pub enum Reference {
 
 impl Reference {
     /// Every reference, cheapest first.
-    pub const ALL: [Reference; 4] = [
+    pub const ALL: [Reference; 5] = [
         Reference::Random,
         Reference::AlwaysPick,
+        Reference::PickOrPark,
         Reference::Heuristic,
         Reference::Planner,
     ];
@@ -38,6 +41,7 @@ impl Reference {
         match self {
             Reference::Random => "random",
             Reference::AlwaysPick => "always-pick",
+            Reference::PickOrPark => "pick-or-park",
             Reference::Heuristic => "heuristic",
             Reference::Planner => "planner",
         }

@@ -18,15 +18,19 @@ pub enum ScriptedKind {
     /// The constant policy: Pick whenever it is offered, else Charge (the battery reserve, where
     /// the world has one, decides when Pick stops being offered).
     AlwaysPick,
+    /// The other constant: Pick whenever it is offered, else Park where Park is offered, else
+    /// Charge.
+    PickOrPark,
     /// Uniform over the available actions.
     Random,
 }
 
 impl ScriptedKind {
     /// Every kind, in the order tables list them.
-    pub const ALL: [ScriptedKind; 3] = [
+    pub const ALL: [ScriptedKind; 4] = [
         ScriptedKind::Heuristic,
         ScriptedKind::AlwaysPick,
+        ScriptedKind::PickOrPark,
         ScriptedKind::Random,
     ];
 
@@ -35,6 +39,7 @@ impl ScriptedKind {
         match self {
             ScriptedKind::Heuristic => "heuristic",
             ScriptedKind::AlwaysPick => "always-pick",
+            ScriptedKind::PickOrPark => "pick-or-park",
             ScriptedKind::Random => "random",
         }
     }
@@ -47,7 +52,11 @@ impl std::str::FromStr for ScriptedKind {
             .into_iter()
             .find(|k| k.name() == s)
             .ok_or_else(|| {
-                format!("unknown scripted policy '{s}' (known: heuristic, always-pick, random)")
+                let known: Vec<&str> = ScriptedKind::ALL.iter().map(|k| k.name()).collect();
+                format!(
+                    "unknown scripted policy '{s}' (known: {})",
+                    known.join(", ")
+                )
             })
     }
 }
@@ -125,6 +134,19 @@ impl FleetPolicy<WarehouseEnv> for ScriptedPolicy {
                         } else {
                             mask.iter().next().expect("a mask is never empty")
                         }
+                    }
+                    ScriptedKind::PickOrPark => {
+                        let first = [
+                            WarehouseAction::Pick,
+                            WarehouseAction::Park,
+                            WarehouseAction::Charge,
+                        ]
+                        .into_iter()
+                        .find(|&a| has(a));
+                        first.map_or_else(
+                            || mask.iter().next().expect("a mask is never empty"),
+                            |a| a as usize,
+                        )
                     }
                     ScriptedKind::Random => {
                         let u = decision.uniform(agent);
