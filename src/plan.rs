@@ -1,4 +1,4 @@
-//! The upper reference: a planner that uses the simulator, multiagent rollout policy
+//! The strong reference: a planner that uses the simulator, multiagent rollout policy
 //! improvement (Bertsekas, "Multiagent rollout algorithms and reinforcement learning", 2019).
 //!
 //! At each decision t the base policy proposes a joint action u^0. The robots with a choice,
@@ -16,8 +16,8 @@
 //!
 //! **What it sees.** A branch is a clone of the whole world, its order stream included, so the
 //! planner evaluates its options against the arrivals the episode will actually draw: it is
-//! a clairvoyant reference, an upper bound on what a fleet that does not see the future can
-//! do, not a fleet one could deploy. Because every branch runs the same dice as the actual
+//! a clairvoyant reference, not a fleet one could deploy. It is one step of policy
+//! improvement over its base, not an optimum, so a learned fleet can beat it. Because every branch runs the same dice as the actual
 //! episode (common random numbers) and the base policy is a pure function of state and dice,
 //! the base continuing from the next decision replays the branch the planner chose; so with
 //! the horizon at the episode's end and `gamma` = 1, the planner's return is at least its

@@ -22,6 +22,7 @@ mod physics_invariants;
 mod planner;
 mod properties;
 mod recording;
+mod robot_classes;
 mod sweep_command;
 mod training;
 mod unprivileged;

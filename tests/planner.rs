@@ -158,6 +158,7 @@ fn in_each_regime_the_planner_beats_the_best_constant_by_the_margin_its_file_sta
         "warehouse8-lowload",
         "warehouse8-battery",
         "warehouse8-rush",
+        "warehouse8-mixed",
     ];
     // Two of the three tuning seeds the margins were measured on.
     let jobs: Vec<(&str, u64)> = regimes

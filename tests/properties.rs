@@ -63,11 +63,10 @@ impl Observer<WarehouseEnv> for Invariants {
 
     fn after_tick(&mut self, env: &WarehouseEnv) {
         let w = env.world();
-        let cfg = w.config();
         let layout = &w.statics().scenario.layout;
         for r in w.robots() {
             assert!(
-                (0.0..=cfg.battery.capacity).contains(&r.battery),
+                (0.0..=w.statics().class(r.id).capacity).contains(&r.battery),
                 "battery {}",
                 r.battery
             );

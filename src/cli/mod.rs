@@ -292,8 +292,9 @@ pub(crate) struct RunArgs {
     pub(crate) experiment: ExperimentArgs,
 
     /// Run this reference fleet instead of training: random, always-pick (the constant: pick
-    /// whenever offered, else charge), heuristic, or planner (multiagent rollout over the
-    /// heuristic, branches to the episode's end; a clairvoyant upper reference).
+    /// whenever offered, else charge), pick-or-park (pick, else park, else charge),
+    /// heuristic, or planner (multiagent rollout over the heuristic, branches to the
+    /// episode's end; a clairvoyant reference).
     #[arg(long, value_parser = parse_reference)]
     pub(crate) policy: Option<Reference>,
 

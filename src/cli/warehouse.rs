@@ -12,13 +12,13 @@ use crate::experiment::Experiment;
 use crate::interrupt::Interrupted;
 use crate::jobs::bench::bench;
 use crate::jobs::compare::{Compare, Progress, batch_figures};
-use crate::jobs::evaluate_heuristic;
 use crate::jobs::sweep::{
     CellSummary, GOOD_FLEET_SHARE, SweepAxis, SweepCell, SweepRow, TeamSizePoint, TimeToGood,
     find_run, idle_figure, run_sweep, summarize, sweep_cell, sweep_cells, sweep_figure,
     team_size_figure, time_to_good,
 };
 use crate::jobs::sweep_csv::{RunsOf, SWEEP_HEADER, SweepCsv, row_line};
+use crate::jobs::{evaluate_heuristic, evaluate_references};
 use crate::plan::ReferencePolicy;
 use crate::policy::ScriptedPolicy;
 use crate::policy::store::{POLICY_FORMAT, PolicyFile};
@@ -105,10 +105,19 @@ pub(super) fn scripted(args: &RunArgs, experiment: Experiment) -> Result<(), Cli
     );
     bar.finish_and_clear();
     let detection = detection?;
-    let fleet = FleetReport::new(&policy.name(), &detection);
+    let mut fleet = FleetReport::new(&policy.name(), &detection);
+    fleet.simulated_decisions = built.cost().map(|c| c.decisions());
     let name = statics.config().name.clone();
     sayln!("scenario {}, seed {seed}", experiment.world_name());
     say!("{}", fleet.table());
+    if let Some(d) = fleet.simulated_decisions {
+        // Its evaluation episodes and one knockout episode per robot and seed.
+        let played = fleet.decisions_played * (1 + count);
+        sayln!(
+            " planner: {d} decisions simulated in its branches, {:.0} per decision played",
+            d as f64 / played.max(1) as f64
+        );
+    }
     let report = RunReport {
         scenario: name,
         version: statics.config().version,
@@ -336,6 +345,21 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         heuristic.team_return,
         heuristic.freeloaders.len()
     );
+    for r in evaluate_references(&statics, detector, &experiment, &eval_seeds)? {
+        let cost = r.simulated_decisions.map_or(String::new(), |d| {
+            format!(
+                " ({:.0} decisions simulated per decision played)",
+                d as f64 / r.decisions_played.max(1) as f64
+            )
+        });
+        sayln!(
+            "reference {}: {:.1} orders/hour, return {:.2}, {} freeloaders{cost}",
+            r.name,
+            r.orders_per_hour,
+            r.team_return,
+            r.freeloaders.len()
+        );
+    }
     sayln!(
         "{:>10} {:>8} {:>22} {:>24} {:>16} {:>30}",
         "module",

@@ -120,7 +120,7 @@ impl MultiAgentEnv for WarehouseEnv {
         let id = RobotId::new(agent);
         let robot = w.robot(id);
         let (x, y) = robot.world_from_robot;
-        let battery = (robot.battery / cfg.battery.capacity) as f32;
+        let battery = (robot.battery / w.statics().class(id).capacity) as f32;
         out[0] = battery;
         out[1] = (robot.task == Task::Free) as u8 as f32;
         // At most 1: a stranded robot's order goes back to a queue that may be full.
@@ -164,7 +164,7 @@ impl MultiAgentEnv for WarehouseEnv {
             let o = &mut out[i * STATE_PER_ROBOT..(i + 1) * STATE_PER_ROBOT];
             o[0] = robot.world_from_robot.0 / width;
             o[1] = robot.world_from_robot.1 / height;
-            o[2] = (robot.battery / cfg.battery.capacity) as f32;
+            o[2] = (robot.battery / w.statics().class(robot.id).capacity) as f32;
             let phase = robot.task.phase();
             for (k, p) in Phase::ALL.iter().enumerate() {
                 o[3 + k] = (*p == phase) as u8 as f32;

@@ -22,7 +22,7 @@ pub enum Reference {
     /// The scripted heuristic (`[heuristic]`).
     Heuristic,
     /// Multiagent rollout over the heuristic, branches to the episode's end: a clairvoyant
-    /// upper reference.
+    /// reference (one step of policy improvement, not an optimum).
     Planner,
 }
 

@@ -54,3 +54,24 @@ pub fn evaluate_heuristic(
     let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic, heuristic);
     evaluate(statics, detector, &heuristic, seeds, false)
 }
+
+/// The experiment's reference fleets (`references`) on `seeds`, without knockout marginals,
+/// in the order it names them: the rows a sweep prints beside the heuristic.
+pub fn evaluate_references(
+    statics: &Arc<Statics>,
+    detector: Detector,
+    experiment: &crate::experiment::Experiment,
+    seeds: &[u64],
+) -> Result<Vec<FleetReport>, Interrupted> {
+    experiment
+        .references
+        .iter()
+        .map(|&kind| {
+            let reference = crate::plan::ReferencePolicy::new(kind, &experiment.heuristic);
+            let mut report = evaluate(statics, detector, reference.as_policy(), seeds, false)?;
+            report.name = kind.name().into();
+            report.simulated_decisions = reference.cost().map(|c| c.decisions());
+            Ok(report)
+        })
+        .collect()
+}

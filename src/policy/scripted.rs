@@ -99,7 +99,7 @@ impl FleetPolicy<WarehouseEnv> for ScriptedPolicy {
     fn act(&self, env: &WarehouseEnv, decision: &mut Decision) {
         let world = env.world();
         let charge_below = self.charge_below;
-        let capacity = world.config().battery.capacity;
+
         for (agent, &mask) in decision.masks.iter().enumerate() {
             let has = |a: WarehouseAction| mask.contains(a as usize);
             let action = if !mask.is_choice() {
@@ -111,7 +111,9 @@ impl FleetPolicy<WarehouseEnv> for ScriptedPolicy {
             } else {
                 match self.kind {
                     ScriptedKind::Heuristic => {
-                        let battery = world.robot(RobotId::new(agent)).battery;
+                        let id = RobotId::new(agent);
+                        let battery = world.robot(id).battery;
+                        let capacity = world.statics().class(id).capacity;
                         let low = battery < charge_below * capacity;
                         // Low with every pad taken: keep working while above half the
                         // threshold, else queue for a pad.

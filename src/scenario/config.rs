@@ -50,6 +50,67 @@ pub struct RobotConfig {
     pub park_s: f64,
     /// A robot making less than a quarter of its commanded progress for this long re-plans.
     pub replan_after_s: f64,
+    /// A heterogeneous fleet: classes of robots in id order (the first `count` robots are the
+    /// first class, and so on), each changing some of the fleet's values; their counts add
+    /// up to `count`. Empty (the default): every robot has the values above.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub classes: Vec<RobotClassConfig>,
+}
+
+/// One class of a heterogeneous fleet (`[[robots.classes]]`): how many robots, and the values
+/// in which they differ from the fleet's `[robots]` and `[battery]`.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RobotClassConfig {
+    /// Robots of this class.
+    pub count: usize,
+    /// Their top speed (default `robots.max_speed_mps`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_speed_mps: Option<f64>,
+    /// Their full charge (default `battery.capacity`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub battery_capacity: Option<f64>,
+    /// Their drain per metre (default `battery.drain_per_m`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drain_per_m: Option<f64>,
+}
+
+/// One robot's own values: the fleet's, or its class's where it has one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotClass {
+    /// Top speed, metres per second.
+    pub max_speed_mps: f64,
+    /// Full charge, energy units.
+    pub capacity: f64,
+    /// Energy drained per metre driven.
+    pub drain_per_m: f64,
+}
+
+impl ScenarioConfig {
+    /// Every robot's values, by id (the classes in order; the fleet's values where there are
+    /// none).
+    pub fn robot_classes(&self) -> Vec<RobotClass> {
+        let base = RobotClass {
+            max_speed_mps: self.robots.max_speed_mps,
+            capacity: self.battery.capacity,
+            drain_per_m: self.battery.drain_per_m,
+        };
+        if self.robots.classes.is_empty() {
+            return vec![base; self.robots.count];
+        }
+        self.robots
+            .classes
+            .iter()
+            .flat_map(|c| {
+                let class = RobotClass {
+                    max_speed_mps: c.max_speed_mps.unwrap_or(base.max_speed_mps),
+                    capacity: c.battery_capacity.unwrap_or(base.capacity),
+                    drain_per_m: c.drain_per_m.unwrap_or(base.drain_per_m),
+                };
+                std::iter::repeat_n(class, c.count)
+            })
+            .collect()
+    }
 }
 
 /// Batteries: capacity in energy units, drain and charge rates.
@@ -261,6 +322,51 @@ impl ScenarioConfig {
             MAX_EPISODE_S,
             true,
         )?;
+        if !r.classes.is_empty() {
+            let total: usize = r.classes.iter().map(|c| c.count).sum();
+            if total != r.count {
+                return fail(
+                    "robots.classes",
+                    format!(
+                        "the classes' counts add up to {total}, robots.count is {}",
+                        r.count
+                    ),
+                );
+            }
+            for (k, c) in r.classes.iter().enumerate() {
+                let within = |field: &'static str, v: Option<f64>, hi: f64, open: bool| {
+                    v.map_or(Ok(()), |v| real(field, v, 0.0, hi, open))
+                        .map_err(|e| RangeViolation {
+                            field: e.field,
+                            message: format!("class {k}: {}", e.message),
+                        })
+                };
+                if c.count == 0 {
+                    return fail(
+                        "robots.classes.count",
+                        format!("class {k}: must be at least 1"),
+                    );
+                }
+                within(
+                    "robots.classes.max_speed_mps",
+                    c.max_speed_mps,
+                    MAX_SPEED_MPS,
+                    true,
+                )?;
+                within(
+                    "robots.classes.battery_capacity",
+                    c.battery_capacity,
+                    MAX_MAGNITUDE,
+                    true,
+                )?;
+                within(
+                    "robots.classes.drain_per_m",
+                    c.drain_per_m,
+                    MAX_MAGNITUDE,
+                    false,
+                )?;
+            }
+        }
         let b = &self.battery;
         real("battery.capacity", b.capacity, 0.0, MAX_MAGNITUDE, true)?;
         real(

@@ -8,8 +8,8 @@ mod layout;
 pub mod limits;
 
 pub use config::{
-    BatteryConfig, CreditKind, CriticHeads, OrderConfig, RangeViolation, RewardConfig, RobotConfig,
-    ScenarioConfig, UnknownCreditKind,
+    BatteryConfig, CreditKind, CriticHeads, OrderConfig, RangeViolation, RewardConfig, RobotClass,
+    RobotClassConfig, RobotConfig, ScenarioConfig, UnknownCreditKind,
 };
 pub use effort::{EffortConfig, EffortTraining, GameConfig, ScalingConfig, StudyMethod};
 pub use layout::{Cell, CellKind, Layout, LayoutProblem};

@@ -2,7 +2,7 @@
 
 use super::grid::NavGrid;
 use super::physics::PhysicsState;
-use crate::scenario::{Scenario, ScenarioConfig};
+use crate::scenario::{RobotClass, Scenario, ScenarioConfig};
 
 /// What never changes during an episode: the scenario, the navigation graph and the
 /// physics of an empty-handed start. Shared by every clone of a world.
@@ -18,6 +18,9 @@ pub struct Statics {
     pub ticks_per_decision: u64,
     /// Physics ticks per episode.
     pub episode_ticks: u64,
+    /// Every robot's own speed, capacity and drain, by id (the fleet's unless the scenario has
+    /// `[[robots.classes]]`).
+    pub classes: Vec<RobotClass>,
 }
 
 impl Statics {
@@ -26,11 +29,14 @@ impl Statics {
         let cfg = &scenario.config;
         let grid = NavGrid::new(&scenario.layout);
         let starts = &scenario.layout.robot_starts[..cfg.robots.count];
+        let classes = cfg.robot_classes();
+        // Continuous collision detection is decided by the fastest robot.
+        let fastest = classes.iter().map(|c| c.max_speed_mps).fold(0.0, f64::max);
         let initial_physics = PhysicsState::new(
             &scenario.layout,
             starts,
             cfg.robots.radius_m as f32,
-            cfg.robots.max_speed_mps as f32,
+            fastest as f32,
             cfg.physics_dt_s as f32,
         );
         let ticks_per_decision = (cfg.decision_interval_s / cfg.physics_dt_s)
@@ -43,7 +49,13 @@ impl Statics {
             initial_physics,
             ticks_per_decision,
             episode_ticks,
+            classes,
         }
+    }
+
+    /// Robot `id`'s own speed, capacity and drain.
+    pub fn class(&self, id: super::RobotId) -> &RobotClass {
+        &self.classes[id.index()]
     }
 
     /// The scenario's configuration.

@@ -136,7 +136,7 @@ impl World {
                     order_rng.random_range(cfg.battery.initial_min..=cfg.battery.initial_max);
                 Robot {
                     id,
-                    battery: frac * cfg.battery.capacity,
+                    battery: frac * statics.class(id).capacity,
                     task: Task::Free,
                     heading: 0.0,
                     nav: Nav::default(),
@@ -326,8 +326,8 @@ impl World {
             );
             let moved = ((dx * dx + dy * dy) as f64).sqrt();
             robot.tally.metres += moved;
-            let drain =
-                (moved * cfg.battery.drain_per_m + dt * cfg.battery.drain_per_s).min(robot.battery);
+            let drain_per_m = self.statics.class(robot.id).drain_per_m;
+            let drain = (moved * drain_per_m + dt * cfg.battery.drain_per_s).min(robot.battery);
             robot.battery -= drain;
             robot.tally.energy += drain;
             out.energy += drain;
@@ -365,7 +365,7 @@ impl World {
     fn tally_time(&mut self, id: RobotId, orders_waiting: bool, dt: f64) {
         let cell = self.robot_cell(id);
         let on_pad = self.statics.scenario.layout.kind(cell) == CellKind::ChargingPad;
-        let full = self.robots[id].battery >= self.config().battery.capacity - 1e-9;
+        let full = self.robots[id].battery >= self.statics.class(id).capacity - 1e-9;
         let robot = &mut self.robots[id];
         // Waiting for a pad below full battery is part of charging, not idleness.
         let idle = match robot.task {

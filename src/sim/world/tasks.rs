@@ -58,8 +58,9 @@ impl World {
             .nearest(drop, layout.charging_pads.iter().map(|&c| (c, c)))
             .map_or(0.0, |p| p.0);
         let metres = f64::from(to_face_m + to_drop_m + to_pad_m);
-        let seconds = metres / cfg.robots.max_speed_mps + cfg.orders.pick_s + cfg.orders.drop_s;
-        let job = metres * cfg.battery.drain_per_m + seconds * cfg.battery.drain_per_s;
+        let class = self.statics.class(id);
+        let seconds = metres / class.max_speed_mps + cfg.orders.pick_s + cfg.orders.drop_s;
+        let job = metres * class.drain_per_m + seconds * cfg.battery.drain_per_s;
         self.robots[id].battery >= reserve * job
     }
 
@@ -205,10 +206,11 @@ impl World {
                 events.push(Event::OrderCompleted { order, robot: id });
             }
             Task::Charging { pad } => {
+                let capacity = self.statics.class(id).capacity;
                 let robot = &mut self.robots[id];
-                robot.battery = (robot.battery + cfg.battery.charge_per_s * cfg.physics_dt_s)
-                    .min(cfg.battery.capacity);
-                if robot.battery >= cfg.battery.capacity {
+                robot.battery =
+                    (robot.battery + cfg.battery.charge_per_s * cfg.physics_dt_s).min(capacity);
+                if robot.battery >= capacity {
                     robot.task = Task::DockDwell {
                         pad,
                         until_s: now + cfg.robots.park_s,

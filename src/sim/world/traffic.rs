@@ -12,7 +12,7 @@ impl World {
     pub(super) fn steer(&mut self, statics: &Statics, id: RobotId, now: f64) -> (f32, f32) {
         let cfg = statics.config();
         let dt = cfg.physics_dt_s as f32;
-        let max_speed = cfg.robots.max_speed_mps as f32;
+        let max_speed = statics.class(id).max_speed_mps as f32;
         if self.robots[id].nav.goal.is_none() {
             return (0.0, 0.0);
         }
