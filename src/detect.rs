@@ -6,12 +6,20 @@
 //! parked all episode, on the same seeds (common random numbers: same order stream, same
 //! dice for everyone else). A robot is a freeloader when its idle fraction is above
 //! `[detector] idle_threshold`.
+//!
+//! Whether a flagged robot's idling costs the team or helps it is asked of the same seeds
+//! (with the knockout marginals): its idling value is the team return as is minus the team
+//! return with that robot made to take every order offered to it (`ForceWork`), everything
+//! else the same. Negative: the team would do better if it worked (idling that costs, a
+//! freeloader in the full sense); positive or zero: its idling helps (a robot parked where
+//! working would cost more than it adds).
 
 use crate::credit::ground_truth::shapley_of_values;
+use crate::env::WarehouseAction;
 use crate::env::WarehouseEnv;
 use crate::experiment::DetectorConfig;
 use crate::interrupt::{self, Interrupted};
-use crate::policy::{Coalition, FleetPolicy, Knockout};
+use crate::policy::{Coalition, FleetPolicy, ForceWork, Knockout};
 use crate::rollout::{EpisodeSummary, Observer, run_episode, run_episode_observed};
 use crate::sim::Statics;
 use rand::SeedableRng;
@@ -53,6 +61,7 @@ impl Detector {
             .filter(|&id| self.is_freeloader(idle_fraction[id]))
             .collect();
         Detection {
+            idle_value: vec![None; robots],
             episodes,
             idle_fraction,
             knockout_marginal,
@@ -87,6 +96,9 @@ pub struct Flag {
     pub idle_fraction: f64,
     /// Mean team return as is minus with the robot parked all episode, where measured.
     pub knockout_marginal: Option<f64>,
+    /// Mean team return as is minus with the robot made to work, where measured: negative
+    /// when its idling costs the team.
+    pub idle_value: Option<f64>,
 }
 
 /// What the detector saw of one fleet.
@@ -100,6 +112,10 @@ pub struct Detection {
     pub knockout_marginal: Option<Vec<f64>>,
     /// The robots above the threshold, by id.
     pub freeloaders: Vec<usize>,
+    /// Per robot: for a flagged robot, measured with the knockout marginals, the mean team
+    /// return as is minus with that robot made to take every order offered (negative: its
+    /// idling costs the team); `None` elsewhere.
+    pub idle_value: Vec<Option<f64>>,
     /// Each robot's episode Shapley value, where measured ([`episode_shapley`]).
     pub episode_shapley: Option<EpisodeShapley>,
 }
@@ -113,6 +129,7 @@ impl Detection {
                 robot,
                 idle_fraction: self.idle_fraction[robot],
                 knockout_marginal: self.knockout_marginal.as_ref().map(|k| k[robot]),
+                idle_value: self.idle_value[robot],
             })
             .collect()
     }
@@ -140,8 +157,9 @@ pub fn detect(
     )
 }
 
-/// The episodes [`detect`] runs for `seeds`: one per seed, and one per robot and seed for the
-/// knockout marginals.
+/// The episodes [`detect`] runs for `seeds` before the flagged robots' forced-work episodes
+/// (one per flagged robot and seed, with the knockout marginals): one per seed, and one per
+/// robot and seed for the knockout marginals.
 pub fn episodes_to_run(robots: usize, seeds: usize, knockout: bool) -> usize {
     seeds * (1 + if knockout { robots } else { 0 })
 }
@@ -206,7 +224,35 @@ pub fn detect_with_progress(
     } else {
         None
     };
-    Ok(detector.judge(episodes, knockout_marginal))
+    let mut detection = detector.judge(episodes, knockout_marginal);
+    if knockout {
+        // Each flagged robot made to work, on every seed.
+        let jobs: Vec<(usize, usize)> = detection
+            .freeloaders
+            .iter()
+            .flat_map(|&r| (0..seeds.len()).map(move |k| (r, k)))
+            .collect();
+        let worked: Vec<f64> = jobs
+            .par_iter()
+            .map(|&(robot, k)| {
+                let working = ForceWork {
+                    inner: policy,
+                    robot,
+                    action: WarehouseAction::Pick as usize,
+                };
+                episode(&working, seeds[k]).map(|e| e.team_return)
+            })
+            .collect::<Result<_, _>>()?;
+        for (j, &robot) in detection.freeloaders.iter().enumerate() {
+            let n = seeds.len();
+            let value = (0..n)
+                .map(|k| detection.episodes[k].team_return - worked[j * n + k])
+                .sum::<f64>()
+                / n as f64;
+            detection.idle_value[robot] = Some(value);
+        }
+    }
+    Ok(detection)
 }
 
 /// Robots up to which the episode Shapley value is exact (2^n coalitions per seed).

@@ -33,6 +33,10 @@ pub struct RobotReport {
     /// Team return as is minus with this robot parked all episode (same seeds).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub knockout_marginal: Option<f64>,
+    /// For a flagged robot: team return as is minus with it made to take every order offered
+    /// (same seeds); negative when its idling costs the team.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub idle_value: Option<f64>,
     /// The robot's episode Shapley value (its share of v(all) - v(nobody), v(S) the team
     /// return with the robots outside S parked), where measured.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -92,6 +96,20 @@ pub struct EpisodeLine {
     pub orders_per_hour: f64,
 }
 
+impl FleetReport {
+    /// The decisions of every episode the detector ran for this fleet with its knockout
+    /// marginals: the evaluation episodes, one knockout episode per robot and seed, and one
+    /// forced-work episode per flagged robot and seed.
+    pub fn decisions_judged(&self) -> usize {
+        let forced = self
+            .robots
+            .iter()
+            .filter(|r| r.idle_value.is_some())
+            .count();
+        self.decisions_played * (1 + self.robots.len() + forced)
+    }
+}
+
 /// A whole run's report, the `--json` output.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunReport {
@@ -137,6 +155,7 @@ impl FleetReport {
                     .fold(0.0, f64::max),
                 freeloader: detection.freeloaders.contains(&id),
                 knockout_marginal: detection.knockout_marginal.as_ref().map(|k| k[id]),
+                idle_value: detection.idle_value[id],
                 episode_shapley: detection.episode_shapley.as_ref().map(|v| v.value[id]),
                 episode_shapley_se: detection.episode_shapley.as_ref().map(|v| v.std_error[id]),
             })
@@ -218,7 +237,14 @@ impl FleetReport {
                     _ if shapley => format!(" {:>14}", "-"),
                     _ => String::new(),
                 },
-                if r.freeloader { "FREELOADER" } else { "" }
+                match (r.freeloader, r.idle_value) {
+                    (false, _) => String::new(),
+                    (true, None) => "FREELOADER".into(),
+                    (true, Some(v)) => format!(
+                        "FREELOADER (idling {}: {v:+.2} against working)",
+                        if v < 0.0 { "costs" } else { "helps" }
+                    ),
+                }
             );
         }
         let _ = writeln!(
@@ -241,7 +267,7 @@ pub fn comparison_table(fleets: &[FleetReport], threshold: f64) -> String {
     );
     let _ = writeln!(
         s,
-        "{:>12} {:>12} {:>9} {:>11} {:>10}  freeloaders (id: idle%, knockout marginal)",
+        "{:>12} {:>12} {:>9} {:>11} {:>10}  freeloaders (id: idle%, knockout marginal, idling costs or helps the team)",
         "fleet", "orders/hour", "return", "idle robots", "train s"
     );
     for f in fleets {
@@ -249,9 +275,23 @@ pub fn comparison_table(fleets: &[FleetReport], threshold: f64) -> String {
             .robots
             .iter()
             .filter(|r| r.freeloader)
-            .map(|r| match r.knockout_marginal {
-                Some(k) => format!("{}: {:.0}%, {:+.2}", r.id, 100.0 * r.idle_fraction, k),
-                None => format!("{}: {:.0}%", r.id, 100.0 * r.idle_fraction),
+            .map(|r| {
+                let judged = match r.idle_value {
+                    Some(v) if v < 0.0 => ", costs",
+                    Some(_) => ", helps",
+                    None => "",
+                };
+                match r.knockout_marginal {
+                    Some(k) => {
+                        format!(
+                            "{}: {:.0}%, {:+.2}{judged}",
+                            r.id,
+                            100.0 * r.idle_fraction,
+                            k
+                        )
+                    }
+                    None => format!("{}: {:.0}%{judged}", r.id, 100.0 * r.idle_fraction),
+                }
             })
             .collect();
         let _ = writeln!(
@@ -272,8 +312,7 @@ pub fn comparison_table(fleets: &[FleetReport], threshold: f64) -> String {
     }
     for f in fleets {
         if let Some(d) = f.simulated_decisions {
-            // Its evaluation episodes and one knockout episode per robot and seed.
-            let played = f.decisions_played * (1 + f.robots.len());
+            let played = f.decisions_judged();
             let _ = writeln!(
                 s,
                 "{}: {d} decisions simulated in its branches, {:.0} per decision played",

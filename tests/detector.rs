@@ -1,6 +1,7 @@
 //! The freeloader detector, calibrated on scripted fleets: with k robots forced to loiter at
 //! the dock (k = 0..3, several seeds), it flags exactly the forced ones and never a heuristic
-//! robot, and a loiterer's knockout marginal is below every working robot's.
+//! robot, a loiterer's knockout marginal is below every working robot's, and a loiterer's
+//! idling costs the team (made to work, it adds to the return).
 
 use crate::common;
 
@@ -47,6 +48,15 @@ fn detector_flags_exactly_the_forced_loiterers() {
                     "seed {seed}, k {k}: loiterer {r} is worth {} vs a worker's {worst_worker}",
                     marginal[r]
                 );
+                // A loiterer made to work adds to the team: its idling costs.
+                let value = detection.idle_value[r].expect("measured for a flagged robot");
+                assert!(
+                    value < 0.0,
+                    "seed {seed}, k {k}: loiterer {r}'s idling is worth {value}"
+                );
+            }
+            for r in (0..8).filter(|r| !loiter.contains(r)) {
+                assert_eq!(detection.idle_value[r], None, "robot {r} was not flagged");
             }
         }
     }

@@ -111,8 +111,7 @@ pub(super) fn scripted(args: &RunArgs, experiment: Experiment) -> Result<(), Cli
     sayln!("scenario {}, seed {seed}", experiment.world_name());
     say!("{}", fleet.table());
     if let Some(d) = fleet.simulated_decisions {
-        // Its evaluation episodes and one knockout episode per robot and seed.
-        let played = fleet.decisions_played * (1 + count);
+        let played = fleet.decisions_judged();
         sayln!(
             " planner: {d} decisions simulated in its branches, {:.0} per decision played",
             d as f64 / played.max(1) as f64

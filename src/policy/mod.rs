@@ -137,6 +137,35 @@ impl<E: MultiAgentEnv> FleetPolicy<E> for Knockout<'_, E> {
     }
 }
 
+/// A fleet policy with one robot made to work: wherever `robot` may take `action` (the
+/// warehouse's Pick), it does; the others follow `inner`. The detector asks with it whether a
+/// flagged robot's idling costs the team or helps it.
+pub struct ForceWork<'a, E: MultiAgentEnv> {
+    /// The fleet policy everyone else follows (and the robot, where `action` is not offered).
+    pub inner: &'a dyn FleetPolicy<E>,
+    /// The robot made to work.
+    pub robot: usize,
+    /// The action it takes wherever it is offered.
+    pub action: usize,
+}
+
+impl<E: MultiAgentEnv> FleetPolicy<E> for ForceWork<'_, E> {
+    fn name(&self) -> String {
+        format!(
+            "{} with robot {} made to work",
+            self.inner.name(),
+            self.robot
+        )
+    }
+
+    fn act(&self, env: &E, decision: &mut Decision) {
+        self.inner.act(env, decision);
+        if decision.masks[self.robot].contains(self.action) {
+            decision.actions[self.robot] = self.action;
+        }
+    }
+}
+
 /// A fleet policy in which only the robots of a coalition work: every robot outside
 /// `members` (bit i: robot i) parks at every decision where it has a choice. The episode
 /// Shapley value plays the coalition game with it.
