@@ -17,12 +17,13 @@
 //! **What it sees.** A branch is a clone of the whole world, its order stream included, so the
 //! planner evaluates its options against the arrivals the episode will actually draw: it is
 //! a clairvoyant reference, not a fleet one could deploy. It is one step of policy
-//! improvement over its base, not an optimum, so a learned fleet can beat it. Because every branch runs the same dice as the actual
-//! episode (common random numbers) and the base policy is a pure function of state and dice,
-//! the base continuing from the next decision replays the branch the planner chose; so with
-//! the horizon at the episode's end and `gamma` = 1, the planner's return is at least its
-//! base policy's on every seed (the rollout algorithm's cost improvement), which the tests
-//! check. Iterating (a planner over a planner) improves again at the square of the cost.
+//! improvement over its base, not an optimum, so a learned fleet can beat it. Because every
+//! branch runs the same dice as the actual episode (common random numbers) and the base
+//! policy is a pure function of state and dice, the base continuing from the next decision
+//! replays the branch the planner chose; so with the horizon at the episode's end and
+//! `gamma` = 1, the planner's return is at least its base policy's on every seed (the
+//! rollout algorithm's cost improvement), which the tests check. A planner over a planner
+//! is a second step of improvement, at the square of the cost (not measured here).
 
 use crate::env::{MultiAgentEnv, WarehouseEnv};
 use crate::experiment::{HeuristicConfig, Reference};
