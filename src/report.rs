@@ -97,16 +97,23 @@ pub struct EpisodeLine {
 }
 
 impl FleetReport {
-    /// The decisions of every episode the detector ran for this fleet with its knockout
-    /// marginals: the evaluation episodes, one knockout episode per robot and seed, and one
-    /// forced-work episode per flagged robot and seed.
-    pub fn decisions_judged(&self) -> usize {
-        let forced = self
-            .robots
-            .iter()
-            .filter(|r| r.idle_value.is_some())
-            .count();
-        self.decisions_played * (1 + self.robots.len() + forced)
+    /// For the planner: decisions simulated in its branches per decision of the episodes it
+    /// played. With `knockout`, those are the evaluation episodes, one knockout episode per
+    /// robot and seed and one forced-work episode per flagged robot and seed; without, the
+    /// evaluation episodes alone.
+    pub fn simulated_per_decision(&self, knockout: bool) -> Option<f64> {
+        let episodes_per_seed = if knockout {
+            let forced = self
+                .robots
+                .iter()
+                .filter(|r| r.idle_value.is_some())
+                .count();
+            1 + self.robots.len() + forced
+        } else {
+            1
+        };
+        let played = (self.decisions_played * episodes_per_seed).max(1);
+        self.simulated_decisions.map(|d| d as f64 / played as f64)
     }
 }
 
@@ -311,13 +318,11 @@ pub fn comparison_table(fleets: &[FleetReport], threshold: f64) -> String {
         );
     }
     for f in fleets {
-        if let Some(d) = f.simulated_decisions {
-            let played = f.decisions_judged();
+        if let (Some(d), Some(per)) = (f.simulated_decisions, f.simulated_per_decision(true)) {
             let _ = writeln!(
                 s,
-                "{}: {d} decisions simulated in its branches, {:.0} per decision played",
-                f.name,
-                d as f64 / played.max(1) as f64
+                "{}: {d} decisions simulated in its branches, {per:.0} per decision played",
+                f.name
             );
         }
     }

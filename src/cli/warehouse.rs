@@ -110,12 +110,11 @@ pub(super) fn scripted(args: &RunArgs, experiment: Experiment) -> Result<(), Cli
     let name = statics.config().name.clone();
     sayln!("scenario {}, seed {seed}", experiment.world_name());
     say!("{}", fleet.table());
-    if let Some(d) = fleet.simulated_decisions {
-        let played = fleet.decisions_judged();
-        sayln!(
-            " planner: {d} decisions simulated in its branches, {:.0} per decision played",
-            d as f64 / played.max(1) as f64
-        );
+    if let (Some(d), Some(per)) = (
+        fleet.simulated_decisions,
+        fleet.simulated_per_decision(true),
+    ) {
+        sayln!(" planner: {d} decisions simulated in its branches, {per:.0} per decision played");
     }
     let report = RunReport {
         scenario: name,
@@ -345,12 +344,11 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         heuristic.freeloaders.len()
     );
     for r in evaluate_references(&statics, detector, &experiment, &eval_seeds)? {
-        let cost = r.simulated_decisions.map_or(String::new(), |d| {
-            format!(
-                " ({:.0} decisions simulated per decision played)",
-                d as f64 / r.decisions_played.max(1) as f64
-            )
-        });
+        let cost = r
+            .simulated_per_decision(false)
+            .map_or(String::new(), |per| {
+                format!(" ({per:.0} decisions simulated per decision played)")
+            });
         sayln!(
             "reference {}: {:.1} orders/hour, return {:.2}, {} freeloaders{cost}",
             r.name,

@@ -115,7 +115,6 @@ impl Compare<'_> {
             else {
                 return finish(fleets, captured, stopped, complete, true);
             };
-            report.name = kind.name().into();
             report.simulated_decisions = reference.cost().map(|c| c.decisions());
             captured.extend(capture);
             fleets.push(report);

@@ -69,7 +69,6 @@ pub fn evaluate_references(
         .map(|&kind| {
             let reference = crate::plan::ReferencePolicy::new(kind, &experiment.heuristic);
             let mut report = evaluate(statics, detector, reference.as_policy(), seeds, false)?;
-            report.name = kind.name().into();
             report.simulated_decisions = reference.cost().map(|c| c.decisions());
             Ok(report)
         })

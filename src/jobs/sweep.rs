@@ -56,7 +56,7 @@ pub struct SweepRow {
 pub const SENSITIVITY_THRESHOLDS: [f64; 2] = [0.2, 0.4];
 
 /// Trains `module` at `budget` episodes for training seed `seed` and evaluates it (without
-/// knockout marginals).
+/// knockout marginals); the row's figures are rounded as the sweep CSV writes them.
 pub fn sweep_cell(
     statics: &Arc<Statics>,
     t: &TrainingConfig,
@@ -104,6 +104,10 @@ pub fn sweep_cell(
         decisions_played: played,
         decisions_simulated: credit.simulated().decisions,
     };
+    // The row as its CSV line holds it (figures rounded as the file writes them), so a sweep
+    // run afresh and one resumed from its CSV summarise the same numbers.
+    let row =
+        super::sweep_csv::parse_row(super::sweep_csv::row_line(&row).trim_end()).unwrap_or(row);
     Ok((row, trained))
 }
 
