@@ -40,7 +40,7 @@ fn experiment_with(dir: &TempDir, find: &str, replace: &str) -> String {
 fn experiment_fails_with_line(tag: &str, find: &str, replace: &str) -> String {
     let dir = TempDir::new(tag);
     let path = experiment_with(&dir, find, replace);
-    fails(&["--experiment", &path])
+    fails(&["--scenario", "warehouse8", "--experiment", &path])
 }
 
 /// The error of warehouse8 on another map, with one robot.

@@ -23,6 +23,8 @@ fn a_sweep_draws_its_rows() {
     let (csv, svg) = (dir.path().join("s.csv"), dir.path().join("s.svg"));
     let out = fleetcredit(&[
         "sweep",
+        "--scenario",
+        "warehouse8",
         "--credit",
         "shared,difference",
         "--budgets",

@@ -119,6 +119,8 @@ fn a_corrupt_policy_file_is_a_clear_error() {
     let dir = TempDir::new("corrupt-policy");
     dir.write("coma.json", "{\"format\": 1, \"fleet\": [1, 2");
     let err = fails(&[
+        "--scenario",
+        "warehouse8",
         "--credit",
         "coma",
         "--load-policy",
@@ -187,11 +189,13 @@ fn the_default_experiment_is_experiments_warehouse_and_scenarios_hold_no_learnin
             "{name}.toml has a seed"
         );
     }
-    // Without flags and with --experiment warehouse, the same run.
+    // warehouse8 without an experiment flag and with --experiment warehouse: the same run.
     let tmp = TempDir::new("default-experiment");
     let run = |experiment: &[&str], json: &str| {
         let json = tmp.path().join(json);
         let mut args = vec![
+            "--scenario",
+            "warehouse8",
             "--credit",
             "shared",
             "--budgets",
@@ -225,4 +229,31 @@ fn the_default_experiment_is_experiments_warehouse_and_scenarios_hold_no_learnin
         plain.0
     );
     assert_eq!(plain, named, "--experiment warehouse is the default");
+}
+
+#[test]
+fn without_a_scenario_the_main_job_runs_warehouse8_mixed_with_its_own_experiment() {
+    let out = fleetcredit(&[
+        "--budgets",
+        "1",
+        "--eval-episodes",
+        "1",
+        "--set",
+        "episode_s=10",
+        "--set",
+        "references=[]",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(
+        text.starts_with("scenario warehouse8-mixed v1, seed 1,"),
+        "{text}"
+    );
+    // experiments/warehouse8-mixed.toml names three modules; warehouse.toml two.
+    for module in ["shared", "coma", "difference"] {
+        assert!(
+            text.contains(&format!("fleet: {module} (")),
+            "{module} missing:\n{text}"
+        );
+    }
 }

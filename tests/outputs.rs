@@ -11,6 +11,8 @@ use std::time::{Duration, Instant};
 /// Trains a `shared` fleet briefly and stores it in `dir`.
 fn save_shared(dir: &std::path::Path) {
     let saved = fleetcredit(&[
+        "--scenario",
+        "warehouse8",
         "--credit",
         "shared",
         "--budgets",
@@ -58,6 +60,8 @@ fn an_output_naming_an_input_or_another_output_is_refused_and_the_file_is_kept()
     let stored = policies.join("shared.json");
     let fleet = std::fs::read_to_string(&stored).unwrap();
     let err = fails(&[
+        "--scenario",
+        "warehouse8",
         "--credit",
         "shared",
         "--load-policy",
@@ -67,6 +71,8 @@ fn an_output_naming_an_input_or_another_output_is_refused_and_the_file_is_kept()
     ]);
     assert!(err.contains("--load-policy"), "{err}");
     let err = fails(&[
+        "--scenario",
+        "warehouse8",
         "--credit",
         "shared",
         "--save-policy",
@@ -86,6 +92,8 @@ fn stored_fleets_that_do_not_fit_are_refused() {
     let text = std::fs::read_to_string(policies.join("shared.json")).unwrap();
     let load = |module: &str| {
         fails(&[
+            "--scenario",
+            "warehouse8",
             "--credit",
             module,
             "--load-policy",
@@ -309,6 +317,8 @@ fn a_sweep_resumes_from_its_csv_and_never_keeps_a_half_row() {
     let sweep = |csv: &std::path::Path| {
         fleetcredit(&[
             "sweep",
+            "--scenario",
+            "warehouse8",
             "--credit",
             "shared",
             "--budgets",
@@ -555,6 +565,8 @@ fn a_sweep_csv_is_resumed_only_from_rows_that_could_be() {
     let sweep = |csv: &std::path::Path| {
         fleetcredit(&[
             "sweep",
+            "--scenario",
+            "warehouse8",
             "--credit",
             "shared",
             "--budgets",

@@ -30,6 +30,12 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use warehouse::{bench_job, main_job, scripted, sweep, team_size};
 
+/// The warehouse the main job, `train`, `sweep` and `fidelity` run without --scenario: a
+/// regime in which the constant policies lose to the planner, so that its comparison is
+/// between learners on a task that needs learning. `--scenario warehouse8` runs the original
+/// rules (version 2).
+const DEFAULT_WAREHOUSE: &str = "warehouse8-mixed";
+
 /// fleetcredit: a warehouse robot fleet on rapier2d for testing multi-agent credit assignment.
 ///
 /// Without a subcommand, runs the scenario: for a warehouse, trains a fleet with each credit
@@ -81,7 +87,7 @@ pub(crate) enum Command {
 #[derive(Debug, Args)]
 pub(crate) struct FidelityArgs {
     /// Scenario (the world): a NAME found as scenarios/NAME.toml, or a path.
-    #[arg(long, default_value = "warehouse8")]
+    #[arg(long, default_value = DEFAULT_WAREHOUSE)]
     pub(crate) scenario: String,
 
     #[command(flatten)]
@@ -284,7 +290,7 @@ pub(crate) struct BenchArgs {
 #[derive(Debug, Args)]
 pub(crate) struct RunArgs {
     /// Scenario to run: a NAME found as scenarios/NAME.toml, or a path to a scenario file.
-    /// Default: warehouse8 (`effort`: effort4; `effort-study`: effort-scaling).
+    /// Default: warehouse8-mixed (`effort`: effort4; `effort-study`: effort-scaling).
     #[arg(long)]
     pub(crate) scenario: Option<String>,
 
@@ -344,7 +350,7 @@ fn parse_reference(text: &str) -> Result<Reference, String> {
 #[derive(Debug, Args)]
 pub(crate) struct SweepArgs {
     /// Scenario to run: a NAME found as scenarios/NAME.toml, or a path to a scenario file.
-    #[arg(long, default_value = "warehouse8")]
+    #[arg(long, default_value = DEFAULT_WAREHOUSE)]
     pub(crate) scenario: String,
 
     /// Every (module, budget, training seed) is a run.
@@ -515,12 +521,12 @@ fn dispatch(cli: &Cli) -> Result<(), CliError> {
             say!("{}", reference::markdown(&Cli::command()));
             Ok(())
         }
-        Some(Command::Train(args)) => run_scenario(args, Some("train"), "warehouse8"),
+        Some(Command::Train(args)) => run_scenario(args, Some("train"), DEFAULT_WAREHOUSE),
         Some(Command::Effort(args)) => run_scenario(args, Some("effort"), "effort4"),
         Some(Command::EffortStudy(args)) => {
             run_scenario(args, Some("effort-study"), "effort-scaling")
         }
-        None => run_scenario(&cli.run, None, "warehouse8"),
+        None => run_scenario(&cli.run, None, DEFAULT_WAREHOUSE),
     }
 }
 
