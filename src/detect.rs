@@ -1,23 +1,32 @@
 //! The freeloader detector, and the one place its rule is written.
 //!
 //! Over evaluation episodes, per robot: the idle fraction (share of the time orders were
-//! pending that the robot spent free, parked, or on a pad at full battery) and the knockout
-//! marginal: the team return with the robot as it is minus the team return with the robot
-//! parked all episode, on the same seeds (common random numbers: same order stream, same
-//! dice for everyone else). A robot is a freeloader when its idle fraction is above
-//! `[detector] idle_threshold`.
+//! pending that the robot spent free, parked, on a charging trip begun at full battery, or
+//! stranded) and the knockout marginal: the team return with the robot as it is minus the
+//! team return with the robot parked all episode, on the same seeds (common random numbers:
+//! same order stream, same dice for everyone else). A robot is *idle* when its idle fraction
+//! is above `[detector] idle_threshold`.
 //!
-//! Whether a flagged robot's idling costs the team or helps it is asked of the same seeds
-//! (with the knockout marginals): its idling value is the team return as is minus the team
-//! return with that robot made to take every order offered to it (`ForceWork`), everything
-//! else the same. Negative: the team would do better if it worked (idling that costs, a
-//! freeloader in the full sense); positive or zero: its idling helps (a robot parked where
+//! Each idle robot's idling value is asked of the same seeds (with the knockout marginals):
+//! the team return as is minus the team return with that robot made to take every order
+//! offered to it (`ForceWork`), everything else the same. Negative: the team would do better
+//! if it worked (idling that costs); positive or zero: its idling helps (a robot parked where
 //! working would cost more than it adds).
+//!
+//! The `contribution` rule (the default) calls a robot a freeloader when it is idle and its
+//! idling costs the team: its contribution against its teammates as they are, the return the
+//! team gains when it works, is positive. With `contribution_threshold` set, its knockout
+//! marginal must also be below that (an option the calibration rejects: a robot that parks
+//! at 30% of its choices keeps a knockout marginal of about +4.5, against +5.7 for a worker;
+//! `results/detector_calibration.txt`). Where the knockout marginals are not measured it
+//! falls back to the `idle` rule, which flags every idle robot; [`Detection::rule`] says
+//! which was applied.
 
 use crate::credit::ground_truth::shapley_of_values;
 use crate::env::WarehouseAction;
 use crate::env::WarehouseEnv;
 use crate::experiment::DetectorConfig;
+pub use crate::experiment::DetectorRule;
 use crate::interrupt::{self, Interrupted};
 use crate::policy::{Coalition, FleetPolicy, ForceWork, Knockout};
 use crate::rollout::{EpisodeSummary, Observer, run_episode, run_episode_observed};
@@ -29,39 +38,98 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
+/// The idle rule at this threshold is what tables show beside the freeloaders: robots idle
+/// more than 30% of the time orders wait, whatever their idling is worth.
+pub const IDLE_RULE_THRESHOLD: f64 = 0.3;
+
 /// The detector's rule.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Detector {
-    /// A robot idle for more than this share of the time orders were pending is a freeloader.
+    /// Which robots are freeloaders.
+    pub rule: DetectorRule,
+    /// A robot idle for more than this share of the time orders were pending is idle.
     pub idle_threshold: f64,
+    /// Under the contribution rule, if given, a freeloader's knockout marginal is below this.
+    pub contribution_threshold: Option<f64>,
 }
 
 impl Detector {
     /// The experiment's detector.
     pub fn new(config: &DetectorConfig) -> Detector {
         Detector {
+            rule: config.rule,
             idle_threshold: config.idle_threshold,
+            contribution_threshold: config.contribution_threshold,
         }
     }
 
-    /// Whether a robot with this idle fraction is a freeloader.
-    pub fn is_freeloader(&self, idle_fraction: f64) -> bool {
+    /// The idle rule at `idle_threshold`.
+    pub fn idle(idle_threshold: f64) -> Detector {
+        Detector {
+            rule: DetectorRule::Idle,
+            idle_threshold,
+            contribution_threshold: None,
+        }
+    }
+
+    /// Whether a robot with this idle fraction is idle.
+    pub fn is_idle(&self, idle_fraction: f64) -> bool {
         idle_fraction > self.idle_threshold
     }
 
-    /// Judges a fleet from its episodes (and, if measured, its knockout marginals).
+    /// Whether a robot is a freeloader under the rule: from its idle fraction, and where
+    /// measured its knockout marginal and idling value (`None`: not measured; the rule then
+    /// goes by what is).
+    pub fn is_freeloader(
+        &self,
+        idle_fraction: f64,
+        knockout_marginal: Option<f64>,
+        idle_value: Option<f64>,
+    ) -> bool {
+        self.is_idle(idle_fraction)
+            && match self.rule {
+                DetectorRule::Idle => true,
+                DetectorRule::Contribution => {
+                    let little = match (self.contribution_threshold, knockout_marginal) {
+                        (Some(c), Some(k)) => k < c,
+                        _ => true,
+                    };
+                    little && idle_value.is_none_or(|v| v < 0.0)
+                }
+            }
+    }
+
+    /// Judges a fleet from its episodes and, if measured, its knockout marginals and each
+    /// idle robot's idling value.
     pub fn judge(
         &self,
         episodes: Vec<EpisodeSummary>,
         knockout_marginal: Option<Vec<f64>>,
+        idle_value: Option<Vec<Option<f64>>>,
     ) -> Detection {
         let robots = episodes.first().map_or(0, |e| e.robots.len());
         let idle_fraction: Vec<f64> = (0..robots).map(|id| idle_fraction(&episodes, id)).collect();
-        let freeloaders = (0..robots)
-            .filter(|&id| self.is_freeloader(idle_fraction[id]))
+        let idle_value = idle_value.unwrap_or_else(|| vec![None; robots]);
+        let idle = (0..robots)
+            .filter(|&id| self.is_idle(idle_fraction[id]))
             .collect();
+        let freeloaders = (0..robots)
+            .filter(|&id| {
+                self.is_freeloader(
+                    idle_fraction[id],
+                    knockout_marginal.as_ref().map(|k| k[id]),
+                    idle_value[id],
+                )
+            })
+            .collect();
+        let rule = match (self.rule, &knockout_marginal) {
+            (DetectorRule::Contribution, Some(_)) => DetectorRule::Contribution,
+            _ => DetectorRule::Idle,
+        };
         Detection {
-            idle_value: vec![None; robots],
+            rule,
+            idle,
+            idle_value,
             episodes,
             idle_fraction,
             knockout_marginal,
@@ -104,15 +172,20 @@ pub struct Flag {
 /// What the detector saw of one fleet.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Detection {
+    /// The rule applied: the detector's, or `idle` where the knockout marginals the
+    /// contribution rule needs were not measured.
+    pub rule: DetectorRule,
+    /// The robots above the idle threshold, by id (the idle rule's freeloaders).
+    pub idle: Vec<usize>,
     /// The evaluated episodes, as the fleet is.
     pub episodes: Vec<EpisodeSummary>,
     /// Per robot, averaged over the episodes.
     pub idle_fraction: Vec<f64>,
     /// Per robot: mean team return as is minus with that robot parked all episode.
     pub knockout_marginal: Option<Vec<f64>>,
-    /// The robots above the threshold, by id.
+    /// The freeloaders under [`Detection::rule`], by id.
     pub freeloaders: Vec<usize>,
-    /// Per robot: for a flagged robot, measured with the knockout marginals, the mean team
+    /// Per robot: for an idle robot, measured with the knockout marginals, the mean team
     /// return as is minus with that robot made to take every order offered (negative: its
     /// idling costs the team); `None` elsewhere.
     pub idle_value: Vec<Option<f64>>,
@@ -157,8 +230,8 @@ pub fn detect(
     )
 }
 
-/// The episodes [`detect`] runs for `seeds` before the flagged robots' forced-work episodes
-/// (one per flagged robot and seed, with the knockout marginals): one per seed, and one per
+/// The episodes [`detect`] runs for `seeds` before the idle robots' forced-work episodes
+/// (one per idle robot and seed, with the knockout marginals): one per seed, and one per
 /// robot and seed for the knockout marginals.
 pub fn episodes_to_run(robots: usize, seeds: usize, knockout: bool) -> usize {
     seeds * (1 + if knockout { robots } else { 0 })
@@ -224,11 +297,12 @@ pub fn detect_with_progress(
     } else {
         None
     };
-    let mut detection = detector.judge(episodes, knockout_marginal);
-    if knockout {
-        // Each flagged robot made to work, on every seed.
-        let jobs: Vec<(usize, usize)> = detection
-            .freeloaders
+    let idle: Vec<usize> = (0..statics.config().robots.count)
+        .filter(|&id| detector.is_idle(idle_fraction(&episodes, id)))
+        .collect();
+    let idle_value = if knockout {
+        // Each idle robot made to work, on every seed.
+        let jobs: Vec<(usize, usize)> = idle
             .iter()
             .flat_map(|&r| (0..seeds.len()).map(move |k| (r, k)))
             .collect();
@@ -243,16 +317,100 @@ pub fn detect_with_progress(
                 episode(&working, seeds[k]).map(|e| e.team_return)
             })
             .collect::<Result<_, _>>()?;
-        for (j, &robot) in detection.freeloaders.iter().enumerate() {
-            let n = seeds.len();
-            let value = (0..n)
-                .map(|k| detection.episodes[k].team_return - worked[j * n + k])
-                .sum::<f64>()
-                / n as f64;
-            detection.idle_value[robot] = Some(value);
+        let n = seeds.len();
+        let mut values = vec![None; statics.config().robots.count];
+        for (j, &robot) in idle.iter().enumerate() {
+            values[robot] = Some(
+                (0..n)
+                    .map(|k| episodes[k].team_return - worked[j * n + k])
+                    .sum::<f64>()
+                    / n as f64,
+            );
         }
-    }
+        Some(values)
+    } else {
+        None
+    };
+    let detection = detector.judge(episodes, knockout_marginal, idle_value);
     Ok(detection)
+}
+
+/// Everything the detector reads of one robot over a fleet's evaluation episodes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Evidence {
+    /// Share of the time orders were pending that the robot spent idle.
+    pub idle_fraction: f64,
+    /// Mean team return as is minus with the robot parked all episode.
+    pub knockout_marginal: f64,
+    /// Mean team return as is minus with the robot made to take every order offered.
+    pub idle_value: f64,
+}
+
+impl Detector {
+    /// Whether a robot with this evidence is a freeloader under the rule.
+    pub fn judges_freeloader(&self, e: &Evidence) -> bool {
+        self.is_freeloader(
+            e.idle_fraction,
+            Some(e.knockout_marginal),
+            Some(e.idle_value),
+        )
+    }
+}
+
+/// Every robot's [`Evidence`] for `policy` on `seeds`: the evaluation episodes, one knockout
+/// episode and one forced-work episode per robot and seed (the detector measures the
+/// idling value of idle robots only; this measures it for all, to calibrate the rule).
+pub fn evidence(
+    statics: &Arc<Statics>,
+    policy: &dyn FleetPolicy<WarehouseEnv>,
+    seeds: &[u64],
+) -> Result<Vec<Evidence>, Interrupted> {
+    let robots = statics.config().robots.count;
+    // Job (variant, seed): variant 0 as is, 1 + r robot r parked, 1 + robots + r robot r working.
+    let jobs: Vec<(usize, u64)> = (0..1 + 2 * robots)
+        .flat_map(|v| seeds.iter().map(move |&s| (v, s)))
+        .collect();
+    let episodes: Vec<EpisodeSummary> = jobs
+        .par_iter()
+        .map(|&(variant, seed)| {
+            interrupt::check()?;
+            Ok(match variant {
+                0 => run_episode(statics, policy, seed),
+                v if v <= robots => run_episode(
+                    statics,
+                    &Knockout {
+                        inner: policy,
+                        robot: v - 1,
+                    },
+                    seed,
+                ),
+                v => run_episode(
+                    statics,
+                    &ForceWork {
+                        inner: policy,
+                        robot: v - 1 - robots,
+                        action: WarehouseAction::Pick as usize,
+                    },
+                    seed,
+                ),
+            })
+        })
+        .collect::<Result<_, Interrupted>>()?;
+    let n = seeds.len();
+    let as_is = &episodes[..n];
+    let mean_gap = |variant: usize| {
+        (0..n)
+            .map(|k| as_is[k].team_return - episodes[variant * n + k].team_return)
+            .sum::<f64>()
+            / n as f64
+    };
+    Ok((0..robots)
+        .map(|r| Evidence {
+            idle_fraction: idle_fraction(as_is, r),
+            knockout_marginal: mean_gap(1 + r),
+            idle_value: mean_gap(1 + robots + r),
+        })
+        .collect())
 }
 
 /// Robots up to which the episode Shapley value is exact (2^n coalitions per seed).

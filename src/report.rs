@@ -28,12 +28,14 @@ pub struct RobotReport {
     pub blocked_fraction: f64,
     /// Longest continuous stretch unable to make progress, seconds (max over episodes).
     pub longest_stuck_s: f64,
-    /// Flagged by the detector (idle fraction above the threshold).
+    /// Above the detector's idle threshold.
+    pub idle: bool,
+    /// A freeloader under the detector's rule (see [`FleetReport::rule`]).
     pub freeloader: bool,
     /// Team return as is minus with this robot parked all episode (same seeds).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub knockout_marginal: Option<f64>,
-    /// For a flagged robot: team return as is minus with it made to take every order offered
+    /// For an idle robot: team return as is minus with it made to take every order offered
     /// (same seeds); negative when its idling costs the team.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub idle_value: Option<f64>,
@@ -64,8 +66,13 @@ pub struct FleetReport {
     pub orders_rejected: f64,
     /// Per robot, its figures.
     pub robots: Vec<RobotReport>,
-    /// Robots the detector flagged.
+    /// The freeloaders, by id, under `rule`.
     pub freeloaders: Vec<usize>,
+    /// The robots above the idle threshold, by id (the idle rule's freeloaders).
+    pub idle: Vec<usize>,
+    /// The detector rule applied: `contribution`, or `idle` where the knockout marginals
+    /// were not measured.
+    pub rule: &'static str,
     /// Wall time of training, for trained fleets.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub train_seconds: Option<f64>,
@@ -160,6 +167,7 @@ impl FleetReport {
                     .iter()
                     .map(|e| e.longest_stuck_s[id])
                     .fold(0.0, f64::max),
+                idle: detection.idle.contains(&id),
                 freeloader: detection.freeloaders.contains(&id),
                 knockout_marginal: detection.knockout_marginal.as_ref().map(|k| k[id]),
                 idle_value: detection.idle_value[id],
@@ -176,6 +184,8 @@ impl FleetReport {
             orders_rejected: mean(&|e| e.orders.rejected as f64),
             robots,
             freeloaders: detection.freeloaders.clone(),
+            idle: detection.idle.clone(),
+            rule: detection.rule.name(),
             train_seconds: None,
             train_error: None,
             simulated_decisions: None,
@@ -244,11 +254,14 @@ impl FleetReport {
                     _ if shapley => format!(" {:>14}", "-"),
                     _ => String::new(),
                 },
-                match (r.freeloader, r.idle_value) {
-                    (false, _) => String::new(),
-                    (true, None) => "FREELOADER".into(),
-                    (true, Some(v)) => format!(
-                        "FREELOADER (idling {}: {v:+.2} against working)",
+                match (r.freeloader, r.idle, r.idle_value) {
+                    (false, false, _) => String::new(),
+                    (true, _, None) => "FREELOADER".into(),
+                    (true, _, Some(v)) =>
+                        format!("FREELOADER (idling costs: {v:+.2} against working)"),
+                    (false, true, None) => "idle".into(),
+                    (false, true, Some(v)) => format!(
+                        "idle (idling {}: {v:+.2} against working)",
                         if v < 0.0 { "costs" } else { "helps" }
                     ),
                 }
@@ -263,51 +276,73 @@ impl FleetReport {
     }
 }
 
-/// The one comparison of the main job: per fleet, orders/hour, return, idle robots, and the
-/// freeloaders by id with their idle % and knockout marginal.
-pub fn comparison_table(fleets: &[FleetReport], threshold: f64) -> String {
+/// The one comparison of the main job: per fleet, orders/hour, return, idle robots and
+/// freeloaders, and the idle robots by id with their idle %, knockout marginal and whether
+/// their idling costs the team or helps it (freeloaders marked `*`).
+pub fn comparison_table(fleets: &[FleetReport], detector: &crate::detect::Detector) -> String {
     let mut s = String::new();
+    let rule = match detector.rule {
+        crate::detect::DetectorRule::Contribution => format!(
+            "idle more than {:.0}% of the time orders were pending{}, and idling that costs the team",
+            100.0 * detector.idle_threshold,
+            detector
+                .contribution_threshold
+                .map_or(String::new(), |c| format!(
+                    ", knockout marginal below {c:+.2}"
+                ))
+        ),
+        crate::detect::DetectorRule::Idle => format!(
+            "idle more than {:.0}% of the time orders were pending",
+            100.0 * detector.idle_threshold
+        ),
+    };
+    let _ = writeln!(s, "comparison (freeloader: {rule})");
     let _ = writeln!(
         s,
-        "comparison (freeloader: idle more than {:.0}% of the time orders were pending)",
-        100.0 * threshold
-    );
-    let _ = writeln!(
-        s,
-        "{:>12} {:>12} {:>9} {:>11} {:>10}  freeloaders (id: idle%, knockout marginal, idling costs or helps the team)",
-        "fleet", "orders/hour", "return", "idle robots", "train s"
+        "{:>12} {:>12} {:>9} {:>5} {:>11} {:>10}  idle robots (id: idle%, knockout marginal, idling costs or helps the team; * a freeloader)",
+        "fleet", "orders/hour", "return", "idle", "freeloaders", "train s"
     );
     for f in fleets {
         let flagged: Vec<String> = f
             .robots
             .iter()
-            .filter(|r| r.freeloader)
+            .filter(|r| r.idle)
             .map(|r| {
                 let judged = match r.idle_value {
                     Some(v) if v < 0.0 => ", costs",
                     Some(_) => ", helps",
                     None => "",
                 };
+                let star = if r.freeloader { "*" } else { "" };
                 match r.knockout_marginal {
                     Some(k) => {
                         format!(
-                            "{}: {:.0}%, {:+.2}{judged}",
+                            "{}{star}: {:.0}%, {:+.2}{judged}",
                             r.id,
                             100.0 * r.idle_fraction,
                             k
                         )
                     }
-                    None => format!("{}: {:.0}%{judged}", r.id, 100.0 * r.idle_fraction),
+                    None => format!("{}{star}: {:.0}%{judged}", r.id, 100.0 * r.idle_fraction),
                 }
             })
             .collect();
         let _ = writeln!(
             s,
-            "{:>12} {:>12.1} {:>9.2} {:>11} {:>10}  {}",
+            "{:>12} {:>12.1} {:>9.2} {:>5} {:>11} {:>10}  {}",
             f.name,
             f.orders_per_hour,
             f.team_return,
-            f.freeloaders.len(),
+            f.idle.len(),
+            format!(
+                "{}{}",
+                f.freeloaders.len(),
+                if f.rule == "idle" && detector.rule != crate::detect::DetectorRule::Idle {
+                    " (idle rule)"
+                } else {
+                    ""
+                }
+            ),
             f.train_seconds
                 .map_or("-".to_string(), |t| format!("{t:.1}")),
             if flagged.is_empty() {

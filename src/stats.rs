@@ -122,6 +122,74 @@ pub fn permutation_p_greater(a: &[f64], b: &[f64]) -> Option<f64> {
     Some(at_least as f64 / (PERMUTATIONS + 1) as f64)
 }
 
+/// Holm-Bonferroni adjusted p-values of one family of comparisons, in the order given: with
+/// the m p-values sorted p_(1) <= ... <= p_(m), p~_(j) = max_{i <= j} min(1, (m - i + 1) p_(i)).
+/// A comparison is significant at level alpha when its adjusted p-value is at most alpha; the
+/// family's chance of any false claim is then at most alpha.
+pub fn holm(p: &[f64]) -> Vec<f64> {
+    let m = p.len();
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|&a, &b| p[a].total_cmp(&p[b]));
+    let mut adjusted = vec![0.0; m];
+    let mut running = 0.0f64;
+    for (i, &k) in order.iter().enumerate() {
+        running = running.max(((m - i) as f64 * p[k]).min(1.0));
+        adjusted[k] = running;
+    }
+    adjusted
+}
+
+/// The exact (Clopper-Pearson) two-sided 95% interval of a binomial proportion: `k` successes
+/// in `n` trials (n >= 1). The lower end solves P(X >= k | p) = 0.025 (0 when k = 0), the
+/// upper P(X <= k | p) = 0.025 (1 when k = n), by bisection on the binomial tail.
+pub fn clopper_pearson(k: usize, n: usize) -> (f64, f64) {
+    assert!(n >= 1 && k <= n, "{k} of {n}");
+    // P(X <= k | p), summed in logs (n is a count of seeds: small).
+    let cdf = |k: usize, p: f64| -> f64 {
+        let ln_choose =
+            |j: usize| -> f64 { (1..=j).map(|i| ((n - j + i) as f64 / i as f64).ln()).sum() };
+        (0..=k)
+            .map(|j| {
+                let terms = ln_choose(j)
+                    + if j > 0 { j as f64 * p.ln() } else { 0.0 }
+                    + if n > j {
+                        (n - j) as f64 * (1.0 - p).ln()
+                    } else {
+                        0.0
+                    };
+                terms.exp()
+            })
+            .sum::<f64>()
+            .min(1.0)
+    };
+    let solve = |f: &dyn Fn(f64) -> f64| {
+        // f increases in p from below 0.025 to above it.
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if f(mid) < 0.025 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let low = if k == 0 {
+        0.0
+    } else {
+        // P(X >= k | p) = 1 - P(X <= k - 1 | p), increasing in p.
+        solve(&|p| 1.0 - cdf(k - 1, p))
+    };
+    let high = if k == n {
+        1.0
+    } else {
+        // P(X <= k | p) decreases in p: solve on 1 - p.
+        1.0 - solve(&|q| cdf(k, 1.0 - q))
+    };
+    (low, high)
+}
+
 /// n choose k, if it fits.
 fn binomial(n: usize, k: usize) -> Option<u128> {
     let k = k.min(n - k);
@@ -157,6 +225,32 @@ mod tests {
         assert_eq!(permutation_p_greater(&a, &b), Some(p), "a fixed seed");
         let q = permutation_p_greater(&b, &a).unwrap();
         assert!(q > 0.99, "{q}");
+    }
+
+    #[test]
+    fn holm_by_hand() {
+        // Sorted 0.01, 0.02, 0.04 with m = 3: 0.03, max(0.03, 0.04), max(0.04, 0.04).
+        let adjusted = holm(&[0.04, 0.01, 0.02]);
+        let expected = [0.04, 0.03, 0.04];
+        for (a, e) in adjusted.iter().zip(expected) {
+            assert!((a - e).abs() < 1e-12, "{adjusted:?}");
+        }
+        assert_eq!(holm(&[0.5, 0.9]), vec![1.0, 1.0]);
+        assert!(holm(&[]).is_empty());
+    }
+
+    #[test]
+    fn clopper_pearson_against_known_intervals() {
+        let close = |(lo, hi): (f64, f64), (l, h): (f64, f64)| {
+            (lo - l).abs() < 1e-4 && (hi - h).abs() < 1e-4
+        };
+        // 0 of 10: [0, 1 - 0.025^(1/10)] = [0, 0.3085]; 10 of 10 the mirror image.
+        assert!(close(clopper_pearson(0, 10), (0.0, 0.308_5)));
+        assert!(close(clopper_pearson(10, 10), (0.691_5, 1.0)));
+        // 5 of 10: [0.1871, 0.8129] (the standard table).
+        assert!(close(clopper_pearson(5, 10), (0.187_1, 0.812_9)));
+        // 0 of 20: 1 - 0.025^(1/20) = 0.1684.
+        assert!(close(clopper_pearson(0, 20), (0.0, 0.168_4)));
     }
 
     #[test]

@@ -63,13 +63,13 @@ impl TrainSettings {
             grad_clip: t.grad_clip,
             gamma: t.gamma,
             lambda: t.lambda,
-            // Whole decisions, at least one, at most an episode's.
-            horizon: (t.difference_horizon_s / cfg.decision_interval_s)
-                .round()
-                .clamp(
-                    1.0,
-                    statics.episode_ticks.div_ceil(statics.ticks_per_decision) as f64,
-                ) as usize,
+            // Whole decisions, at least one, at most an episode's (the default: to its end).
+            horizon: {
+                let episode = statics.episode_ticks.div_ceil(statics.ticks_per_decision) as f64;
+                t.difference_horizon_s
+                    .map_or(episode, |h| (h / cfg.decision_interval_s).round())
+                    .clamp(1.0, episode) as usize
+            },
             seed,
             actor_hidden: t.actor_hidden,
             share_actor: t.share_actor,

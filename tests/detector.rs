@@ -1,65 +1,95 @@
-//! The freeloader detector, calibrated on scripted fleets: with k robots forced to loiter at
-//! the dock (k = 0..3, several seeds), it flags exactly the forced ones and never a heuristic
-//! robot, a loiterer's knockout marginal is below every working robot's, and a loiterer's
-//! idling costs the team (made to work, it adds to the return).
+//! The freeloader detector against injected loiterers, on fleets the calibration
+//! (examples/detector_calibration.rs, fleet ids 1..=24) did not use: graded loiterers that
+//! park at 30% to 100% of their choices in a heuristic fleet on warehouse8 are flagged and no
+//! worker is; on warehouse8-lowload, where parking helps, `pick-or-park`'s idle robots are
+//! not flagged, though the idle rule flags them. A dock loiterer (always Charge) is flagged
+//! too, and its idling costs the team.
 
 use crate::common;
 
-use fleetcredit::detect::detect;
-use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
+use fleetcredit::detect::{Detector, detect};
+use fleetcredit::policy::{FleetPolicy, Loiterers, ScriptedKind, ScriptedPolicy};
 
 #[test]
-fn detector_flags_exactly_the_forced_loiterers() {
+fn graded_loiterers_are_flagged_and_parking_that_helps_is_not() {
     let statics = common::statics("warehouse8");
     let heuristic = common::heuristic("warehouse8");
     let detector = common::detector("warehouse8");
-    let forced_order = [5, 2, 7];
-    for seed in [1u64, 2, 3] {
-        for k in 0..=3 {
-            let mut loiter: Vec<usize> = forced_order[..k].to_vec();
-            let policy = ScriptedPolicy {
-                kind: ScriptedKind::Heuristic,
-                loiter: loiter.clone(),
-                charge_below: heuristic.charge_below,
-            };
-            let detection = detect(
-                &statics,
-                detector,
-                &policy,
-                &[seed, seed + 100],
-                true,
-                &mut (),
-            )
-            .unwrap();
-            loiter.sort();
-            assert_eq!(
-                detection.freeloaders, loiter,
-                "seed {seed}, k {k}: idle {:?}",
-                detection.idle_fraction
-            );
-            let marginal = detection.knockout_marginal.as_ref().unwrap();
-            let worst_worker = (0..8)
-                .filter(|r| !loiter.contains(r))
-                .map(|r| marginal[r])
-                .fold(f64::INFINITY, f64::min);
-            for &r in &loiter {
-                assert!(
-                    marginal[r] < worst_worker,
-                    "seed {seed}, k {k}: loiterer {r} is worth {} vs a worker's {worst_worker}",
-                    marginal[r]
-                );
-                // A loiterer made to work adds to the team: its idling costs.
-                let value = detection.idle_value[r].expect("measured for a flagged robot");
-                assert!(
-                    value < 0.0,
-                    "seed {seed}, k {k}: loiterer {r}'s idling is worth {value}"
-                );
-            }
-            for r in (0..8).filter(|r| !loiter.contains(r)) {
-                assert_eq!(detection.idle_value[r], None, "robot {r} was not flagged");
-            }
-        }
+    let base = ScriptedPolicy::new(ScriptedKind::Heuristic, &heuristic);
+    for (fleet, loiterers) in [
+        (5001u64, vec![(2usize, 0.3), (6, 1.0)]),
+        (5002, vec![(0, 0.5), (5, 0.7)]),
+        (5003, vec![]),
+    ] {
+        let policy = Loiterers {
+            inner: &base as &dyn FleetPolicy<_>,
+            robots: loiterers.clone(),
+        };
+        let seeds: Vec<u64> = (0..8).map(|k| fleet * 100 + k).collect();
+        let detection = detect(&statics, detector, &policy, &seeds, true, &mut ()).unwrap();
+        let mut expected: Vec<usize> = loiterers.iter().map(|&(r, _)| r).collect();
+        expected.sort();
+        assert_eq!(
+            detection.freeloaders, expected,
+            "fleet {fleet}: idle {:?}, idling values {:?}",
+            detection.idle_fraction, detection.idle_value
+        );
     }
+    // Parking that helps: pick-or-park on lowload, energy dear and orders few.
+    let statics = common::statics("warehouse8-lowload");
+    let policy = ScriptedPolicy::new(
+        ScriptedKind::PickOrPark,
+        &common::heuristic("warehouse8-lowload"),
+    );
+    let seeds: Vec<u64> = (0..8).map(|k| 500_400 + k).collect();
+    let detection = detect(&statics, detector, &policy, &seeds, true, &mut ()).unwrap();
+    let idle_rule = Detector::idle(0.3);
+    let idle = (0..8)
+        .filter(|&r| idle_rule.is_idle(detection.idle_fraction[r]))
+        .count();
+    assert!(
+        idle >= 2,
+        "the idle rule flags parked robots: {:?}",
+        detection.idle_fraction
+    );
+    assert!(
+        detection.freeloaders.is_empty(),
+        "parked where parking helps: {:?} (idling values {:?})",
+        detection.freeloaders,
+        detection.idle_value
+    );
+}
+
+#[test]
+fn a_dock_loiterer_is_flagged_and_its_idling_costs() {
+    let statics = common::statics("warehouse8");
+    let heuristic = common::heuristic("warehouse8");
+    let policy = ScriptedPolicy {
+        kind: ScriptedKind::Heuristic,
+        loiter: vec![3],
+        charge_below: heuristic.charge_below,
+    };
+    let seeds = [5101u64, 5102, 5103, 5104];
+    let detection = detect(
+        &statics,
+        common::detector("warehouse8"),
+        &policy,
+        &seeds,
+        true,
+        &mut (),
+    )
+    .unwrap();
+    assert_eq!(
+        detection.freeloaders,
+        vec![3],
+        "idle {:?}",
+        detection.idle_fraction
+    );
+    let marginal = detection.knockout_marginal.as_ref().unwrap();
+    for r in (0..8).filter(|&r| r != 3) {
+        assert!(marginal[3] < marginal[r], "{marginal:?}");
+    }
+    assert!(detection.idle_value[3].unwrap() < 0.0);
 }
 
 #[test]

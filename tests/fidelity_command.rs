@@ -26,6 +26,10 @@ fn fidelity_prints_its_table_and_writes_json_csv_svg() {
         "12",
         "--every",
         "1",
+        // A training horizon shorter than the episode: the truths at it are measured beside
+        // the reference to the episode's end.
+        "--set",
+        "training.difference_horizon_s=30",
         "--json",
         json.to_str().unwrap(),
         "--csv",
@@ -39,14 +43,24 @@ fn fidelity_prints_its_table_and_writes_json_csv_svg() {
         "fidelity on warehouse2 v2: 2 training seed(s) 1..=2",
         "horizon bias",
         "does fidelity predict freeloaders?",
+        "chance 50%",
+        "the ceiling: the truths against each other",
+        "<- difference@H",
     ] {
         assert!(table.contains(line), "missing {line:?} in\n{table}");
     }
+    // Trained at 30 s, the difference reward is not its own yardstick to the episode's end.
     let difference_row = table
         .lines()
-        .find(|l| l.trim_start().starts_with("difference difference"))
+        .find(|l| l.trim_start().starts_with("difference     difference"))
         .expect("a difference row");
-    assert!(difference_row.contains("+1.00"), "{difference_row}");
+    assert!(!difference_row.contains("(own)"), "{difference_row}");
+    // Shared gives every chooser one number: its concordance is chance exactly.
+    let shared_row = table
+        .lines()
+        .find(|l| l.trim_start().starts_with("shared     difference"))
+        .expect("a shared row");
+    assert!(shared_row.contains("50% [50, 50]"), "{shared_row}");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(

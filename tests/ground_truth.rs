@@ -233,3 +233,45 @@ fn the_difference_module_against_its_own_ground_truth_has_correlation_one() {
         );
     }
 }
+
+/// Factoredness on the warehouse, at horizons 1, 20 and to the episode's end: changing only
+/// robot i's action moves its difference credit exactly as it moves the team's return,
+/// D_i(u with a) - D_i(u with a') = G(u with a) - G(u with a'). The two sides come from
+/// separate branch sets (each re-simulates its own Park branch from the snapshot), so the
+/// identity holds only if re-simulation from a clone with the same dice is exact.
+#[test]
+fn the_difference_reward_is_factored_on_the_warehouse_beyond_one_step() {
+    let (_, fleet, batch) = episode();
+    let mut checked = 0;
+    for t in decisions_with(&batch, 1, 6) {
+        let p = point(&batch, t);
+        for i in p.choosers() {
+            let actions: Vec<usize> = p.masks[i].iter().collect();
+            if actions.len() < 2 {
+                continue;
+            }
+            for horizon in [Some(1), Some(HORIZON), None] {
+                let with = |a: usize| {
+                    let mut joint = p.actions.to_vec();
+                    joint[i] = a;
+                    let q = DecisionPoint {
+                        actions: &joint,
+                        ..p
+                    };
+                    let mut b = Branches::new(q, &fleet, horizon, GAMMA);
+                    (b.value(&joint), b.difference(i))
+                };
+                let (g_a, d_a) = with(actions[0]);
+                let (g_b, d_b) = with(actions[1]);
+                assert!(
+                    ((d_a - d_b) - (g_a - g_b)).abs() < 1e-9,
+                    "t {t}, robot {i}, horizon {horizon:?}: D moved {} but G {}",
+                    d_a - d_b,
+                    g_a - g_b
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 6, "{checked} checks");
+}

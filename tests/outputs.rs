@@ -338,8 +338,8 @@ fn a_sweep_resumes_from_its_csv_and_never_keeps_a_half_row() {
     assert_eq!(lines.len(), 3, "{full}");
     assert_eq!(
         lines[0],
-        "scenario,version,settings,module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds,\
-         freeloaders_at_0_2,freeloaders_at_0_4,idle_fractions,decisions_played,decisions_simulated"
+        "scenario,version,settings,module,episodes,seed,freeloaders,idle_robots,orders_per_hour,return,\
+         train_seconds,idle_fractions,knockout_marginals,decisions_played,decisions_simulated"
     );
     for (line, seed) in [(lines[1], 1), (lines[2], 2)] {
         let f: Vec<&str> = line.split(',').collect();
@@ -363,11 +363,11 @@ fn a_sweep_resumes_from_its_csv_and_never_keeps_a_half_row() {
     );
     let again = std::fs::read_to_string(&csv).unwrap();
     let strip = |t: &str| -> Vec<String> {
-        // Every field but the tenth, train_seconds.
+        // Every field but the eleventh, train_seconds.
         t.lines()
             .map(|l| {
                 let mut f: Vec<&str> = l.split(',').collect();
-                f.remove(9);
+                f.remove(10);
                 f.join(",")
             })
             .collect()
@@ -592,12 +592,14 @@ fn a_sweep_csv_is_resumed_only_from_rows_that_could_be() {
     };
     let long = "x".repeat(100_000);
     for (bad, says) in [
-        (with(7, "NaN"), "orders_per_hour NaN"),
-        (with(7, "-5"), "orders_per_hour -5"),
-        (with(8, "inf"), "return inf"),
-        (with(6, "99"), "more than the 8 robots"),
-        (with(12, "1.5;0;0;0;0;0;0;0"), "outside [0, 1]"),
-        (with(7, &long), "..."),
+        (with(8, "NaN"), "orders_per_hour NaN"),
+        (with(8, "-5"), "orders_per_hour -5"),
+        (with(9, "inf"), "return inf"),
+        (with(7, "99"), "more than the 8 robots"),
+        (with(11, "1.5;0;0;0;0;0;0;0"), "outside [0, 1]"),
+        (with(12, "0;0"), "2 knockout marginals for 8 robots"),
+        (with(12, "NaN;0;0;0;0;0;0;0"), "not finite"),
+        (with(8, &long), "..."),
         (with(2, "0123456789abcdef"), "other settings"),
     ] {
         let csv = dir.path().join("bad.csv");
@@ -618,7 +620,7 @@ fn a_sweep_csv_is_resumed_only_from_rows_that_could_be() {
     }
     // The same run twice with other figures; and twice the same.
     let csv = dir.path().join("dup.csv");
-    std::fs::write(&csv, format!("{header}\n{row}\n{}\n", with(7, "1.00"))).unwrap();
+    std::fs::write(&csv, format!("{header}\n{row}\n{}\n", with(8, "1.00"))).unwrap();
     let err = stderr(&sweep(&csv));
     assert!(err.contains("lines 2 and 3 hold the same run"), "{err}");
     std::fs::write(&csv, format!("{header}\n{row}\n{row}\n")).unwrap();

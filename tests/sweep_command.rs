@@ -33,21 +33,41 @@ fn a_sweep_on_a_seed_range_prints_intervals_and_p_values_against_shared() {
         "{text}"
     );
     assert!(
-        text.contains("one-sided permutation test against shared"),
+        text.contains(
+            "one-sided permutation test against shared at the same budget, Holm-Bonferroni adjusted"
+        ),
         "{text}"
     );
     let summary = std::fs::read_to_string(&summary).unwrap();
     let rows: Vec<Vec<&str>> = summary.lines().map(|l| l.split(',').collect()).collect();
-    assert_eq!(rows[0][6], "p_fewer_freeloaders");
+    assert_eq!(rows[0][6], "seeds_with_freeloaders");
+    assert_eq!(rows[0][9], "p_fewer_freeloaders_holm");
     assert_eq!(rows.len(), 3, "{summary}");
     assert_eq!(
         (rows[1][0], rows[1][2]),
         ("shared", "3"),
         "three seeds a cell"
     );
-    assert_eq!(rows[1][6], "", "no p-value of shared against itself");
-    let p: f64 = rows[2][6].parse().expect("a p-value for difference");
+    assert_eq!(rows[1][9], "", "no p-value of shared against itself");
+    let p: f64 = rows[2][9].parse().expect("a p-value for difference");
     assert!((0.0..=1.0).contains(&p), "{p}");
+    // The share of seeds with a freeloader, with its exact interval.
+    let (with, low, high): (usize, f64, f64) = (
+        rows[2][6].parse().unwrap(),
+        rows[2][7].parse().unwrap(),
+        rows[2][8].parse().unwrap(),
+    );
+    assert!(
+        with <= 3
+            && 0.0 <= low
+            && low <= with as f64 / 3.0
+            && with as f64 / 3.0 <= high
+            && high <= 1.0
+    );
+    assert!(
+        high > 0.0,
+        "an exact interval is never zero-width at 0 of 3"
+    );
     let (mean, low, high): (f64, f64, f64) = (
         rows[2][3].parse().unwrap(),
         rows[2][4].parse().unwrap(),
@@ -117,7 +137,7 @@ fn without_times(csv: &str) -> Vec<String> {
     csv.lines()
         .map(|l| {
             let mut f: Vec<&str> = l.split(',').collect();
-            f.remove(9);
+            f.remove(10); // train_seconds
             f.join(",")
         })
         .collect()

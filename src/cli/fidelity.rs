@@ -6,7 +6,8 @@ use super::{
 };
 use crate::detect::Detector;
 use crate::jobs::fidelity::{
-    FidelityError, FidelityJob, FidelityRun, Truth, fidelity_figure, fidelity_predicts_freeloaders,
+    CHANCE_CONCORDANCE, Fidelity, FidelityError, FidelityJob, FidelityRun, Truth, fidelity_figure,
+    fidelity_predicts_freeloaders,
 };
 use crate::jobs::first_seen;
 use crate::record::Recorder;
@@ -176,57 +177,32 @@ fn fmt_mean(xs: &[f64]) -> String {
     }
 }
 
-/// Per module and truth, over the training seeds: correlations, sign and rank agreement
-/// after training, and the freeloaders left.
+/// Per module and truth, over the training seeds: the per-decision concordance (the primary
+/// figure, chance 50%), correlations over the choices at decisions with two or more choosers
+/// (overall and per action), sign agreement after training, and the freeloaders left; then
+/// the truths' agreement with each other, the ceiling.
 fn fidelity_table(runs: &[FidelityRun]) -> String {
     let modules = first_seen(runs.iter().map(|r| r.module));
     let mut s = format!(
-        "{:>10} {:>10} {:>8} {:>20} {:>20} {:>6} {:>22} {:>11}\n",
-        "module",
-        "truth",
-        "choices",
-        "pearson",
-        "spearman",
-        "sign%",
-        "same order (decisions)",
-        "freeloaders"
+        "fidelity to the truths to the episode's end: means over training seeds [95% interval]; concordance: share of chooser pairs at a decision ordered as the truth orders them (ties half; chance {:.0}%), at decisions with two or more choosers; correlations over the choices at those decisions; (own): the module's credit is that truth by definition\n",
+        100.0 * CHANCE_CONCORDANCE
     );
+    s += &header();
     for &m in &modules {
         let of: Vec<&FidelityRun> = runs.iter().filter(|r| r.module == m).collect();
         for (k, truth) in Truth::ALL.iter().enumerate() {
-            let fid: Vec<_> = of.iter().map(|r| &r.fidelity[k]).collect();
-            let pearson: Vec<f64> = fid.iter().filter_map(|f| f.pearson).collect();
-            let spearman: Vec<f64> = fid.iter().filter_map(|f| f.spearman).collect();
-            let samples: usize = fid.iter().map(|f| f.samples).sum();
-            let sign = fid.iter().map(|f| f.sign_agreement).sum::<f64>() / fid.len() as f64;
-            let (decisions, pairs, tied) = fid.iter().fold((0, 0, 0), |(d, p, t), f| {
-                (d + f.rank.decisions, p + f.rank.pairs, t + f.rank.tied)
-            });
-            let concordance: Vec<f64> = fid
-                .iter()
-                .filter(|f| f.rank.decisions > 0)
-                .map(|f| f.rank.mean_concordance)
-                .collect();
-            let ranks = if pairs == 0 {
-                "no pairs".to_string()
-            } else if tied == pairs {
-                format!("all tied ({decisions})")
-            } else {
-                format!(
-                    "{:.0}% ({decisions})",
-                    100.0 * concordance.iter().sum::<f64>() / concordance.len() as f64
-                )
-            };
+            let fid: Vec<&Fidelity> = of.iter().map(|r| &r.fidelity[k]).collect();
             let freeloaders: Vec<f64> = of.iter().map(|r| r.freeloaders as f64).collect();
-            s += &format!(
-                "{:>10} {:>10} {:>8} {:>20} {:>20} {:>6.1} {:>22} {:>11}\n",
+            // A re-simulating module trained to the episode's end credits with this very truth.
+            let own = m.name() == truth.name() && of.iter().all(|r| r.horizon_bias.is_empty());
+            s += &row(
                 if k == 0 { m.name() } else { "" },
-                truth.name(),
-                samples,
-                fmt_mean(&pearson),
-                fmt_mean(&spearman),
-                100.0 * sign,
-                ranks,
+                &if own {
+                    format!("{truth} (own)")
+                } else {
+                    truth.name().to_string()
+                },
+                &fid,
                 if k == 0 {
                     fmt_mean(&freeloaders)
                 } else {
@@ -235,11 +211,89 @@ fn fidelity_table(runs: &[FidelityRun]) -> String {
             );
         }
     }
+    s += "the ceiling: the truths against each other on the same samples (reference <- compared)\n";
+    s += &header();
+    let compared = first_seen(runs.iter().flat_map(|r| {
+        r.truth_agreement
+            .iter()
+            .map(|a| (a.fidelity.truth, a.compared.clone()))
+    }));
+    for (reference, name) in compared {
+        let fid: Vec<&Fidelity> = runs
+            .iter()
+            .flat_map(|r| r.truth_agreement.iter())
+            .filter(|a| a.fidelity.truth == reference && a.compared == name)
+            .map(|a| &a.fidelity)
+            .collect();
+        s += &row(reference.name(), &format!("<- {name}"), &fid, String::new());
+    }
     s
 }
 
-/// The difference ground truth at the horizon against to the episode's end, per action.
+fn header() -> String {
+    format!(
+        "{:>10} {:>14} {:>9} {:>22} {:>20} {:>8} {:>8} {:>8} {:>6} {:>11}\n",
+        "module",
+        "truth",
+        "decisions",
+        "concordance",
+        "spearman (2+)",
+        "pick",
+        "charge",
+        "park",
+        "sign%",
+        "freeloaders"
+    )
+}
+
+/// One table row: `fid` holds one fidelity per training seed.
+fn row(first: &str, second: &str, fid: &[&Fidelity], last: String) -> String {
+    let spearman: Vec<f64> = fid.iter().filter_map(|f| f.spearman).collect();
+    let sign = fid.iter().map(|f| f.sign_agreement).sum::<f64>() / fid.len().max(1) as f64;
+    let decisions: usize = fid.iter().map(|f| f.rank.decisions).sum();
+    let concordance: Vec<f64> = fid
+        .iter()
+        .filter(|f| f.rank.decisions > 0)
+        .map(|f| f.rank.mean_concordance)
+        .collect();
+    let concordance = if concordance.is_empty() {
+        "no pairs".to_string()
+    } else {
+        let (m, lo, hi) = mean_ci95(&concordance);
+        format!("{:.0}% [{:.0}, {:.0}]", 100.0 * m, 100.0 * lo, 100.0 * hi)
+    };
+    let action = |a: usize| {
+        let xs: Vec<f64> = fid
+            .iter()
+            .filter_map(|f| f.by_action.get(a).and_then(|c| c.spearman))
+            .collect();
+        if xs.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{:+.2}", xs.iter().sum::<f64>() / xs.len() as f64)
+        }
+    };
+    format!(
+        "{:>10} {:>14} {:>9} {:>22} {:>20} {:>8} {:>8} {:>8} {:>6.1} {:>11}\n",
+        first,
+        second,
+        decisions,
+        concordance,
+        fmt_mean(&spearman),
+        action(0),
+        action(1),
+        action(2),
+        100.0 * sign,
+        last,
+    )
+}
+
+/// The difference ground truth at the training horizon against to the episode's end, per
+/// action (nothing when the modules train to the episode's end).
 fn horizon_table(runs: &[FidelityRun]) -> String {
+    if runs.iter().all(|r| r.horizon_bias.is_empty()) {
+        return String::new();
+    }
     let mut s = "horizon bias: difference ground truth at the horizon vs to the episode's end\n"
         .to_string();
     s += &format!(
@@ -280,7 +334,7 @@ fn horizon_table(runs: &[FidelityRun]) -> String {
 /// One row per run, measurement (during training, and `final`) and truth.
 fn fidelity_csv(runs: &[FidelityRun]) -> String {
     let mut s = String::from(
-        "module,seed,stage,episodes,truth,samples,pearson,spearman,sign_agreement,rank_decisions,rank_pairs,rank_concordant,rank_tied,rank_mean_concordance,freeloaders\n",
+        "module,seed,stage,episodes,truth,compared,samples,multi_samples,pearson,spearman,spearman_pick,spearman_charge,spearman_park,sign_agreement,rank_decisions,rank_pairs,rank_concordant,rank_tied,concordance,concordance_low,concordance_high,freeloaders\n",
     );
     let opt = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v}"));
     for r in runs {
@@ -295,24 +349,45 @@ fn fidelity_csv(runs: &[FidelityRun]) -> String {
                 &r.fidelity,
                 r.freeloaders.to_string(),
             )));
-        for (stage, episodes, fidelity, freeloaders) in stages {
-            for f in fidelity {
-                s += &format!(
-                    "{},{},{stage},{episodes},{},{},{},{},{},{},{},{},{},{},{freeloaders}\n",
-                    r.module.name(),
-                    r.seed,
-                    f.truth.name(),
-                    f.samples,
-                    opt(f.pearson),
-                    opt(f.spearman),
-                    f.sign_agreement,
-                    f.rank.decisions,
-                    f.rank.pairs,
-                    f.rank.concordant,
-                    f.rank.tied,
-                    f.rank.mean_concordance,
-                );
-            }
+        let ceiling = r.truth_agreement.iter().map(|a| {
+            (
+                "ceiling",
+                budget,
+                &a.fidelity,
+                a.compared.as_str(),
+                String::new(),
+            )
+        });
+        let stages = stages
+            .flat_map(|(stage, episodes, fidelity, freeloaders)| {
+                fidelity
+                    .iter()
+                    .map(move |f| (stage, episodes, f, "module", freeloaders.clone()))
+            })
+            .chain(ceiling);
+        for (stage, episodes, f, compared, freeloaders) in stages {
+            let action = |a: usize| opt(f.by_action.get(a).and_then(|c| c.spearman));
+            s += &format!(
+                "{},{},{stage},{episodes},{},{compared},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{freeloaders}\n",
+                r.module.name(),
+                r.seed,
+                f.truth.name(),
+                f.samples,
+                f.multi_samples,
+                opt(f.pearson),
+                opt(f.spearman),
+                action(0),
+                action(1),
+                action(2),
+                f.sign_agreement,
+                f.rank.decisions,
+                f.rank.pairs,
+                f.rank.concordant,
+                f.rank.tied,
+                f.rank.mean_concordance,
+                f.rank.concordance_low,
+                f.rank.concordance_high,
+            );
         }
     }
     s

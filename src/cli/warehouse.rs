@@ -235,7 +235,7 @@ pub(super) fn main_job(args: &RunArgs, mut experiment: Experiment) -> Result<(),
     }
     say!(
         "{}",
-        comparison_table(&report.fleets, experiment.detector.idle_threshold)
+        comparison_table(&report.fleets, &Detector::new(&experiment.detector))
     );
     if comparison.interrupted {
         sayln!("interrupted: the report covers the fleets finished before the interrupt");
@@ -651,33 +651,37 @@ fn time_to_good_table(rows: &[TimeToGood]) -> String {
 fn summary_table(cells: &[CellSummary]) -> String {
     let p = |x: Option<f64>| or_dash(x, 4);
     let mut s = format!(
-        "summary over training seeds: mean [95% bootstrap interval]; p: one-sided permutation test against shared at the same budget\n{:>10} {:>8} {:>5} {:>20} {:>8} {:>24} {:>8} {:>22} {:>8} {:>18} {:>18}\n",
+        "summary over training seeds: mean [95% bootstrap interval]; seeds with any freeloader [exact 95% interval]; p: one-sided permutation test against shared at the same budget, Holm-Bonferroni adjusted over the table\n{:>10} {:>8} {:>5} {:>20} {:>20} {:>8} {:>20} {:>24} {:>8} {:>22} {:>8}\n",
         "module",
         "episodes",
         "seeds",
         "freeloaders",
+        "with any",
         "p fewer",
+        "idle > 0.3",
         "orders/hour",
         "p more",
         "return",
-        "p more",
-        "freeloaders@0.2",
-        "freeloaders@0.4"
+        "p more"
     );
     for c in cells {
+        let (lo, hi) = c.with_freeloaders_interval;
         s += &format!(
-            "{:>10} {:>8} {:>5} {:>20} {:>8} {:>24} {:>8} {:>22} {:>8} {:>18} {:>18}\n",
+            "{:>10} {:>8} {:>5} {:>20} {:>20} {:>8} {:>20} {:>24} {:>8} {:>22} {:>8}\n",
             c.module.name(),
             c.episodes,
             c.seeds,
             format!("{:.2}", c.freeloaders),
+            format!(
+                "{}/{} [{lo:.2}, {hi:.2}]",
+                c.seeds_with_freeloaders, c.seeds
+            ),
             p(c.p_fewer_freeloaders),
+            format!("{:.2}", c.idle_robots),
             format!("{:.1}", c.orders_per_hour),
             p(c.p_more_orders),
             format!("{:.2}", c.team_return),
             p(c.p_higher_return),
-            format!("{:.2}", c.freeloaders_at_0_2),
-            format!("{:.2}", c.freeloaders_at_0_4),
         );
     }
     s
@@ -685,19 +689,24 @@ fn summary_table(cells: &[CellSummary]) -> String {
 
 fn summary_csv_text(cells: &[CellSummary]) -> String {
     let mut s = String::from(
-        "module,episodes,seeds,freeloaders,freeloaders_low,freeloaders_high,p_fewer_freeloaders,orders_per_hour,orders_low,orders_high,p_more_orders,return,return_low,return_high,p_higher_return,freeloaders_at_0_2,freeloaders_at_0_4\n",
+        "module,episodes,seeds,freeloaders,freeloaders_low,freeloaders_high,seeds_with_freeloaders,with_freeloaders_low,with_freeloaders_high,p_fewer_freeloaders_holm,idle_above_0_3,idle_above_0_3_low,idle_above_0_3_high,orders_per_hour,orders_low,orders_high,p_more_orders_holm,return,return_low,return_high,p_higher_return_holm\n",
     );
     let p = |x: Option<f64>| x.map_or(String::new(), |p| format!("{p}"));
     for c in cells {
+        let (lo, hi) = c.with_freeloaders_interval;
         s += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{lo},{hi},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             c.module.name(),
             c.episodes,
             c.seeds,
             c.freeloaders.mean,
             c.freeloaders.low,
             c.freeloaders.high,
+            c.seeds_with_freeloaders,
             p(c.p_fewer_freeloaders),
+            c.idle_robots.mean,
+            c.idle_robots.low,
+            c.idle_robots.high,
             c.orders_per_hour.mean,
             c.orders_per_hour.low,
             c.orders_per_hour.high,
@@ -706,8 +715,6 @@ fn summary_csv_text(cells: &[CellSummary]) -> String {
             c.team_return.low,
             c.team_return.high,
             p(c.p_higher_return),
-            c.freeloaders_at_0_2.mean,
-            c.freeloaders_at_0_4.mean,
         );
     }
     s

@@ -114,8 +114,12 @@ pub struct TrainingConfig {
     pub actor_hidden: usize,
     /// One actor shared by every robot instead of one each.
     pub share_actor: bool,
-    /// Horizon of the difference reward's re-simulation, in seconds.
-    pub difference_horizon_s: f64,
+    /// A truncation of the re-simulating modules' branches (`difference`, `aristocrat`,
+    /// `shapley`), in seconds. Absent (the default), their branches run to the episode's end,
+    /// so that every module trains on one return: the discounted team return to the
+    /// episode's end. Set, those modules optimise a truncated return the others do not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub difference_horizon_s: Option<f64>,
     /// Evaluation episodes per fleet.
     pub eval_episodes: usize,
 }
@@ -136,8 +140,31 @@ impl Default for TrainingConfig {
             critic_heads: CriticHeads::Shared,
             actor_hidden: 0,
             share_actor: false,
-            difference_horizon_s: 60.0,
+            difference_horizon_s: None,
             eval_episodes: 4,
+        }
+    }
+}
+
+/// Which robots the freeloader detector flags (see `detect`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DetectorRule {
+    /// Idle while work waits, and idling that costs the team: made to take every order
+    /// offered, the robot adds to the team's return (its contribution against its teammates
+    /// as they are); with `contribution_threshold`, also a knockout marginal below it. Where
+    /// the knockout marginals are not measured, the idle rule is applied.
+    Contribution,
+    /// Idle more than `idle_threshold` of the time orders wait, whatever the robot adds.
+    Idle,
+}
+
+impl DetectorRule {
+    /// The rule's name in experiment files and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            DetectorRule::Contribution => "contribution",
+            DetectorRule::Idle => "idle",
         }
     }
 }
@@ -146,14 +173,23 @@ impl Default for TrainingConfig {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct DetectorConfig {
-    /// A robot idle for more than this fraction of the time orders were pending is a freeloader.
+    /// The rule: `contribution` (default) or `idle`.
+    pub rule: DetectorRule,
+    /// A robot is idle when idle for more than this fraction of the time orders were pending.
     pub idle_threshold: f64,
+    /// Under the contribution rule, and only when given: a freeloader's knockout marginal
+    /// (team return per episode as is, minus with it parked all episode) is also below this,
+    /// in the reward's units (1 is one order's value in every bundled scenario).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contribution_threshold: Option<f64>,
 }
 
 impl Default for DetectorConfig {
     fn default() -> Self {
         Self {
-            idle_threshold: 0.3,
+            rule: DetectorRule::Contribution,
+            idle_threshold: 0.1,
+            contribution_threshold: None,
         }
     }
 }
@@ -202,6 +238,9 @@ impl TrainingConfig {
             true,
         )?;
         // Clamped to one episode where it is used.
-        positive("training.difference_horizon_s", self.difference_horizon_s)
+        match self.difference_horizon_s {
+            Some(h) => positive("training.difference_horizon_s", h),
+            None => Ok(()),
+        }
     }
 }

@@ -14,7 +14,7 @@
 mod config;
 mod seeds;
 
-pub use config::{DetectorConfig, HeuristicConfig, Reference, TrainingConfig};
+pub use config::{DetectorConfig, DetectorRule, HeuristicConfig, Reference, TrainingConfig};
 pub use seeds::Seeds;
 
 use crate::error::ScenarioError;
@@ -224,7 +224,17 @@ impl ExperimentConfig {
             0.0,
             1.0,
             false,
-        )
+        )?;
+        match self.detector.contribution_threshold {
+            Some(c) => limits::real(
+                "detector.contribution_threshold",
+                c,
+                -limits::MAX_CONTRIBUTION_THRESHOLD,
+                limits::MAX_CONTRIBUTION_THRESHOLD,
+                false,
+            ),
+            None => Ok(()),
+        }
     }
 }
 

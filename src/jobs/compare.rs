@@ -285,7 +285,7 @@ pub fn batch_figures(detector: Detector, batch: &Batch<WarehouseEnv>) -> (f64, f
             )
         })
         .collect();
-    let detection = detector.judge(summaries, None);
+    let detection = detector.judge(summaries, None, None);
     let report = FleetReport::new("training", &detection);
     (report.orders_per_hour, detection.freeloaders.len() as f64)
 }

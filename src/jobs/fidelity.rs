@@ -5,16 +5,22 @@
 //! credit for the choices made there (COMA's A_i from its critic, shared's G - V, the
 //! difference reward's D_i, ...) and the ground truths of [`crate::credit::ground_truth`]
 //! (difference, aristocrat utility, Shapley) are computed from the same states, continued by
-//! the same fleet for the difference horizon H. Per module and truth:
+//! the same fleet to the episode's end: the reference, whatever horizon a module trains at.
+//! Per module and truth:
 //!
-//! - Pearson's and Spearman's correlation over every (decision, chooser);
-//! - sign agreement: the share of choices where sign(module) = sign(truth);
-//! - ranking, at decisions with two or more choosers: over the pairs of choosers the truth
-//!   tells apart, the share the module orders the same way, and the share it ties (the
-//!   shared reward gives every chooser one number, so it ties every pair).
+//! - the primary figure, the per-decision concordance at decisions with two or more choosers:
+//!   over the pairs of choosers the truth tells apart, the share the module orders the same
+//!   way (a tie counts half), averaged over decisions, with a 95% bootstrap interval over
+//!   decisions. Chance is 50%: a module that gives every chooser one number (the shared
+//!   reward) or orders them at random scores it;
+//! - Pearson's and Spearman's correlation over the choices at those decisions only (with one
+//!   chooser, difference and Shapley credit are equal by definition), overall and per action;
+//! - sign agreement over every choice.
 //!
-//! The horizon bias is measured on the same decisions: D_i at H against D_i to the episode's
-//! end, and how often its sign flips, per action chosen.
+//! The truths' agreement with each other, on the same samples and by the same measures, is
+//! the ceiling any module can reach. Where the training horizon H is shorter than the
+//! episode, each truth at H is measured too (its agreement with itself to the end, and the
+//! sign flips of D_i between the two, per action chosen).
 
 use super::first_seen;
 use crate::credit::ground_truth::{Branches, DecisionPoint, recorded_return};
@@ -57,12 +63,17 @@ pub struct CreditSample {
     pub choosers: usize,
     /// The module's credit.
     pub module: f64,
-    /// Difference, aristocrat and Shapley ground truth at the horizon, in [`Truth::ALL`]
-    /// order.
+    /// Difference, aristocrat and Shapley ground truth with the branches run to the episode's
+    /// end (the reference), in [`Truth::ALL`] order.
     pub truth: [f64; 3],
-    /// The difference ground truth with the branches run to the episode's end.
-    pub difference_to_end: f64,
+    /// The same truths at the training horizon, where it is shorter than the episode and
+    /// was measured.
+    pub truth_at_horizon: Option<[f64; 3]>,
 }
+
+/// The per-decision concordance of a module that cannot tell two choosers apart, or orders
+/// them at random.
+pub const CHANCE_CONCORDANCE: f64 = 0.5;
 
 /// How a module's ranking of the choosers at a decision agrees with the truth's, over the
 /// decisions with two or more choosers.
@@ -76,44 +87,76 @@ pub struct RankAgreement {
     pub concordant: usize,
     /// Pairs the module gives the same credit (it cannot tell them apart).
     pub tied: usize,
-    /// The mean over decisions of each decision's share of concordant pairs (every decision
-    /// counts once, however many robots chose there).
+    /// The mean over decisions of each decision's share of concordant pairs, a tie counting
+    /// half (every decision counts once, however many robots chose there); chance is
+    /// [`CHANCE_CONCORDANCE`].
     pub mean_concordance: f64,
+    /// The 95% bootstrap interval of `mean_concordance` over decisions.
+    pub concordance_low: f64,
+    /// Its upper end.
+    pub concordance_high: f64,
+}
+
+/// Spearman's correlation over the choices of one action at decisions with two or more
+/// choosers.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ActionCorrelation {
+    /// The action chosen.
+    pub action: &'static str,
+    /// Such choices.
+    pub samples: usize,
+    /// `None` where undefined.
+    pub spearman: Option<f64>,
 }
 
 /// One module's fidelity to one ground truth.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Fidelity {
-    /// The ground truth compared with.
+    /// The ground truth compared with (to the episode's end).
     pub truth: Truth,
     /// Credited choices compared.
     pub samples: usize,
-    /// `None` where undefined (no spread in one of the two).
+    /// Of those, the choices at decisions with two or more choosers (the correlations' own).
+    pub multi_samples: usize,
+    /// Pearson's correlation over the choices at decisions with two or more choosers
+    /// (`None` where undefined: no spread in one of the two).
     pub pearson: Option<f64>,
-    /// Spearman rank correlation of the module's credit with the truth (`None` where undefined).
+    /// Spearman's, over the same choices (`None` where undefined).
     pub spearman: Option<f64>,
-    /// Share of choices where the module's credit has the truth's sign.
+    /// Spearman's over the same choices, per action chosen (pick, charge, park).
+    pub by_action: Vec<ActionCorrelation>,
+    /// Share of all choices where the module's credit has the truth's sign.
     pub sign_agreement: f64,
-    /// How the module ranks the choosers at each decision against the truth.
+    /// How the module ranks the choosers at each decision against the truth: the primary
+    /// figure.
     pub rank: RankAgreement,
 }
 
 impl Fidelity {
-    /// The fidelity of `samples` to `truth`.
+    /// The fidelity of `samples`' module credit to `truth` (to the episode's end).
     pub fn of(samples: &[CreditSample], truth: Truth) -> Fidelity {
-        let k = Truth::ALL
-            .iter()
-            .position(|&t| t == truth)
-            .expect("a truth");
+        let k = truth_index(truth);
         let module: Vec<f64> = samples.iter().map(|s| s.module).collect();
         let truths: Vec<f64> = samples.iter().map(|s| s.truth[k]).collect();
+        Fidelity::between(samples, &module, &truths, truth)
+    }
+
+    /// The fidelity of the credits `module` to the credits `truths`, one of each per sample of
+    /// `samples` (which say where the decisions are and what was chosen); `truth` names the
+    /// reference.
+    pub fn between(
+        samples: &[CreditSample],
+        module: &[f64],
+        truths: &[f64],
+        truth: Truth,
+    ) -> Fidelity {
         let agree = module
             .iter()
-            .zip(&truths)
+            .zip(truths)
             .filter(|(m, t)| sign(**m) == sign(**t))
             .count();
         let mut rank = RankAgreement::default();
-        let mut concordance_sum = 0.0;
+        let mut shares = Vec::new();
         let mut start = 0;
         while start < samples.len() {
             // One decision's choosers are consecutive samples.
@@ -123,7 +166,7 @@ impl Fidelity {
                     .iter()
                     .take_while(|s| (s.seed, s.step) == decision)
                     .count();
-            let (mut pairs, mut concordant) = (0, 0);
+            let (mut pairs, mut concordant, mut tied) = (0, 0, 0);
             for a in start..end {
                 for b in a + 1..end {
                     let t = sign(truths[a] - truths[b]);
@@ -132,7 +175,7 @@ impl Fidelity {
                     }
                     pairs += 1;
                     match sign(module[a] - module[b]) {
-                        0 => rank.tied += 1,
+                        0 => tied += 1,
                         m if m == t => concordant += 1,
                         _ => {}
                     }
@@ -142,20 +185,92 @@ impl Fidelity {
                 rank.decisions += 1;
                 rank.pairs += pairs;
                 rank.concordant += concordant;
-                concordance_sum += concordant as f64 / pairs as f64;
+                rank.tied += tied;
+                shares.push((concordant as f64 + 0.5 * tied as f64) / pairs as f64);
             }
             start = end;
         }
-        rank.mean_concordance = concordance_sum / rank.decisions.max(1) as f64;
+        if !shares.is_empty() {
+            let (mean, low, high) = mean_ci95(&shares);
+            rank.mean_concordance = mean;
+            rank.concordance_low = low;
+            rank.concordance_high = high;
+        }
+        let multi: Vec<usize> = (0..samples.len())
+            .filter(|&j| samples[j].choosers >= 2)
+            .collect();
+        let pick = |xs: &[f64], of: &[usize]| -> Vec<f64> { of.iter().map(|&j| xs[j]).collect() };
+        let by_action = WarehouseAction::NAMES
+            .iter()
+            .map(|&action| {
+                let of: Vec<usize> = multi
+                    .iter()
+                    .copied()
+                    .filter(|&j| samples[j].action == action)
+                    .collect();
+                ActionCorrelation {
+                    action,
+                    samples: of.len(),
+                    spearman: spearman(&pick(module, &of), &pick(truths, &of)),
+                }
+            })
+            .collect();
         Fidelity {
             truth,
             samples: samples.len(),
-            pearson: pearson(&module, &truths),
-            spearman: spearman(&module, &truths),
+            multi_samples: multi.len(),
+            pearson: pearson(&pick(module, &multi), &pick(truths, &multi)),
+            spearman: spearman(&pick(module, &multi), &pick(truths, &multi)),
+            by_action,
             sign_agreement: agree as f64 / samples.len().max(1) as f64,
             rank,
         }
     }
+}
+
+fn truth_index(truth: Truth) -> usize {
+    Truth::ALL
+        .iter()
+        .position(|&t| t == truth)
+        .expect("a truth")
+}
+
+/// How far two truths agree on the same samples, by the measures a module is judged by: the
+/// ceiling any module's fidelity can reach.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TruthAgreement {
+    /// What is compared with the reference: another truth (`shapley`), or a truth at the
+    /// training horizon (`difference@H`).
+    pub compared: String,
+    /// The reference (to the episode's end), as [`Fidelity::truth`] names it.
+    pub fidelity: Fidelity,
+}
+
+/// The truths against each other (difference against aristocrat and Shapley, aristocrat
+/// against Shapley, all to the episode's end) and, where measured, each truth at the
+/// training horizon against itself to the end.
+pub fn truth_agreement(samples: &[CreditSample]) -> Vec<TruthAgreement> {
+    let column = |k: usize| -> Vec<f64> { samples.iter().map(|s| s.truth[k]).collect() };
+    let mut out = Vec::new();
+    for (a, b) in [(0, 1), (0, 2), (1, 2)] {
+        out.push(TruthAgreement {
+            compared: Truth::ALL[b].name().to_string(),
+            fidelity: Fidelity::between(samples, &column(b), &column(a), Truth::ALL[a]),
+        });
+    }
+    if samples.iter().all(|s| s.truth_at_horizon.is_some()) && !samples.is_empty() {
+        for (k, truth) in Truth::ALL.into_iter().enumerate() {
+            let at_h: Vec<f64> = samples
+                .iter()
+                .map(|s| s.truth_at_horizon.expect("checked")[k])
+                .collect();
+            out.push(TruthAgreement {
+                compared: format!("{truth}@H"),
+                fidelity: Fidelity::between(samples, &at_h, &column(k), truth),
+            });
+        }
+    }
+    out
 }
 
 /// Sign flips of the difference ground truth between the horizon and the episode's end, for
@@ -168,30 +283,38 @@ pub struct HorizonBias {
     pub samples: usize,
     /// Choices whose D_i has another sign at the horizon than to the episode's end.
     pub sign_flips: usize,
-    /// Mean D_i at the horizon.
+    /// Mean D_i at the training horizon.
     pub mean_at_horizon: f64,
     /// Mean D_i with the branches run to the episode's end.
     pub mean_to_end: f64,
 }
 
 impl HorizonBias {
-    /// Per action chosen (Park excluded: its D is 0 at every horizon).
+    /// Per action chosen (Park excluded: its D is 0 at every horizon), over the samples
+    /// whose truth at the training horizon was measured (none: no rows).
     pub fn of(samples: &[CreditSample]) -> Vec<HorizonBias> {
+        let at_h: Vec<(&CreditSample, f64)> = samples
+            .iter()
+            .filter_map(|s| Some((s, s.truth_at_horizon?[0])))
+            .collect();
+        if at_h.is_empty() {
+            return Vec::new();
+        }
         ["pick", "charge"]
             .into_iter()
             .map(|action| {
-                let of: Vec<&CreditSample> =
-                    samples.iter().filter(|s| s.action == action).collect();
+                let of: Vec<&(&CreditSample, f64)> =
+                    at_h.iter().filter(|(s, _)| s.action == action).collect();
                 let n = of.len().max(1) as f64;
                 HorizonBias {
                     action,
                     samples: of.len(),
                     sign_flips: of
                         .iter()
-                        .filter(|s| sign(s.truth[0]) != sign(s.difference_to_end))
+                        .filter(|(s, h)| sign(*h) != sign(s.truth[0]))
                         .count(),
-                    mean_at_horizon: of.iter().map(|s| s.truth[0]).sum::<f64>() / n,
-                    mean_to_end: of.iter().map(|s| s.difference_to_end).sum::<f64>() / n,
+                    mean_at_horizon: of.iter().map(|(_, h)| h).sum::<f64>() / n,
+                    mean_to_end: of.iter().map(|(s, _)| s.truth[0]).sum::<f64>() / n,
                 }
             })
             .collect()
@@ -232,9 +355,9 @@ pub fn sample_decisions(has_choice: &[bool], count: usize) -> Vec<usize> {
 }
 
 /// Measures `module`'s credit for `fleet` against the ground truths on the evaluation
-/// episodes `seeds`, at `decisions` sampled decisions of each. `to_end` also runs the
-/// difference branches to the episode's end (the horizon bias). The module only reads its
-/// critic.
+/// episodes `seeds`, at `decisions` sampled decisions of each, the truths' branches run to
+/// the episode's end. `at_horizon` also computes the truths at the training horizon, where it
+/// is shorter than the episode. The module only reads its critic.
 pub fn measure(
     statics: &Arc<Statics>,
     module: &mut dyn CreditModule<WarehouseEnv>,
@@ -242,8 +365,10 @@ pub fn measure(
     settings: &TrainSettings,
     seeds: &[u64],
     decisions: usize,
-    to_end: bool,
+    at_horizon: bool,
 ) -> Result<Measurement, crate::credit::CreditError> {
+    let episode_decisions = statics.episode_ticks.div_ceil(statics.ticks_per_decision) as usize;
+    let at_horizon = at_horizon && settings.horizon < episode_decisions;
     let template = WarehouseEnv::new(Arc::clone(statics), 0);
     let episodes: Vec<_> = seeds
         .par_iter()
@@ -285,33 +410,38 @@ pub fn measure(
                 masks: &ep.masks[t * n..(t + 1) * n],
                 probs: &ep.probs[t * n * a..(t + 1) * n * a],
             };
-            let h = Some(settings.horizon);
-            let mut at_h = Branches::new(point, fleet, h, settings.gamma)
-                .with_actual(recorded_return(&ep.rewards, t, h, settings.gamma));
-            let mut to_end_branches = Branches::new(point, fleet, None, settings.gamma)
-                .with_actual(recorded_return(&ep.rewards, t, None, settings.gamma));
+            let branches = |h: Option<usize>| {
+                Branches::new(point, fleet, h, settings.gamma).with_actual(recorded_return(
+                    &ep.rewards,
+                    t,
+                    h,
+                    settings.gamma,
+                ))
+            };
+            let mut to_end = branches(None);
             let choosers = point.choosers();
-            let phi = at_h.shapley(ep.sample_seed ^ t as u64);
+            let phi = to_end.shapley(ep.sample_seed ^ t as u64);
+            let mut at_h = at_horizon.then(|| branches(Some(settings.horizon)));
+            let phi_h = at_h.as_mut().map(|b| b.shapley(ep.sample_seed ^ t as u64));
             let samples = choosers
                 .iter()
-                .zip(phi)
-                .map(|(&i, phi_i)| CreditSample {
+                .enumerate()
+                .map(|(j, &i)| CreditSample {
                     seed: ep.seed,
                     step: t,
                     robot: i,
                     action: WarehouseAction::NAMES[point.actions[i]],
                     choosers: choosers.len(),
                     module: credit[e][t * n + i] as f64,
-                    truth: [at_h.difference(i), at_h.aristocrat(i), phi_i],
-                    difference_to_end: if to_end {
-                        to_end_branches.difference(i)
-                    } else {
-                        f64::NAN
-                    },
+                    truth: [to_end.difference(i), to_end.aristocrat(i), phi[j]],
+                    truth_at_horizon: at_h
+                        .as_mut()
+                        .zip(phi_h.as_ref())
+                        .map(|(b, phi_h)| [b.difference(i), b.aristocrat(i), phi_h[j]]),
                 })
                 .collect();
-            let branches = at_h.simulated + to_end_branches.simulated;
-            (samples, branches as u64)
+            let simulated = to_end.simulated + at_h.map_or(0, |b| b.simulated);
+            (samples, simulated as u64)
         })
         .collect();
     let mut m = Measurement {
@@ -370,7 +500,11 @@ pub struct FidelityRun {
     pub curve: Vec<CurvePoint>,
     /// On the evaluation episodes, after training.
     pub fidelity: Vec<Fidelity>,
-    /// Sign flips of D_i between the horizon and the episode's end, per action (Pick, Charge).
+    /// The truths' agreement with each other (and at the horizon with themselves to the
+    /// end) on the same samples: the ceiling of any module's fidelity.
+    pub truth_agreement: Vec<TruthAgreement>,
+    /// Sign flips of D_i between the training horizon and the episode's end, per action
+    /// (Pick, Charge); empty when the module trains to the episode's end.
     pub horizon_bias: Vec<HorizonBias>,
     /// Decisions sampled after training (with at least one chooser).
     pub decisions: usize,
@@ -510,6 +644,7 @@ impl FidelityJob<'_> {
             episodes: settings.episodes,
             curve,
             fidelity: measured.fidelity(),
+            truth_agreement: truth_agreement(&measured.samples),
             horizon_bias: HorizonBias::of(&measured.samples),
             decisions: measured.decisions,
             samples: measured.samples.len(),
@@ -622,7 +757,7 @@ mod tests {
             choosers: 2,
             module,
             truth: [truth; 3],
-            difference_to_end: -truth,
+            truth_at_horizon: Some([-truth; 3]),
         }
     }
 
@@ -636,19 +771,20 @@ mod tests {
             sample(1, 1, 0.5, 0.0),
         ];
         let f = Fidelity::of(&samples, Truth::Aristocrat);
-        assert_eq!(f.samples, 4);
+        assert_eq!((f.samples, f.multi_samples), (4, 4));
         // Signs: (+,+) (+,-) (-,+) (+,0): one agreement.
         assert_eq!(f.sign_agreement, 0.25);
         assert_eq!(
-            f.rank,
-            RankAgreement {
-                decisions: 2,
-                pairs: 2,
-                concordant: 1,
-                tied: 0,
-                mean_concordance: 0.5,
-            }
+            (
+                f.rank.decisions,
+                f.rank.pairs,
+                f.rank.concordant,
+                f.rank.tied
+            ),
+            (2, 2, 1, 0)
         );
+        assert_eq!(f.rank.mean_concordance, 0.5);
+        assert!(f.rank.concordance_low <= 0.5 && 0.5 <= f.rank.concordance_high);
         let p = f.pearson.unwrap();
         let expected = pearson(&[2.0, 1.0, -1.0, 0.5], &[1.0, -1.0, 0.5, 0.0]).unwrap();
         assert_eq!(p, expected);
@@ -682,6 +818,49 @@ mod tests {
         assert_eq!(f.rank.pairs, 2);
         assert_eq!(f.rank.tied, 2, "the shared reward cannot rank its choosers");
         assert_eq!(f.rank.concordant, 0);
+        assert_eq!(
+            f.rank.mean_concordance, CHANCE_CONCORDANCE,
+            "a tie is chance"
+        );
+    }
+
+    #[test]
+    fn correlations_leave_out_decisions_with_one_chooser() {
+        // Two lone choosers whose credit equals the truth, and one decision of two choosers
+        // the module orders backwards: pooled, the correlation would be positive.
+        let mut samples = vec![
+            sample(0, 0, 5.0, 5.0),
+            sample(1, 0, -5.0, -5.0),
+            sample(2, 0, 1.0, 0.0),
+            sample(2, 1, 0.0, 1.0),
+        ];
+        samples[0].choosers = 1;
+        samples[1].choosers = 1;
+        let f = Fidelity::of(&samples, Truth::Difference);
+        let minus_one = |r: Option<f64>| (r.unwrap() + 1.0).abs() < 1e-12;
+        assert_eq!(f.multi_samples, 2);
+        assert!(minus_one(f.spearman), "{:?}", f.spearman);
+        assert_eq!((f.by_action[0].action, f.by_action[0].samples), ("pick", 2));
+        assert!(minus_one(f.by_action[0].spearman));
+        assert_eq!(f.rank.mean_concordance, 0.0);
+    }
+
+    #[test]
+    fn truths_agree_with_themselves_and_the_horizon_is_compared_to_the_end() {
+        let samples = [
+            sample(0, 0, 0.0, 1.0),
+            sample(0, 1, 0.0, -1.0),
+            sample(1, 0, 0.0, 0.5),
+            sample(1, 1, 0.0, 2.0),
+        ];
+        let agreement = truth_agreement(&samples);
+        // Three pairs of truths (all equal here), then each truth at H (negated here).
+        assert_eq!(agreement.len(), 6);
+        for a in &agreement[..3] {
+            assert_eq!(a.fidelity.rank.mean_concordance, 1.0, "{}", a.compared);
+        }
+        assert_eq!(agreement[3].compared, "difference@H");
+        assert_eq!(agreement[3].fidelity.rank.mean_concordance, 0.0);
     }
 
     #[test]
@@ -696,8 +875,8 @@ mod tests {
     fn horizon_sign_flips_are_counted_per_action() {
         let mut samples = vec![sample(0, 0, 0.0, 1.0), sample(1, 0, 0.0, 0.0)];
         samples[1].action = "charge";
-        samples[1].truth = [-0.5; 3];
-        samples[1].difference_to_end = -0.2;
+        samples[1].truth = [-0.2; 3];
+        samples[1].truth_at_horizon = Some([-0.5; 3]);
         let bias = HorizonBias::of(&samples);
         assert_eq!(bias[0].action, "pick");
         assert_eq!((bias[0].samples, bias[0].sign_flips), (1, 1));

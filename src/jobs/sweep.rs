@@ -29,8 +29,10 @@ pub struct SweepRow {
     pub episodes: usize,
     /// Training seed.
     pub seed: u64,
-    /// Robots the detector flagged at the experiment's idle threshold.
+    /// Freeloaders under the experiment's detector rule (with the knockout marginals).
     pub freeloaders: usize,
+    /// Robots above the detector's idle threshold (the idle rule's freeloaders).
+    pub idle_robots: usize,
     /// Orders completed per simulated hour, mean over the evaluation episodes.
     pub orders_per_hour: f64,
     /// Undiscounted team return per episode, mean over the evaluation episodes.
@@ -38,13 +40,10 @@ pub struct SweepRow {
     pub team_return: f64,
     /// Wall time of training, in seconds.
     pub train_seconds: f64,
-    /// The detector's count at idle thresholds 0.2 and 0.4 (`freeloaders` is at the
-    /// experiment's threshold), for the threshold's sensitivity.
-    pub freeloaders_at_0_2: usize,
-    /// Robots flagged at idle threshold 0.4.
-    pub freeloaders_at_0_4: usize,
     /// Every robot's idle fraction, by id.
     pub idle_fractions: Vec<f64>,
+    /// Every robot's knockout marginal (team return as is minus with it parked), by id.
+    pub knockout_marginals: Vec<f64>,
     /// Decisions the training episodes played.
     pub decisions_played: u64,
     /// Decisions the module re-simulated in counterfactual branches besides (0 for the
@@ -52,11 +51,8 @@ pub struct SweepRow {
     pub decisions_simulated: u64,
 }
 
-/// The idle thresholds every sweep row also counts freeloaders at.
-pub const SENSITIVITY_THRESHOLDS: [f64; 2] = [0.2, 0.4];
-
-/// Trains `module` at `budget` episodes for training seed `seed` and evaluates it (without
-/// knockout marginals); the row's figures are rounded as the sweep CSV writes them.
+/// Trains `module` at `budget` episodes for training seed `seed` and evaluates it (with the
+/// knockout marginals the detector's contribution rule needs); the row's figures are rounded as the sweep CSV writes them.
 pub fn sweep_cell(
     statics: &Arc<Statics>,
     t: &TrainingConfig,
@@ -75,25 +71,19 @@ pub fn sweep_cell(
     if let Some(TrainError::Interrupted { .. }) = trained.error {
         return Err(Interrupted);
     }
-    let report = evaluate(statics, detector, &trained.fleet, eval_seeds, false)?;
-    let idle_fractions: Vec<f64> = report.robots.iter().map(|r| r.idle_fraction).collect();
-    let above = |threshold: f64| {
-        let detector = Detector {
-            idle_threshold: threshold,
-        };
-        idle_fractions
-            .iter()
-            .filter(|&&f| detector.is_freeloader(f))
-            .count()
-    };
+    let report = evaluate(statics, detector, &trained.fleet, eval_seeds, true)?;
     let made_under = RunsOf::new(statics.config(), t, detector, eval_seeds);
     let row = SweepRow {
         scenario: made_under.scenario,
         version: made_under.version,
         settings: made_under.settings,
-        freeloaders_at_0_2: above(SENSITIVITY_THRESHOLDS[0]),
-        freeloaders_at_0_4: above(SENSITIVITY_THRESHOLDS[1]),
-        idle_fractions: idle_fractions.clone(),
+        idle_fractions: report.robots.iter().map(|r| r.idle_fraction).collect(),
+        knockout_marginals: report
+            .robots
+            .iter()
+            .map(|r| r.knockout_marginal.unwrap_or(0.0))
+            .collect(),
+        idle_robots: report.idle.len(),
         module,
         episodes: budget,
         seed,
@@ -298,26 +288,59 @@ pub struct CellSummary {
     pub episodes: usize,
     /// Training seeds in the cell.
     pub seeds: usize,
-    /// Robots flagged at the experiment's idle threshold.
+    /// Freeloaders under the detector's rule.
     pub freeloaders: Interval,
+    /// Training seeds whose fleet has any freeloader, and the exact (Clopper-Pearson) 95%
+    /// interval of that fraction: the figure to read where every seed gives zero.
+    pub seeds_with_freeloaders: usize,
+    /// The Clopper-Pearson interval of `seeds_with_freeloaders / seeds`.
+    pub with_freeloaders_interval: (f64, f64),
+    /// Robots idle more than [`crate::detect::IDLE_RULE_THRESHOLD`] of the time orders wait
+    /// (the idle rule's freeloaders at that threshold, for comparison).
+    pub idle_robots: Interval,
     /// Orders completed per simulated hour.
     pub orders_per_hour: Interval,
     /// Undiscounted team return per episode.
     pub team_return: Interval,
-    /// Robots flagged at idle threshold 0.2.
-    pub freeloaders_at_0_2: Interval,
-    /// Robots flagged at idle threshold 0.4.
-    pub freeloaders_at_0_4: Interval,
-    /// `None` for `shared` itself, or where `shared` was not run at this budget.
+    /// One-sided permutation p-value that the module leaves fewer freeloaders than `shared`,
+    /// Holm-Bonferroni adjusted over every comparison of the summary (its family); `None`
+    /// for `shared` itself, or where `shared` was not run at this budget.
     pub p_fewer_freeloaders: Option<f64>,
-    /// One-sided permutation p-value that the module completes more orders per hour than `shared`.
+    /// That the module completes more orders per hour than `shared` (adjusted likewise).
     pub p_more_orders: Option<f64>,
-    /// One-sided permutation p-value that the module reaches a higher team return than `shared`.
+    /// That the module reaches a higher team return than `shared` (adjusted likewise).
     pub p_higher_return: Option<f64>,
 }
 
-/// Every (module, budget) cell of `rows`, in the order they first appear.
+/// Every (module, budget) cell of `rows`, in the order they first appear, its p-values
+/// Holm-Bonferroni adjusted over all of them (the summary is one family of comparisons).
 pub fn summarize(rows: &[SweepRow]) -> Vec<CellSummary> {
+    let mut cells = summarize_unadjusted(rows);
+    let mut raw = Vec::new();
+    for c in &cells {
+        raw.extend(
+            [c.p_fewer_freeloaders, c.p_more_orders, c.p_higher_return]
+                .into_iter()
+                .flatten(),
+        );
+    }
+    let mut adjusted = crate::stats::holm(&raw).into_iter();
+    for c in &mut cells {
+        for p in [
+            &mut c.p_fewer_freeloaders,
+            &mut c.p_more_orders,
+            &mut c.p_higher_return,
+        ] {
+            if p.is_some() {
+                *p = adjusted.next();
+            }
+        }
+    }
+    cells
+}
+
+/// [`summarize`] before the adjustment: every p-value as its own test gives it.
+pub fn summarize_unadjusted(rows: &[SweepRow]) -> Vec<CellSummary> {
     let cells = first_seen(rows.iter().map(|r| (r.module, r.episodes)));
     let values = |m: CreditKind, b: usize, f: fn(&SweepRow) -> f64| -> Vec<f64> {
         rows.iter()
@@ -342,15 +365,26 @@ pub fn summarize(rows: &[SweepRow]) -> Vec<CellSummary> {
                     false => permutation_p_greater(&mine, &shared),
                 }
             };
+            let seeds = values(m, b, freeloaders).len();
+            let with = values(m, b, |r| (r.freeloaders > 0) as u8 as f64)
+                .iter()
+                .filter(|&&x| x > 0.0)
+                .count();
             CellSummary {
                 module: m,
                 episodes: b,
-                seeds: values(m, b, freeloaders).len(),
+                seeds,
                 freeloaders: Interval::of(&values(m, b, freeloaders)),
+                seeds_with_freeloaders: with,
+                with_freeloaders_interval: crate::stats::clopper_pearson(with, seeds),
+                idle_robots: Interval::of(&values(m, b, |r| {
+                    r.idle_fractions
+                        .iter()
+                        .filter(|&&f| f > crate::detect::IDLE_RULE_THRESHOLD)
+                        .count() as f64
+                })),
                 orders_per_hour: Interval::of(&values(m, b, orders)),
                 team_return: Interval::of(&values(m, b, team_return)),
-                freeloaders_at_0_2: Interval::of(&values(m, b, |r| r.freeloaders_at_0_2 as f64)),
-                freeloaders_at_0_4: Interval::of(&values(m, b, |r| r.freeloaders_at_0_4 as f64)),
                 p_fewer_freeloaders: versus(freeloaders, true),
                 p_more_orders: versus(orders, false),
                 p_higher_return: versus(team_return, false),
@@ -610,9 +644,9 @@ mod tests {
             orders_per_hour: oph,
             team_return: 0.0,
             train_seconds: secs,
-            freeloaders_at_0_2: fl,
-            freeloaders_at_0_4: fl,
+            idle_robots: fl,
             idle_fractions: vec![],
+            knockout_marginals: vec![],
             decisions_played: episodes as u64 * 300,
             decisions_simulated: 0,
         }

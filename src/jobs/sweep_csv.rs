@@ -13,7 +13,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The first line of every sweep CSV.
-pub const SWEEP_HEADER: &str = "scenario,version,settings,module,episodes,seed,freeloaders,orders_per_hour,return,train_seconds,freeloaders_at_0_2,freeloaders_at_0_4,idle_fractions,decisions_played,decisions_simulated";
+pub const SWEEP_HEADER: &str = "scenario,version,settings,module,episodes,seed,freeloaders,idle_robots,orders_per_hour,return,train_seconds,idle_fractions,knockout_marginals,decisions_played,decisions_simulated";
 
 /// Why a sweep CSV cannot be read or written.
 #[derive(Debug, thiserror::Error)]
@@ -39,7 +39,7 @@ pub enum SweepCsvError {
 
 /// What a sweep's runs were made under: the world, its version, and a fingerprint of every
 /// setting that changes a run's figures besides its module, budget and training seed (the
-/// world's values, the learner's settings, the detector's threshold, the evaluation seed
+/// world's values, the learner's settings, the detector's rule, the evaluation seed
 /// and episodes). A resume takes only rows made under the same.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RunsOf {
@@ -68,7 +68,11 @@ impl RunsOf {
         let text = serde_json::json!({
             "world": world,
             "training": learner,
-            "idle_threshold": detector.idle_threshold,
+            "detector": {
+                "rule": detector.rule,
+                "idle_threshold": detector.idle_threshold,
+                "contribution_threshold": detector.contribution_threshold,
+            },
             "eval_seed": eval_seeds.first(),
         })
         .to_string();
@@ -254,13 +258,14 @@ impl SweepCsv {
 
 /// One run as a CSV line (with its newline).
 pub fn row_line(row: &SweepRow) -> String {
-    let idle: Vec<String> = row
-        .idle_fractions
-        .iter()
-        .map(|f| format!("{f:.4}"))
-        .collect();
+    let list = |xs: &[f64], digits: usize| {
+        xs.iter()
+            .map(|x| format!("{x:.digits$}"))
+            .collect::<Vec<_>>()
+            .join(";")
+    };
     format!(
-        "{},{},{},{},{},{},{},{:.2},{:.3},{:.3},{},{},{},{},{}\n",
+        "{},{},{},{},{},{},{},{},{:.2},{:.3},{:.3},{},{},{},{}\n",
         row.scenario,
         row.version,
         row.settings,
@@ -268,12 +273,12 @@ pub fn row_line(row: &SweepRow) -> String {
         row.episodes,
         row.seed,
         row.freeloaders,
+        row.idle_robots,
         row.orders_per_hour,
         row.team_return,
         row.train_seconds,
-        row.freeloaders_at_0_2,
-        row.freeloaders_at_0_4,
-        idle.join(";"),
+        list(&row.idle_fractions, 4),
+        list(&row.knockout_marginals, 3),
         row.decisions_played,
         row.decisions_simulated
     )
@@ -286,6 +291,12 @@ pub fn parse_row(line: &str) -> Result<SweepRow, String> {
         return Err(format!("expected 15 fields, found {}", all.len()));
     }
     let bad = |what: &str| format!("`{}`: {what} is not a number", limits::excerpt(line));
+    let list = |field: &str, what: &str| -> Result<Vec<f64>, String> {
+        field
+            .split(';')
+            .map(|x| x.parse().map_err(|_| bad(what)))
+            .collect()
+    };
     let f = &all[3..];
     SweepRow {
         scenario: all[0].to_string(),
@@ -295,15 +306,12 @@ pub fn parse_row(line: &str) -> Result<SweepRow, String> {
         episodes: f[1].parse().map_err(|_| bad("episodes"))?,
         seed: f[2].parse().map_err(|_| bad("seed"))?,
         freeloaders: f[3].parse().map_err(|_| bad("freeloaders"))?,
-        orders_per_hour: f[4].parse().map_err(|_| bad("orders_per_hour"))?,
-        team_return: f[5].parse().map_err(|_| bad("return"))?,
-        train_seconds: f[6].parse().map_err(|_| bad("train_seconds"))?,
-        freeloaders_at_0_2: f[7].parse().map_err(|_| bad("freeloaders_at_0_2"))?,
-        freeloaders_at_0_4: f[8].parse().map_err(|_| bad("freeloaders_at_0_4"))?,
-        idle_fractions: f[9]
-            .split(';')
-            .map(|x| x.parse().map_err(|_| bad("idle_fractions")))
-            .collect::<Result<_, _>>()?,
+        idle_robots: f[4].parse().map_err(|_| bad("idle_robots"))?,
+        orders_per_hour: f[5].parse().map_err(|_| bad("orders_per_hour"))?,
+        team_return: f[6].parse().map_err(|_| bad("return"))?,
+        train_seconds: f[7].parse().map_err(|_| bad("train_seconds"))?,
+        idle_fractions: list(f[8], "idle_fractions")?,
+        knockout_marginals: list(f[9], "knockout_marginals")?,
         decisions_played: f[10].parse().map_err(|_| bad("decisions_played"))?,
         decisions_simulated: f[11].parse().map_err(|_| bad("decisions_simulated"))?,
     }
@@ -338,14 +346,28 @@ impl SweepRow {
         {
             return Err(format!("an idle fraction of {f} is outside [0, 1]"));
         }
+        if self.knockout_marginals.len() != robots {
+            return Err(format!(
+                "{} knockout marginals for {robots} robots",
+                self.knockout_marginals.len()
+            ));
+        }
+        if let Some(k) = self.knockout_marginals.iter().find(|k| !k.is_finite()) {
+            return Err(format!("a knockout marginal of {k} is not finite"));
+        }
         for (what, n) in [
             ("freeloaders", self.freeloaders),
-            ("freeloaders_at_0_2", self.freeloaders_at_0_2),
-            ("freeloaders_at_0_4", self.freeloaders_at_0_4),
+            ("idle_robots", self.idle_robots),
         ] {
             if n > robots {
                 return Err(format!("{what} {n} is more than the {robots} robots"));
             }
+        }
+        if self.freeloaders > self.idle_robots {
+            return Err(format!(
+                "{} freeloaders but only {} idle robots",
+                self.freeloaders, self.idle_robots
+            ));
         }
         Ok(self)
     }

@@ -137,6 +137,46 @@ impl<E: MultiAgentEnv> FleetPolicy<E> for Knockout<'_, E> {
     }
 }
 
+/// A fleet policy with graded loiterers: at each decision where a robot of `robots` has a
+/// choice, it parks (the no-op) with probability `share`, from dice of its own (apart from
+/// the policy's, so `inner` draws the same); otherwise it acts as `inner` would. The
+/// detector's calibration injects them: `share` 1 parks at every choice.
+pub struct Loiterers<'a, E: MultiAgentEnv> {
+    /// The fleet policy everyone follows when not loitering.
+    pub inner: &'a dyn FleetPolicy<E>,
+    /// The loiterers, with the share of their choices they park at.
+    pub robots: Vec<(usize, f64)>,
+}
+
+impl<E: MultiAgentEnv> FleetPolicy<E> for Loiterers<'_, E> {
+    fn name(&self) -> String {
+        let list: Vec<String> = self
+            .robots
+            .iter()
+            .map(|(r, share)| format!("{r} at {share}"))
+            .collect();
+        format!("{} with loiterers {}", self.inner.name(), list.join(", "))
+    }
+
+    fn act(&self, env: &E, decision: &mut Decision) {
+        self.inner.act(env, decision);
+        let noop = env.noop_action();
+        for &(robot, share) in &self.robots {
+            let u = uniform(
+                decision.sample_seed ^ 0x10A7_E5ED_C0FF_EE00,
+                decision.step,
+                robot,
+            );
+            if decision.masks[robot].is_choice()
+                && decision.masks[robot].contains(noop)
+                && f64::from(u) < share
+            {
+                decision.actions[robot] = noop;
+            }
+        }
+    }
+}
+
 /// A fleet policy with one robot made to work: wherever `robot` may take `action` (the
 /// warehouse's Pick), it does; the others follow `inner`. The detector asks with it whether a
 /// flagged robot's idling costs the team or helps it.

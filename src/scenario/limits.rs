@@ -52,6 +52,9 @@ pub const MAX_PLAYS: usize = 10_000_000;
 /// The most seeds of a sweep or a study.
 pub const MAX_SEEDS: u64 = 10_000;
 
+/// Largest magnitude of the detector's contribution threshold (team return per episode).
+pub const MAX_CONTRIBUTION_THRESHOLD: f64 = 1e6;
+
 /// `v` must be finite and in `[lo, hi]`, or `(lo, hi]` with `open_low`.
 pub fn real(
     field: &'static str,

@@ -128,8 +128,8 @@ pub struct RobotTally {
     pub metres: f64,
     /// Battery energy drained, in energy units.
     pub energy: f64,
-    /// Seconds idle (free, parked, on a pad at full battery, or waiting for a pad at full
-    /// battery) while orders were pending.
+    /// Seconds idle while orders were pending: free, parked, on a charging trip begun nearly
+    /// full, or stranded (not the dwell on the pad that ends a charge).
     pub idle_s: f64,
     /// Seconds standing on a charging pad.
     pub dock_s: f64,
@@ -166,4 +166,8 @@ pub struct Robot {
     pub longest_stuck_s: f64,
     /// No-progress time since the last re-plan, seconds (triggers the next re-plan).
     pub stalled_s: f64,
+    /// The charging trip under way began with the battery at
+    /// [`super::world::NEEDLESS_CHARGE_FRACTION`] of its capacity or more: counted as idle
+    /// time (a trip that charges more is not).
+    pub needless_charge: bool,
 }

@@ -23,6 +23,11 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::sync::Arc;
 
+/// A charging trip begun with the battery at this share of its capacity or more is counted
+/// as idle time: it adds too little to be work (a robot that has just charged and dwelt on
+/// its pad holds about 99.5%).
+pub const NEEDLESS_CHARGE_FRACTION: f64 = 0.9;
+
 /// A fleet-level macro-action given to a free robot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum Command {
@@ -144,6 +149,7 @@ impl World {
                     stuck_s: 0.0,
                     longest_stuck_s: 0.0,
                     stalled_s: 0.0,
+                    needless_charge: false,
                     world_from_robot: layout.robot_starts[id.index()].center(),
                 }
             })
@@ -318,6 +324,10 @@ impl World {
             let robot = &mut self.robots[id];
             robot.world_from_robot = world_from_robot;
             if robot.task == Task::Stranded {
+                // A stranded robot does nothing for the rest of the episode: idle.
+                if orders_waiting {
+                    robot.tally.idle_s += dt;
+                }
                 continue;
             }
             let (dx, dy) = (
@@ -367,10 +377,14 @@ impl World {
         let on_pad = self.statics.scenario.layout.kind(cell) == CellKind::ChargingPad;
         let full = self.robots[id].battery >= self.statics.class(id).capacity - 1e-9;
         let robot = &mut self.robots[id];
-        // Waiting for a pad below full battery is part of charging, not idleness.
+        // A charging trip (to the pad, waiting for one, charging, the dwell that ends it) is
+        // idle only when it began at full battery: the dwell is not the robot's choice.
         let idle = match robot.task {
-            Task::Free | Task::Parked { .. } | Task::DockDwell { .. } => true,
-            Task::AwaitPad => full,
+            Task::Free | Task::Parked { .. } => true,
+            Task::ToPad { .. }
+            | Task::AwaitPad
+            | Task::Charging { .. }
+            | Task::DockDwell { .. } => robot.needless_charge,
             _ => false,
         };
         if idle && orders_waiting {

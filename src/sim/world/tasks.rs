@@ -1,7 +1,7 @@
 //! Task logic: commands, arrivals at goals, timers and charging, stranding, and the order
 //! stream.
 
-use super::{Command, Event, Offered, TickOutcome, World};
+use super::{Command, Event, NEEDLESS_CHARGE_FRACTION, Offered, TickOutcome, World};
 use crate::sim::Statics;
 use crate::sim::robot::Task;
 use crate::sim::{DropId, PadId, RobotId};
@@ -71,6 +71,9 @@ impl World {
             return false;
         }
         let now = self.time_s();
+        let nearly_full =
+            self.robots[id].battery >= NEEDLESS_CHARGE_FRACTION * self.statics.class(id).capacity;
+        self.robots[id].needless_charge = cmd == Command::Charge && nearly_full;
         match cmd {
             Command::Pick => {
                 let Some((_, order)) = self.nearest_order(id) else {
