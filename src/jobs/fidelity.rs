@@ -629,12 +629,13 @@ impl FidelityJob<'_> {
         )
         .map_err(credit_error)?;
         let fidelity_seconds = started.elapsed().as_secs_f64();
+        // With the knockout episodes the detector's contribution rule needs.
         let detection = detect(
             self.statics,
             self.detector,
             &trained.fleet,
             self.eval_seeds,
-            false,
+            true,
             &mut (),
         )?;
         let report = crate::report::FleetReport::new(module.name(), &detection);
