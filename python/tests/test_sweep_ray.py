@@ -33,11 +33,12 @@ PORT = 6390
 
 
 def without_times(text):
-    """The CSV's rows without train_seconds (column 10), the one field a rerun changes."""
+    """The CSV's rows without train_seconds (column 11), the one field a rerun changes."""
     rows = []
     for line in text.splitlines():
         fields = line.split(",")
-        del fields[9]
+        assert fields[10] == "train_seconds" or fields[0] != "scenario"
+        del fields[10]
         rows.append(",".join(fields))
     return rows
 
