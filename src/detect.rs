@@ -99,6 +99,15 @@ impl Detector {
             }
     }
 
+    /// Whether a robot with this evidence is a freeloader under the rule.
+    pub fn judges_freeloader(&self, e: &Evidence) -> bool {
+        self.is_freeloader(
+            e.idle_fraction,
+            Some(e.knockout_marginal),
+            Some(e.idle_value),
+        )
+    }
+
     /// Judges a fleet from its episodes and, if measured, its knockout marginals and each
     /// idle robot's idling value.
     pub fn judge(
@@ -344,17 +353,6 @@ pub struct Evidence {
     pub knockout_marginal: f64,
     /// Mean team return as is minus with the robot made to take every order offered.
     pub idle_value: f64,
-}
-
-impl Detector {
-    /// Whether a robot with this evidence is a freeloader under the rule.
-    pub fn judges_freeloader(&self, e: &Evidence) -> bool {
-        self.is_freeloader(
-            e.idle_fraction,
-            Some(e.knockout_marginal),
-            Some(e.idle_value),
-        )
-    }
 }
 
 /// Every robot's [`Evidence`] for `policy` on `seeds`: the evaluation episodes, one knockout

@@ -72,7 +72,7 @@ pub struct FleetReport {
     pub idle: Vec<usize>,
     /// The detector rule applied: `contribution`, or `idle` where the knockout marginals
     /// were not measured.
-    pub rule: &'static str,
+    pub rule: crate::detect::DetectorRule,
     /// Wall time of training, for trained fleets.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub train_seconds: Option<f64>,
@@ -185,7 +185,7 @@ impl FleetReport {
             robots,
             freeloaders: detection.freeloaders.clone(),
             idle: detection.idle.clone(),
-            rule: detection.rule.name(),
+            rule: detection.rule,
             train_seconds: None,
             train_error: None,
             simulated_decisions: None,
@@ -337,7 +337,7 @@ pub fn comparison_table(fleets: &[FleetReport], detector: &crate::detect::Detect
             format!(
                 "{}{}",
                 f.freeloaders.len(),
-                if f.rule == "idle" && detector.rule != crate::detect::DetectorRule::Idle {
+                if f.rule != detector.rule {
                     " (idle rule)"
                 } else {
                     ""

@@ -340,7 +340,7 @@ pub fn summarize(rows: &[SweepRow]) -> Vec<CellSummary> {
 }
 
 /// [`summarize`] before the adjustment: every p-value as its own test gives it.
-pub fn summarize_unadjusted(rows: &[SweepRow]) -> Vec<CellSummary> {
+fn summarize_unadjusted(rows: &[SweepRow]) -> Vec<CellSummary> {
     let cells = first_seen(rows.iter().map(|r| (r.module, r.episodes)));
     let values = |m: CreditKind, b: usize, f: fn(&SweepRow) -> f64| -> Vec<f64> {
         rows.iter()
@@ -366,9 +366,9 @@ pub fn summarize_unadjusted(rows: &[SweepRow]) -> Vec<CellSummary> {
                 }
             };
             let seeds = values(m, b, freeloaders).len();
-            let with = values(m, b, |r| (r.freeloaders > 0) as u8 as f64)
+            let with = rows
                 .iter()
-                .filter(|&&x| x > 0.0)
+                .filter(|r| r.module == m && r.episodes == b && r.freeloaders > 0)
                 .count();
             CellSummary {
                 module: m,
