@@ -25,6 +25,8 @@ fn learning(c: &mut Criterion) {
         heads: CriticHeads::Shared,
         lr: 1e-3,
         grad_clip: 10.0,
+        value_clip: 0.2,
+        q: fleetcredit::credit::QSettings::default(),
         seed: 1,
     };
     for batch in [1usize, 256] {

@@ -7,11 +7,19 @@
 //!    batch so far (the same rule for every module, so no module gets a larger effective step
 //!    size; not per batch, which would blow a vanishing advantage up to unit size);
 //! 4. per actor, descend L = -mean_t[ A_i(t) log pi_i(a_t) + beta H(pi_i) ] with Adam and
-//!    gradient-norm clipping.
+//!    gradient-norm clipping, the mean over the actor's choices only (a busy robot's forced
+//!    `continue` is neither a sample nor counted in the mean).
 //!
-//! Only step 2 differs between modules.
+//! Only step 2 differs between modules, except for the PPO modules (`mappo`, `ippo`), whose
+//! step 4 is PPO's as their authors define it: `ppo_epochs` full-batch Adam steps of the
+//! clipped surrogate
+//!   L = -mean_t[ min(rho A, clip(rho, 1 - eps, 1 + eps) A) + beta H(pi_i) ],
+//!   rho = pi_i(a_t | o) / pi_old(a_t | o),
+//! pi_old the behaviour policy that collected the batch. One epoch at rho = 1 is step 4.
 
-use crate::credit::{self, CreditContext, CreditError, CreditKind, CreditModule, CriticSettings};
+use crate::credit::{
+    self, CreditContext, CreditError, CreditKind, CreditModule, CriticSettings, QSettings,
+};
 use crate::env::{MultiAgentEnv, WarehouseEnv};
 use crate::experiment::TrainingConfig;
 use crate::nn::{Adam, clip_grad_norm};
@@ -41,6 +49,10 @@ pub struct TrainSettings {
     pub lambda: f64,
     /// Difference-reward horizon in decisions.
     pub horizon: usize,
+    /// Clipped-surrogate steps per batch of the PPO modules (others take one plain step).
+    pub ppo_epochs: usize,
+    /// The PPO modules' ratio clip epsilon.
+    pub ppo_clip: f64,
     /// Training seed: actor init and the episodes' world seeds derive from it.
     pub seed: u64,
     /// Hidden width of the actors (0 = linear).
@@ -70,6 +82,8 @@ impl TrainSettings {
                     .map_or(episode, |h| (h / cfg.decision_interval_s).round())
                     .clamp(1.0, episode) as usize
             },
+            ppo_epochs: t.ppo_epochs,
+            ppo_clip: t.ppo_clip,
             seed,
             actor_hidden: t.actor_hidden,
             share_actor: t.share_actor,
@@ -78,6 +92,8 @@ impl TrainSettings {
                 heads: t.critic_heads,
                 lr: t.lr_critic,
                 grad_clip: t.grad_clip,
+                value_clip: t.value_clip,
+                q: QSettings::new(t),
                 seed,
             },
         }
@@ -206,6 +222,9 @@ pub fn train_from<E: MultiAgentEnv>(
                 (w, sample_seed(w))
             })
             .collect();
+        if let Some(head) = module.policy_head(Some(done)).filter(|_| !freeze) {
+            fleet.head = head;
+        }
         // Frozen actors without a critic to fit: the credit signal would go unused.
         let ask_credit = !freeze || module.has_critic();
         let batch = collect_batch(
@@ -215,6 +234,33 @@ pub fn train_from<E: MultiAgentEnv>(
             ask_credit && module.needs_snapshots(),
         );
         done += count;
+        // A value-decomposition module learns the actors' nets itself.
+        if let Some(learned) = (!freeze)
+            .then(|| module.learn_actors(&mut fleet, &batch, s.gamma, update))
+            .flatten()
+        {
+            let actor_loss = match learned {
+                Ok(loss) => loss,
+                Err(cause) => {
+                    error = Some(TrainError::Credit {
+                        module: module.kind(),
+                        update,
+                        cause,
+                    });
+                    break;
+                }
+            };
+            let entry = UpdateLog {
+                update,
+                episodes: done,
+                mean_return: mean_return(&batch),
+                actor_loss,
+            };
+            on_update(&entry, &batch, &fleet, &mut *module);
+            log.push(entry);
+            update += 1;
+            continue;
+        }
         let ctx = CreditContext {
             fleet: &fleet,
             gamma: s.gamma,
@@ -248,6 +294,7 @@ pub fn train_from<E: MultiAgentEnv>(
                 &batch,
                 &advantages,
                 s,
+                ActorStep::of(module.kind(), s),
                 &mut scale,
             ),
         };
@@ -258,21 +305,19 @@ pub fn train_from<E: MultiAgentEnv>(
             });
             break;
         };
-        let mean_return = batch
-            .episodes
-            .iter()
-            .map(|ep| ep.rewards.iter().sum::<f64>())
-            .sum::<f64>()
-            / batch.episodes.len() as f64;
         let entry = UpdateLog {
             update,
             episodes: done,
-            mean_return,
+            mean_return: mean_return(&batch),
             actor_loss,
         };
         on_update(&entry, &batch, &fleet, &mut *module);
         log.push(entry);
         update += 1;
+    }
+    // Value-based fleets are evaluated greedily.
+    if let Some(head) = module.policy_head(None).filter(|_| !freeze) {
+        fleet.head = head;
     }
     Trained {
         fleet,
@@ -298,6 +343,16 @@ pub fn train_warehouse(
     (trained, credit)
 }
 
+/// The mean team return of a batch's episodes.
+fn mean_return<E>(batch: &Batch<E>) -> f64 {
+    batch
+        .episodes
+        .iter()
+        .map(|ep| ep.rewards.iter().sum::<f64>())
+        .sum::<f64>()
+        / batch.episodes.len() as f64
+}
+
 /// The running root mean square of every advantage the learner has seen so far.
 #[derive(Debug, Clone, Copy, Default)]
 struct RunningScale {
@@ -305,14 +360,39 @@ struct RunningScale {
     count: usize,
 }
 
-/// One policy-gradient step for every actor; returns the mean loss over actors, or `None`
-/// (and changes nothing) if any loss or gradient is not finite.
+/// How the actors step on a batch: one plain policy-gradient step, or PPO's clipped ones.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ActorStep {
+    /// Adam steps on the batch.
+    epochs: usize,
+    /// The ratio clip epsilon (PPO), or none: the plain step at rho = 1.
+    clip: Option<f32>,
+}
+
+impl ActorStep {
+    fn of(kind: CreditKind, s: &TrainSettings) -> ActorStep {
+        match kind.is_ppo() {
+            true => ActorStep {
+                epochs: s.ppo_epochs,
+                clip: Some(s.ppo_clip as f32),
+            },
+            false => ActorStep {
+                epochs: 1,
+                clip: None,
+            },
+        }
+    }
+}
+
+/// The actors' step on a batch (`rule.epochs` Adam steps); returns the mean loss over actors
+/// of the first, or `None` (and changes nothing) if any loss, gradient or weight is not finite.
 fn step_actors<E>(
     fleet: &mut ActorFleet,
     optimizers: &mut [Adam],
     batch: &Batch<E>,
     advantages: &[Vec<f32>],
     s: &TrainSettings,
+    rule: ActorStep,
     running: &mut RunningScale,
 ) -> Option<f64> {
     let n = batch.n_agents;
@@ -323,13 +403,49 @@ fn step_actors<E>(
         running.count += 1;
     }
     let scale = 1.0 / ((running.sum_sq / running.count.max(1) as f64).sqrt() + 1e-8);
-    let beta = s.entropy as f32;
-    let mut losses = 0.0;
     // Every actor's samples: the (episode, decision, robot) it acted for with a choice.
     let mut samples_of: Vec<Vec<(usize, usize, usize)>> = vec![Vec::new(); fleet.actors.len()];
     for (e, t, i) in batch.choices() {
         samples_of[fleet.actor_index(i)].push((e, t, i));
     }
+    // Training stops at a non-finite step, so only the actors need restoring.
+    let before = fleet.clone();
+    let mut first_loss = None;
+    for _ in 0..rule.epochs {
+        let Some(loss) = actor_epoch(
+            fleet,
+            optimizers,
+            batch,
+            advantages,
+            &samples_of,
+            scale,
+            s,
+            rule,
+        ) else {
+            *fleet = before;
+            return None;
+        };
+        first_loss.get_or_insert(loss);
+    }
+    first_loss
+}
+
+/// One Adam step of every actor on its samples; `None` if anything is not finite (the caller
+/// restores the actors).
+#[allow(clippy::too_many_arguments)]
+fn actor_epoch<E>(
+    fleet: &mut ActorFleet,
+    optimizers: &mut [Adam],
+    batch: &Batch<E>,
+    advantages: &[Vec<f32>],
+    samples_of: &[Vec<(usize, usize, usize)>],
+    scale: f64,
+    s: &TrainSettings,
+    rule: ActorStep,
+) -> Option<f64> {
+    let n = batch.n_agents;
+    let beta = s.entropy as f32;
+    let mut losses = 0.0;
     let mut grads: Vec<Option<Vec<f32>>> = Vec::with_capacity(fleet.actors.len());
     for (k, samples) in samples_of.iter().enumerate() {
         if samples.is_empty() {
@@ -356,11 +472,25 @@ fn step_actors<E>(
                 .iter()
                 .map(|j| -probs[j] * probs[j].max(1e-12).ln())
                 .sum();
-            loss -= (a * probs[action].max(1e-12).ln() + beta * entropy) as f64 / m as f64;
-            // dL/dz_j = -(1/m) [ A (1[j = a] - p_j) - beta p_j (ln p_j + H) ].
+            // The surrogate's weight on d log pi(a): A rho, or 0 where the clip holds rho
+            // (rho above 1 + eps with A > 0, below 1 - eps with A < 0: the min is constant).
+            let (surrogate, weight) = match rule.clip {
+                None => (a * probs[action].max(1e-12).ln(), a),
+                Some(eps) => {
+                    let old = batch.probs(e, t, i)[action].max(1e-12);
+                    let rho = probs[action] / old;
+                    let clipped = rho.clamp(1.0 - eps, 1.0 + eps);
+                    match (rho * a) <= (clipped * a) {
+                        true => (rho * a, a * rho),
+                        false => (clipped * a, 0.0),
+                    }
+                }
+            };
+            loss -= (surrogate + beta * entropy) as f64 / m as f64;
+            // dL/dz_j = -(1/m) [ w (1[j = a] - p_j) - beta p_j (ln p_j + H) ], w the weight.
             for j in mask.iter() {
                 let p = probs[j];
-                let policy = a * ((j == action) as u8 as f32 - p);
+                let policy = weight * ((j == action) as u8 as f32 - p);
                 let entropy_grad = -p * (p.max(1e-12).ln() + entropy);
                 d_logits[(j, c)] = -(policy + beta * entropy_grad) / m;
             }
@@ -374,8 +504,6 @@ fn step_actors<E>(
         grads.push(Some(grad));
         losses += loss;
     }
-    // Training stops at a non-finite step, so only the actors need restoring.
-    let before = fleet.clone();
     for ((actor, optimizer), grad) in fleet.actors.iter_mut().zip(optimizers).zip(grads) {
         if let Some(grad) = grad {
             optimizer.step(&mut actor.net.params, &grad);
@@ -386,8 +514,115 @@ fn step_actors<E>(
         .iter()
         .any(|a| a.net.params.iter().any(|p| !p.is_finite()))
     {
-        *fleet = before;
         return None;
     }
     Some(losses / fleet.actors.len() as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::effort::EffortGame;
+
+    /// One agent of the effort game, its actor moved to P(effort) = `p`, a batch of one play
+    /// recorded under a behaviour policy with P(effort) = 0.5 where the agent made an effort.
+    fn setup(p: f32) -> (ActorFleet, Batch<EffortGame>, Vec<Vec<f32>>, TrainSettings) {
+        let game = EffortGame::new(vec![1.0], 0.0, 0.0);
+        let mut fleet = ActorFleet::new(&game, 0, false, "test", 0);
+        // The linear net's biases are its last two parameters, one per action.
+        let biases = fleet.actors[0].net.params.len() - 2;
+        fleet.actors[0].net.params[biases + crate::effort::EFFORT] = (p / (1.0 - p)).ln();
+        let mut batch = collect_batch(&game, &fleet, &[(0, 0)], false);
+        let ep = &mut batch.episodes[0];
+        ep.actions[0] = crate::effort::EFFORT;
+        ep.probs.iter_mut().for_each(|q| *q = 0.5);
+        let advantages = vec![vec![1.0f32]];
+        let settings = TrainSettings {
+            episodes: 1,
+            batch_episodes: 1,
+            lr_actor: 0.1,
+            entropy: 0.0,
+            grad_clip: 10.0,
+            gamma: 0.99,
+            lambda: 0.8,
+            horizon: 1,
+            ppo_epochs: 1,
+            ppo_clip: 0.2,
+            seed: 0,
+            actor_hidden: 0,
+            share_actor: false,
+            critic: CriticSettings {
+                hidden: 4,
+                heads: crate::credit::CriticHeads::Shared,
+                lr: 1e-3,
+                grad_clip: 10.0,
+                value_clip: 0.2,
+                q: crate::credit::QSettings::default(),
+                seed: 0,
+            },
+        };
+        (fleet, batch, advantages, settings)
+    }
+
+    fn stepped(p: f32, rule: ActorStep) -> bool {
+        let (mut fleet, batch, advantages, s) = setup(p);
+        let before = fleet.clone();
+        let mut adam = vec![Adam::new(fleet.actors[0].net.params.len(), 0.1)];
+        let mut scale = RunningScale::default();
+        step_actors(
+            &mut fleet,
+            &mut adam,
+            &batch,
+            &advantages,
+            &s,
+            rule,
+            &mut scale,
+        )
+        .unwrap();
+        fleet != before
+    }
+
+    #[test]
+    fn ppos_clip_stops_the_step_once_the_ratio_leaves_its_bound() {
+        let ppo = ActorStep {
+            epochs: 1,
+            clip: Some(0.2),
+        };
+        let plain = ActorStep {
+            epochs: 1,
+            clip: None,
+        };
+        // rho = 0.9 / 0.5 = 1.8 > 1 + eps with a positive advantage: PPO does not move, the
+        // plain policy gradient does.
+        assert!(!stepped(0.9, ppo));
+        assert!(stepped(0.9, plain));
+        // Inside the bound (rho = 1.1), PPO steps too.
+        assert!(stepped(0.55, ppo));
+        // Epochs: from rho = 1, 50 clipped epochs stop pushing once rho passes 1 + eps (Adam's
+        // momentum carries it on a few steps, at most about ten of its steps of 0.05 in the
+        // logit); 50 unclipped ones push pi(effort) towards 1 (rho towards 2).
+        let rho_after = |clip| {
+            let (mut fleet, batch, advantages, s) = setup(0.5);
+            let mut adam = vec![Adam::new(fleet.actors[0].net.params.len(), 0.05)];
+            let rule = ActorStep { epochs: 50, clip };
+            let mut scale = RunningScale::default();
+            step_actors(
+                &mut fleet,
+                &mut adam,
+                &batch,
+                &advantages,
+                &s,
+                rule,
+                &mut scale,
+            )
+            .unwrap();
+            let mut probs = [0.0f32; 2];
+            let mask = crate::env::ActionMask::only(0).with(1);
+            fleet.probs(0, &[0.0], mask, &mut Vec::new(), &mut probs);
+            probs[crate::effort::EFFORT] / 0.5
+        };
+        let (clipped, unclipped) = (rho_after(Some(0.2)), rho_after(None));
+        assert!(clipped > 1.2 && clipped < 1.7, "clipped rho {clipped}");
+        assert!(unclipped > 1.9, "unclipped rho {unclipped}");
+    }
 }

@@ -81,6 +81,8 @@ fn settings() -> CriticSettings {
         heads: CriticHeads::Shared,
         lr: 1e-3,
         grad_clip: 10.0,
+        value_clip: 0.2,
+        q: fleetcredit::credit::QSettings::default(),
         seed: 1,
     }
 }
@@ -220,6 +222,8 @@ fn coma_critic_learns_each_agents_own_marginal_on_the_tiny_game() {
         heads: CriticHeads::Shared,
         lr: 3e-3,
         grad_clip: 10.0,
+        value_clip: 0.2,
+        q: fleetcredit::credit::QSettings::default(),
         seed: 2,
     };
     let mut module = credit::build(CreditKind::Coma, &game, settings);

@@ -139,6 +139,8 @@ fn difference_rewards_are_factored_on_the_effort_game() {
                 heads: CriticHeads::Shared,
                 lr: 1e-3,
                 grad_clip: 1.0,
+                value_clip: 0.2,
+                q: fleetcredit::credit::QSettings::default(),
                 seed: 0,
             };
             let mut module = credit::build(CreditKind::Difference, &game, critic);
@@ -312,4 +314,31 @@ fn an_interrupt_stops_the_effort_game_and_marks_the_report_partial() {
         !names.contains(&"coma"),
         "an unfinished module is not reported: {names:?}"
     );
+}
+
+#[test]
+fn the_fields_baselines_learn_the_four_agent_game_on_tuning_seeds() {
+    // MAPPO, IPPO, VDN and QMIX at effort4's settings, on its tuning seeds 100..=102: the useful
+    // agent works and the three freeloaders do not. The value-decomposition modules take 16
+    // minibatch steps a play, so they get 400 plays instead of 8,000 (a budget that keeps
+    // the test short; they learn the game well before it).
+    let mut c = effort4();
+    for kind in [
+        CreditKind::Mappo,
+        CreditKind::Ippo,
+        CreditKind::Vdn,
+        CreditKind::Qmix,
+    ] {
+        if matches!(kind, CreditKind::Vdn | CreditKind::Qmix) {
+            c.training.steps = 400;
+        }
+        for seed in 100..=102 {
+            let p = module_learner(&c, kind, seed).unwrap();
+            assert!(p[0] > 0.95, "{kind}, seed {seed}: {p:?}");
+            assert!(
+                p[1..].iter().all(|&x| x < 0.05),
+                "{kind}, seed {seed}: {p:?}"
+            );
+        }
+    }
 }

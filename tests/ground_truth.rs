@@ -24,6 +24,8 @@ fn critic() -> CriticSettings {
         heads: CriticHeads::Shared,
         lr: 1e-3,
         grad_clip: 10.0,
+        value_clip: 0.2,
+        q: fleetcredit::credit::QSettings::default(),
         seed: 0,
     }
 }

@@ -231,6 +231,8 @@ fn a_non_finite_signal_stops_training_names_the_module_and_update_and_keeps_the_
         gamma: 0.99,
         lambda: 0.8,
         horizon: 1,
+        ppo_epochs: 4,
+        ppo_clip: 0.2,
         seed: 1,
         actor_hidden: 0,
         share_actor: false,
@@ -239,6 +241,8 @@ fn a_non_finite_signal_stops_training_names_the_module_and_update_and_keeps_the_
             heads: CriticHeads::Shared,
             lr: 1e-3,
             grad_clip: 10.0,
+            value_clip: 0.2,
+            q: fleetcredit::credit::QSettings::default(),
             seed: 1,
         },
     };

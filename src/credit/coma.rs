@@ -289,6 +289,8 @@ mod tests {
             heads,
             lr: 1e-3,
             grad_clip: 1.0,
+            value_clip: 0.2,
+            q: crate::credit::QSettings::default(),
             seed: 3,
         };
         let ep = Episode {

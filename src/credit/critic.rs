@@ -73,6 +73,23 @@ impl Critic {
         targets: &[f64],
         update: usize,
     ) -> Result<f64, CreditError> {
+        self.fit_clipped(inputs, outputs, targets, None, update)
+    }
+
+    /// [`Critic::fit`] with MAPPO's value clipping when `old` is given: `old.0[k]` is the
+    /// prediction for sample `k` (raw units) that collected the batch, and the loss of a
+    /// prediction v against target y is
+    ///   max((v - y)^2, (v_old + clip(v - v_old, -eps, eps) - y)^2) / 2,
+    /// in standardised units, `eps = old.1` (so a step cannot move a value far from the one
+    /// its advantage was computed with).
+    pub fn fit_clipped(
+        &mut self,
+        inputs: &DMatrix<f32>,
+        outputs: &[usize],
+        targets: &[f64],
+        old: Option<(&[f64], f64)>,
+        update: usize,
+    ) -> Result<f64, CreditError> {
         let n = targets.len();
         if n == 0 {
             return Ok(0.0);
@@ -118,9 +135,25 @@ impl Critic {
             let mut loss = 0.0;
             for (c, &k) in chunk.iter().enumerate() {
                 let y = ((targets[k] - self.mean) / self.std) as f32;
-                let err = out[(outputs[k], c)] - y;
-                loss += 0.5 * (err as f64).powi(2);
-                d[(outputs[k], c)] = err / chunk.len() as f32;
+                let v = out[(outputs[k], c)];
+                let err = v - y;
+                // The clipped term is the larger only outside the clip, where it is constant
+                // in v: its gradient is then zero.
+                let (l, g) = match old {
+                    Some((old, eps)) if eps > 0.0 => {
+                        let v_old = ((old[k] - self.mean) / self.std) as f32;
+                        let clipped = v_old + (v - v_old).clamp(-eps as f32, eps as f32);
+                        let err_clipped = clipped - y;
+                        if err_clipped.abs() > err.abs() {
+                            (err_clipped, 0.0)
+                        } else {
+                            (err, err)
+                        }
+                    }
+                    _ => (err, err),
+                };
+                loss += 0.5 * (l as f64).powi(2);
+                d[(outputs[k], c)] = g / chunk.len() as f32;
             }
             if !loss.is_finite() {
                 return Err(CreditError::NonFinite {
@@ -190,6 +223,8 @@ mod tests {
             heads: crate::credit::CriticHeads::Shared,
             lr: 3e-3,
             grad_clip: 10.0,
+            value_clip: 0.2,
+            q: crate::credit::QSettings::default(),
             seed: 1,
         };
         let mut critic = Critic::new(6, 3, settings);

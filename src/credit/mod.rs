@@ -9,18 +9,22 @@
 mod coma;
 pub mod critic;
 pub mod ground_truth;
+mod ppo;
 mod resimulated;
 mod shared;
+mod value;
 
 pub use crate::scenario::{CreditKind, CriticHeads};
 pub use coma::Coma;
+pub use ppo::{Ppo, semi_markov_returns};
 pub use resimulated::Resimulated;
 pub use shared::Shared;
+pub use value::{Mixer, ValueDecomposition};
 
 use ground_truth::Truth;
 
 use crate::env::MultiAgentEnv;
-use crate::policy::ActorFleet;
+use crate::policy::{ActorFleet, PolicyHead};
 use crate::rollout::Batch;
 
 /// What a module may need besides the batch.
@@ -105,6 +109,29 @@ pub trait CreditModule<E: MultiAgentEnv>: Send {
         None
     }
 
+    /// How the actors' nets become their policy after `episodes` training episodes, or for
+    /// evaluation (`None`). `None` back: their softmax (every policy-gradient module); the
+    /// value-decomposition modules read the nets as Q values, epsilon-greedy in training and
+    /// greedy in evaluation.
+    fn policy_head(&self, _episodes: Option<usize>) -> Option<PolicyHead> {
+        None
+    }
+
+    /// Value-decomposition modules learn the actors' nets themselves, as per-robot Q
+    /// functions under their mixer: this stores the batch in their replay, takes their steps
+    /// and returns the mean TD loss. `None` (every other module): the learner steps the
+    /// actors on [`CreditModule::advantages`].
+    /// `gamma` discounts per decision; `update` indexes the update (seeding the minibatches).
+    fn learn_actors(
+        &mut self,
+        _fleet: &mut ActorFleet,
+        _batch: &Batch<E>,
+        _gamma: f64,
+        _update: usize,
+    ) -> Option<Result<f64, CreditError>> {
+        None
+    }
+
     /// Trains the module's critic on the batch (if it has one and `ctx.fit_critic`) and
     /// returns the advantages.
     fn advantages(
@@ -125,8 +152,64 @@ pub struct CriticSettings {
     pub lr: f64,
     /// Largest gradient norm of a critic step; larger gradients are scaled down to it.
     pub grad_clip: f64,
+    /// The PPO modules' value clip, in the critic's standardised units (0: none; the other
+    /// modules' critics do not clip).
+    pub value_clip: f64,
+    /// The value-decomposition modules' exploration, targets, replay and mixer.
+    pub q: QSettings,
     /// Seed of the critic's initial weights and minibatch order.
     pub seed: u64,
+}
+
+/// What the value-decomposition modules (`vdn`, `qmix`) take from `[training]` besides the
+/// critic's settings (their networks learn at `lr` with the critics' step budget).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QSettings {
+    /// Exploration at the start of training.
+    pub epsilon_start: f64,
+    /// Exploration once annealed.
+    pub epsilon_finish: f64,
+    /// Training episodes of the linear anneal.
+    pub anneal_episodes: usize,
+    /// Updates between target-network copies.
+    pub target_period: usize,
+    /// Episodes the replay keeps.
+    pub replay_episodes: usize,
+    /// QMIX's mixing width.
+    pub mixer_embed: usize,
+    /// QMIX's hypernetworks' hidden width.
+    pub hypernet_embed: usize,
+}
+
+impl QSettings {
+    /// The settings of a `[training]` table.
+    pub fn new(t: &crate::experiment::TrainingConfig) -> QSettings {
+        QSettings {
+            epsilon_start: t.epsilon_start,
+            epsilon_finish: t.epsilon_finish,
+            anneal_episodes: t.epsilon_anneal_episodes,
+            target_period: t.target_period,
+            replay_episodes: t.replay_episodes,
+            mixer_embed: t.mixer_embed,
+            hypernet_embed: t.hypernet_embed,
+        }
+    }
+
+    /// Epsilon after `episodes` training episodes: linear from start to finish over the anneal.
+    pub fn epsilon(&self, episodes: usize) -> f64 {
+        let f = match self.anneal_episodes {
+            0 => 1.0,
+            a => (episodes as f64 / a as f64).min(1.0),
+        };
+        self.epsilon_start + f * (self.epsilon_finish - self.epsilon_start)
+    }
+}
+
+impl Default for QSettings {
+    /// The defaults of `[training]`.
+    fn default() -> Self {
+        QSettings::new(&crate::experiment::TrainingConfig::default())
+    }
 }
 
 /// Builds the module `kind` for environments shaped like `env`.
@@ -142,5 +225,9 @@ pub fn build<E: MultiAgentEnv + 'static>(
         CreditKind::Coma => Box::new(Coma::new(env, critic)),
         CreditKind::Aristocrat => Box::new(Resimulated::new(Truth::Aristocrat)),
         CreditKind::Shapley => Box::new(Resimulated::new(Truth::Shapley)),
+        CreditKind::Mappo => Box::new(Ppo::new(env, critic, true)),
+        CreditKind::Ippo => Box::new(Ppo::new(env, critic, false)),
+        CreditKind::Vdn => Box::new(ValueDecomposition::new(env, critic, false)),
+        CreditKind::Qmix => Box::new(ValueDecomposition::new(env, critic, true)),
     }
 }

@@ -84,6 +84,8 @@ pub struct MethodResult {
 /// of `[training]`.
 pub fn module_settings(config: &EffortConfig, seed: u64) -> TrainSettings {
     let t = &config.training;
+    // The game's file has no PPO keys: the PPO modules take the warehouse's defaults.
+    let defaults = crate::experiment::TrainingConfig::default();
     TrainSettings {
         episodes: t.steps,
         batch_episodes: 1,
@@ -93,6 +95,8 @@ pub fn module_settings(config: &EffortConfig, seed: u64) -> TrainSettings {
         gamma: 0.99,
         lambda: 0.8,
         horizon: 1,
+        ppo_epochs: defaults.ppo_epochs,
+        ppo_clip: defaults.ppo_clip,
         seed,
         actor_hidden: 0,
         share_actor: false,
@@ -101,6 +105,8 @@ pub fn module_settings(config: &EffortConfig, seed: u64) -> TrainSettings {
             heads: t.critic_heads,
             lr: t.lr_critic,
             grad_clip: 10.0,
+            value_clip: defaults.value_clip,
+            q: crate::credit::QSettings::new(&defaults),
             seed,
         },
     }
@@ -125,10 +131,8 @@ pub fn module_learner(
     Ok((0..game.values.len())
         .map(|i| {
             let mut p = [0.0f32; 2];
-            trained
-                .fleet
-                .actor(i)
-                .probs(&[0.0], ActionMask::only(0).with(1), &mut logits, &mut p);
+            let mask = ActionMask::only(0).with(1);
+            trained.fleet.probs(i, &[0.0], mask, &mut logits, &mut p);
             p[EFFORT] as f64
         })
         .collect())

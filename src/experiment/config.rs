@@ -4,7 +4,8 @@
 
 use crate::scenario::limits::{
     MAX_BATCH_EPISODES, MAX_ENTROPY, MAX_EVAL_EPISODES, MAX_GRAD_CLIP, MAX_HIDDEN,
-    MAX_LEARNING_RATE, MAX_TRAINING_EPISODES, count, distinct, positive, real,
+    MAX_LEARNING_RATE, MAX_MAGNITUDE, MAX_PPO_EPOCHS, MAX_TRAINING_EPISODES, count, distinct,
+    positive, real,
 };
 use crate::scenario::{CreditKind, CriticHeads, RangeViolation};
 use serde::{Deserialize, Serialize};
@@ -122,6 +123,78 @@ pub struct TrainingConfig {
     pub difference_horizon_s: Option<f64>,
     /// Evaluation episodes per fleet.
     pub eval_episodes: usize,
+    /// Passes of the PPO modules (`mappo`, `ippo`) over each batch: one Adam step of the
+    /// clipped surrogate each (EPyMARL's `epochs`). Other modules take one plain step.
+    #[serde(skip_serializing_if = "is_default_ppo_epochs")]
+    pub ppo_epochs: usize,
+    /// The PPO modules' ratio clip epsilon (EPyMARL's `eps_clip`).
+    #[serde(skip_serializing_if = "is_default_clip")]
+    pub ppo_clip: f64,
+    /// The PPO modules' value clip, in the critic's standardised units (MAPPO's value
+    /// clipping; 0 turns it off).
+    #[serde(skip_serializing_if = "is_default_clip")]
+    pub value_clip: f64,
+    /// The value-decomposition modules' (`vdn`, `qmix`) exploration at the start of training
+    /// (EPyMARL's `epsilon_start`).
+    #[serde(skip_serializing_if = "is_default_epsilon_start")]
+    pub epsilon_start: f64,
+    /// Their exploration once annealed (EPyMARL's `epsilon_finish`); evaluation is greedy.
+    #[serde(skip_serializing_if = "is_default_epsilon_finish")]
+    pub epsilon_finish: f64,
+    /// Training episodes over which their epsilon falls linearly from start to finish.
+    #[serde(skip_serializing_if = "is_default_anneal")]
+    pub epsilon_anneal_episodes: usize,
+    /// Updates between copies of their online networks into the target networks.
+    #[serde(skip_serializing_if = "is_default_target_period")]
+    pub target_period: usize,
+    /// Episodes their replay keeps (the newest; EPyMARL's `buffer_size`).
+    #[serde(skip_serializing_if = "is_default_replay")]
+    pub replay_episodes: usize,
+    /// Width of QMIX's mixing layer (EPyMARL's `mixing_embed_dim`).
+    #[serde(skip_serializing_if = "is_default_mixer_embed")]
+    pub mixer_embed: usize,
+    /// Hidden width of QMIX's hypernetworks (EPyMARL's `hypernet_embed`).
+    #[serde(skip_serializing_if = "is_default_hypernet_embed")]
+    pub hypernet_embed: usize,
+}
+
+// Keys added after sweeps were recorded are left out of the serialised table at their
+// defaults, so a sweep CSV's settings fingerprint (`jobs::sweep_csv::RunsOf`) stays the same.
+const DEFAULT_PPO_EPOCHS: usize = 4;
+const DEFAULT_CLIP: f64 = 0.2;
+fn is_default_ppo_epochs(v: &usize) -> bool {
+    *v == DEFAULT_PPO_EPOCHS
+}
+fn is_default_clip(v: &f64) -> bool {
+    *v == DEFAULT_CLIP
+}
+const DEFAULT_EPSILON_START: f64 = 1.0;
+const DEFAULT_EPSILON_FINISH: f64 = 0.05;
+const DEFAULT_ANNEAL: usize = 20;
+const DEFAULT_TARGET_PERIOD: usize = 5;
+const DEFAULT_REPLAY: usize = 200;
+const DEFAULT_MIXER_EMBED: usize = 32;
+const DEFAULT_HYPERNET_EMBED: usize = 64;
+fn is_default_epsilon_start(v: &f64) -> bool {
+    *v == DEFAULT_EPSILON_START
+}
+fn is_default_epsilon_finish(v: &f64) -> bool {
+    *v == DEFAULT_EPSILON_FINISH
+}
+fn is_default_anneal(v: &usize) -> bool {
+    *v == DEFAULT_ANNEAL
+}
+fn is_default_target_period(v: &usize) -> bool {
+    *v == DEFAULT_TARGET_PERIOD
+}
+fn is_default_replay(v: &usize) -> bool {
+    *v == DEFAULT_REPLAY
+}
+fn is_default_mixer_embed(v: &usize) -> bool {
+    *v == DEFAULT_MIXER_EMBED
+}
+fn is_default_hypernet_embed(v: &usize) -> bool {
+    *v == DEFAULT_HYPERNET_EMBED
 }
 
 impl Default for TrainingConfig {
@@ -142,6 +215,16 @@ impl Default for TrainingConfig {
             share_actor: false,
             difference_horizon_s: None,
             eval_episodes: 4,
+            ppo_epochs: DEFAULT_PPO_EPOCHS,
+            ppo_clip: DEFAULT_CLIP,
+            value_clip: DEFAULT_CLIP,
+            epsilon_start: DEFAULT_EPSILON_START,
+            epsilon_finish: DEFAULT_EPSILON_FINISH,
+            epsilon_anneal_episodes: DEFAULT_ANNEAL,
+            target_period: DEFAULT_TARGET_PERIOD,
+            replay_episodes: DEFAULT_REPLAY,
+            mixer_embed: DEFAULT_MIXER_EMBED,
+            hypernet_embed: DEFAULT_HYPERNET_EMBED,
         }
     }
 }
@@ -236,6 +319,54 @@ impl TrainingConfig {
             0.0,
             MAX_GRAD_CLIP,
             true,
+        )?;
+        count("training.ppo_epochs", self.ppo_epochs, 1, MAX_PPO_EPOCHS)?;
+        real("training.ppo_clip", self.ppo_clip, 0.0, 1.0, true)?;
+        real(
+            "training.value_clip",
+            self.value_clip,
+            0.0,
+            MAX_MAGNITUDE,
+            false,
+        )?;
+        real(
+            "training.epsilon_start",
+            self.epsilon_start,
+            0.0,
+            1.0,
+            false,
+        )?;
+        real(
+            "training.epsilon_finish",
+            self.epsilon_finish,
+            0.0,
+            1.0,
+            false,
+        )?;
+        count(
+            "training.epsilon_anneal_episodes",
+            self.epsilon_anneal_episodes,
+            0,
+            MAX_TRAINING_EPISODES,
+        )?;
+        count(
+            "training.target_period",
+            self.target_period,
+            1,
+            MAX_TRAINING_EPISODES,
+        )?;
+        count(
+            "training.replay_episodes",
+            self.replay_episodes,
+            1,
+            MAX_TRAINING_EPISODES,
+        )?;
+        count("training.mixer_embed", self.mixer_embed, 1, MAX_HIDDEN)?;
+        count(
+            "training.hypernet_embed",
+            self.hypernet_embed,
+            1,
+            MAX_HIDDEN,
         )?;
         // Clamped to one episode where it is used.
         match self.difference_horizon_s {

@@ -1,4 +1,6 @@
-//! Decentralized actors: one masked-softmax policy per robot over its own observation.
+//! Decentralized actors: one policy per robot over its own observation, a masked softmax of
+//! the net's outputs (the policy-gradient modules) or epsilon-greedy on them read as Q values
+//! (the value-decomposition modules, `vdn` and `qmix`).
 
 use super::{Decision, FleetPolicy, sample_masked};
 use crate::env::{ActionMask, MultiAgentEnv};
@@ -41,6 +43,55 @@ pub fn masked_softmax(logits: &[f32], mask: ActionMask, probs: &mut [f32]) {
     probs.iter_mut().for_each(|p| *p /= sum);
 }
 
+/// How a fleet reads its nets' outputs.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub enum PolicyHead {
+    /// The outputs are logits: pi = softmax over the available actions.
+    #[default]
+    Softmax,
+    /// The outputs are Q values: the best available action (ties to the lowest index) with
+    /// probability 1 - epsilon, and epsilon spread evenly over the available actions.
+    Greedy {
+        /// The exploration probability (0 when a trained fleet is evaluated).
+        epsilon: f32,
+    },
+}
+
+impl PolicyHead {
+    fn is_softmax(&self) -> bool {
+        *self == PolicyHead::Softmax
+    }
+
+    /// Writes the policy of net outputs `outputs` over the actions in `mask` into `probs`.
+    pub fn probs(self, outputs: &[f32], mask: ActionMask, probs: &mut [f32]) {
+        match self {
+            PolicyHead::Softmax => masked_softmax(outputs, mask, probs),
+            PolicyHead::Greedy { epsilon } => {
+                let best = greedy(outputs, mask);
+                let spread = epsilon / mask.count() as f32;
+                for (a, p) in probs.iter_mut().enumerate() {
+                    *p = match mask.contains(a) {
+                        true => spread + (a == best) as u8 as f32 * (1.0 - epsilon),
+                        false => 0.0,
+                    };
+                }
+            }
+        }
+    }
+}
+
+/// The available action with the largest value (ties to the lowest index).
+pub fn greedy(values: &[f32], mask: ActionMask) -> usize {
+    let mut best = mask.iter().next().expect("a mask is never empty");
+    for a in mask.iter() {
+        if values[a] > values[best] {
+            best = a;
+        }
+    }
+    best
+}
+
 /// The fleet's actors: one per robot, or one shared by all (`shared`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -57,6 +108,9 @@ pub struct ActorFleet {
     pub n_actions: usize,
     /// Name shown in reports (the credit module that trained it).
     pub name: String,
+    /// How the nets' outputs become a policy (absent in a stored fleet: softmax).
+    #[serde(default, skip_serializing_if = "PolicyHead::is_softmax")]
+    pub head: PolicyHead,
 }
 
 impl ActorFleet {
@@ -87,6 +141,7 @@ impl ActorFleet {
             obs_dim: env.obs_dim(),
             n_actions: env.n_actions(),
             name: name.to_string(),
+            head: PolicyHead::Softmax,
         }
     }
 
@@ -98,6 +153,20 @@ impl ActorFleet {
     /// Agent `agent`'s policy.
     pub fn actor(&self, agent: usize) -> &Actor {
         &self.actors[self.actor_index(agent)]
+    }
+
+    /// Writes agent `agent`'s policy at observation `obs` into `probs`, as the fleet's head
+    /// reads its net.
+    pub fn probs(
+        &self,
+        agent: usize,
+        obs: &[f32],
+        mask: ActionMask,
+        outputs: &mut Vec<f32>,
+        probs: &mut [f32],
+    ) {
+        self.actor(agent).net.forward_one(obs, outputs);
+        self.head.probs(outputs, mask, probs);
     }
 
     /// Agent `agent`'s action given its mask and dice `u`, writing its pi into `probs` and, if
@@ -115,7 +184,7 @@ impl ActorFleet {
     ) -> usize {
         if mask.is_choice() {
             env.observe(agent, obs);
-            self.actor(agent).probs(obs, mask, logits, probs);
+            self.probs(agent, obs, mask, logits, probs);
             sample_masked(probs, mask, u)
         } else {
             // No choice: the observation is not needed (and left zero).

@@ -10,7 +10,7 @@ mod actor;
 mod scripted;
 pub mod store;
 
-pub use actor::{Actor, ActorFleet, masked_softmax};
+pub use actor::{Actor, ActorFleet, PolicyHead, greedy, masked_softmax};
 pub use scripted::{ScriptedKind, ScriptedPolicy};
 
 use crate::env::{ActionMask, MultiAgentEnv};

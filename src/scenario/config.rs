@@ -185,6 +185,14 @@ pub enum CreditKind {
     Aristocrat,
     /// Each chooser's exact Shapley credit of the decision, by re-simulation.
     Shapley,
+    /// MAPPO: PPO's clipped surrogate with a centralized state-value baseline (GAE).
+    Mappo,
+    /// IPPO: PPO's clipped surrogate with a value baseline on each robot's own observation.
+    Ippo,
+    /// VDN: per-robot Q values whose sum is the team's, learned by Q-learning.
+    Vdn,
+    /// QMIX: per-robot Q values mixed monotonically, conditioned on the global state.
+    Qmix,
 }
 
 /// How COMA's critic lays out its outputs (`[training] critic_heads`).
@@ -201,13 +209,17 @@ pub enum CriticHeads {
 
 impl CreditKind {
     /// Every module, in the order reports list them.
-    pub const ALL: [CreditKind; 6] = [
+    pub const ALL: [CreditKind; 10] = [
         CreditKind::Shared,
         CreditKind::SharedTd,
         CreditKind::Difference,
         CreditKind::Coma,
         CreditKind::Aristocrat,
         CreditKind::Shapley,
+        CreditKind::Mappo,
+        CreditKind::Ippo,
+        CreditKind::Vdn,
+        CreditKind::Qmix,
     ];
 
     /// The name in scenario files, on the command line and in reports.
@@ -219,7 +231,17 @@ impl CreditKind {
             CreditKind::Coma => "coma",
             CreditKind::Aristocrat => "aristocrat",
             CreditKind::Shapley => "shapley",
+            CreditKind::Mappo => "mappo",
+            CreditKind::Ippo => "ippo",
+            CreditKind::Vdn => "vdn",
+            CreditKind::Qmix => "qmix",
         }
+    }
+
+    /// Whether the module's actors take PPO's clipped steps (`training.ppo_epochs` of them per
+    /// batch) instead of one plain policy-gradient step.
+    pub fn is_ppo(self) -> bool {
+        matches!(self, CreditKind::Mappo | CreditKind::Ippo)
     }
 }
 
@@ -232,7 +254,7 @@ impl std::fmt::Display for CreditKind {
 /// A name that is no credit module.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
-    "unknown credit module '{0}' (known: shared, shared-td, difference, coma, aristocrat, shapley)"
+    "unknown credit module '{0}' (known: shared, shared-td, difference, coma, aristocrat, shapley, mappo, ippo, vdn, qmix)"
 )]
 pub struct UnknownCreditKind(pub String);
 

@@ -43,6 +43,8 @@ pub const MAX_HIDDEN: usize = 4_096;
 pub const MAX_LEARNING_RATE: f64 = 1.0;
 /// The largest entropy bonus and gradient-norm clip.
 pub const MAX_ENTROPY: f64 = 100.0;
+/// Most PPO passes over one batch (`training.ppo_epochs`).
+pub const MAX_PPO_EPOCHS: usize = 100;
 /// The largest gradient-norm clip.
 pub const MAX_GRAD_CLIP: f64 = 1e6;
 /// The most agents of an effort game.
