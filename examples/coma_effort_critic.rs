@@ -31,7 +31,7 @@ fn main() {
     };
     let game = EffortGame::from_config(&config.game);
     // The settings `--scenario effort4` trains COMA with, for `plays` plays.
-    let mut settings = module_settings(&config, seed);
+    let mut settings = module_settings(&config, CreditKind::Coma, seed);
     settings.episodes = plays;
     let mut module = credit::build(CreditKind::Coma, &game, settings.critic);
     println!(

@@ -100,6 +100,19 @@ impl TrainSettings {
     }
 }
 
+impl TrainSettings {
+    /// The settings module `kind` trains with: [`TrainSettings::new`] over `t`'s settings
+    /// with the module's own `[training.modules]` table applied.
+    pub fn for_module(
+        statics: &Statics,
+        t: &TrainingConfig,
+        kind: CreditKind,
+        seed: u64,
+    ) -> TrainSettings {
+        TrainSettings::new(statics, &t.for_module(kind), seed)
+    }
+}
+
 /// World seed of training episode `k` of training seed `seed`: at least 2^24, so it never
 /// meets an evaluation seed (`seed + k` for small seeds).
 pub fn training_episode_seed(seed: u64, k: usize) -> u64 {

@@ -316,12 +316,17 @@ fn an_interrupt_stops_the_effort_game_and_marks_the_report_partial() {
     );
 }
 
+/// Whether a method's P(effort) per agent is the game's right answer: the useful agent works
+/// and the three freeloaders do not.
+fn right_answer(p: &[f64]) -> bool {
+    p[0] > 0.95 && p[1..].iter().all(|&x| x < 0.05)
+}
+
 #[test]
 fn the_fields_baselines_learn_the_four_agent_game_on_tuning_seeds() {
-    // MAPPO, IPPO, VDN and QMIX at effort4's settings, on its tuning seeds 100..=102: the useful
-    // agent works and the three freeloaders do not. The value-decomposition modules take 16
-    // minibatch steps a play, so they get 400 plays instead of 8,000 (a budget that keeps
-    // the test short; they learn the game well before it).
+    // MAPPO, IPPO, VDN and QMIX at effort4's settings, on its tuning seeds 100..=102. The
+    // value-decomposition modules take 16 minibatch steps a play, so they get 400 plays
+    // instead of 8,000 (a budget that keeps the test short; they learn the game well before).
     let mut c = effort4();
     for kind in [
         CreditKind::Mappo,
@@ -329,16 +334,33 @@ fn the_fields_baselines_learn_the_four_agent_game_on_tuning_seeds() {
         CreditKind::Vdn,
         CreditKind::Qmix,
     ] {
-        if matches!(kind, CreditKind::Vdn | CreditKind::Qmix) {
-            c.training.steps = 400;
-        }
+        c.training.steps = match kind {
+            CreditKind::Vdn | CreditKind::Qmix => 400,
+            _ => 8000,
+        };
         for seed in 100..=102 {
             let p = module_learner(&c, kind, seed).unwrap();
-            assert!(p[0] > 0.95, "{kind}, seed {seed}: {p:?}");
-            assert!(
-                p[1..].iter().all(|&x| x < 0.05),
-                "{kind}, seed {seed}: {p:?}"
-            );
+            assert!(right_answer(&p), "{kind}, seed {seed}: {p:?}");
         }
     }
+}
+
+#[test]
+fn learned_shapley_credit_learns_the_four_agent_game_at_its_own_settings() {
+    // At its [training.modules.shapley-q] step sizes (experiments/effort4.toml), on tuning
+    // seeds 100..=109: 9 of the 10 learn the game there, 3 at the shared step sizes.
+    let c = effort4();
+    let learned = (100..110)
+        .filter(|&seed| right_answer(&module_learner(&c, CreditKind::ShapleyQ, seed).unwrap()))
+        .count();
+    assert!(learned >= 8, "{learned} of 10 tuning seeds");
+    let mut shared = c.clone();
+    shared.training.modules.clear();
+    let at_shared = (100..110)
+        .filter(|&seed| right_answer(&module_learner(&shared, CreditKind::ShapleyQ, seed).unwrap()))
+        .count();
+    assert!(
+        at_shared < learned,
+        "{at_shared} at the shared settings, {learned} at its own"
+    );
 }

@@ -11,6 +11,7 @@ pub mod critic;
 pub mod ground_truth;
 mod ppo;
 mod resimulated;
+mod shapley_q;
 mod shared;
 mod value;
 
@@ -18,6 +19,7 @@ pub use crate::scenario::{CreditKind, CriticHeads};
 pub use coma::Coma;
 pub use ppo::{Ppo, semi_markov_returns};
 pub use resimulated::Resimulated;
+pub use shapley_q::ShapleyQ;
 pub use shared::Shared;
 pub use value::{Mixer, ValueDecomposition};
 
@@ -229,5 +231,6 @@ pub fn build<E: MultiAgentEnv + 'static>(
         CreditKind::Ippo => Box::new(Ppo::new(env, critic, false)),
         CreditKind::Vdn => Box::new(ValueDecomposition::new(env, critic, false)),
         CreditKind::Qmix => Box::new(ValueDecomposition::new(env, critic, true)),
+        CreditKind::ShapleyQ => Box::new(ShapleyQ::new(env, critic)),
     }
 }

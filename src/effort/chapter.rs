@@ -82,8 +82,8 @@ pub struct MethodResult {
 /// The trainer's settings for a credit module on the game: one play per update, the actor
 /// step of `[training]` (`lr_actor`, else the chapter's `lr`), no entropy bonus, the critic
 /// of `[training]`.
-pub fn module_settings(config: &EffortConfig, seed: u64) -> TrainSettings {
-    let t = &config.training;
+pub fn module_settings(config: &EffortConfig, module: CreditKind, seed: u64) -> TrainSettings {
+    let t = &config.training.for_module(module);
     // The game's file has no PPO keys: the PPO modules take the warehouse's defaults.
     let defaults = crate::experiment::TrainingConfig::default();
     TrainSettings {
@@ -121,7 +121,7 @@ pub fn module_learner(
     seed: u64,
 ) -> Result<Vec<f64>, Interrupted> {
     let game = EffortGame::from_config(&config.game);
-    let settings = module_settings(config, seed);
+    let settings = module_settings(config, module, seed);
     let mut credit = credit::build(module, &game, settings.critic);
     let trained = train(&game, credit.as_mut(), &settings, |_, _, _, _| {});
     if let Some(TrainError::Interrupted { .. }) = trained.error {

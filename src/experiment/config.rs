@@ -9,6 +9,7 @@ use crate::scenario::limits::{
 };
 use crate::scenario::{CreditKind, CriticHeads, RangeViolation};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// A reference fleet a table lists beside the learners (see `plan::ReferencePolicy`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -156,6 +157,10 @@ pub struct TrainingConfig {
     /// Hidden width of QMIX's hypernetworks (EPyMARL's `hypernet_embed`).
     #[serde(skip_serializing_if = "is_default_hypernet_embed")]
     pub hypernet_embed: usize,
+    /// Per-module settings over the ones above (`[training.modules.mappo]`, ...): each
+    /// method's own operating point, as `tune` writes it.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub modules: BTreeMap<CreditKind, ModuleSettings>,
 }
 
 // Keys added after sweeps were recorded are left out of the serialised table at their
@@ -225,7 +230,134 @@ impl Default for TrainingConfig {
             replay_episodes: DEFAULT_REPLAY,
             mixer_embed: DEFAULT_MIXER_EMBED,
             hypernet_embed: DEFAULT_HYPERNET_EMBED,
+            modules: BTreeMap::new(),
         }
+    }
+}
+
+/// One module's own learner settings (`[training.modules.NAME]`, e.g. what `tune` chose):
+/// each key present replaces `[training]`'s for that module only. The budget (`episodes`),
+/// the return (`gamma`, `difference_horizon_s`), the actors (`actor_hidden`, `share_actor`)
+/// and the evaluation stay the experiment's, the same for every module.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ModuleSettings {
+    /// Episodes rolled out per update.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub batch_episodes: Option<usize>,
+    /// Adam learning rate of the actors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lr_actor: Option<f64>,
+    /// Adam learning rate of the critics (and of the value-decomposition networks).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lr_critic: Option<f64>,
+    /// Weight of the entropy bonus.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub entropy: Option<f64>,
+    /// TD(lambda) mixing parameter.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lambda: Option<f64>,
+    /// Largest gradient norm of a step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grad_clip: Option<f64>,
+    /// Hidden width of the critics.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critic_hidden: Option<usize>,
+    /// Output heads of COMA's critic.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critic_heads: Option<CriticHeads>,
+    /// PPO's clipped steps per batch.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ppo_epochs: Option<usize>,
+    /// PPO's ratio clip.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ppo_clip: Option<f64>,
+    /// PPO's value clip.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub value_clip: Option<f64>,
+    /// Value decomposition's first epsilon.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub epsilon_start: Option<f64>,
+    /// Value decomposition's last epsilon.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub epsilon_finish: Option<f64>,
+    /// Value decomposition's anneal, in episodes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub epsilon_anneal_episodes: Option<usize>,
+    /// Updates between target-network copies.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_period: Option<usize>,
+    /// Episodes the replay keeps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replay_episodes: Option<usize>,
+    /// QMIX's mixing width.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mixer_embed: Option<usize>,
+    /// QMIX's hypernetwork width.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hypernet_embed: Option<usize>,
+}
+
+impl ModuleSettings {
+    /// `base` with every key this table sets replaced.
+    pub fn apply(&self, base: &TrainingConfig) -> TrainingConfig {
+        let mut t = base.clone();
+        t.modules.clear();
+        if let Some(v) = self.batch_episodes {
+            t.batch_episodes = v;
+        }
+        if let Some(v) = self.lr_actor {
+            t.lr_actor = v;
+        }
+        if let Some(v) = self.lr_critic {
+            t.lr_critic = v;
+        }
+        if let Some(v) = self.entropy {
+            t.entropy = v;
+        }
+        if let Some(v) = self.lambda {
+            t.lambda = v;
+        }
+        if let Some(v) = self.grad_clip {
+            t.grad_clip = v;
+        }
+        if let Some(v) = self.critic_hidden {
+            t.critic_hidden = v;
+        }
+        if let Some(v) = self.critic_heads {
+            t.critic_heads = v;
+        }
+        if let Some(v) = self.ppo_epochs {
+            t.ppo_epochs = v;
+        }
+        if let Some(v) = self.ppo_clip {
+            t.ppo_clip = v;
+        }
+        if let Some(v) = self.value_clip {
+            t.value_clip = v;
+        }
+        if let Some(v) = self.epsilon_start {
+            t.epsilon_start = v;
+        }
+        if let Some(v) = self.epsilon_finish {
+            t.epsilon_finish = v;
+        }
+        if let Some(v) = self.epsilon_anneal_episodes {
+            t.epsilon_anneal_episodes = v;
+        }
+        if let Some(v) = self.target_period {
+            t.target_period = v;
+        }
+        if let Some(v) = self.replay_episodes {
+            t.replay_episodes = v;
+        }
+        if let Some(v) = self.mixer_embed {
+            t.mixer_embed = v;
+        }
+        if let Some(v) = self.hypernet_embed {
+            t.hypernet_embed = v;
+        }
+        t
     }
 }
 
@@ -278,8 +410,33 @@ impl Default for DetectorConfig {
 }
 
 impl TrainingConfig {
-    /// Checks every value against its bound (see [`crate::scenario::limits`]).
+    /// The settings module `kind` trains with: these, with its `[training.modules]` table's
+    /// keys in place of theirs.
+    pub fn for_module(&self, kind: CreditKind) -> TrainingConfig {
+        match self.modules.get(&kind) {
+            Some(own) => own.apply(self),
+            None => {
+                let mut t = self.clone();
+                t.modules.clear();
+                t
+            }
+        }
+    }
+
+    /// Checks every value against its bound (see [`crate::scenario::limits`]), and every
+    /// module's own settings likewise (an error names the module's table).
     pub fn validate(&self) -> Result<(), RangeViolation> {
+        self.validate_own()?;
+        for (&kind, own) in &self.modules {
+            own.apply(self).validate_own().map_err(|v| RangeViolation {
+                message: format!("{} (in [training.modules.{kind}])", v.message),
+                ..v
+            })?;
+        }
+        Ok(())
+    }
+
+    fn validate_own(&self) -> Result<(), RangeViolation> {
         distinct("training.credit", &self.credit)?;
         count("training.episodes", self.episodes, 1, MAX_TRAINING_EPISODES)?;
         count(

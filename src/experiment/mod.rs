@@ -577,6 +577,7 @@ fn reattribute(e: ScenarioError, overrides: &[Override]) -> ScenarioError {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scenario::CreditKind;
 
     fn warehouse8(overrides: &[(&str, toml::Value)]) -> Result<Experiment, ScenarioError> {
         let o: Vec<Override> = overrides
@@ -624,6 +625,27 @@ mod tests {
         assert_eq!((plain.eval_seed, plain.seeds.to_vec()), (1, vec![1]));
         assert_eq!(plain.budgets, vec![40]);
         assert_eq!(plain.scenario.config.version, 2);
+    }
+
+    #[test]
+    fn a_modules_own_settings_apply_to_it_alone_and_are_checked() {
+        let e = warehouse8(&[
+            ("training.modules.mappo.ppo_epochs", toml::Value::Integer(8)),
+            ("training.modules.mappo.lr_actor", toml::Value::Float(0.001)),
+        ])
+        .unwrap();
+        let mappo = e.training.for_module(CreditKind::Mappo);
+        assert_eq!((mappo.ppo_epochs, mappo.lr_actor), (8, 0.001));
+        let coma = e.training.for_module(CreditKind::Coma);
+        assert_eq!((coma.ppo_epochs, coma.lr_actor), (4, e.training.lr_actor));
+        let err = |o: &[(&str, toml::Value)]| warehouse8(o).unwrap_err().to_string();
+        let bad = err(&[("training.modules.qmix.lr_critic", toml::Value::Float(2.0))]);
+        assert!(bad.contains("training.modules.qmix"), "{bad}");
+        // The budget and the return are every module's: a module's table cannot change them.
+        let budget = err(&[("training.modules.coma.episodes", toml::Value::Integer(9))]);
+        assert!(budget.contains("unknown field `episodes`"), "{budget}");
+        let unknown = err(&[("training.modules.nobody.lr_actor", toml::Value::Float(0.1))]);
+        assert!(unknown.contains("nobody"), "{unknown}");
     }
 
     #[test]

@@ -130,7 +130,7 @@ pub fn bench(
         modules
             .iter()
             .map(|&m| {
-                let mut settings = TrainSettings::new(statics, t, 1);
+                let mut settings = TrainSettings::for_module(statics, t, m, 1);
                 settings.episodes = episodes.unwrap_or(settings.batch_episodes);
                 let (mut played, mut branches, mut decisions) = (0u64, 0u64, 0u64);
                 let times = (0..repeats)

@@ -81,7 +81,6 @@ impl Compare<'_> {
         let experiment = self.experiment;
         let t = &experiment.training;
         let eval_seeds = experiment.eval_seeds();
-        let settings = TrainSettings::new(statics, t, experiment.seeds.first());
         let mut captured = Vec::new();
         let mut stored = self.stored.take().map(Vec::into_iter);
         let seed = experiment.eval_seed;
@@ -120,6 +119,7 @@ impl Compare<'_> {
             fleets.push(report);
         }
         for &module in &t.credit {
+            let settings = TrainSettings::for_module(statics, t, module, experiment.seeds.first());
             let (fleet, mut trained) = match stored.as_mut().and_then(Iterator::next) {
                 Some(fleet) => (fleet, None),
                 None => {

@@ -561,7 +561,7 @@ pub struct FidelityJob<'a> {
 impl FidelityJob<'_> {
     /// Trains and measures one module on one seed.
     pub fn run_one(&self, module: CreditKind, seed: u64) -> Result<FidelityRun, FidelityError> {
-        let settings = TrainSettings::new(self.statics, self.training, seed);
+        let settings = TrainSettings::for_module(self.statics, self.training, module, seed);
         let env = WarehouseEnv::new(Arc::clone(self.statics), 0);
         let mut credit = credit::build(module, &env, settings.critic);
         let credit_error = |cause| FidelityError::Credit {

@@ -62,7 +62,7 @@ pub fn sweep_cell(
     seed: u64,
     eval_seeds: &[u64],
 ) -> Result<(SweepRow, Trained), Interrupted> {
-    let mut settings = TrainSettings::new(statics, t, seed);
+    let mut settings = TrainSettings::for_module(statics, t, module, seed);
     settings.episodes = budget;
     let mut played = 0u64;
     let (trained, credit) = train_warehouse(statics, module, &settings, |_, batch| {

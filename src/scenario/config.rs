@@ -193,6 +193,8 @@ pub enum CreditKind {
     Vdn,
     /// QMIX: per-robot Q values mixed monotonically, conditioned on the global state.
     Qmix,
+    /// Learned Shapley credit: each chooser's Shapley value under a joint-action critic.
+    ShapleyQ,
 }
 
 /// How COMA's critic lays out its outputs (`[training] critic_heads`).
@@ -209,7 +211,7 @@ pub enum CriticHeads {
 
 impl CreditKind {
     /// Every module, in the order reports list them.
-    pub const ALL: [CreditKind; 10] = [
+    pub const ALL: [CreditKind; 11] = [
         CreditKind::Shared,
         CreditKind::SharedTd,
         CreditKind::Difference,
@@ -220,6 +222,7 @@ impl CreditKind {
         CreditKind::Ippo,
         CreditKind::Vdn,
         CreditKind::Qmix,
+        CreditKind::ShapleyQ,
     ];
 
     /// The name in scenario files, on the command line and in reports.
@@ -235,6 +238,7 @@ impl CreditKind {
             CreditKind::Ippo => "ippo",
             CreditKind::Vdn => "vdn",
             CreditKind::Qmix => "qmix",
+            CreditKind::ShapleyQ => "shapley-q",
         }
     }
 
@@ -254,7 +258,7 @@ impl std::fmt::Display for CreditKind {
 /// A name that is no credit module.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
-    "unknown credit module '{0}' (known: shared, shared-td, difference, coma, aristocrat, shapley, mappo, ippo, vdn, qmix)"
+    "unknown credit module '{0}' (known: shared, shared-td, difference, coma, aristocrat, shapley, mappo, ippo, vdn, qmix, shapley-q)"
 )]
 pub struct UnknownCreditKind(pub String);
 

@@ -8,6 +8,7 @@ use super::limits::{
 use super::{CreditKind, CriticHeads, RangeViolation, parse_toml};
 use crate::error::ScenarioError;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// `scenarios/effort4.toml` and friends: `kind = "effort"`.
@@ -63,6 +64,28 @@ pub struct EffortTraining {
     /// Output heads of COMA's critic (default `shared`).
     #[serde(default)]
     pub critic_heads: CriticHeads,
+    /// Per-module step sizes and critic over the ones above (`[training.modules.NAME]`).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub modules: BTreeMap<CreditKind, EffortModuleSettings>,
+}
+
+/// One credit module's own settings on the effort game; each key present replaces
+/// `[training]`'s for that module.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EffortModuleSettings {
+    /// Adam step size of the module's actors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lr_actor: Option<f64>,
+    /// Adam step size of its critic.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lr_critic: Option<f64>,
+    /// Units in each hidden layer of its critic.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critic_hidden: Option<usize>,
+    /// Output heads of its critic (COMA).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critic_heads: Option<CriticHeads>,
 }
 
 impl EffortConfig {
@@ -102,8 +125,35 @@ impl EffortConfig {
 }
 
 impl EffortTraining {
-    /// Checks every value against its bound.
+    /// The settings module `kind` trains with: these, with its `[training.modules]` keys in
+    /// place of theirs.
+    pub fn for_module(&self, kind: CreditKind) -> EffortTraining {
+        let mut t = self.clone();
+        t.modules.clear();
+        if let Some(own) = self.modules.get(&kind) {
+            t.lr_actor = own.lr_actor.or(t.lr_actor);
+            t.lr_critic = own.lr_critic.unwrap_or(t.lr_critic);
+            t.critic_hidden = own.critic_hidden.unwrap_or(t.critic_hidden);
+            t.critic_heads = own.critic_heads.unwrap_or(t.critic_heads);
+        }
+        t
+    }
+
+    /// Checks every value against its bound, every module's own settings too.
     pub fn validate(&self) -> Result<(), RangeViolation> {
+        self.validate_own()?;
+        for &kind in self.modules.keys() {
+            self.for_module(kind)
+                .validate_own()
+                .map_err(|v| RangeViolation {
+                    message: format!("{} (in [training.modules.{kind}])", v.message),
+                    ..v
+                })?;
+        }
+        Ok(())
+    }
+
+    fn validate_own(&self) -> Result<(), RangeViolation> {
         count("training.steps", self.steps, 1, MAX_PLAYS)?;
         real("training.lr", self.lr, 0.0, MAX_LEARNING_RATE, true)?;
         if let Some(lr) = self.lr_actor {
@@ -292,6 +342,7 @@ impl ScalingConfig {
                 lr_critic: self.lr_critic,
                 critic_hidden: self.critic_hidden,
                 critic_heads: self.critic_heads,
+                modules: BTreeMap::new(),
             },
         }
     }
