@@ -25,4 +25,5 @@ mod recording;
 mod robot_classes;
 mod sweep_command;
 mod training;
+mod tune_command;
 mod unprivileged;

@@ -28,7 +28,7 @@ use effort::{effort_job, scaling_job};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use warehouse::{bench_job, main_job, scripted, sweep, team_size};
+use warehouse::{bench_job, main_job, scripted, sweep, team_size, tune_job};
 
 /// The warehouse the main job, `train`, `sweep` and `fidelity` run without --scenario: a
 /// regime in which the constant policies lose to the planner, so that its comparison is
@@ -78,9 +78,40 @@ pub(crate) enum Command {
     /// truth (difference, aristocrat utility, Shapley; by re-simulation) at sampled decisions
     /// of evaluation episodes, during and after training; and the difference horizon's bias.
     Fidelity(FidelityArgs),
+    /// Choose each credit module's own settings on tuning seeds: the same number of trials,
+    /// seeds, training episodes and evaluation episodes for every module; write them to an
+    /// experiment file (`[training.modules.NAME]` tables) that later runs pass to
+    /// --experiment.
+    Tune(TuneArgs),
     /// Print the command-line reference (docs/cli.md) as Markdown.
     #[command(hide = true)]
     HelpMarkdown,
+}
+
+/// `fleetcredit tune`.
+#[derive(Debug, Args)]
+pub(crate) struct TuneArgs {
+    /// Scenario (the world): a NAME found as scenarios/NAME.toml, or a path.
+    #[arg(long, default_value = DEFAULT_WAREHOUSE)]
+    pub(crate) scenario: String,
+
+    /// --seeds are the tuning seeds (never the seeds of a reported table), --budgets the one
+    /// training budget of every trial, --eval-episodes the episodes each fleet is judged on.
+    #[command(flatten)]
+    pub(crate) experiment: ExperimentArgs,
+
+    /// Settings tried per module (the first: the experiment's own), at most 1000.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    pub(crate) trials: u64,
+
+    /// Write the tuned experiment here: it extends the experiment tuned and gives each module
+    /// its chosen settings.
+    #[arg(long, value_name = "PATH")]
+    pub(crate) out: PathBuf,
+
+    /// Write every (module, trial, seed) run to this CSV file.
+    #[arg(long, value_name = "PATH")]
+    pub(crate) csv: Option<PathBuf>,
 }
 
 /// `fleetcredit fidelity`.
@@ -516,6 +547,7 @@ fn dispatch(cli: &Cli) -> Result<(), CliError> {
         Some(Command::Bench(args)) => bench_job(args),
         Some(Command::TeamSize(args)) => team_size(args),
         Some(Command::Fidelity(args)) => fidelity::fidelity_job(args),
+        Some(Command::Tune(args)) => tune_job(args),
         Some(Command::HelpMarkdown) => {
             use clap::CommandFactory;
             say!("{}", reference::markdown(&Cli::command()));

@@ -2,8 +2,9 @@
 //! the budget sweep and the benchmark.
 
 use super::{
-    BenchArgs, CliError, OutputPlan, RunArgs, Slot, SweepArgs, TeamSizeArgs, experiment_inputs,
-    finish_recorder, flag_check, open_recorder, read_stored_fleets, stored_fleet_inputs,
+    BenchArgs, CliError, OutputPlan, RunArgs, Slot, SweepArgs, TeamSizeArgs, TuneArgs,
+    experiment_inputs, finish_recorder, flag_check, open_recorder, read_stored_fleets,
+    stored_fleet_inputs,
 };
 use crate::credit::CreditKind;
 use crate::detect::{Detector, detect_with_progress, episodes_to_run};
@@ -753,4 +754,83 @@ pub(super) fn bench_job(args: &BenchArgs) -> Result<(), CliError> {
 /// The experiment's freeloader detector.
 fn detector(experiment: &Experiment) -> Detector {
     Detector::new(&experiment.detector)
+}
+
+/// `fleetcredit tune`: each module of the experiment tuned on its seeds, one after the other
+/// (each module's trials in parallel); the tuned experiment and the trials' CSV are written
+/// once every module is done.
+pub(super) fn tune_job(args: &TuneArgs) -> Result<(), CliError> {
+    use crate::jobs::tune::{trials_csv, tune, tuned_experiment};
+    let mut experiment = args.experiment.warehouse(&args.scenario)?;
+    experiment.single_budget("tune")?;
+    let mut plan = OutputPlan::default();
+    let out = plan.file("--out", Some(&args.out));
+    let csv = plan.file("--csv", args.csv.as_ref());
+    let mut outputs = plan.open(&experiment_inputs(&experiment))?;
+    let statics = Arc::new(Statics::new(experiment.scenario.clone()));
+    let eval_seeds = experiment.eval_seeds();
+    let t = &experiment.training;
+    sayln!(
+        "tuning {} on seeds {}: {} trials per module, {} training episodes and {} evaluation episodes per trial and seed",
+        experiment.world_name(),
+        experiment.seeds,
+        args.trials,
+        t.episodes,
+        eval_seeds.len()
+    );
+    let mut tuned = Vec::new();
+    for &kind in &t.credit {
+        let result = tune(
+            &statics,
+            &experiment,
+            detector(&experiment),
+            kind,
+            args.trials as usize,
+            &eval_seeds,
+        )?;
+        let best = result.objective[result.chosen].map_or("failed".into(), |o| format!("{o:.2}"));
+        let first = result.objective[0].map_or("failed".into(), |o| format!("{o:.2}"));
+        sayln!(
+            "{kind:>11}: return {best} at trial {} ({}); {first} at the experiment's settings",
+            result.chosen,
+            result.chosen_draw().describe()
+        );
+        tuned.push(result);
+    }
+    // `extends` names a file relative to the one that says it: the tuned experiment, wherever
+    // it is written.
+    let parent = experiment
+        .files
+        .first()
+        .map(|f| relative_to(f, &args.out))
+        .unwrap_or_else(|| "warehouse".into());
+    let command: Vec<String> = std::env::args().collect();
+    let text = tuned_experiment(&parent, &command.join(" "), &tuned);
+    if let Some(o) = outputs.take(out) {
+        o.commit(text.as_bytes())?;
+    }
+    if let Some(o) = outputs.take(csv) {
+        o.commit(trials_csv(&tuned).as_bytes())?;
+    }
+    Ok(())
+}
+
+/// `target` as a path from the directory of `file` (both made absolute first), with `/`
+/// separators, as an experiment file's `extends` names it.
+fn relative_to(target: &std::path::Path, file: &std::path::Path) -> String {
+    let absolute = |p: &std::path::Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let (target, file) = (absolute(target), absolute(file));
+    let from: Vec<_> = file
+        .parent()
+        .map(|d| d.components().collect())
+        .unwrap_or_default();
+    let to: Vec<_> = target.components().collect();
+    let common = from.iter().zip(&to).take_while(|(a, b)| a == b).count();
+    let mut parts: Vec<String> = vec!["..".into(); from.len() - common];
+    parts.extend(
+        to[common..]
+            .iter()
+            .map(|c| c.as_os_str().to_string_lossy().into_owned()),
+    );
+    parts.join("/")
 }

@@ -14,7 +14,9 @@
 mod config;
 mod seeds;
 
-pub use config::{DetectorConfig, DetectorRule, HeuristicConfig, Reference, TrainingConfig};
+pub use config::{
+    DetectorConfig, DetectorRule, HeuristicConfig, ModuleSettings, Reference, TrainingConfig,
+};
 pub use seeds::Seeds;
 
 use crate::error::ScenarioError;

@@ -8,6 +8,7 @@ pub mod compare;
 pub mod fidelity;
 pub mod sweep;
 pub mod sweep_csv;
+pub mod tune;
 
 use crate::detect::{Detector, detect};
 use crate::env::WarehouseEnv;
