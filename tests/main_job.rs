@@ -257,3 +257,53 @@ fn without_a_scenario_the_main_job_runs_warehouse8_mixed_with_its_own_experiment
         );
     }
 }
+
+#[test]
+fn the_fields_baselines_train_store_and_load_back_the_same() {
+    // `--credit mappo,ippo,vdn,qmix,shapley-q` runs each like any module; a stored value-based
+    // fleet keeps its greedy head, so loaded back it evaluates the same.
+    let dir = TempDir::new("baselines");
+    let policies = dir.path().join("policies");
+    let (a, b) = (dir.path().join("a.json"), dir.path().join("b.json"));
+    let modules = "mappo,ippo,vdn,qmix,shapley-q";
+    let trained = quick(&[
+        "--credit",
+        modules,
+        "--save-policy",
+        policies.to_str().unwrap(),
+        "--json",
+        a.to_str().unwrap(),
+    ]);
+    assert!(trained.status.success(), "{}", stderr(&trained));
+    let text = stdout(&trained);
+    for m in modules.split(',') {
+        assert!(text.contains(&format!("fleet: {m} ")), "{m}: {text}");
+    }
+    let stored = std::fs::read_to_string(policies.join("qmix.json")).unwrap();
+    assert!(
+        stored.contains("greedy"),
+        "the stored QMIX fleet names its head"
+    );
+    let loaded = quick(&[
+        "--credit",
+        "qmix",
+        "--load-policy",
+        policies.to_str().unwrap(),
+        "--json",
+        b.to_str().unwrap(),
+    ]);
+    assert!(loaded.status.success(), "{}", stderr(&loaded));
+    let fleet = |p: &std::path::Path| -> Value {
+        let r: Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        r["fleets"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|f| f["name"] == "qmix")
+            .expect("a qmix fleet")
+            .clone()
+    };
+    let (a, b) = (fleet(&a), fleet(&b));
+    assert_eq!(a["robots"], b["robots"]);
+    assert_eq!(a["return"], b["return"]);
+}

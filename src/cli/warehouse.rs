@@ -804,7 +804,10 @@ pub(super) fn tune_job(args: &TuneArgs) -> Result<(), CliError> {
         .first()
         .map(|f| relative_to(f, &args.out))
         .unwrap_or_else(|| "warehouse".into());
-    let command: Vec<String> = std::env::args().collect();
+    // The command as a user types it (the binary by its name, not its path).
+    let command: Vec<String> = std::iter::once("fleetcredit".to_string())
+        .chain(std::env::args().skip(1))
+        .collect();
     let text = tuned_experiment(&parent, &command.join(" "), &tuned);
     if let Some(o) = outputs.take(out) {
         o.commit(text.as_bytes())?;
