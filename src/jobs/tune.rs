@@ -41,7 +41,7 @@ impl Param {
 
 const LR_ACTOR: Param = Param {
     key: "lr_actor",
-    values: &[0.005, 0.01, 0.02, 0.05],
+    values: &[0.005, 0.01, 0.02, 0.05, 0.1],
     set: |m, v| m.lr_actor = Some(v),
 };
 const BATCH: Param = Param {
@@ -169,6 +169,9 @@ pub fn draws(kind: CreditKind, trials: usize, seed: u64) -> Vec<Draw> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ name);
     let space = search_space(kind);
     let mut out = vec![Draw(Vec::new())];
+    // Distinct draws while the space has them (a repeat would spend a trial twice), then
+    // repeats.
+    let mut attempts = 0;
     while out.len() < trials {
         let draw = Draw(
             space
@@ -176,7 +179,10 @@ pub fn draws(kind: CreditKind, trials: usize, seed: u64) -> Vec<Draw> {
                 .map(|p| (p.key, p.values[rng.random_range(0..p.values.len())]))
                 .collect(),
         );
-        out.push(draw);
+        attempts += 1;
+        if !out.contains(&draw) || attempts > 1000 * trials {
+            out.push(draw);
+        }
     }
     out.truncate(trials);
     out
@@ -374,6 +380,10 @@ mod tests {
                 let m = draw.settings(kind);
                 let base = crate::experiment::TrainingConfig::default();
                 m.apply(&base).validate().unwrap();
+            }
+            // No trial repeats another (the spaces have more than 6 points).
+            for (k, a) in d.iter().enumerate() {
+                assert!(!d[k + 1..].contains(a), "{kind}: a repeated trial");
             }
             // A method's draws do not depend on the others'.
             assert_eq!(draws(kind, 6, 1), d);
