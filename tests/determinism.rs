@@ -79,3 +79,38 @@ fn a_cloned_world_stepped_with_the_same_actions_stays_identical() {
         .run(&mut env, &mut twin);
     assert!(env.is_done() && twin.compared > 200);
 }
+
+#[test]
+fn the_fields_baselines_train_the_same_fleets_on_one_thread_and_on_two() {
+    // Replay sampling, PPO epochs, the mixer and learned Shapley credit: the same seed gives the
+    // same fleets whatever the thread count.
+    let dir = common::TempDir::new("determinism-baselines");
+    let run = |threads: &str| {
+        let path = dir.path().join(format!("{threads}.json"));
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_fleetcredit"))
+            .args([
+                "--scenario",
+                "warehouse2",
+                "--credit",
+                "mappo,ippo,vdn,qmix,shapley-q",
+                "--budgets",
+                "4",
+                "--eval-episodes",
+                "1",
+                "--json",
+                path.to_str().unwrap(),
+            ])
+            .env("RAYON_NUM_THREADS", threads)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", common::stderr(&out));
+        let mut report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        for f in report["fleets"].as_array_mut().unwrap() {
+            f["train_seconds"] = serde_json::Value::Null;
+        }
+        report
+    };
+    assert_eq!(run("1"), run("2"));
+}
