@@ -33,6 +33,7 @@ pub(crate) mod files;
 pub(crate) mod interrupt;
 pub mod jobs;
 pub(crate) mod nn;
+pub mod palette;
 pub mod plan;
 pub(crate) mod plot;
 pub mod policy;

@@ -42,13 +42,21 @@ fn a_sweep_draws_its_rows() {
     assert_figure(
         &svg,
         &[
-            "warehouse8: the budget sweep (2 training seeds per point)",
+            "warehouse8: the sweep against the training",
+            "means over 2 training seeds",
             "training episodes per module",
             "freeloaders (robots)",
             "orders / hour",
+            "team return per episode",
             "shared",
             "difference",
             "heuristic",
+            // The palette's colours: shared blue, difference green, in every figure.
+            "stroke=\"#1F77B4\"",
+            "stroke=\"#2CA02C\"",
+            // Ticks at the budgets.
+            ">\n2\n</text>",
+            ">\n4\n</text>",
         ],
     );
 }

@@ -425,21 +425,19 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     );
     let name = &statics.config().name;
     if let Some(out) = figure {
-        let svg = sweep_figure(
-            name,
-            &all_rows,
-            heuristic.orders_per_hour,
-            SweepAxis::Episodes,
-        )?;
+        let reference = (heuristic.orders_per_hour, heuristic.team_return);
+        let svg = sweep_figure(name, &all_rows, reference, SweepAxis::Episodes)?;
         out.commit(svg.as_bytes())?;
     }
     if let Some(out) = simulation_figure {
         let axis = SweepAxis::SimulatedDecisions;
-        let svg = sweep_figure(name, &all_rows, heuristic.orders_per_hour, axis)?;
+        let reference = (heuristic.orders_per_hour, heuristic.team_return);
+        let svg = sweep_figure(name, &all_rows, reference, axis)?;
         out.commit(svg.as_bytes())?;
     }
     if let Some(out) = idle_figure_out {
-        out.commit(idle_figure(&statics.config().name, &all_rows)?.as_bytes())?;
+        let threshold = experiment.detector.idle_threshold;
+        out.commit(idle_figure(&statics.config().name, &all_rows, threshold)?.as_bytes())?;
     }
     stopped_early(stopped.into_iter())
 }

@@ -2,7 +2,7 @@
 //! (method, budget), with 95% bootstrap intervals over seeds.
 
 use super::study::ScalingRow;
-use crate::plot::{Figure, Panel, PlotError, Series, svg};
+use crate::plot::{Dash, Figure, Panel, PlotError, Series, svg};
 use crate::scenario::ScalingConfig;
 use crate::stats::mean_ci95;
 
@@ -10,7 +10,7 @@ use crate::stats::mean_ci95;
 pub fn scaling_svg(c: &ScalingConfig, rows: &[ScalingRow]) -> Result<String, PlotError> {
     let mut series = Vec::new();
     for method in &c.methods {
-        for &steps in &c.steps {
+        for (k, &steps) in c.steps.iter().enumerate() {
             let points = c
                 .agents
                 .iter()
@@ -26,7 +26,9 @@ pub fn scaling_svg(c: &ScalingConfig, rows: &[ScalingRow]) -> Result<String, Plo
                 .collect();
             series.push(Series {
                 label: format!("{method}, {steps} plays"),
-                points,
+                // One colour a method, one line style a budget.
+                dash: if k == 0 { Dash::Solid } else { Dash::Dashed },
+                ..Series::fleet(&method.to_string(), points)
             });
         }
     }
@@ -37,10 +39,16 @@ pub fn scaling_svg(c: &ScalingConfig, rows: &[ScalingRow]) -> Result<String, Plo
         ),
         x_label: "team size n (agents; agent 0 useful, the others' effort costs the team)".into(),
         log_x: true,
+        ticks_at_data: true,
+        interval: format!(
+            "means over {} seeds; error bars: 95% bootstrap intervals; lines at the same n are shifted apart a little",
+            c.seeds
+        ),
         panels: vec![Panel {
             title: "freeloaders' P(effort) after training".into(),
-            y_label: "P(effort), mean with 95% interval".into(),
+            y_label: "P(effort)".into(),
             series,
+            marks: Vec::new(),
         }],
     })
 }

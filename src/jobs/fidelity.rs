@@ -714,9 +714,9 @@ pub fn fidelity_figure(scenario: &str, runs: &[FidelityRun]) -> Result<String, P
                         .collect();
                     episodes.sort_unstable();
                     episodes.dedup();
-                    Series {
-                        label: m.name().into(),
-                        points: episodes
+                    Series::fleet(
+                        m.name(),
+                        episodes
                             .iter()
                             .filter_map(|&e| {
                                 let xs: Vec<f64> = of
@@ -730,9 +730,10 @@ pub fn fidelity_figure(scenario: &str, runs: &[FidelityRun]) -> Result<String, P
                                 })
                             })
                             .collect(),
-                    }
+                    )
                 })
                 .collect(),
+            marks: Vec::new(),
         })
         .collect();
     svg(&Figure {
@@ -741,6 +742,8 @@ pub fn fidelity_figure(scenario: &str, runs: &[FidelityRun]) -> Result<String, P
         ),
         x_label: "training episodes".into(),
         log_x: false,
+        ticks_at_data: true,
+        interval: format!("means over {seeds} training seeds; error bars: 95% bootstrap intervals"),
         panels,
     })
 }

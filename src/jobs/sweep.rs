@@ -7,7 +7,7 @@ use crate::credit::CreditKind;
 use crate::detect::Detector;
 use crate::experiment::TrainingConfig;
 use crate::interrupt::Interrupted;
-use crate::plot::{Figure, Panel, PlotError, Series, svg};
+use crate::plot::{Figure, Mark, Panel, PlotError, Series, svg};
 use crate::sim::Statics;
 use crate::stats::{mean_ci95, permutation_p_greater};
 use crate::train::{TrainError, TrainSettings, Trained, train_warehouse};
@@ -397,7 +397,11 @@ fn summarize_unadjusted(rows: &[SweepRow]) -> Vec<CellSummary> {
 /// cumulative distribution of every robot's idle fraction over its training seeds (the share
 /// of robots at or below each idle fraction), to see how many robots sit near the detector's
 /// threshold.
-pub fn idle_figure(scenario: &str, rows: &[SweepRow]) -> Result<String, PlotError> {
+pub fn idle_figure(
+    scenario: &str,
+    rows: &[SweepRow],
+    idle_threshold: f64,
+) -> Result<String, PlotError> {
     let modules = first_seen(rows.iter().map(|r| r.module));
     let mut budgets = first_seen(rows.iter().map(|r| r.episodes));
     budgets.sort_unstable();
@@ -416,27 +420,33 @@ pub fn idle_figure(scenario: &str, rows: &[SweepRow]) -> Result<String, PlotErro
                         .collect();
                     idle.sort_by(f64::total_cmp);
                     let n = idle.len() as f64;
-                    Series {
-                        label: m.name().into(),
-                        points: idle
-                            .iter()
+                    Series::fleet(
+                        m.name(),
+                        idle.iter()
                             .enumerate()
                             .map(|(k, &x)| {
                                 let y = (k + 1) as f64 / n;
                                 (x, y, y, y)
                             })
                             .collect(),
-                    }
+                    )
                 })
                 .collect(),
+            marks: vec![Mark::X {
+                at: idle_threshold,
+                label: format!(" detector's idle bar, {idle_threshold}"),
+            }],
         })
         .collect();
+    let seeds = first_seen(rows.iter().map(|r| r.seed)).len();
     svg(&Figure {
-        title: format!(
-            "{scenario}: idle fractions of every trained robot (the detector flags those above its threshold, 0.3 by default)"
-        ),
+        title: format!("{scenario}: idle fraction of every trained robot, by budget"),
         x_label: "idle fraction (share of the time orders were pending)".into(),
         log_x: false,
+        ticks_at_data: false,
+        interval: format!(
+            "empirical distribution over the robots of {seeds} training seeds' fleets; the dashed line is the detector's idle bar (robots above it are candidates)"
+        ),
         panels,
     })
 }
@@ -459,6 +469,13 @@ impl SweepAxis {
         }
     }
 
+    fn title(self) -> &'static str {
+        match self {
+            SweepAxis::Episodes => "the sweep against the training budget",
+            SweepAxis::SimulatedDecisions => "the sweep against the simulation training saw",
+        }
+    }
+
     fn label(self) -> &'static str {
         match self {
             SweepAxis::Episodes => "training episodes per module",
@@ -469,13 +486,13 @@ impl SweepAxis {
     }
 }
 
-/// The sweep's figure as SVG: freeloaders and orders/hour against `axis`, one line per module with
-/// 95% bootstrap intervals over its training seeds, and the heuristic's orders/hour as a reference
-/// line.
+/// The sweep's figure as SVG: freeloaders, orders/hour and return against `axis`, one line per
+/// module with 95% bootstrap intervals over its training seeds, and the heuristic's orders/hour
+/// and return as reference lines.
 pub fn sweep_figure(
     scenario: &str,
     rows: &[SweepRow],
-    heuristic_orders_per_hour: f64,
+    heuristic: (f64, f64),
     axis: SweepAxis,
 ) -> Result<String, PlotError> {
     let modules = first_seen(rows.iter().map(|r| r.module));
@@ -484,60 +501,60 @@ pub fn sweep_figure(
     let panel = |title: &str, y_label: &str, value: fn(&SweepRow) -> f64| {
         let series = modules
             .iter()
-            .map(|&m| Series {
-                label: m.name().to_string(),
-                points: budgets
-                    .iter()
-                    .filter_map(|&b| {
-                        let cell: Vec<&SweepRow> = rows
-                            .iter()
-                            .filter(|r| r.module == m && r.episodes == b)
-                            .collect();
-                        let xs: Vec<f64> = cell.iter().map(|r| value(r)).collect();
-                        (!xs.is_empty()).then(|| {
-                            let (mean, lo, hi) = mean_ci95(&xs);
-                            let x = cell.iter().map(|r| axis.x(r)).sum::<f64>() / xs.len() as f64;
-                            (x, mean, lo, hi)
+            .map(|&m| {
+                Series::fleet(
+                    m.name(),
+                    budgets
+                        .iter()
+                        .filter_map(|&b| {
+                            let cell: Vec<&SweepRow> = rows
+                                .iter()
+                                .filter(|r| r.module == m && r.episodes == b)
+                                .collect();
+                            let xs: Vec<f64> = cell.iter().map(|r| value(r)).collect();
+                            (!xs.is_empty()).then(|| {
+                                let (mean, lo, hi) = mean_ci95(&xs);
+                                let x =
+                                    cell.iter().map(|r| axis.x(r)).sum::<f64>() / xs.len() as f64;
+                                (x, mean, lo, hi)
+                            })
                         })
-                    })
-                    .collect(),
+                        .collect(),
+                )
             })
             .collect();
         Panel {
             title: title.into(),
             y_label: y_label.into(),
             series,
+            marks: Vec::new(),
         }
     };
+    let (heuristic_orders, heuristic_return) = heuristic;
     let mut throughput = panel("orders per hour", "orders / hour", |r| r.orders_per_hour);
-    // The heuristic as a reference line across the x range of the data.
-    let xs: Vec<f64> = throughput
-        .series
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.0))
-        .collect();
-    let (lo, hi) = xs
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-            (a.min(x), b.max(x))
-        });
-    let h = heuristic_orders_per_hour;
-    throughput.series.push(Series {
-        label: "heuristic".into(),
-        points: if xs.is_empty() {
-            Vec::new()
-        } else {
-            vec![(lo, h, h, h), (hi, h, h, h)]
-        },
+    throughput.marks.push(Mark::Y {
+        at: heuristic_orders,
+        label: " heuristic".into(),
+    });
+    let mut returns = panel("team return per episode", "return (undiscounted)", |r| {
+        r.team_return
+    });
+    returns.marks.push(Mark::Y {
+        at: heuristic_return,
+        label: " heuristic".into(),
     });
     let seeds = rows
         .iter()
         .filter(|r| r.module == rows[0].module && r.episodes == rows[0].episodes)
         .count();
     svg(&Figure {
-        title: format!("{scenario}: the budget sweep ({seeds} training seeds per point)"),
+        title: format!("{scenario}: {}", axis.title()),
         x_label: axis.label().into(),
         log_x: budgets.len() > 1,
+        ticks_at_data: axis == SweepAxis::Episodes,
+        interval: format!(
+            "means over {seeds} training seeds; error bars: 95% bootstrap intervals; dashed: the heuristic"
+        ),
         panels: vec![
             panel(
                 "freeloaders left by training",
@@ -545,6 +562,7 @@ pub fn sweep_figure(
                 |r| r.freeloaders as f64,
             ),
             throughput,
+            returns,
         ],
     })
 }
@@ -569,39 +587,45 @@ pub fn team_size_figure(points: &[TeamSizePoint]) -> Result<String, PlotError> {
         y_label: y_label.into(),
         series: modules
             .iter()
-            .map(|&m| Series {
-                label: m.name().to_string(),
-                points: points
-                    .iter()
-                    .map(|p| {
-                        let xs: Vec<f64> = p
-                            .rows
-                            .iter()
-                            .filter(|r| r.module == m)
-                            .map(|r| value(r, p.robots))
-                            .collect();
-                        let (mean, lo, hi) = mean_ci95(&xs);
-                        (p.robots as f64, mean, lo, hi)
-                    })
-                    .collect(),
+            .map(|&m| {
+                Series::fleet(
+                    m.name(),
+                    points
+                        .iter()
+                        .map(|p| {
+                            let xs: Vec<f64> = p
+                                .rows
+                                .iter()
+                                .filter(|r| r.module == m)
+                                .map(|r| value(r, p.robots))
+                                .collect();
+                            let (mean, lo, hi) = mean_ci95(&xs);
+                            (p.robots as f64, mean, lo, hi)
+                        })
+                        .collect(),
+                )
             })
             .collect(),
+        marks: Vec::new(),
     };
     let mut throughput = panel(
         "orders per hour per robot",
         "orders / hour / robot",
         &|r, robots| r.orders_per_hour / robots as f64,
     );
-    throughput.series.push(Series {
-        label: "heuristic".into(),
-        points: points
+    throughput.series.push(Series::fleet(
+        "heuristic",
+        points
             .iter()
             .map(|p| {
                 let h = p.heuristic_orders_per_hour / p.robots as f64;
                 (p.robots as f64, h, h, h)
             })
             .collect(),
-    });
+    ));
+    let seeds = points
+        .first()
+        .map_or(0, |p| first_seen(p.rows.iter().map(|r| r.seed)).len());
     let budget = points
         .first()
         .and_then(|p| p.rows.first())
@@ -610,6 +634,10 @@ pub fn team_size_figure(points: &[TeamSizePoint]) -> Result<String, PlotError> {
         title: format!("the warehouse team-size study ({budget} training episodes per module)"),
         x_label: "robots in the fleet".into(),
         log_x: true,
+        ticks_at_data: true,
+        interval: format!(
+            "means over {seeds} training seeds a size; error bars: 95% bootstrap intervals"
+        ),
         panels: vec![
             panel(
                 "freeloaders left by training",
