@@ -215,18 +215,19 @@ impl FleetReport {
         let shapley = self.robots.iter().any(|r| r.episode_shapley.is_some());
         let _ = writeln!(
             s,
-            "{:>5} {:>10} {:>8} {:>8} {:>7} {:>7} {:>9} {:>9} {:>9}{}  flag",
+            "{:>5} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} {:>8} {:>7}{}  flag",
             "robot",
-            "delivered",
+            "deliv.",
             "metres",
             "energy",
             "idle%",
             "dock%",
-            "blocked%",
-            "stranded",
+            "block%",
+            "strand",
             "knockout",
+            "idling",
             if shapley {
-                format!(" {:>14}", "shapley (se)")
+                format!(" {:>13}", "shapley (se)")
             } else {
                 String::new()
             }
@@ -234,7 +235,7 @@ impl FleetReport {
         for r in &self.robots {
             let _ = writeln!(
                 s,
-                "{:>5} {:>10.1} {:>8.0} {:>8.1} {:>7.1} {:>7.1} {:>9.1} {:>9} {:>9}{}  {}",
+                "{:>5} {:>6.1} {:>6.0} {:>6.1} {:>6.1} {:>6.1} {:>6.1} {:>6} {:>8} {:>7}{}  {}",
                 r.id,
                 r.deliveries,
                 r.metres,
@@ -249,23 +250,24 @@ impl FleetReport {
                 },
                 r.knockout_marginal
                     .map_or("-".to_string(), |k| format!("{k:+.2}")),
+                match (r.idle, r.idle_value) {
+                    (true, Some(v)) => format!("{v:+.2}"),
+                    _ => "-".into(),
+                },
                 match (r.episode_shapley, r.episode_shapley_se) {
-                    (Some(v), Some(se)) => format!(" {:>14}", format!("{v:+.2} ({se:.2})")),
-                    _ if shapley => format!(" {:>14}", "-"),
+                    (Some(v), Some(se)) => format!(" {:>13}", format!("{v:+.2} ({se:.2})")),
+                    _ if shapley => format!(" {:>13}", "-"),
                     _ => String::new(),
                 },
-                match (r.freeloader, r.idle, r.idle_value) {
-                    (false, false, _) => String::new(),
-                    (true, _, None) => "FREELOADER".into(),
-                    (true, _, Some(v)) =>
-                        format!("FREELOADER (idling costs: {v:+.2} against working)"),
-                    (false, true, None) => "idle".into(),
-                    (false, true, Some(v)) => format!(
-                        "idle (idling {}: {v:+.2} against working)",
-                        if v < 0.0 { "costs" } else { "helps" }
-                    ),
+                match (r.freeloader, r.idle) {
+                    (false, false) => "",
+                    (true, _) => "FREELOADER",
+                    (false, true) => "idle",
                 }
             );
+            // No trailing spaces where a robot has no flag.
+            s.truncate(s.trim_end().len());
+            s.push('\n');
         }
         let _ = writeln!(
             s,
@@ -274,6 +276,17 @@ impl FleetReport {
         );
         s
     }
+}
+
+/// What the columns of [`FleetReport::table`] mean, printed once after the tables.
+pub fn robot_table_legend() -> String {
+    wrapped(
+        "deliv.: orders delivered; block%: time blocked; strand: share of episodes stranded; \
+         knockout: team return minus the return with the robot parked; idling (idle robots): \
+         team return minus the return with the robot made to take every order offered \
+         (negative: its idling costs the team)",
+        0,
+    )
 }
 
 /// The one comparison of the main job: per fleet, orders/hour, return, idle robots and
@@ -296,12 +309,13 @@ pub fn comparison_table(fleets: &[FleetReport], detector: &crate::detect::Detect
             100.0 * detector.idle_threshold
         ),
     };
-    let _ = writeln!(s, "comparison (freeloader: {rule})");
+    s += &wrapped(&format!("comparison (freeloader: {rule})"), 4);
     let _ = writeln!(
         s,
-        "{:>12} {:>12} {:>9} {:>5} {:>11} {:>10}  idle robots (id: idle%, knockout marginal, idling costs or helps the team; * a freeloader)",
+        "{:>12} {:>12} {:>9} {:>5} {:>11} {:>10}",
         "fleet", "orders/hour", "return", "idle", "freeloaders", "train s"
     );
+    let mut idle_lists = String::new();
     for f in fleets {
         let flagged: Vec<String> = f
             .robots
@@ -329,7 +343,7 @@ pub fn comparison_table(fleets: &[FleetReport], detector: &crate::detect::Detect
             .collect();
         let _ = writeln!(
             s,
-            "{:>12} {:>12.1} {:>9.2} {:>5} {:>11} {:>10}  {}",
+            "{:>12} {:>12.1} {:>9.2} {:>5} {:>11} {:>10}",
             f.name,
             f.orders_per_hour,
             f.team_return,
@@ -345,13 +359,11 @@ pub fn comparison_table(fleets: &[FleetReport], detector: &crate::detect::Detect
             ),
             f.train_seconds
                 .map_or("-".to_string(), |t| format!("{t:.1}")),
-            if flagged.is_empty() {
-                "none".to_string()
-            } else {
-                flagged.join("; ")
-            }
         );
+        idle_lists += &wrapped_items(&format!("{:>12}  ", f.name), &flagged, "none");
     }
+    s += "idle robots (id: idle%, knockout marginal, idling costs or helps the team; * a freeloader)\n";
+    s += &idle_lists;
     for f in fleets {
         if let (Some(d), Some(per)) = (f.simulated_decisions, f.simulated_per_decision(true)) {
             let _ = writeln!(
@@ -362,4 +374,106 @@ pub fn comparison_table(fleets: &[FleetReport], detector: &crate::detect::Detect
         }
     }
     s
+}
+
+/// The width tables and notes are laid out for: a terminal's 100 columns.
+pub const COLUMNS: usize = 100;
+
+/// `text` broken at spaces into lines of at most [`COLUMNS`] characters (a longer word stays
+/// whole), every line after the first indented by `indent` spaces; each line ends in a newline.
+/// The text's leading spaces (a right-aligned name) are kept.
+pub fn wrapped(text: &str, indent: usize) -> String {
+    let mut out = String::new();
+    let lead = text.len() - text.trim_start_matches(' ').len();
+    let mut line = " ".repeat(lead);
+    for word in text.split(' ').filter(|w| !w.is_empty()) {
+        let prefix = if out.is_empty() { 0 } else { indent };
+        if !line.trim_start().is_empty()
+            && prefix + line.chars().count() + 1 + word.chars().count() > COLUMNS
+        {
+            out += &" ".repeat(prefix);
+            out += &line;
+            out.push('\n');
+            line.clear();
+        }
+        if !line.trim_start().is_empty() {
+            line.push(' ');
+        }
+        line += word;
+    }
+    if !line.is_empty() || out.is_empty() {
+        out += &" ".repeat(if out.is_empty() { 0 } else { indent });
+        out += &line;
+        out.push('\n');
+    }
+    out
+}
+
+/// `head` then `items` joined by "; ", broken into lines of at most [`COLUMNS`] characters
+/// between items only, the lines after the first indented to `head`'s width; `empty` when there
+/// are no items.
+pub fn wrapped_items(head: &str, items: &[String], empty: &str) -> String {
+    let indent = head.chars().count();
+    let mut out = String::new();
+    let mut line = head.to_string();
+    let mut first = true;
+    for (k, item) in items.iter().enumerate() {
+        let sep = if k + 1 < items.len() { ";" } else { "" };
+        let piece = format!("{item}{sep}");
+        if !first && line.chars().count() + 1 + piece.chars().count() > COLUMNS {
+            out += &line;
+            out.push('\n');
+            line = " ".repeat(indent);
+            first = true;
+        }
+        if !first {
+            line.push(' ');
+        }
+        line += &piece;
+        first = false;
+    }
+    if items.is_empty() {
+        line += empty;
+    }
+    out += &line;
+    out.push('\n');
+    out
+}
+
+#[cfg(test)]
+mod wrap_tests {
+    use super::*;
+
+    #[test]
+    fn wrapped_lines_fit_the_columns_and_keep_every_word() {
+        let text = "idle robots (id: idle%, knockout marginal) ".repeat(12);
+        let out = wrapped(&text, 6);
+        assert!(out.lines().count() > 1);
+        for (k, line) in out.lines().enumerate() {
+            assert!(line.chars().count() <= COLUMNS, "{line}");
+            assert_eq!(line.starts_with("      "), k > 0, "{line:?}");
+        }
+        let words = |s: &str| s.split_whitespace().collect::<Vec<_>>().join(" ");
+        assert_eq!(words(&out), words(&text));
+        assert_eq!(wrapped("short", 4), "short\n");
+        assert_eq!(wrapped("  right-aligned", 4), "  right-aligned\n");
+    }
+
+    #[test]
+    fn lists_break_between_items() {
+        let items: Vec<String> = (0..40)
+            .map(|k| format!("{k}*: 16%, +4.36, costs"))
+            .collect();
+        let out = wrapped_items("        coma  ", &items, "none");
+        for line in out.lines() {
+            assert!(line.chars().count() <= COLUMNS, "{line}");
+            assert!(
+                line.trim_end().ends_with(';') || line.ends_with("costs"),
+                "{line}"
+            );
+        }
+        assert!(out.starts_with("        coma  0*: 16%"), "{out}");
+        assert_eq!(out.matches("costs").count(), 40);
+        assert_eq!(wrapped_items("  x  ", &[], "none"), "  x  none\n");
+    }
 }

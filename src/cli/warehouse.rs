@@ -14,8 +14,8 @@ use crate::interrupt::Interrupted;
 use crate::jobs::bench::bench;
 use crate::jobs::compare::{Compare, Progress, batch_figures};
 use crate::jobs::sweep::{
-    CellSummary, GOOD_FLEET_SHARE, SweepAxis, SweepCell, SweepRow, TeamSizePoint, TimeToGood,
-    find_run, idle_figure, run_sweep, summarize, sweep_cell, sweep_cells, sweep_figure,
+    CellSummary, GOOD_FLEET_SHARE, Interval, SweepAxis, SweepCell, SweepRow, TeamSizePoint,
+    TimeToGood, find_run, idle_figure, run_sweep, summarize, sweep_cell, sweep_cells, sweep_figure,
     team_size_figure, time_to_good,
 };
 use crate::jobs::sweep_csv::{RunsOf, SWEEP_HEADER, SweepCsv, row_line};
@@ -24,7 +24,7 @@ use crate::plan::ReferencePolicy;
 use crate::policy::ScriptedPolicy;
 use crate::policy::store::{POLICY_FORMAT, PolicyFile};
 use crate::record::{EpisodeCapture, Recorder};
-use crate::report::{FleetReport, RunReport, comparison_table};
+use crate::report::{FleetReport, RunReport, comparison_table, robot_table_legend, wrapped};
 use crate::rollout::Batch;
 use crate::scenario::limits;
 use crate::sim::Statics;
@@ -110,7 +110,7 @@ pub(super) fn scripted(args: &RunArgs, experiment: Experiment) -> Result<(), Cli
     fleet.simulated_decisions = built.cost().map(|c| c.decisions());
     let name = statics.config().name.clone();
     sayln!("scenario {}, seed {seed}", experiment.world_name());
-    say!("{}", fleet.table());
+    say!("{}{}", fleet.table(), robot_table_legend());
     if let (Some(d), Some(per)) = (
         fleet.simulated_decisions,
         fleet.simulated_per_decision(true),
@@ -234,6 +234,7 @@ pub(super) fn main_job(args: &RunArgs, mut experiment: Experiment) -> Result<(),
     for fleet in &report.fleets {
         say!("{}", fleet.table());
     }
+    say!("{}", robot_table_legend());
     say!(
         "{}",
         comparison_table(&report.fleets, &Detector::new(&experiment.detector))
@@ -335,11 +336,14 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
     let heuristic = evaluate_heuristic(&statics, detector, &experiment.heuristic, &eval_seeds)?;
     let seeds = experiment.seeds.to_vec();
     sayln!(
-        "scenario {}, training seeds {}, evaluation seeds {}..{}; heuristic: {:.1} orders/hour, return {:.2}, {} freeloaders",
+        "scenario {}, training seeds {}, evaluation seeds {}..{}",
         experiment.world_name(),
         experiment.seeds,
         eval_seeds[0],
         eval_seeds[eval_seeds.len() - 1] + 1,
+    );
+    sayln!(
+        "heuristic: {:.1} orders/hour, return {:.2}, {} freeloaders",
         heuristic.orders_per_hour,
         heuristic.team_return,
         heuristic.freeloaders.len()
@@ -350,22 +354,39 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
             .map_or(String::new(), |per| {
                 format!(" ({per:.0} decisions simulated per decision played)")
             });
-        sayln!(
-            "reference {}: {:.1} orders/hour, return {:.2}, {} freeloaders{cost}",
-            r.name,
-            r.orders_per_hour,
-            r.team_return,
-            r.freeloaders.len()
+        say!(
+            "{}",
+            wrapped(
+                &format!(
+                    "reference {}: {:.1} orders/hour, return {:.2}, {} freeloaders{cost}",
+                    r.name,
+                    r.orders_per_hour,
+                    r.team_return,
+                    r.freeloaders.len()
+                ),
+                4
+            )
         );
     }
     sayln!(
-        "{:>10} {:>8} {:>22} {:>24} {:>16} {:>30}",
+        "{:>10} {:>8} {:>18} {:>18} {:>9} {:>22}",
         "module",
         "episodes",
-        "freeloaders mean (sd)",
-        "orders/hour mean (sd)",
-        "train s (mean)",
+        "freeloaders (sd)",
+        "orders/hour (sd)",
+        "train s",
         "decisions played + re-simulated"
+    );
+    // Progress over the sweep's runs on stderr (drawn only on a terminal); the tables go
+    // round it.
+    let to_run = cells
+        .iter()
+        .filter(|c| find_run(&done, c).is_none())
+        .count();
+    let bar = ProgressBar::new(to_run as u64).with_style(
+        ProgressStyle::with_template("sweep [{bar:30}] {pos}/{len} runs, {elapsed}, eta {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
     );
     let mut stopped = Vec::new();
     let mut all_rows = Vec::new();
@@ -386,6 +407,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
             if let Some(csv) = csv.as_mut() {
                 csv.append(row)?;
             }
+            bar.inc(1);
             Ok::<(), CliError>(())
         },
         |module, budget, cell| {
@@ -406,14 +428,17 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
                 mean_of(|r| r.decisions_played),
                 mean_of(|r| r.decisions_simulated),
             );
-            sayln!(
-                "{module:>10} {budget:>8} {:>15.2} ({fl_sd:.2}) {:>17.1} ({oph_sd:>5.1}) {secs:>16.2} {:>30}",
-                fl,
-                oph,
-                format!("{played:.0} + {simulated:.0}")
-            );
+            bar.suspend(|| {
+                sayln!(
+                    "{module:>10} {budget:>8} {:>18} {:>18} {secs:>9.2} {:>22}",
+                    format!("{fl:.2} ({fl_sd:.2})"),
+                    format!("{oph:.1} ({oph_sd:.1})"),
+                    format!("{played:.0} + {simulated:.0}")
+                )
+            });
         },
     )?;
+    bar.finish_and_clear();
     let summary = summarize(&all_rows);
     say!("{}", summary_table(&summary));
     if let Some(out) = summary_csv {
@@ -624,9 +649,15 @@ fn or_dash(x: Option<f64>, digits: usize) -> String {
 /// How soon each module's seeds reach a good fleet, as printed.
 fn time_to_good_table(rows: &[TimeToGood]) -> String {
     let f = or_dash;
-    let mut s = format!(
-        "time to a good fleet (no freeloaders, at least {:.0}% of the heuristic's orders/hour): each training seed's smallest such budget; medians over the seeds that reach one\n{:>10} {:>14} {:>16} {:>16} {:>30}\n",
-        GOOD_FLEET_SHARE * 100.0,
+    let mut s = wrapped(
+        &format!(
+            "time to a good fleet (no freeloaders, at least {:.0}% of the heuristic's orders/hour): each training seed's smallest such budget; medians over the seeds that reach one",
+            GOOD_FLEET_SHARE * 100.0
+        ),
+        0,
+    );
+    s += &format!(
+        "{:>10} {:>14} {:>16} {:>16} {:>30}\n",
         "module",
         "seeds reaching",
         "median episodes",
@@ -646,40 +677,52 @@ fn time_to_good_table(rows: &[TimeToGood]) -> String {
     s
 }
 
-/// The sweep's cells with intervals and p-values against shared, as printed.
+/// The sweep's cells with intervals and p-values against shared, as printed: freeloaders in
+/// one table, orders/hour and return in a second, so that each fits 100 columns.
 fn summary_table(cells: &[CellSummary]) -> String {
     let p = |x: Option<f64>| or_dash(x, 4);
-    let mut s = format!(
-        "summary over training seeds: mean [95% bootstrap interval]; seeds with any freeloader [exact 95% interval]; p: one-sided permutation test against shared at the same budget, Holm-Bonferroni adjusted over the table\n{:>10} {:>8} {:>5} {:>20} {:>20} {:>8} {:>20} {:>24} {:>8} {:>22} {:>8}\n",
-        "module",
-        "episodes",
-        "seeds",
-        "freeloaders",
-        "with any",
-        "p fewer",
-        "idle > 0.3",
-        "orders/hour",
-        "p more",
-        "return",
-        "p more"
+    let interval = |m: &Interval, digits: usize| {
+        format!(
+            "{:.digits$} [{:.digits$}, {:.digits$}]",
+            m.mean, m.low, m.high
+        )
+    };
+    let mut s = wrapped(
+        "summary over training seeds: mean [95% bootstrap interval]; seeds with any freeloader [exact 95% interval]; p: one-sided permutation test against shared at the same budget, Holm-Bonferroni adjusted over both tables",
+        0,
+    );
+    s += &format!(
+        "{:>10} {:>8} {:>5} {:>20} {:>20} {:>8} {:>20}\n",
+        "module", "episodes", "seeds", "freeloaders", "with any", "p fewer", "idle > 0.3"
     );
     for c in cells {
         let (lo, hi) = c.with_freeloaders_interval;
         s += &format!(
-            "{:>10} {:>8} {:>5} {:>20} {:>20} {:>8} {:>20} {:>24} {:>8} {:>22} {:>8}\n",
+            "{:>10} {:>8} {:>5} {:>20} {:>20} {:>8} {:>20}\n",
             c.module.name(),
             c.episodes,
             c.seeds,
-            format!("{:.2}", c.freeloaders),
+            interval(&c.freeloaders, 2),
             format!(
                 "{}/{} [{lo:.2}, {hi:.2}]",
                 c.seeds_with_freeloaders, c.seeds
             ),
             p(c.p_fewer_freeloaders),
-            format!("{:.2}", c.idle_robots),
-            format!("{:.1}", c.orders_per_hour),
+            interval(&c.idle_robots, 2),
+        );
+    }
+    s += &format!(
+        "{:>10} {:>8} {:>24} {:>8} {:>24} {:>8}\n",
+        "module", "episodes", "orders/hour", "p more", "return", "p more"
+    );
+    for c in cells {
+        s += &format!(
+            "{:>10} {:>8} {:>24} {:>8} {:>24} {:>8}\n",
+            c.module.name(),
+            c.episodes,
+            interval(&c.orders_per_hour, 1),
             p(c.p_more_orders),
-            format!("{:.2}", c.team_return),
+            interval(&c.team_return, 2),
             p(c.p_higher_return),
         );
     }
