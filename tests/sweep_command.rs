@@ -77,7 +77,7 @@ fn a_sweep_on_a_seed_range_prints_intervals_and_p_values_against_shared() {
     let idle = std::fs::read_to_string(&idle).unwrap();
     assert!(idle.contains("<svg") && idle.contains("idle fraction"));
     assert!(text.contains("time to a good fleet"), "{text}");
-    assert!(text.contains("decisions played + re-simulated"), "{text}");
+    assert!(text.contains("played + re-simulated"), "{text}");
 }
 
 #[test]

@@ -2,13 +2,15 @@
 warehouse8 beside RWARE's large 8-agent warehouse (pip `rware`), in one run, alternating the
 two so that machine noise hits both alike. Also times fleetcredit's clone().
 
-    python python/examples/steps_per_second.py [--rounds 5] [--steps 3000]
+    python python/examples/steps_per_second.py [--rounds 5] [--steps 3000] [--n-envs 16]
 
 One step is one synchronous decision of every agent in both. They are not the same unit of
 simulation: an RWARE step moves each robot one grid cell; a fleetcredit step is one
 second of rapier2d physics (the scenario's decision_interval_s: 10 ticks of 0.1 s) with navigation,
 batteries and orders. The script prints both rates, their ratio, and fleetcredit's simulated
-seconds per wall second.
+seconds per wall second. It also times ``fleetcredit.VecEnv`` (``--n-envs`` worlds stepped in one
+call, in parallel): its rate counts world-steps, one decision of one world's 8 robots, the unit
+of the other two.
 """
 
 import argparse
@@ -34,6 +36,20 @@ def fleetcredit_rate(steps, seed):
         obs, *_ = env.step(actions)
         done += 1
     return steps / (time.perf_counter() - start)
+
+
+def vector_rate(steps, seed, n_envs):
+    venv = fleetcredit.VecEnv("warehouse8", n_envs=n_envs, seed=seed)
+    rng = np.random.default_rng(seed)
+    _, masks = venv.reset()
+    calls = max(1, steps // n_envs)
+    start = time.perf_counter()
+    for _ in range(calls):
+        # A random legal action per robot: Gumbel-max over the mask, vectorised.
+        noise = rng.random(masks.shape)
+        actions = np.where(masks > 0, noise, -1.0).argmax(axis=-1)
+        _, masks, _, _ = venv.step(actions)
+    return calls * n_envs / (time.perf_counter() - start)
 
 
 def rware_rate(steps, seed):
@@ -64,20 +80,28 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--rounds", type=int, default=5)
     p.add_argument("--steps", type=int, default=3000)
+    p.add_argument("--n-envs", type=int, default=16)
     args = p.parse_args()
-    fc, rw, ratio = [], [], []
+    fc, rw, ratio, vec, vec_ratio = [], [], [], [], []
     for r in range(args.rounds):
         a = fleetcredit_rate(args.steps, seed=r)
         b = rware_rate(args.steps, seed=r)
+        v = vector_rate(args.steps, seed=r, n_envs=args.n_envs)
         fc.append(a)
         rw.append(b)
+        vec.append(v)
         ratio.append(a / b)
-        print(f"round {r}: fleetcredit warehouse8 {a:8.0f} steps/s, rware-large-8ag-v2 {b:8.0f} steps/s, ratio {a / b:.3f}")
+        vec_ratio.append(v / b)
+        print(
+            f"round {r}: fleetcredit warehouse8 {a:8.0f} steps/s, VecEnv x{args.n_envs} {v:8.0f} world-steps/s, "
+            f"rware-large-8ag-v2 {b:8.0f} steps/s, ratios {a / b:.3f} and {v / b:.3f}"
+        )
     med = statistics.median
     print(f"median over {args.rounds} rounds of {args.steps} steps:")
     print(f"  fleetcredit warehouse8:  {med(fc):8.0f} steps/s ({med(fc):.0f} simulated seconds per second)")
     print(f"  rware-large-8ag-v2:      {med(rw):8.0f} steps/s")
     print(f"  ratio fleetcredit/rware: {med(ratio):.3f} (median of the per-round ratios)")
+    print(f"  VecEnv x{args.n_envs}:             {med(vec):8.0f} world-steps/s, ratio to rware {med(vec_ratio):.3f}")
     print(f"  fleetcredit clone():     {clone_microseconds(2000, 0):8.1f} us")
 
 

@@ -89,6 +89,8 @@ class FleetEnv(ParallelEnv):
         if render_mode is not None:
             raise ValueError(f"render_mode {render_mode!r}: fleetcredit renders nothing itself (record with the Rust CLI's --record)")
         seed = None if seed is None else _int(seed, "seed")
+        # What pickling rebuilds the environment from.
+        self._arguments = (scenario, seed, illegal_actions)
         self.scenario = scenario
         self.overrides = _overrides(overrides, more_overrides)
         self._env = _core.Env(scenario, seed, self.overrides)
@@ -191,10 +193,12 @@ class FleetEnv(ParallelEnv):
         return self.clone()
 
     def __reduce__(self):
-        raise TypeError(
-            "a FleetEnv cannot be pickled (its rapier world is not serialisable): build one per "
-            "process with fleetcredit.parallel_env(...), or clone() it within a process"
-        )
+        # The rapier world is not serialisable: a pickle holds the constructor's arguments and
+        # unpickles to a new environment built from them (not reset, as a constructed one;
+        # vectorisers that copy an env into workers, SuperSuit's among them, need only this).
+        # clone() copies the state within a process.
+        scenario, seed, illegal = self._arguments
+        return (_rebuild, (scenario, seed, illegal, dict(self.overrides)))
 
     @property
     def seed(self) -> int:
@@ -362,6 +366,10 @@ class FleetEnv(ParallelEnv):
             return [_int(chosen[a], f"the policy's action for {a}", k - 1) for a in agents]
 
         return adapter
+
+
+def _rebuild(scenario: str, seed: int | None, illegal_actions: str, overrides: dict) -> FleetEnv:
+    return FleetEnv(scenario, seed, illegal_actions=illegal_actions, overrides=overrides)
 
 
 def parallel_env(scenario: str = "warehouse8", seed: int | None = None, **overrides: Any) -> FleetEnv:

@@ -926,9 +926,211 @@ fn sweep_csv_append(path: std::path::PathBuf, line: &str) -> PyResult<bool> {
     Ok(true)
 }
 
+/// `n` environments of one scenario stepped together: actions in and observations, masks,
+/// rewards and done flags out as flat little-endian arrays (the Python side views them as
+/// `(n_envs, n_agents, ...)` arrays), the worlds stepped in parallel with the GIL released.
+///
+/// Seeds: `reset(seed)` starts world `i` on episode `seed + i`; a world whose episode ends in
+/// a step is reset at once to its episode seed plus `n_envs` (same-step auto-reset: the
+/// observation after such a step is the new episode's first). The same seed gives the same
+/// arrays on any thread count, since each world is stepped alone.
+#[pyclass(module = "fleetcredit._core", name = "VecEnv")]
+struct VecEnv {
+    worlds: Vec<Env>,
+}
+
+#[pymethods]
+impl VecEnv {
+    /// `VecEnv(scenario, n_envs, overrides=None)`.
+    #[new]
+    #[pyo3(signature = (scenario, n_envs, overrides=None))]
+    fn new(
+        scenario: &str,
+        n_envs: usize,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<VecEnv> {
+        if n_envs == 0 || n_envs > 65_536 {
+            return Err(PyValueError::new_err(format!(
+                "n_envs is {n_envs}; it must be between 1 and 65536"
+            )));
+        }
+        let first = Env::new(scenario, None, overrides)?;
+        let worlds = vec![first; n_envs];
+        Ok(VecEnv { worlds })
+    }
+
+    #[getter]
+    fn n_envs(&self) -> usize {
+        self.worlds.len()
+    }
+    #[getter]
+    fn n_agents(&self) -> usize {
+        self.worlds[0].n_agents()
+    }
+    #[getter]
+    fn n_actions(&self) -> usize {
+        self.worlds[0].n_actions()
+    }
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.worlds[0].obs_dim()
+    }
+    #[getter]
+    fn state_dim(&self) -> usize {
+        self.worlds[0].state_dim()
+    }
+    #[getter]
+    fn noop_action(&self) -> usize {
+        self.worlds[0].noop_action()
+    }
+    #[getter]
+    fn name(&self) -> String {
+        self.worlds[0].name.clone()
+    }
+    #[getter]
+    fn version(&self) -> u32 {
+        self.worlds[0].version
+    }
+    #[getter]
+    fn kind(&self) -> &'static str {
+        self.worlds[0].kind
+    }
+    #[getter]
+    fn action_names(&self) -> Vec<&'static str> {
+        self.worlds[0].action_names()
+    }
+    /// Each world's current episode seed.
+    #[getter]
+    fn seeds(&self) -> Vec<u64> {
+        self.worlds.iter().map(|w| w.seed).collect()
+    }
+
+    /// Starts world `i` on episode `seed + i`.
+    fn reset(&mut self, py: Python<'_>, seed: u64) -> PyResult<()> {
+        let n = self.worlds.len() as u64;
+        if seed.checked_add(n).is_none() {
+            return Err(PyValueError::new_err(format!(
+                "seed {seed} is too large for {n} worlds (seed + n_envs must fit in 64 bits)"
+            )));
+        }
+        py.detach(|| {
+            use rayon::prelude::*;
+            self.worlds
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, w)| w.reset(seed + i as u64));
+        });
+        Ok(())
+    }
+
+    /// Every world's observations: `n_envs x n_agents x obs_dim` float32.
+    fn observations<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        let dim = self.obs_dim();
+        let n = self.n_agents();
+        let mut v = vec![0f32; self.worlds.len() * n * dim];
+        for (w, out) in self.worlds.iter().zip(v.chunks_mut(n * dim)) {
+            on_game!(&w.game, e => {
+                for i in 0..n {
+                    e.observe(i, &mut out[i * dim..(i + 1) * dim]);
+                }
+            });
+        }
+        f32_bytes(py, &v)
+    }
+
+    /// Every world's available actions: `n_envs x n_agents x n_actions` uint8 (1 = available).
+    fn masks<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        let (n, k) = (self.n_agents(), self.n_actions());
+        let mut v = vec![0u8; self.worlds.len() * n * k];
+        for (w, out) in self.worlds.iter().zip(v.chunks_mut(n * k)) {
+            on_game!(&w.game, e => {
+                for i in 0..n {
+                    let m = e.available_actions(i);
+                    for a in 0..k {
+                        out[i * k + a] = m.contains(a) as u8;
+                    }
+                }
+            });
+        }
+        PyBytes::new(py, &v)
+    }
+
+    /// Every world's global state: `n_envs x state_dim` float32.
+    fn states<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        let d = self.state_dim();
+        let mut v = vec![0f32; self.worlds.len() * d];
+        for (w, out) in self.worlds.iter().zip(v.chunks_mut(d)) {
+            on_game!(&w.game, e => e.global_state(out));
+        }
+        f32_bytes(py, &v)
+    }
+
+    /// One decision of every world: `actions` is `n_envs x n_agents` int64 (little-endian
+    /// bytes), each available to its agent (checked for every world before any is stepped).
+    /// Returns (team rewards, `n_envs` float64; done flags, `n_envs` uint8); a world that is
+    /// done has already been reset to its next episode.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &[u8],
+    ) -> PyResult<(Bound<'py, PyBytes>, Bound<'py, PyBytes>)> {
+        let (m, n) = (self.worlds.len(), self.n_agents());
+        if actions.len() != m * n * 8 {
+            return Err(PyValueError::new_err(format!(
+                "actions have {} bytes; expected {m} worlds x {n} agents x 8 (int64)",
+                actions.len()
+            )));
+        }
+        let joint: Vec<usize> = actions
+            .chunks_exact(8)
+            .map(|b| i64::from_le_bytes(b.try_into().expect("8 bytes")))
+            .map(|a| usize::try_from(a).unwrap_or(usize::MAX))
+            .collect();
+        for (w, (world, acts)) in self.worlds.iter().zip(joint.chunks(n)).enumerate() {
+            on_game!(&world.game, e => {
+                for (i, &a) in acts.iter().enumerate() {
+                    if a >= e.n_actions() || !e.available_actions(i).contains(a) {
+                        let shown = if a == usize::MAX { "a negative index".to_string() } else { a.to_string() };
+                        return Err(PyValueError::new_err(format!(
+                            "world {w}, agent {i}: action {shown} is not available to it"
+                        )));
+                    }
+                }
+            });
+        }
+        let stride = m as u64;
+        let outcomes: Vec<Result<(f64, bool), String>> = py.detach(|| {
+            use rayon::prelude::*;
+            self.worlds
+                .par_iter_mut()
+                .zip(joint.par_chunks(n))
+                .map(|(w, acts)| {
+                    let t = on_game!(&mut w.game, e => e.step(acts, &mut Vec::new()))
+                        .map_err(|e| message(&e))?;
+                    w.decision += 1;
+                    if t.done {
+                        let next = w.seed.wrapping_add(stride);
+                        w.reset(next);
+                    }
+                    Ok((t.reward, t.done))
+                })
+                .collect()
+        });
+        let mut rewards = Vec::with_capacity(m * 8);
+        let mut dones = Vec::with_capacity(m);
+        for (w, o) in outcomes.into_iter().enumerate() {
+            let (r, d) = o.map_err(|e| PyRuntimeError::new_err(format!("world {w}: {e}")))?;
+            rewards.extend_from_slice(&r.to_le_bytes());
+            dones.push(d as u8);
+        }
+        Ok((PyBytes::new(py, &rewards), PyBytes::new(py, &dones)))
+    }
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Env>()?;
+    m.add_class::<VecEnv>()?;
     m.add_function(wrap_pyfunction!(evaluate_scripted, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_plan, m)?)?;
     m.add_function(wrap_pyfunction!(parse_seeds, m)?)?;

@@ -177,16 +177,13 @@ def test_returned_masks_are_the_callers_own():
     assert obs["robot_0"]["action_mask"].sum() >= 1
 
 
-def test_copies_are_independent_and_pickling_says_why_not():
-    import pickle
-
+def test_copies_are_independent():
+    # Pickling is test_vector.py's: it rebuilds the env from its arguments.
     env = fleetcredit.parallel_env("warehouse8", seed=1)
     env.reset(seed=1)
     shallow = copy.copy(env)
     shallow.step(shallow.heuristic_actions())
     assert (shallow.decision, env.decision) == (1, 0)
-    with pytest.raises(TypeError, match="cannot be pickled"):
-        pickle.dumps(env)
 
 
 def test_spaces_are_separate_objects_per_agent_and_render_mode_none_is_accepted():

@@ -14,12 +14,20 @@ SECTION = PAGE[PAGE.index("# From Python") :]
 
 def test_the_python_page_loop_runs():
     code = re.findall(r"```python\n(.*?)```", SECTION, re.S)
-    assert len(code) == 1
+    assert len(code) == 2
     scope = {}
     exec(compile(code[0], "docs/python.md", "exec"), scope)
     assert not scope["env"].agents  # the loop ran to the episode's end
     assert sorted(scope["credit"]) == [f"robot_{i}" for i in range(8)]
     assert scope["twin"].decision == 100
+
+
+def test_the_python_page_vector_block_runs():
+    code = re.findall(r"```python\n(.*?)```", SECTION, re.S)[1]
+    scope = {}
+    exec(compile("import numpy as np\nimport fleetcredit\n" + code, "docs/python.md", "exec"), scope)
+    assert scope["obs"].shape == (16, 8, 11)
+    assert scope["venv"].seeds == list(range(16))
 
 
 def test_the_sweep_help_lists_every_flag_the_python_page_uses():

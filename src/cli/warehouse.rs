@@ -375,7 +375,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         "freeloaders (sd)",
         "orders/hour (sd)",
         "train s",
-        "decisions played + re-simulated"
+        "played + re-simulated"
     );
     // Progress over the sweep's runs on stderr (drawn only on a terminal); the tables go
     // round it.
