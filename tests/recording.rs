@@ -21,14 +21,22 @@ use std::sync::Arc;
 struct Decoded {
     rows: BTreeMap<String, usize>,
     scalars: BTreeMap<String, Vec<f64>>,
+    /// The colours (RGBA) of each entity's series lines, series points and state lanes.
+    colors: BTreeMap<String, Vec<u32>>,
     blueprints: String,
     applications: Vec<String>,
 }
 
 fn decode(messages: Vec<LogMsg>) -> Decoded {
     let scalar_id = rerun::Scalars::descriptor_scalars().component;
+    let color_ids = [
+        rerun::SeriesLines::descriptor_colors().component,
+        rerun::SeriesPoints::descriptor_colors().component,
+        rerun::StateConfiguration::descriptor_colors().component,
+    ];
     let mut rows = BTreeMap::new();
     let mut scalars: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let mut colors: BTreeMap<String, Vec<u32>> = BTreeMap::new();
     let mut blueprints = String::new();
     let mut applications = Vec::new();
     for msg in messages {
@@ -56,11 +64,20 @@ fn decode(messages: Vec<LogMsg>) -> Decoded {
                     .or_default()
                     .extend_from_slice(values);
             }
+            for id in color_ids {
+                for values in chunk.iter_slices::<u32>(id) {
+                    colors
+                        .entry(path.clone())
+                        .or_default()
+                        .extend_from_slice(values);
+                }
+            }
         }
     }
     Decoded {
         rows,
         scalars,
+        colors,
         blueprints,
         applications,
     }
@@ -252,6 +269,27 @@ fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robo
     for name in ["return", "orders_per_hour", "freeloaders"] {
         assert!(decoded.rows.contains_key(&format!("training/coma/{name}")));
     }
+    // Colours: a robot's series have its palette colour in every fleet, neighbours differ;
+    // a module's training curves have its colour; the state lanes have the map's colours.
+    let rgba = |[r, g, b]: [u8; 3]| u32::from_be_bytes([r, g, b, 255]);
+    for id in 0..n {
+        let want = vec![rgba(fleetcredit::palette::robot(id))];
+        for root in ["loiter", "coma"] {
+            assert_eq!(decoded.colors[&format!("{root}/robots/{id}/battery")], want);
+        }
+        assert_eq!(decoded.colors[&format!("coma/robots/{id}/credit")], want);
+        assert_ne!(want[0], rgba(fleetcredit::palette::robot(id + 1)));
+        let lanes = &decoded.colors[&format!("coma/robots/{id}/phase")];
+        assert_eq!(
+            *lanes,
+            StateCode::ALL.map(|c| rgba(c.rgb())).to_vec(),
+            "the lane colours are the map's"
+        );
+    }
+    assert_eq!(
+        decoded.colors["training/coma/return"],
+        vec![rgba(fleetcredit::palette::fleet("coma"))]
+    );
     let freeloader = StateCode::Freeloader as u8 as f64;
     for id in 0..n {
         let states = &decoded.scalars[&format!("loiter/robots/{id}/state")];

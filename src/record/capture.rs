@@ -26,6 +26,17 @@ pub enum StateCode {
 }
 
 impl StateCode {
+    /// Every code, in the order of their values.
+    pub const ALL: [StateCode; 7] = [
+        StateCode::Idle,
+        StateCode::ToPick,
+        StateCode::Carrying,
+        StateCode::Charging,
+        StateCode::Parked,
+        StateCode::Stranded,
+        StateCode::Freeloader,
+    ];
+
     /// The code of a robot doing `task` (never [`StateCode::Freeloader`]).
     pub fn of(task: &Task) -> StateCode {
         match task.phase() {

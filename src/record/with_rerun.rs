@@ -9,12 +9,15 @@ use rerun::blueprint::BlueprintActivation;
 use rerun::log::TimeColumn;
 use rerun::{
     Arrows2D, Boxes2D, Color, LineStrips2D, Points2D, RecordingStream, Scalars, SeriesLines,
-    StateChange, TextLog,
+    SeriesPoints, StateChange, StateConfiguration, TextLog,
 };
 use std::path::{Path, PathBuf};
 
 fn color(code: StateCode) -> Color {
-    let [r, g, b] = code.rgb();
+    rgb(code.rgb())
+}
+
+fn rgb([r, g, b]: crate::palette::Rgb) -> Color {
     Color::from_rgb(r, g, b)
 }
 
@@ -145,9 +148,11 @@ impl Recorder {
         }
         if !self.named.iter().any(|e| e == entity) {
             self.named.push(entity.to_string());
-            let r = self
-                .training
-                .log_static(entity, &SeriesLines::new().with_names([label]));
+            // The module's colour, the same as in every figure.
+            let lines = SeriesLines::new()
+                .with_names([label])
+                .with_colors([rgb(crate::palette::fleet(module))]);
+            let r = self.training.log_static(entity, &lines);
             self.check(r);
         }
     }
@@ -266,14 +271,32 @@ impl Recorder {
             let pose_states = shown(&pose.states);
             let decision_states = shown(&r.states);
             let base = format!("{root}/robots/{id}");
-            let labels = vec![format!("{root} {id}"); pose.times.len()];
-            // Each series is named once, by its robot.
-            for leaf in ["battery", "state", "credit"] {
+            // The map's label is the id alone: the view's title names the fleet.
+            let labels = vec![format!("{id}"); pose.times.len()];
+            // Each series is named once, by its robot, in the robot's colour (the same in
+            // every fleet); credit exists only at the robot's choices, so it is points.
+            let robot_color = rgb(crate::palette::robot(id));
+            for leaf in ["battery", "state"] {
                 rec.log_static(
                     format!("{base}/{leaf}"),
-                    &SeriesLines::new().with_names([format!("robot {id}")]),
+                    &SeriesLines::new()
+                        .with_names([format!("robot {id}")])
+                        .with_colors([robot_color]),
                 )?;
             }
+            rec.log_static(
+                format!("{base}/credit"),
+                &SeriesPoints::new()
+                    .with_names([format!("robot {id}")])
+                    .with_colors([robot_color]),
+            )?;
+            // The state lane in the map's colours.
+            rec.log_static(
+                format!("{base}/phase"),
+                &StateConfiguration::new()
+                    .with_values(StateCode::ALL.map(StateCode::name))
+                    .with_colors(StateCode::ALL.map(color)),
+            )?;
             // The robot's phase as a state lane: a row where it changes.
             let mut phase_times = Vec::new();
             let mut phases = Vec::new();
