@@ -307,3 +307,72 @@ fn the_fields_baselines_train_store_and_load_back_the_same() {
     assert_eq!(a["robots"], b["robots"]);
     assert_eq!(a["return"], b["return"]);
 }
+
+#[test]
+fn away_from_the_repository_the_bundled_scenarios_and_experiments_run_the_same() {
+    let args = [
+        "--scenario",
+        "warehouse8-mixed",
+        "--budgets",
+        "1",
+        "--eval-episodes",
+        "1",
+        "--set",
+        "episode_s=10",
+        "--set",
+        "references=[]",
+    ];
+    let here = fleetcredit(&args);
+    assert!(here.status.success(), "{}", stderr(&here));
+    let empty = TempDir::new("bundled-cwd");
+    let run_in = |dir: &std::path::Path, args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_fleetcredit"))
+            .args(args)
+            .current_dir(dir)
+            .output()
+            .expect("the binary runs")
+    };
+    let away = run_in(empty.path(), &args);
+    assert!(away.status.success(), "{}", stderr(&away));
+    // The same scenario, layout and experiment (warehouse8-mixed.toml extends warehouse.toml):
+    // the same report, timings aside.
+    let strip = |s: String| -> String {
+        s.lines()
+            .filter(|l| !l.contains(" s ") && !l.contains("time"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    assert_eq!(strip(stdout(&here)), strip(stdout(&away)));
+    // A scenario file in the working folder's scenarios/ wins over the bundled one.
+    std::fs::create_dir_all(empty.path().join("scenarios")).unwrap();
+    let text = warehouse8_toml().replace("version = 2", "version = 77");
+    assert!(text.contains("version = 77"), "the test edits the version");
+    std::fs::write(empty.path().join("scenarios/warehouse8.toml"), text).unwrap();
+    let mine = run_in(
+        empty.path(),
+        &[
+            "--scenario",
+            "warehouse8",
+            "--budgets",
+            "1",
+            "--eval-episodes",
+            "1",
+            "--set",
+            "episode_s=10",
+        ],
+    );
+    assert!(mine.status.success(), "{}", stderr(&mine));
+    assert!(
+        stdout(&mine).starts_with("scenario warehouse8 v77,"),
+        "{}",
+        stdout(&mine)
+    );
+    // A name found nowhere lists the bundle among the places searched.
+    let missing = run_in(empty.path(), &["--scenario", "warehouse-nope"]);
+    assert!(!missing.status.success());
+    assert!(
+        stderr(&missing).contains("<bundled>/scenarios/warehouse-nope.toml"),
+        "{}",
+        stderr(&missing)
+    );
+}

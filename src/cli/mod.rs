@@ -91,7 +91,7 @@ pub(crate) enum Command {
 /// `fleetcredit tune`.
 #[derive(Debug, Args)]
 pub(crate) struct TuneArgs {
-    /// Scenario (the world): a NAME found as scenarios/NAME.toml, or a path.
+    /// Scenario (the world): a NAME (scenarios/NAME.toml in the working folder, else the one built in), or a path.
     #[arg(long, default_value = DEFAULT_WAREHOUSE)]
     pub(crate) scenario: String,
 
@@ -117,7 +117,7 @@ pub(crate) struct TuneArgs {
 /// `fleetcredit fidelity`.
 #[derive(Debug, Args)]
 pub(crate) struct FidelityArgs {
-    /// Scenario (the world): a NAME found as scenarios/NAME.toml, or a path.
+    /// Scenario (the world): a NAME (scenarios/NAME.toml in the working folder, else the one built in), or a path.
     #[arg(long, default_value = DEFAULT_WAREHOUSE)]
     pub(crate) scenario: String,
 
@@ -299,7 +299,7 @@ pub(crate) struct TeamSizeArgs {
 /// `fleetcredit bench`.
 #[derive(Debug, Args)]
 pub(crate) struct BenchArgs {
-    /// Scenario to measure: a NAME found as scenarios/NAME.toml, or a path.
+    /// Scenario to measure: a NAME (scenarios/NAME.toml in the working folder, else the one built in), or a path.
     #[arg(long, default_value = "warehouse8")]
     pub(crate) scenario: String,
 
@@ -320,7 +320,7 @@ pub(crate) struct BenchArgs {
 /// The main job and scripted runs.
 #[derive(Debug, Args)]
 pub(crate) struct RunArgs {
-    /// Scenario to run: a NAME found as scenarios/NAME.toml, or a path to a scenario file.
+    /// Scenario to run: a NAME (scenarios/NAME.toml in the working folder, else the one built in), or a path to a scenario file.
     /// Default: warehouse8-mixed (`effort`: effort4; `effort-study`: effort-scaling).
     #[arg(long)]
     pub(crate) scenario: Option<String>,
@@ -380,7 +380,7 @@ fn parse_reference(text: &str) -> Result<Reference, String> {
 /// `fleetcredit sweep`.
 #[derive(Debug, Args)]
 pub(crate) struct SweepArgs {
-    /// Scenario to run: a NAME found as scenarios/NAME.toml, or a path to a scenario file.
+    /// Scenario to run: a NAME (scenarios/NAME.toml in the working folder, else the one built in), or a path to a scenario file.
     #[arg(long, default_value = DEFAULT_WAREHOUSE)]
     pub(crate) scenario: String,
 

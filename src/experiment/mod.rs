@@ -20,6 +20,7 @@ pub use config::{
 pub use seeds::Seeds;
 
 use crate::error::ScenarioError;
+use crate::scenario::bundled;
 use crate::scenario::limits::{self, MAX_TRAINING_EPISODES};
 use crate::scenario::{
     EffortConfig, Override, RangeViolation, ScalingConfig, Scenario, ScenarioConfig, Source,
@@ -508,13 +509,13 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
 }
 
 /// An experiment file by path, or by name in `folder` (an `extends`), else
-/// `experiments/NAME.toml` in the working directory and then in this crate's folder.
+/// `experiments/NAME.toml` in the working directory and then among the bundled files.
 fn resolve_experiment(name: &str, folder: Option<&Path>) -> Result<PathBuf, ScenarioError> {
     let direct = match folder {
         Some(dir) => dir.join(name),
         None => PathBuf::from(name),
     };
-    if direct.is_file() {
+    if bundled::is_file(&direct) {
         return Ok(direct);
     }
     let file = format!("{name}.toml");
@@ -523,9 +524,7 @@ fn resolve_experiment(name: &str, folder: Option<&Path>) -> Result<PathBuf, Scen
         Some(dir) => vec![dir.join(&file)],
         None => vec![
             PathBuf::from("experiments").join(&file),
-            Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("experiments")
-                .join(&file),
+            bundled::path(&format!("experiments/{file}")),
         ],
     };
     for c in candidates {
@@ -535,7 +534,7 @@ fn resolve_experiment(name: &str, folder: Option<&Path>) -> Result<PathBuf, Scen
     }
     searched[1..]
         .iter()
-        .find(|p| p.is_file())
+        .find(|p| bundled::is_file(p))
         .cloned()
         .ok_or_else(|| ScenarioError::NotFound {
             name: format!("experiment {name}"),

@@ -2,6 +2,7 @@
 //! experiment, [`crate::experiment`]). A warehouse scenario is parameters plus an ASCII
 //! layout, loaded and checked together; the effort game's kinds are in [`effort`].
 
+pub mod bundled;
 mod config;
 mod effort;
 mod layout;
@@ -249,8 +250,12 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(
     })
 }
 
-/// Reads a scenario or layout file (at most [`limits::MAX_TEXT_FILE_BYTES`], a regular file).
+/// Reads a scenario, experiment or layout file (at most [`limits::MAX_TEXT_FILE_BYTES`], a
+/// regular file), or the bundled copy a [`bundled`] path names.
 pub(crate) fn read(path: &Path) -> Result<String, ScenarioError> {
+    if let Some(text) = bundled::text(path) {
+        return Ok(text.to_string());
+    }
     crate::files::read_bounded(path, limits::MAX_TEXT_FILE_BYTES).map_err(|source| {
         ScenarioError::Io {
             path: path.to_path_buf(),
@@ -262,16 +267,14 @@ pub(crate) fn read(path: &Path) -> Result<String, ScenarioError> {
 pub(crate) fn resolve(name_or_path: &str) -> Result<PathBuf, ScenarioError> {
     let direct = PathBuf::from(name_or_path);
     // A path that exists is the scenario, or the reason it cannot be read (a folder, a FIFO).
-    if direct.exists() {
+    if direct.exists() || bundled::text(&direct).is_some() {
         return Ok(direct);
     }
     let file = format!("{name_or_path}.toml");
     let mut searched = vec![direct];
     for candidate in [
         PathBuf::from("scenarios").join(&file),
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("scenarios")
-            .join(&file),
+        bundled::path(&format!("scenarios/{file}")),
     ] {
         if !searched.contains(&candidate) {
             searched.push(candidate);
@@ -279,7 +282,7 @@ pub(crate) fn resolve(name_or_path: &str) -> Result<PathBuf, ScenarioError> {
     }
     searched[1..]
         .iter()
-        .find(|p| p.is_file())
+        .find(|p| bundled::is_file(p))
         .cloned()
         .ok_or_else(|| ScenarioError::NotFound {
             name: name_or_path.to_string(),
