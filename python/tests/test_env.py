@@ -2,6 +2,8 @@
 and errors that carry the Rust message."""
 
 import copy
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -221,3 +223,20 @@ def test_step_before_reset_says_so():
     env = fleetcredit.parallel_env("warehouse8")
     with pytest.raises(ValueError, match="call reset"):
         env.step({})
+
+
+def test_the_package_runs_away_from_the_source_tree(tmp_path):
+    # The scenarios, experiments and layouts are built in: an empty working folder is enough.
+    code = (
+        "import fleetcredit\n"
+        "env = fleetcredit.parallel_env('warehouse8-mixed', seed=1)\n"
+        "env.reset(seed=1)\n"
+        "print(env.metadata['name'])\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "fleetcredit_warehouse8-mixed_v1"
+    # And nothing is looked for in the source tree the wheel was built from.
+    with pytest.raises(ValueError, match="<bundled>/scenarios/warehouse-nope.toml") as e:
+        fleetcredit.parallel_env("warehouse-nope")
+    assert "/python/" not in str(e.value) and str(e.value).count("warehouse-nope.toml") == 2

@@ -14,12 +14,15 @@ SECTION = PAGE[PAGE.index("# From Python") :]
 
 def test_the_python_page_loop_runs():
     code = re.findall(r"```python\n(.*?)```", SECTION, re.S)
-    assert len(code) == 2
+    assert len(code) == 3
     scope = {}
     exec(compile(code[0], "docs/python.md", "exec"), scope)
     assert not scope["env"].agents  # the loop ran to the episode's end
-    assert sorted(scope["credit"]) == [f"robot_{i}" for i in range(8)]
-    assert scope["twin"].decision == 100
+    credit, chosen = scope["credit"], scope["chosen"]
+    assert sorted(credit) == [f"robot_{i}" for i in range(8)]
+    # The robots that chose got credit that differs; the busy ones none.
+    assert len(chosen) >= 2 and len({c for _, c in chosen.values()}) > 1
+    assert all(credit[a] == 0.0 for a in credit if a not in chosen)
 
 
 def test_the_python_page_vector_block_runs():
@@ -28,6 +31,19 @@ def test_the_python_page_vector_block_runs():
     exec(compile("import numpy as np\nimport fleetcredit\n" + code, "docs/python.md", "exec"), scope)
     assert scope["obs"].shape == (16, 8, 11)
     assert scope["venv"].seeds == list(range(16))
+
+
+def test_the_python_page_stable_baselines3_block_runs():
+    from test_libraries import _require
+
+    _require("torch")
+    _require("stable_baselines3")
+    _require("supersuit")
+    code = re.findall(r"```python\n(.*?)```", SECTION, re.S)[2]
+    scope = {}
+    exec(compile("import fleetcredit\n" + code, "docs/python.md", "exec"), scope)
+    assert scope["model"].num_timesteps >= 1024
+    assert scope["vec"].num_envs == 16
 
 
 def test_the_sweep_help_lists_every_flag_the_python_page_uses():
