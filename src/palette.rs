@@ -26,6 +26,17 @@ pub fn fleet(name: &str) -> Rgb {
     }
 }
 
+/// `rgb` as drawn on a dark background (rerun's viewer): the colours too dark to see there
+/// (the heuristic's black, the planner's brown) become their light counterparts; the others
+/// are unchanged, so a fleet keeps its colour between the figures and the recording.
+pub fn on_dark([r, g, b]: Rgb) -> Rgb {
+    let luminance = 0.2126 * f64::from(r) + 0.7152 * f64::from(g) + 0.0722 * f64::from(b);
+    match luminance < 70.0 {
+        true => [255 - r / 2, 255 - g / 2, 255 - b / 2],
+        false => [r, g, b],
+    }
+}
+
 /// The colour of a credit module.
 pub fn module(kind: CreditKind) -> Rgb {
     match kind {

@@ -205,7 +205,7 @@ fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robo
         }
         let mut poses = 0;
         for id in 0..n {
-            for leaf in ["footprint", "heading", "path", "battery", "state"] {
+            for leaf in ["footprint", "body", "heading", "path", "battery", "state"] {
                 assert!(
                     decoded
                         .rows
@@ -217,8 +217,8 @@ fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robo
         }
         assert_eq!(
             poses,
-            n * steps,
-            "{root}: one footprint per robot per physics tick"
+            n * (steps + 1),
+            "{root}: one footprint per robot at 0 s and after every physics tick"
         );
     }
     assert!(
@@ -230,13 +230,13 @@ fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robo
     // The file opens as a comparison: a blueprint for the episodes naming every fleet's views,
     // and the training curves in a recording of their own with theirs.
     for view in [
-        "loiter map",
-        "coma map",
+        "maps",
         "loiter battery",
         "coma battery",
         "loiter state",
         "coma credit",
-        "coma team",
+        "coma team reward",
+        "loiter orders completed",
         "loiter events",
         "training return",
         "training orders_per_hour",
@@ -286,10 +286,19 @@ fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robo
             "the lane colours are the map's"
         );
     }
-    assert_eq!(
-        decoded.colors["training/coma/return"],
-        vec![rgba(fleetcredit::palette::fleet("coma"))]
-    );
+    // A fleet's colour, made visible on the viewer's dark background, for its training
+    // curves and its team series.
+    let fleet = |name| {
+        vec![rgba(fleetcredit::palette::on_dark(
+            fleetcredit::palette::fleet(name),
+        ))]
+    };
+    assert_eq!(decoded.colors["training/coma/return"], fleet("coma"));
+    for root in ["loiter", "coma"] {
+        for leaf in ["reward", "completed"] {
+            assert_eq!(decoded.colors[&format!("{root}/team/{leaf}")], fleet(root));
+        }
+    }
     let freeloader = StateCode::Freeloader as u8 as f64;
     for id in 0..n {
         let states = &decoded.scalars[&format!("loiter/robots/{id}/state")];
@@ -395,9 +404,71 @@ fn fidelity_curves_are_recorded_per_module_and_truth_with_a_view_of_their_own() 
         decoded.scalars["training/coma/fidelity/shapley"],
         vec![-0.25, -0.5]
     );
-    assert!(decoded.blueprints.contains("training fidelity"));
+    for truth in ["aristocrat", "shapley"] {
+        assert!(
+            decoded
+                .blueprints
+                .contains(&format!("fidelity against {truth}")),
+            "a plot of its own for {truth}"
+        );
+    }
+    // Only the training curves were recorded: no empty episode recording beside them.
+    let mut stores = decoded.applications.clone();
+    stores.dedup();
+    assert_eq!(
+        stores,
+        vec![
+            "Recording fleetcredit-training",
+            "Blueprint fleetcredit-training"
+        ]
+    );
     assert!(
         !decoded.blueprints.contains("training return"),
         "no view for curves that were not logged"
     );
+}
+
+#[test]
+fn a_run_without_training_records_no_training_recording() {
+    let statics = common::statics("warehouse8");
+    let (mut recorder, storage) = Recorder::in_memory();
+    let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic("warehouse8"));
+    let mut capture = Some(EpisodeCapture::new(&WarehouseEnv::new(
+        Arc::clone(&statics),
+        1,
+    )));
+    let detection = detect(
+        &statics,
+        common::detector("warehouse8"),
+        &heuristic,
+        &[1],
+        false,
+        &mut capture,
+    )
+    .unwrap();
+    let layout = &statics.scenario.layout;
+    recorder.episode(
+        layout,
+        "heuristic",
+        &capture.unwrap(),
+        &detection.flags(),
+        None,
+    );
+    recorder.finish().expect("an in-memory recording finishes");
+    let decoded = decode(storage.take());
+    let mut stores = decoded.applications.clone();
+    stores.dedup();
+    assert_eq!(
+        stores,
+        vec!["Recording fleetcredit", "Blueprint fleetcredit"]
+    );
+    // Every robot has its body on the map, from 0 s (where the file opens) to the end.
+    let n = statics.config().robots.count;
+    let ticks = statics.episode_ticks as usize;
+    for id in 0..n {
+        assert_eq!(
+            decoded.rows[&format!("heuristic/robots/{id}/body")],
+            ticks + 1
+        );
+    }
 }

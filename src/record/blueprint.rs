@@ -1,10 +1,10 @@
 //! The layouts a recording opens with (rerun blueprints): the episodes as a side-by-side
 //! comparison of the fleets, and the training curves of every module together.
 
-use rerun::blueprint::components::PlayState;
+use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
-    Blueprint, ContainerLike, Horizontal, Spatial2DView, StateTimelineView, Tabs, TextLogView,
-    TimePanel, TimeSeriesView, Vertical,
+    Blueprint, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel, Spatial2DView,
+    StateTimelineView, Tabs, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 
 /// A fleet the recording shows.
@@ -34,15 +34,34 @@ fn side_by_side(
         .into()
 }
 
-/// The episodes: the fleets' maps side by side on top; below, tabs for battery, state,
-/// credit, team and events with one view per fleet; paused at the start of `sim_time`.
+/// Columns of the maps' grid: one row up to three fleets, else two rows.
+fn map_columns(fleets: usize) -> u32 {
+    match fleets {
+        0..=3 => fleets.max(1) as u32,
+        n => n.div_ceil(2) as u32,
+    }
+}
+
+/// The side panels folded away, so the views get the window.
+fn folded(blueprint: Blueprint) -> Blueprint {
+    blueprint
+        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+}
+
+/// The episodes: the fleets' maps in a grid on top (every map the same size, each framing its
+/// whole layout); below, tabs for battery, state, credit, team reward, orders completed and
+/// events with one view per fleet; paused at the start of `sim_time`.
 pub fn episodes(fleets: &[RecordedFleet]) -> Blueprint {
-    let maps = side_by_side("maps", fleets, |f| {
-        Spatial2DView::new(format!("{} map", f.root))
+    let maps: ContainerLike = Grid::new(fleets.iter().map(|f| -> ContainerLike {
+        Spatial2DView::new(f.root.clone())
             .with_origin(format!("/{}", f.root))
             .with_contents([format!("/{}/**", f.root)])
             .into()
-    });
+    }))
+    .with_name("maps")
+    .with_grid_columns(map_columns(fleets.len()))
+    .into();
     let series = |leaf: &'static str| {
         move |f: &RecordedFleet| -> ContainerLike {
             TimeSeriesView::new(format!("{} {leaf}", f.root))
@@ -72,15 +91,15 @@ pub fn episodes(fleets: &[RecordedFleet]) -> Blueprint {
     if !trained.is_empty() {
         tabs.push(side_by_side("credit", &trained, series("credit")));
     }
-    tabs.push(side_by_side("team", fleets, |f| {
-        TimeSeriesView::new(format!("{} team", f.root))
-            .with_origin(format!("/{}/team", f.root))
-            .with_contents([
-                format!("/{}/team/reward", f.root),
-                format!("/{}/team/completed", f.root),
-            ])
-            .into()
-    }));
+    // Reward (about 0 to 1 a step) and orders completed (tens) on plots of their own.
+    for (tab, leaf) in [("team reward", "reward"), ("orders completed", "completed")] {
+        tabs.push(side_by_side(tab, fleets, |f| {
+            TimeSeriesView::new(format!("{} {tab}", f.root))
+                .with_origin(format!("/{}/team", f.root))
+                .with_contents([format!("/{}/team/{leaf}", f.root)])
+                .into()
+        }));
+    }
     tabs.push(side_by_side("events", fleets, |f| {
         TextLogView::new(format!("{} events", f.root))
             .with_origin(format!("/{}/events", f.root))
@@ -88,7 +107,7 @@ pub fn episodes(fleets: &[RecordedFleet]) -> Blueprint {
             .into()
     }));
     let root = Vertical::new([maps, Tabs::new(tabs).into()]).with_row_shares([3.0, 2.0]);
-    Blueprint::new(root).with_time_panel(
+    folded(Blueprint::new(root)).with_time_panel(
         TimePanel::new()
             .with_timeline("sim_time")
             .with_play_state(PlayState::Paused),
@@ -96,12 +115,17 @@ pub fn episodes(fleets: &[RecordedFleet]) -> Blueprint {
 }
 
 /// The training curves: one plot per metric (`return`, `orders_per_hour`, `freeloaders`,
-/// `fidelity`, those logged) with every module's curve, on `episode`.
-pub fn training(modules: &[String], metrics: &[&str]) -> Blueprint {
+/// and `fidelity/<truth>` for each truth, those logged) with every module's curve, on
+/// `episode`.
+pub fn training(modules: &[String], metrics: &[String]) -> Blueprint {
     let plots: Vec<ContainerLike> = metrics
         .iter()
         .map(|metric| -> ContainerLike {
-            TimeSeriesView::new(format!("training {metric}"))
+            let title = match metric.strip_prefix("fidelity/") {
+                Some(truth) => format!("fidelity against {truth}"),
+                None => format!("training {metric}"),
+            };
+            TimeSeriesView::new(title)
                 .with_origin("/training")
                 .with_contents(
                     modules
@@ -112,7 +136,7 @@ pub fn training(modules: &[String], metrics: &[&str]) -> Blueprint {
                 .into()
         })
         .collect();
-    Blueprint::new(Vertical::new(plots)).with_time_panel(
+    folded(Blueprint::new(Vertical::new(plots))).with_time_panel(
         TimePanel::new()
             .with_timeline("episode")
             .with_play_state(PlayState::Paused),

@@ -174,6 +174,11 @@ impl Observer<WarehouseEnv> for EpisodeCapture {
         let world = env.world();
         let now = world.time_s();
         for robot in world.robots() {
+            // The pose before the first tick too, so the recording shows the robots at 0 s.
+            let pose = &mut self.poses[robot.id.index()];
+            if pose.times.is_empty() {
+                pose.push(world, robot, self.radius);
+            }
             let r = &mut self.robots[robot.id.index()];
             r.times.push(now);
             r.battery.push(robot.battery);

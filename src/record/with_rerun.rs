@@ -11,7 +11,18 @@ use rerun::{
     Arrows2D, Boxes2D, Color, LineStrips2D, Points2D, RecordingStream, Scalars, SeriesLines,
     SeriesPoints, StateChange, StateConfiguration, TextLog,
 };
+use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+/// The radius (m) of the disc drawn at a robot's centre: most of a 1 m cell.
+const BODY_RADIUS_M: f32 = 0.42;
+/// The radius (m) of a pending order's dot at its pick face.
+const ORDER_RADIUS_M: f32 = 0.22;
+/// The margin (m) of the transparent frame around each fleet's map.
+const FRAME_MARGIN_M: f32 = 1.5;
+/// Every fleet's pending orders in one colour.
+const ORDER_COLOR: crate::palette::Rgb = [255, 235, 90];
 
 fn color(code: StateCode) -> Color {
     rgb(code.rgb())
@@ -48,33 +59,56 @@ pub enum RecordError {
 pub struct Recorder {
     /// The episodes (application `fleetcredit`, timeline `sim_time`).
     rec: RecordingStream,
+    rec_storage: rerun::sink::MemorySinkStorage,
     /// The training curves, a recording of their own (application `fleetcredit-training`,
-    /// timeline `episode`), kept in memory and written into the same file at the end.
+    /// timeline `episode`).
     training: RecordingStream,
     training_storage: rerun::sink::MemorySinkStorage,
     /// What the blueprints lay out: the fleets recorded and the modules' curves.
     fleets: Vec<RecordedFleet>,
     modules: Vec<String>,
     /// The training metrics logged, in the order the blueprint stacks them.
-    metrics: Vec<&'static str>,
+    metrics: Vec<String>,
     /// Entities whose series names are logged.
     named: Vec<String>,
     path: PathBuf,
-    /// The file being written, renamed over `path` by [`Recorder::finish`] (none in memory).
-    file: Option<AtomicFile>,
+    /// Where [`Recorder::finish`] puts the recordings that hold something.
+    target: Target,
     error: Option<String>,
+}
+
+/// Where a finished recording goes.
+enum Target {
+    /// The file being written, renamed over the recording's path when finished.
+    File(AtomicFile),
+    /// Messages for a test to decode.
+    Memory(MemoryRecording),
+}
+
+/// The messages of a recording finished in memory ([`Recorder::in_memory`]).
+#[derive(Clone, Default)]
+pub struct MemoryRecording(Arc<Mutex<Vec<rerun::log::LogMsg>>>);
+
+impl MemoryRecording {
+    /// The messages, in the order a file would hold them (empty before the recording is
+    /// finished).
+    pub fn take(&self) -> Vec<rerun::log::LogMsg> {
+        std::mem::take(&mut self.0.lock().expect("no thread panics holding it"))
+    }
 }
 
 impl Recorder {
     /// Starts a recording for `path` (a missing folder or an unwritable path fails here,
     /// before any work). It is written beside `path` and replaces it only when finished, so an
-    /// interrupted run leaves any earlier recording as it was.
+    /// interrupted run leaves any earlier recording as it was. The recordings are kept in
+    /// memory until then; the file holds only those with something in them (a scripted run
+    /// has no training curves, the fidelity job no episodes).
     pub fn to_file(path: &Path) -> Result<Recorder, RecordError> {
         let file = AtomicFile::create(path).map_err(|source| RecordError::Open {
             path: path.to_path_buf(),
             source,
         })?;
-        let Some(temp) = file.temp_path() else {
+        if file.temp_path().is_none() {
             return Err(RecordError::Open {
                 path: path.to_path_buf(),
                 source: std::io::Error::new(
@@ -82,34 +116,33 @@ impl Recorder {
                     "is a device or FIFO: a recording is written to a file",
                 ),
             });
-        };
-        let rec = rerun::RecordingStreamBuilder::new("fleetcredit")
-            .save(temp)
-            .map_err(|e| RecordError::Open {
-                path: path.to_path_buf(),
-                source: std::io::Error::other(e.to_string()),
-            })?;
-        Ok(Recorder::with_streams(rec, path.to_path_buf(), Some(file)))
+        }
+        Ok(Recorder::with_target(
+            path.to_path_buf(),
+            Target::File(file),
+        ))
     }
 
-    /// A recording kept in memory (for tests); `take()` the storage after [`Recorder::finish`].
-    pub fn in_memory() -> (Recorder, rerun::sink::MemorySinkStorage) {
-        let (rec, storage) = rerun::RecordingStreamBuilder::new("fleetcredit")
-            .memory()
-            .expect("an in-memory recording always opens");
+    /// A recording kept in memory (for tests): its messages, once [`Recorder::finish`]ed.
+    pub fn in_memory() -> (Recorder, MemoryRecording) {
+        let messages = MemoryRecording::default();
         (
-            Recorder::with_streams(rec, PathBuf::from("<memory>"), None),
-            storage,
+            Recorder::with_target(PathBuf::from("<memory>"), Target::Memory(messages.clone())),
+            messages,
         )
     }
 
-    fn with_streams(rec: RecordingStream, path: PathBuf, file: Option<AtomicFile>) -> Recorder {
-        let (training, training_storage) =
-            rerun::RecordingStreamBuilder::new("fleetcredit-training")
+    fn with_target(path: PathBuf, target: Target) -> Recorder {
+        let memory = |app: &'static str| {
+            rerun::RecordingStreamBuilder::new(app)
                 .memory()
-                .expect("an in-memory recording always opens");
+                .expect("an in-memory recording always opens")
+        };
+        let (rec, rec_storage) = memory("fleetcredit");
+        let (training, training_storage) = memory("fleetcredit-training");
         Recorder {
             rec,
+            rec_storage,
             training,
             training_storage,
             fleets: Vec::new(),
@@ -117,18 +150,8 @@ impl Recorder {
             metrics: Vec::new(),
             named: Vec::new(),
             path,
-            file,
+            target,
             error: None,
-        }
-    }
-
-    /// Writes what the training recording holds so far into the file.
-    fn forward_training(&mut self) {
-        if let (Err(e), None) = (self.training.flush_blocking(), &self.error) {
-            self.error = Some(e.to_string());
-        }
-        for msg in self.training_storage.take() {
-            self.rec.record_msg(msg);
         }
     }
 
@@ -139,31 +162,33 @@ impl Recorder {
     }
 
     /// Names the series `entity` of `module`'s `metric` the first time it is logged.
-    fn name_series(&mut self, module: &str, metric: &'static str, entity: &str, label: &str) {
+    fn name_series(&mut self, module: &str, metric: &str, entity: &str, label: &str) {
         if !self.modules.iter().any(|m| m == module) {
             self.modules.push(module.to_string());
         }
-        if !self.metrics.contains(&metric) {
-            self.metrics.push(metric);
+        if !self.metrics.iter().any(|m| m == metric) {
+            self.metrics.push(metric.to_string());
         }
         if !self.named.iter().any(|e| e == entity) {
             self.named.push(entity.to_string());
             // The module's colour, the same as in every figure.
             let lines = SeriesLines::new()
                 .with_names([label])
-                .with_colors([rgb(crate::palette::fleet(module))]);
+                .with_colors([rgb(crate::palette::on_dark(crate::palette::fleet(module)))]);
             let r = self.training.log_static(entity, &lines);
             self.check(r);
         }
     }
 
     /// One point of a module's fidelity curve (Spearman's correlation of its credit with
-    /// each ground truth) on the `episode` timeline: `training/<module>/fidelity/<truth>`.
+    /// each ground truth) on the `episode` timeline: `training/<module>/fidelity/<truth>`,
+    /// one plot per truth.
     pub fn fidelity_point(&mut self, module: &str, episodes: usize, truths: &[(&str, f64)]) {
         self.training.set_time_sequence("episode", episodes as i64);
         for &(truth, value) in truths {
-            let entity = format!("training/{module}/fidelity/{truth}");
-            self.name_series(module, "fidelity", &entity, &format!("{module} vs {truth}"));
+            let metric = format!("fidelity/{truth}");
+            let entity = format!("training/{module}/{metric}");
+            self.name_series(module, &metric, &entity, module);
             let r = self.training.log(entity, &Scalars::single(value));
             self.check(r);
         }
@@ -194,10 +219,21 @@ impl Recorder {
         }
     }
 
-    /// The static layout under `<root>/world`.
+    /// The static layout under `<root>/world`, and a transparent frame around it.
     fn layout(&mut self, root: &str, layout: &Layout) {
+        // The view fits what it shows, labels included: a frame a margin larger than the map
+        // keeps every fleet's map framed the same for the whole episode, wherever the robots'
+        // labels are.
+        let (w, h) = (layout.width as f32, layout.height as f32);
+        let frame = Boxes2D::from_centers_and_half_sizes(
+            [(w / 2.0, h / 2.0)],
+            [(w / 2.0 + FRAME_MARGIN_M, h / 2.0 + FRAME_MARGIN_M)],
+        )
+        .with_colors([Color::from_unmultiplied_rgba(0, 0, 0, 0)]);
+        let r = self.rec.log_static(format!("{root}/world/frame"), &frame);
+        self.check(r);
         let kinds = [
-            ("walls", CellKind::Wall, [70, 70, 80]),
+            ("walls", CellKind::Wall, [25, 25, 30]),
             ("racks", CellKind::Rack, [140, 100, 60]),
             ("pack_station", CellKind::PackStation, [90, 60, 150]),
             ("pick_faces", CellKind::PickFace, [200, 190, 150]),
@@ -224,7 +260,8 @@ impl Recorder {
             )
             .with_colors(vec![color; cells.len()])
             .with_labels(labels)
-            .with_show_labels(matches!(kind, CellKind::DropPoint | CellKind::ChargingPad));
+            // Named on hover: shown, the pads' and drops' labels pile onto the robots there.
+            .with_show_labels(false);
             let r = self.rec.log_static(format!("{root}/world/{name}"), &boxes);
             self.check(r);
         }
@@ -240,8 +277,6 @@ impl Recorder {
         flags: &[Flag],
         credit: Option<&[f32]>,
     ) {
-        // The training curves go first, so the file opens on the episodes.
-        self.forward_training();
         self.layout(root, layout);
         let result = self.send_episode(root, capture, flags, credit);
         self.check(result);
@@ -271,8 +306,9 @@ impl Recorder {
             let pose_states = shown(&pose.states);
             let decision_states = shown(&r.states);
             let base = format!("{root}/robots/{id}");
-            // The map's label is the id alone: the view's title names the fleet.
+            // The body's label is the id alone: the view's title names the fleet.
             let labels = vec![format!("{id}"); pose.times.len()];
+            let body_radius = BODY_RADIUS_M;
             // Each series is named once, by its robot, in the robot's colour (the same in
             // every fleet); credit exists only at the robot's choices, so it is points.
             let robot_color = rgb(crate::palette::robot(id));
@@ -321,6 +357,19 @@ impl Recorder {
                 serialized(
                     LineStrips2D::update_fields()
                         .with_strips(pose.footprints.iter().map(|f| f.to_vec()))
+                        .with_colors(pose_states.iter().map(|&c| color(c)))
+                        .columns_of_unit_batches(),
+                )?,
+            )?;
+            // A disc at the robot's centre in its state's colour, big enough to see with
+            // every fleet's map on screen, labelled with the robot's id.
+            rec.send_columns(
+                format!("{base}/body"),
+                time(&pose.times),
+                serialized(
+                    Points2D::update_fields()
+                        .with_positions(pose.origins.iter().copied())
+                        .with_radii(vec![body_radius; pose.times.len()])
                         .with_colors(pose_states.iter().map(|&c| color(c)))
                         .with_labels(labels)
                         .columns_of_unit_batches(),
@@ -374,9 +423,21 @@ impl Recorder {
             serialized(
                 Points2D::update_fields()
                     .with_positions(team.pending.iter().flatten().copied())
+                    .with_radii(vec![ORDER_RADIUS_M; lengths.iter().sum()])
+                    .with_colors(vec![rgb(ORDER_COLOR); lengths.iter().sum()])
                     .columns(lengths),
             )?,
         )?;
+        // The team's series in the fleet's colour, the same in every plot and figure.
+        let fleet_color = rgb(crate::palette::on_dark(crate::palette::fleet(root)));
+        for (leaf, name) in [("reward", "team reward"), ("completed", "orders completed")] {
+            rec.log_static(
+                format!("{root}/team/{leaf}"),
+                &SeriesLines::new()
+                    .with_names([name])
+                    .with_colors([fleet_color]),
+            )?;
+        }
         for (leaf, values) in [("reward", &team.reward), ("completed", &team.completed)] {
             send_scalars(
                 rec,
@@ -391,11 +452,12 @@ impl Recorder {
             .map(|(t, text)| (*t, text.clone(), "INFO"))
             .collect();
         for f in flags {
+            // Short, so it fits the events view with four fleets side by side.
             let marginal = f
                 .knockout_marginal
-                .map_or(String::new(), |k| format!(", knockout marginal {k:+.2}"));
+                .map_or(String::new(), |k| format!(", knockout {k:+.2}"));
             let text = format!(
-                "robot {} flagged as a freeloader: idle {:.0}% of the time orders were pending{marginal}",
+                "robot {} freeloader: idle {:.0}% while orders waited{marginal}",
                 f.robot,
                 100.0 * f.idle_fraction
             );
@@ -415,35 +477,56 @@ impl Recorder {
         Ok(())
     }
 
-    /// Flushes the recording; reports the first error met while recording.
+    /// Writes the recordings that hold something (the training curves first: the viewer
+    /// opens on the last, the episodes); reports the first error met while recording.
     pub fn finish(mut self) -> Result<(), RecordError> {
-        // The layouts the file opens with, then the training curves' own recording.
         let activation = BlueprintActivation {
             make_active: true,
             make_default: true,
         };
-        // The training recording's layout first: the viewer opens on the last one sent.
-        if !self.modules.is_empty() {
+        let training = !self.modules.is_empty();
+        let episodes = !self.fleets.is_empty() || !training;
+        if training {
             let r =
                 blueprint::training(&self.modules, &self.metrics).send(&self.training, activation);
             self.check(r);
         }
-        self.forward_training();
         if !self.fleets.is_empty() {
             let r = blueprint::episodes(&self.fleets).send(&self.rec, activation);
             self.check(r);
         }
-        let flushed = self.rec.flush_blocking().map_err(|e| e.to_string());
-        // Closing the stream closes its file; then the whole file takes the target's place.
-        drop(self.rec);
-        let committed = match (self.error, flushed) {
-            (Some(message), _) | (None, Err(message)) => Err(message),
-            (None, Ok(())) => self
-                .file
-                .map_or(Ok(()), AtomicFile::commit)
-                .map_err(|e| e.to_string()),
+        for stream in [&self.training, &self.rec] {
+            if let (Err(e), None) = (stream.flush_blocking(), &self.error) {
+                self.error = Some(e.to_string());
+            }
+        }
+        let mut kept = Vec::new();
+        if training {
+            kept.push(&self.training_storage);
+        }
+        if episodes {
+            kept.push(&self.rec_storage);
+        }
+        let written = match (self.error, self.target) {
+            (Some(message), _) => Err(message),
+            (None, Target::Memory(messages)) => {
+                let mut out = messages.0.lock().expect("no thread panics holding it");
+                for storage in kept {
+                    out.extend(storage.take());
+                }
+                Ok(())
+            }
+            (None, Target::File(mut file)) => {
+                rerun::sink::MemorySinkStorage::concat_memory_sinks_as_bytes(&kept)
+                    .map_err(|e| e.to_string())
+                    .and_then(|bytes| {
+                        file.write_all(&bytes)
+                            .and_then(|()| file.commit())
+                            .map_err(|e| e.to_string())
+                    })
+            }
         };
-        committed.map_err(|message| RecordError::Write {
+        written.map_err(|message| RecordError::Write {
             path: self.path,
             message,
         })
