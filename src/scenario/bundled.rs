@@ -65,6 +65,10 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../experiments/effort4.toml"),
     ),
     (
+        "experiments/tuned-warehouse8-mixed.toml",
+        include_str!("../../experiments/tuned-warehouse8-mixed.toml"),
+    ),
+    (
         "experiments/warehouse.toml",
         include_str!("../../experiments/warehouse.toml"),
     ),
