@@ -1,9 +1,10 @@
 """Established libraries training on fleetcredit, as docs/python.md's recipes do.
 
 SuperSuit turns the PettingZoo env into a vector env of its agents (the env is copied into
-it by pickling); Stable-Baselines3's PPO trains one shared policy on it. Without torch,
-stable-baselines3 or supersuit these tests skip, unless ``FLEETCREDIT_REQUIRE_LIBRARIES=1``
-(as CI sets it), which makes that a failure.
+it by pickling); Stable-Baselines3's PPO trains one shared policy on it. RLlib's PPO trains one
+policy shared by the robots through its PettingZoo wrapper. Without torch, stable-baselines3,
+supersuit or ray[rllib] these tests skip, unless ``FLEETCREDIT_REQUIRE_LIBRARIES=1`` (as CI
+sets it), which makes that a failure.
 """
 
 import os
@@ -64,3 +65,44 @@ def test_supersuit_vector_env_substitutes_illegal_actions():
     for i in range(8):
         assert bool(infos[i].get("substituted", False)) == (masks[i][0] == 0)
     env.close()
+
+
+def test_rllib_ppo_trains_a_shared_policy():
+    _require("torch")
+    _require("ray.rllib")
+    import ray
+    from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.rllib.connectors.env_to_module import FlattenObservations
+    from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
+    from ray.tune.registry import register_env
+
+    # As docs/python.md's recipe: RLlib samples without the mask, so illegal actions are
+    # substituted; one policy shared by the eight robots; the Dict observation flattened.
+    register_env(
+        "fleetcredit-warehouse8",
+        lambda cfg: ParallelPettingZooEnv(
+            fleetcredit.parallel_env("warehouse8", seed=3, illegal_actions="substitute")
+        ),
+    )
+    config = (
+        PPOConfig()
+        .environment("fleetcredit-warehouse8")
+        .multi_agent(policies={"robots"}, policy_mapping_fn=lambda agent_id, episode, **kw: "robots")
+        .env_runners(
+            num_env_runners=0,
+            env_to_module_connector=lambda env, spaces, device: FlattenObservations(multi_agent=True),
+        )
+        .training(train_batch_size_per_learner=256, minibatch_size=128, num_epochs=1)
+        .debugging(seed=0)
+    )
+    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
+    try:
+        algo = config.build_algo()
+        first = algo.train()
+        second = algo.train()
+        steps = second["env_runners"]["num_env_steps_sampled_lifetime"]
+        assert steps >= 2 * 256, steps
+        assert first["learners"]["robots"]["num_module_steps_trained"] > 0
+        algo.stop()
+    finally:
+        ray.shutdown()

@@ -14,7 +14,7 @@ SECTION = PAGE[PAGE.index("# From Python") :]
 
 def test_the_python_page_loop_runs():
     code = re.findall(r"```python\n(.*?)```", SECTION, re.S)
-    assert len(code) == 3
+    assert len(code) == 4
     scope = {}
     exec(compile(code[0], "docs/python.md", "exec"), scope)
     assert not scope["env"].agents  # the loop ran to the episode's end
@@ -44,6 +44,17 @@ def test_the_python_page_stable_baselines3_block_runs():
     exec(compile("import fleetcredit\n" + code, "docs/python.md", "exec"), scope)
     assert scope["model"].num_timesteps >= 1024
     assert scope["vec"].num_envs == 16
+
+
+def test_the_python_page_rllib_block_runs():
+    from test_libraries import _require
+
+    _require("torch")
+    _require("ray.rllib")
+    code = re.findall(r"```python\n(.*?)```", SECTION, re.S)[3]
+    scope = {}
+    exec(compile("import fleetcredit\n" + code, "docs/python.md", "exec"), scope)
+    assert scope["result"]["env_runners"]["num_env_steps_sampled_lifetime"] >= 256
 
 
 def test_the_sweep_help_lists_every_flag_the_python_page_uses():
