@@ -65,15 +65,25 @@ def rware_rate(steps, seed):
     return steps / (time.perf_counter() - start)
 
 
-def clone_microseconds(repeats, seed):
+def clone_microseconds(repeats, seed, rounds=5):
+    """Medians over alternated rounds: FleetEnv.clone(), and the Rust world copy it wraps
+    (the extension's Env.clone())."""
     env = fleetcredit.parallel_env("warehouse8", seed=seed)
     env.reset(seed=seed)
     for _ in range(50):
         env.step(env.heuristic_actions())
-    start = time.perf_counter()
-    for _ in range(repeats):
-        env.clone()
-    return (time.perf_counter() - start) / repeats * 1e6
+
+    def time_of(f):
+        start = time.perf_counter()
+        for _ in range(repeats):
+            f()
+        return (time.perf_counter() - start) / repeats * 1e6
+
+    python, rust = [], []
+    for _ in range(rounds):
+        python.append(time_of(env.clone))
+        rust.append(time_of(env._env.clone))
+    return statistics.median(python), statistics.median(rust)
 
 
 def main():
@@ -102,7 +112,8 @@ def main():
     print(f"  rware-large-8ag-v2:      {med(rw):8.0f} steps/s")
     print(f"  ratio fleetcredit/rware: {med(ratio):.3f} (median of the per-round ratios)")
     print(f"  VecEnv x{args.n_envs}:             {med(vec):8.0f} world-steps/s, ratio to rware {med(vec_ratio):.3f}")
-    print(f"  fleetcredit clone():     {clone_microseconds(2000, 0):8.1f} us")
+    python, rust = clone_microseconds(2000, 0)
+    print(f"  fleetcredit clone():     {python:8.1f} us, the Rust world copy {rust:.1f} us ({python / rust:.2f}x)")
 
 
 if __name__ == "__main__":

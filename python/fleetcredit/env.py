@@ -99,7 +99,10 @@ class FleetEnv(ParallelEnv):
         self.metadata = {**self.metadata, "name": f"fleetcredit_{self._env.name}_v{self._env.version}"}
         self._started = False
         self._illegal = illegal_actions
+        # The generator of the seeds reset(None) draws; a clone holds its state and builds the
+        # generator only if it draws (building one costs more than the world's copy).
         self._seeds = np.random.default_rng(self._env.seed)
+        self._seeds_state = None
         self.render_mode = None
         n, k = self._env.n_agents, self._env.n_actions
         prefix = "robot" if self._env.kind == "warehouse" else "agent"
@@ -133,10 +136,11 @@ class FleetEnv(ParallelEnv):
     def reset(self, seed: int | None = None, options: dict | None = None):
         """Starts episode ``seed`` (a new one drawn from the environment's seed if None)."""
         if seed is None:
-            seed = int(self._seeds.integers(0, 2**32))
+            seed = int(self._seed_generator().integers(0, 2**32))
         else:
             seed = _int(seed, "seed")
             self._seeds = np.random.default_rng(seed)
+            self._seeds_state = None
         self._env.reset(seed)
         self._started = True
         self.agents = list(self.possible_agents)
@@ -181,10 +185,17 @@ class FleetEnv(ParallelEnv):
         other.__dict__.update(self.__dict__)
         other._env = self._env.clone()
         other.agents = list(self.agents)
-        other._seeds = np.random.default_rng()
-        other._seeds.bit_generator.state = self._seeds.bit_generator.state
+        other._seeds = None
+        other._seeds_state = self._seeds.bit_generator.state if self._seeds is not None else self._seeds_state
         other._masks = self._masks.copy()
         return other
+
+    def _seed_generator(self) -> np.random.Generator:
+        if self._seeds is None:
+            self._seeds = np.random.default_rng()
+            self._seeds.bit_generator.state = self._seeds_state
+            self._seeds_state = None
+        return self._seeds
 
     def __deepcopy__(self, memo):
         return self.clone()
