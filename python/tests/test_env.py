@@ -240,3 +240,18 @@ def test_the_package_runs_away_from_the_source_tree(tmp_path):
     with pytest.raises(ValueError, match="<bundled>/scenarios/warehouse-nope.toml") as e:
         fleetcredit.parallel_env("warehouse-nope")
     assert "/python/" not in str(e.value) and str(e.value).count("warehouse-nope.toml") == 2
+
+
+def test_a_clone_and_a_clone_of_it_draw_the_next_episode_seed_the_original_draws():
+    env = fleetcredit.parallel_env("warehouse8", seed=5)
+    env.reset(seed=5)
+    clone = env.clone()
+    clone_of_clone = clone.clone()
+    env.reset()
+    clone_of_clone.reset()
+    clone.reset()
+    assert env.seed == clone.seed == clone_of_clone.seed
+    # And the generators stay independent afterwards.
+    env.reset()
+    clone.reset()
+    assert env.seed == clone.seed
