@@ -6,9 +6,9 @@
 
 use serde::Serialize;
 
-/// Most walkable cells a layout may have: navigation keeps a path length for every pair
-/// (10,000 cells take 400 MB).
-pub const MAX_WALKABLE_CELLS: usize = 10_000;
+/// Most path lengths navigation may keep: one per goal cell (pick face, drop point, charging
+/// pad) and walkable cell, 4 bytes each, so at most 1 GiB.
+pub const MAX_PATH_TABLE_ENTRIES: usize = 1 << 28;
 
 /// What one cell of the map is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -319,9 +319,20 @@ impl Layout {
             )));
         }
         let walkable = self.cells.iter().filter(|k| k.is_walkable()).count();
-        if walkable > MAX_WALKABLE_CELLS {
+        let mut goals: Vec<Cell> = self
+            .pick_faces
+            .iter()
+            .chain(&self.drop_points)
+            .chain(&self.charging_pads)
+            .copied()
+            .collect();
+        goals.sort_unstable_by_key(|c| (c.row, c.col));
+        goals.dedup();
+        let entries = goals.len().saturating_mul(walkable);
+        if entries > MAX_PATH_TABLE_ENTRIES {
             return Err(whole(format!(
-                "the layout has {walkable} walkable cells; at most {MAX_WALKABLE_CELLS} are supported (the path table grows with their square)"
+                "the layout has {} goal cells (pick faces, drop points, pads) and {walkable} walkable cells: its path table would hold {entries} lengths (4 bytes each), more than the {MAX_PATH_TABLE_ENTRIES} supported",
+                goals.len()
             )));
         }
         // Every robot must be able to work from where it starts: reach a pad, a pick face

@@ -10,7 +10,7 @@ use crate::scenario::{RobotClass, Scenario, ScenarioConfig};
 pub struct Statics {
     /// The checked scenario.
     pub scenario: Scenario,
-    /// The navigation graph of the layout, with its all-pairs path lengths.
+    /// The navigation graph of the layout, with the path lengths from its goal cells.
     pub grid: NavGrid,
     /// Physics at the start of an episode (robots at their starts).
     pub initial_physics: PhysicsState,
