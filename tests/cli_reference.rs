@@ -33,6 +33,23 @@ fn cli_reference_is_current() {
     ] {
         assert!(generated.contains(flag), "{flag} is not documented");
     }
+    // --credit's help names every module there is.
+    let credit = generated
+        .lines()
+        .find(|l| l.starts_with("- `--credit"))
+        .expect("--credit is documented");
+    let listed = credit
+        .split_once("comma-separated (")
+        .and_then(|(_, rest)| rest.split_once(')'))
+        .map(|(list, _)| list.split(", ").collect::<Vec<_>>())
+        .expect("--credit's help lists the modules");
+    for kind in fleetcredit::scenario::CreditKind::ALL {
+        assert!(
+            listed.contains(&kind.name()),
+            "--credit's help does not name {}: {credit}",
+            kind.name()
+        );
+    }
     assert!(
         !generated.contains("help-markdown`"),
         "the hidden subcommand is not documented"

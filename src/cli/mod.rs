@@ -177,7 +177,8 @@ pub(crate) struct ExperimentArgs {
     pub(crate) experiment: Option<String>,
 
     /// Credit modules to train, comma-separated (shared, shared-td, difference, coma,
-    /// aristocrat, shapley). Default: the experiment's `training.credit`.
+    /// aristocrat, shapley, mappo, ippo, vdn, qmix, shapley-q). Default: the experiment's
+    /// `training.credit`.
     #[arg(long, value_delimiter = ',', value_name = "MODULES", value_parser = parse_credit)]
     pub(crate) credit: Vec<CreditKind>,
 

@@ -266,11 +266,37 @@ impl World {
 
     /// The nearest pad nobody holds or stands on, by path length from robot `id`.
     fn free_pad(&self, id: RobotId) -> Option<PadId> {
+        self.free_pad_with(id, &self.pad_occupancy())
+    }
+
+    /// Who stands on each pad: how many robots, and the first of them by id. One pass over
+    /// the robots, shared by every robot that looks for a pad in a tick (robots do not move
+    /// while they choose).
+    fn pad_occupancy(&self) -> Vec<(u32, RobotId)> {
         let pads = &self.statics.scenario.layout.charging_pads;
+        let mut on = vec![(0u32, RobotId::new(0)); pads.len()];
+        for j in RobotId::all(self.robots.len()) {
+            let cell = self.robot_cell(j);
+            if let Some(p) = pads.iter().position(|&c| c == cell) {
+                if on[p].0 == 0 {
+                    on[p].1 = j;
+                }
+                on[p].0 += 1;
+            }
+        }
+        on
+    }
+
+    /// [`Self::free_pad`] with the pads' occupancy already counted.
+    fn free_pad_with(&self, id: RobotId, occupancy: &[(u32, RobotId)]) -> Option<PadId> {
+        let pads = &self.statics.scenario.layout.charging_pads;
+        // Someone other than `id` stands on pad p.
+        let occupied = |p: PadId| {
+            let (count, first) = occupancy[p.index()];
+            count > 1 || (count == 1 && first != id)
+        };
         let free = PadId::all(pads.len())
-            .filter(|&p| {
-                self.pad_claims[p].is_none() && !self.occupied_by_other(pads[p.index()], id)
-            })
+            .filter(|&p| self.pad_claims[p].is_none() && !occupied(p))
             .map(|p| (pads[p.index()], p));
         let (_, pad) = self.statics.grid.nearest(self.robot_cell(id), free)?;
         Some(pad)
@@ -289,11 +315,13 @@ impl World {
             self.arrive_order(now, events);
         }
         // Robots waiting for a pad take free ones in id order.
+        let mut occupancy = None;
         for id in RobotId::all(self.robots.len()) {
-            if self.robots[id].task == Task::AwaitPad
-                && let Some(pad) = self.free_pad(id)
-            {
-                self.head_to_pad(id, pad);
+            if self.robots[id].task == Task::AwaitPad {
+                let on = occupancy.get_or_insert_with(|| self.pad_occupancy());
+                if let Some(pad) = self.free_pad_with(id, on) {
+                    self.head_to_pad(id, pad);
+                }
             }
         }
 

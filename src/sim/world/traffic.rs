@@ -147,13 +147,29 @@ impl World {
             Vec::new()
         };
         let clearance = 3.0 * self.config().robots.radius_m as f32;
-        let blocked = |c: Cell| {
-            let (cx, cy) = c.center();
-            c != from
-                && others
-                    .iter()
-                    .any(|&(x, y)| (cx - x).powi(2) + (cy - y).powi(2) < clearance * clearance)
-        };
+        // The blocked cells, found once per plan around each other robot (the cells whose
+        // centre is within the clearance, by the same test cell by cell) rather than by
+        // testing every robot at every cell the search expands.
+        let mut near: Vec<Cell> = Vec::new();
+        for &(x, y) in &others {
+            let span = |v: f32| {
+                let low = (v - clearance - 0.5).floor() as i64 - 1;
+                let high = (v + clearance - 0.5).ceil() as i64 + 1;
+                (low.max(0) as usize)..=(high.max(0) as usize)
+            };
+            for row in span(y) {
+                for col in span(x) {
+                    let c = Cell { col, row };
+                    let (cx, cy) = c.center();
+                    if (cx - x).powi(2) + (cy - y).powi(2) < clearance * clearance {
+                        near.push(c);
+                    }
+                }
+            }
+        }
+        near.sort_unstable();
+        near.dedup();
+        let blocked = |c: Cell| c != from && near.binary_search(&c).is_ok();
         let planned = self.statics.grid.plan(from, goal, blocked);
         let robot = &mut self.robots[id];
         robot.tally.replans += 1;
