@@ -24,6 +24,8 @@ struct Decoded {
     /// The colours (RGBA) of each entity's series lines, series points and state lanes.
     colors: BTreeMap<String, Vec<u32>>,
     blueprints: String,
+    /// The blueprint's entity paths (views, containers, their properties).
+    blueprint_paths: Vec<String>,
     applications: Vec<String>,
 }
 
@@ -38,6 +40,7 @@ fn decode(messages: Vec<LogMsg>) -> Decoded {
     let mut scalars: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     let mut colors: BTreeMap<String, Vec<u32>> = BTreeMap::new();
     let mut blueprints = String::new();
+    let mut blueprint_paths = Vec::new();
     let mut applications = Vec::new();
     for msg in messages {
         if let LogMsg::SetStoreInfo(info) = &msg {
@@ -47,6 +50,7 @@ fn decode(messages: Vec<LogMsg>) -> Decoded {
         if let LogMsg::ArrowMsg(store, arrow) = msg {
             let chunk = Chunk::from_arrow_msg(&arrow).expect("a valid chunk");
             if store.kind() == rerun::StoreKind::Blueprint {
+                blueprint_paths.push(chunk.entity_path().to_string());
                 for c in chunk.components().values() {
                     blueprints += &format!("{:?}\n", c.list_array);
                 }
@@ -79,6 +83,7 @@ fn decode(messages: Vec<LogMsg>) -> Decoded {
         scalars,
         colors,
         blueprints,
+        blueprint_paths,
         applications,
     }
 }
@@ -248,6 +253,16 @@ fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robo
         !decoded.blueprints.contains("loiter credit"),
         "a scripted fleet has no credit"
     );
+    // Every episode plot (battery and team reward and orders for both fleets, credit for
+    // COMA's) shows the whole episode, with no legend over it.
+    for property in ["TimeAxis", "PlotLegend"] {
+        let n = decoded
+            .blueprint_paths
+            .iter()
+            .filter(|p| p.ends_with(&format!("/{property}")))
+            .count();
+        assert_eq!(n, 7, "{property} on every episode plot");
+    }
     for app in [
         "Recording fleetcredit",
         "Recording fleetcredit-training",

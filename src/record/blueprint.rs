@@ -1,11 +1,14 @@
 //! The layouts a recording opens with (rerun blueprints): the episodes as a side-by-side
 //! comparison of the fleets, and the training curves of every module together.
 
-use rerun::blueprint::components::{PanelState, PlayState};
+use rerun::blueprint::components::{PanelState, PlayState, TimeRange};
 use rerun::blueprint::{
     Blueprint, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel, Spatial2DView,
     StateTimelineView, Tabs, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
+use rerun::external::re_sdk_types::blueprint::archetypes::{PlotLegend, TimeAxis, ViewBlueprint};
+use rerun::external::re_sdk_types::datatypes;
+use rerun::log::{Chunk, LogMsg};
 
 /// A fleet the recording shows.
 pub struct RecordedFleet {
@@ -141,4 +144,74 @@ pub fn training(modules: &[String], metrics: &[String]) -> Blueprint {
             .with_timeline("episode")
             .with_play_state(PlayState::Paused),
     )
+}
+
+/// `messages` (a recording with its blueprint) with every time series view of the blueprint
+/// showing the whole timeline and no legend over its plot, properties rerun 0.36.3's Rust
+/// blueprint API does not set: they are logged into the same blueprint store, at the view's
+/// own entity, before the message that activates the blueprint.
+pub fn whole_episode_plots(mut messages: Vec<LogMsg>) -> Result<Vec<LogMsg>, String> {
+    let Some(blueprint) = messages.iter().find_map(|m| match m {
+        LogMsg::SetStoreInfo(info) if info.info.store_id.kind() == rerun::StoreKind::Blueprint => {
+            Some(info.info.store_id.clone())
+        }
+        _ => None,
+    }) else {
+        return Ok(messages);
+    };
+    let class = ViewBlueprint::descriptor_class_identifier().component;
+    let mut plots: Vec<String> = Vec::new();
+    for m in &messages {
+        let LogMsg::ArrowMsg(store, arrow) = m else {
+            continue;
+        };
+        if *store != blueprint {
+            continue;
+        }
+        let Ok(chunk) = Chunk::from_arrow_msg(arrow) else {
+            continue;
+        };
+        let is_plot = chunk
+            .iter_slices::<String>(class)
+            .flatten()
+            .any(|c| c.as_str() == "TimeSeries");
+        if is_plot {
+            plots.push(chunk.entity_path().to_string());
+        }
+    }
+    let (stream, storage) = rerun::RecordingStreamBuilder::new(blueprint.application_id().clone())
+        .recording_id(blueprint.recording_id().clone())
+        .blueprint()
+        .memory()
+        .map_err(|e| e.to_string())?;
+    stream.set_time_sequence("blueprint", 0);
+    for view in &plots {
+        let view = view.trim_start_matches('/');
+        stream
+            .log(
+                format!("{view}/TimeAxis"),
+                &TimeAxis::new().with_view_range(TimeRange(datatypes::TimeRange::EVERYTHING)),
+            )
+            .map_err(|e| e.to_string())?;
+        stream
+            .log(
+                format!("{view}/PlotLegend"),
+                &PlotLegend::new().with_visible(false),
+            )
+            .map_err(|e| e.to_string())?;
+    }
+    stream.flush_blocking().map_err(|e| e.to_string())?;
+    let added: Vec<LogMsg> = storage
+        .take()
+        .into_iter()
+        .filter(|m| matches!(m, LogMsg::ArrowMsg(..)))
+        .collect();
+    let at = messages
+        .iter()
+        .position(
+            |m| matches!(m, LogMsg::BlueprintActivationCommand(c) if c.blueprint_id == blueprint),
+        )
+        .unwrap_or(messages.len());
+    messages.splice(at..at, added);
+    Ok(messages)
 }

@@ -495,29 +495,41 @@ impl Recorder {
             let r = blueprint::episodes(&self.fleets).send(&self.rec, activation);
             self.check(r);
         }
+        // The episodes' plots over the whole episode, without legends over them: view
+        // properties rerun 0.36.3's Rust blueprint API does not set, added to its blueprint.
+        let mut episode_messages = None;
+        if !self.fleets.is_empty() {
+            if let (Err(e), None) = (self.rec.flush_blocking(), &self.error) {
+                self.error = Some(e.to_string());
+            }
+            match blueprint::whole_episode_plots(self.rec_storage.take()) {
+                Ok(messages) => episode_messages = Some(messages),
+                Err(e) => {
+                    self.error.get_or_insert(e);
+                }
+            }
+        }
         for stream in [&self.training, &self.rec] {
             if let (Err(e), None) = (stream.flush_blocking(), &self.error) {
                 self.error = Some(e.to_string());
             }
         }
-        let mut kept = Vec::new();
+        // The training curves first: the viewer opens on the last recording, the episodes.
+        let mut messages = Vec::new();
         if training {
-            kept.push(&self.training_storage);
+            messages.extend(self.training_storage.take());
         }
         if episodes {
-            kept.push(&self.rec_storage);
+            messages.extend(episode_messages.unwrap_or_else(|| self.rec_storage.take()));
         }
         let written = match (self.error, self.target) {
             (Some(message), _) => Err(message),
-            (None, Target::Memory(messages)) => {
-                let mut out = messages.0.lock().expect("no thread panics holding it");
-                for storage in kept {
-                    out.extend(storage.take());
-                }
+            (None, Target::Memory(out)) => {
+                *out.0.lock().expect("no thread panics holding it") = messages;
                 Ok(())
             }
             (None, Target::File(mut file)) => {
-                rerun::sink::MemorySinkStorage::concat_memory_sinks_as_bytes(&kept)
+                rerun::external::re_log_encoding::Encoder::encode(messages.into_iter().map(Ok))
                     .map_err(|e| e.to_string())
                     .and_then(|bytes| {
                         file.write_all(&bytes)
