@@ -37,6 +37,18 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../scenarios/warehouse4.toml"),
     ),
     (
+        "scenarios/warehouse64.toml",
+        include_str!("../../scenarios/warehouse64.toml"),
+    ),
+    (
+        "scenarios/warehouse128.toml",
+        include_str!("../../scenarios/warehouse128.toml"),
+    ),
+    (
+        "scenarios/warehouse256.toml",
+        include_str!("../../scenarios/warehouse256.toml"),
+    ),
+    (
         "scenarios/warehouse8-battery.toml",
         include_str!("../../scenarios/warehouse8-battery.toml"),
     ),
@@ -107,6 +119,18 @@ const FILES: &[(&str, &str)] = &[
     (
         "assets/layouts/warehouse4.txt",
         include_str!("../../assets/layouts/warehouse4.txt"),
+    ),
+    (
+        "assets/layouts/warehouse64.txt",
+        include_str!("../../assets/layouts/warehouse64.txt"),
+    ),
+    (
+        "assets/layouts/warehouse128.txt",
+        include_str!("../../assets/layouts/warehouse128.txt"),
+    ),
+    (
+        "assets/layouts/warehouse256.txt",
+        include_str!("../../assets/layouts/warehouse256.txt"),
     ),
     (
         "assets/layouts/warehouse8.txt",

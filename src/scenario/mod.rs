@@ -7,6 +7,7 @@ mod config;
 mod effort;
 mod layout;
 pub mod limits;
+pub mod zoned;
 
 pub use config::{
     BatteryConfig, CreditKind, CriticHeads, OrderConfig, RangeViolation, RewardConfig, RobotClass,
