@@ -13,6 +13,9 @@ mkdir -p "$corpus"/{scenario_toml,layout_map,world_ticks,sweep_csv,policy_file}
 cp ../scenarios/*.toml "$corpus/scenario_toml/"
 for f in ../experiments/*.toml; do cp "$f" "$corpus/scenario_toml/experiment-$(basename "$f")"; done
 for f in ../assets/layouts/*.txt; do
+  # The small maps only: a zoned warehouse's navigation tables take seconds to build under
+  # the sanitizer, and the fuzzer mutates bytes, not fleets.
+  [ "$(wc -c < "$f")" -le 4096 ] || continue
   # layout_map: one byte of fleet size, then the map; world_ticks: fleet size, seed, map.
   { printf '\001'; cat "$f"; } > "$corpus/layout_map/$(basename "$f")"
   { printf '\001\007'; cat "$f"; } > "$corpus/world_ticks/$(basename "$f")"
