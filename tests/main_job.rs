@@ -3,7 +3,7 @@
 
 use crate::common;
 
-use common::{TempDir, fails, fleetcredit, stderr, stdout, warehouse8_toml};
+use common::{TempDir, fails, fleetcredit, fleetcredit_in, stderr, stdout, warehouse8_toml};
 use serde_json::Value;
 
 /// A quick main job: 8 training episodes per module, 1 evaluation episode.
@@ -325,14 +325,7 @@ fn away_from_the_repository_the_bundled_scenarios_and_experiments_run_the_same()
     let here = fleetcredit(&args);
     assert!(here.status.success(), "{}", stderr(&here));
     let empty = TempDir::new("bundled-cwd");
-    let run_in = |dir: &std::path::Path, args: &[&str]| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_fleetcredit"))
-            .args(args)
-            .current_dir(dir)
-            .output()
-            .expect("the binary runs")
-    };
-    let away = run_in(empty.path(), &args);
+    let away = fleetcredit_in(empty.path(), &args);
     assert!(away.status.success(), "{}", stderr(&away));
     // The same scenario, layout and experiment (warehouse8-mixed.toml extends warehouse.toml):
     // the same report, timings aside.
@@ -348,7 +341,7 @@ fn away_from_the_repository_the_bundled_scenarios_and_experiments_run_the_same()
     let text = warehouse8_toml().replace("version = 2", "version = 77");
     assert!(text.contains("version = 77"), "the test edits the version");
     std::fs::write(empty.path().join("scenarios/warehouse8.toml"), text).unwrap();
-    let mine = run_in(
+    let mine = fleetcredit_in(
         empty.path(),
         &[
             "--scenario",
@@ -368,7 +361,7 @@ fn away_from_the_repository_the_bundled_scenarios_and_experiments_run_the_same()
         stdout(&mine)
     );
     // A name found nowhere lists the bundle among the places searched.
-    let missing = run_in(empty.path(), &["--scenario", "warehouse-nope"]);
+    let missing = fleetcredit_in(empty.path(), &["--scenario", "warehouse-nope"]);
     assert!(!missing.status.success());
     assert!(
         stderr(&missing).contains("<bundled>/scenarios/warehouse-nope.toml"),

@@ -149,6 +149,29 @@ fn the_recorded_episode_is_the_evaluated_one() {
     }
 }
 
+/// A scripted fleet's first warehouse8 episode (seed 1), captured while the detector
+/// evaluates it (with knockout episodes if `knockout`).
+fn scripted_capture(
+    statics: &Arc<fleetcredit::sim::Statics>,
+    policy: &ScriptedPolicy,
+    knockout: bool,
+) -> (EpisodeCapture, fleetcredit::detect::Detection) {
+    let mut capture = Some(EpisodeCapture::new(&WarehouseEnv::new(
+        Arc::clone(statics),
+        1,
+    )));
+    let detection = detect(
+        statics,
+        common::detector("warehouse8"),
+        policy,
+        &[1],
+        knockout,
+        &mut capture,
+    )
+    .unwrap();
+    (capture.expect("the capture is kept"), detection)
+}
+
 #[test]
 fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robots() {
     let statics = common::statics("warehouse8");
@@ -161,22 +184,9 @@ fn a_recording_has_every_entity_one_pose_per_robot_and_step_and_the_flagged_robo
         loiter: vec![2, 5],
         ..ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic("warehouse8"))
     };
-    let mut capture = Some(EpisodeCapture::new(&WarehouseEnv::new(
-        Arc::clone(&statics),
-        1,
-    )));
-    let detection = detect(
-        &statics,
-        common::detector("warehouse8"),
-        &loiter,
-        &[1],
-        true,
-        &mut capture,
-    )
-    .unwrap();
+    let (capture, detection) = scripted_capture(&statics, &loiter, true);
     assert_eq!(detection.freeloaders, vec![2, 5]);
     let layout = &statics.scenario.layout;
-    let capture = capture.unwrap();
     recorder.episode(layout, "loiter", &capture, &detection.flags(), None);
 
     // A (briefly) trained COMA fleet with its credit signal, as the main job records it.
@@ -448,27 +458,9 @@ fn a_run_without_training_records_no_training_recording() {
     let statics = common::statics("warehouse8");
     let (mut recorder, storage) = Recorder::in_memory();
     let heuristic = ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic("warehouse8"));
-    let mut capture = Some(EpisodeCapture::new(&WarehouseEnv::new(
-        Arc::clone(&statics),
-        1,
-    )));
-    let detection = detect(
-        &statics,
-        common::detector("warehouse8"),
-        &heuristic,
-        &[1],
-        false,
-        &mut capture,
-    )
-    .unwrap();
+    let (capture, detection) = scripted_capture(&statics, &heuristic, false);
     let layout = &statics.scenario.layout;
-    recorder.episode(
-        layout,
-        "heuristic",
-        &capture.unwrap(),
-        &detection.flags(),
-        None,
-    );
+    recorder.episode(layout, "heuristic", &capture, &detection.flags(), None);
     recorder.finish().expect("an in-memory recording finishes");
     let decoded = decode(storage.take());
     let mut stores = decoded.applications.clone();

@@ -485,29 +485,15 @@ impl Recorder {
             make_default: true,
         };
         let training = !self.modules.is_empty();
-        let episodes = !self.fleets.is_empty() || !training;
+        let episodes = !self.fleets.is_empty();
         if training {
             let r =
                 blueprint::training(&self.modules, &self.metrics).send(&self.training, activation);
             self.check(r);
         }
-        if !self.fleets.is_empty() {
+        if episodes {
             let r = blueprint::episodes(&self.fleets).send(&self.rec, activation);
             self.check(r);
-        }
-        // The episodes' plots over the whole episode, without legends over them: view
-        // properties rerun 0.36.3's Rust blueprint API does not set, added to its blueprint.
-        let mut episode_messages = None;
-        if !self.fleets.is_empty() {
-            if let (Err(e), None) = (self.rec.flush_blocking(), &self.error) {
-                self.error = Some(e.to_string());
-            }
-            match blueprint::whole_episode_plots(self.rec_storage.take()) {
-                Ok(messages) => episode_messages = Some(messages),
-                Err(e) => {
-                    self.error.get_or_insert(e);
-                }
-            }
         }
         for stream in [&self.training, &self.rec] {
             if let (Err(e), None) = (stream.flush_blocking(), &self.error) {
@@ -515,12 +501,20 @@ impl Recorder {
             }
         }
         // The training curves first: the viewer opens on the last recording, the episodes.
+        // Only the recordings with something in them (the episodes' if neither has).
         let mut messages = Vec::new();
         if training {
             messages.extend(self.training_storage.take());
         }
-        if episodes {
-            messages.extend(episode_messages.unwrap_or_else(|| self.rec_storage.take()));
+        if episodes || !training {
+            // The episodes' plots over the whole episode, without legends over them: view
+            // properties rerun 0.36.3's Rust blueprint API does not set.
+            match blueprint::whole_episode_plots(self.rec_storage.take()) {
+                Ok(episode_messages) => messages.extend(episode_messages),
+                Err(e) => {
+                    self.error.get_or_insert(e);
+                }
+            }
         }
         let written = match (self.error, self.target) {
             (Some(message), _) => Err(message),

@@ -9,6 +9,7 @@
 
 use crate::scenario::{Cell, Layout};
 use rayon::prelude::*;
+use std::borrow::Cow;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
@@ -207,18 +208,26 @@ impl NavGrid {
         }
     }
 
-    /// Shortest path length (mm) between walkable cells `a` and `b`: from a goal's row when
-    /// either is a goal, else by a search of its own (the simulation never asks for one).
-    fn distance_mm(&self, a: u32, b: u32) -> u32 {
+    /// Path lengths (mm) from walkable cell `cell` to every walkable cell: its row of the table
+    /// if it is a goal, else a search of its own (the simulation never asks for one).
+    fn lengths_from(&self, cell: u32) -> Cow<'_, [u32]> {
         let n = self.walk_cells.len();
-        match (self.goal_row[a as usize], self.goal_row[b as usize]) {
-            (_, row) if row != u32::MAX => self.distance_mm[row as usize * n + a as usize],
-            (row, _) if row != u32::MAX => self.distance_mm[row as usize * n + b as usize],
-            _ => {
+        match self.goal_row[cell as usize] {
+            u32::MAX => {
                 let mut dist = vec![UNREACHABLE; n];
-                dijkstra(&self.neighbours, b, &mut dist);
-                dist[a as usize]
+                dijkstra(&self.neighbours, cell, &mut dist);
+                Cow::Owned(dist)
             }
+            row => Cow::Borrowed(&self.distance_mm[row as usize * n..(row as usize + 1) * n]),
+        }
+    }
+
+    /// Shortest path length (mm) between walkable cells `a` and `b`, from whichever is a goal
+    /// (lengths are the same both ways).
+    fn distance_mm(&self, a: u32, b: u32) -> u32 {
+        match self.goal_row[b as usize] == u32::MAX && self.goal_row[a as usize] != u32::MAX {
+            true => self.lengths_from(a)[b as usize],
+            false => self.lengths_from(b)[a as usize],
         }
     }
 
@@ -274,19 +283,7 @@ impl NavGrid {
     pub fn plan(&self, from: Cell, to: Cell, blocked: impl Fn(Cell) -> bool) -> Option<Vec<Cell>> {
         let (start, goal) = (self.index(from)?, self.index(to)?);
         // The goal's row of path lengths: the static distance is the heuristic.
-        let to_goal: Vec<u32> = match self.goal_row[goal as usize] {
-            u32::MAX => {
-                let mut dist = vec![UNREACHABLE; self.walk_cells.len()];
-                dijkstra(&self.neighbours, goal, &mut dist);
-                dist
-            }
-            _ => Vec::new(),
-        };
-        let n = self.walk_cells.len();
-        let heuristic = |u: u32| match self.goal_row[goal as usize] {
-            u32::MAX => to_goal[u as usize],
-            row => self.distance_mm[row as usize * n + u as usize],
-        };
+        let to_goal = self.lengths_from(goal);
         let (path, _cost) = pathfinding::prelude::astar(
             &start,
             |&u| {
@@ -311,7 +308,7 @@ impl NavGrid {
                     .collect::<Vec<_>>()
             },
             // The static distance is an exact lower bound of the path around blocked cells.
-            |&u| heuristic(u),
+            |&u| to_goal[u as usize],
             |&u| u == goal,
         )?;
         Some(

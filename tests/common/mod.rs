@@ -46,9 +46,14 @@ pub fn heuristic(name: &str) -> HeuristicConfig {
 
 /// The fleetcredit binary, run from the crate folder.
 pub fn fleetcredit(args: &[&str]) -> Output {
+    fleetcredit_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
+}
+
+/// The fleetcredit binary, run from `dir`.
+pub fn fleetcredit_in(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_fleetcredit"))
         .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(dir)
         .output()
         .expect("the binary runs")
 }

@@ -137,26 +137,18 @@ impl World {
         let from = self.robot_cell(id);
         let avoid = self.robots[id].nav.avoid_others;
         // Routing around the others: a cell is blocked if standing on its centre would
-        // overlap another robot (with a margin), except the cell the robot is in.
-        let others: Vec<(f32, f32)> = if avoid {
-            RobotId::all(self.robots.len())
-                .filter(|&j| j != id)
-                .map(|j| self.robots[j].world_from_robot)
-                .collect()
-        } else {
-            Vec::new()
-        };
+        // overlap another robot (with a margin), except the cell the robot is in. The blocked
+        // cells are found once per plan around each other robot (the same test, cell by
+        // cell) rather than by testing every robot at every cell the search expands.
         let clearance = 3.0 * self.config().robots.radius_m as f32;
-        // The blocked cells, found once per plan around each other robot (the cells whose
-        // centre is within the clearance, by the same test cell by cell) rather than by
-        // testing every robot at every cell the search expands.
+        let span = |v: f32| {
+            let low = (v - clearance - 0.5).floor() as i64 - 1;
+            let high = (v + clearance - 0.5).ceil() as i64 + 1;
+            (low.max(0) as usize)..=(high.max(0) as usize)
+        };
         let mut near: Vec<Cell> = Vec::new();
-        for &(x, y) in &others {
-            let span = |v: f32| {
-                let low = (v - clearance - 0.5).floor() as i64 - 1;
-                let high = (v + clearance - 0.5).ceil() as i64 + 1;
-                (low.max(0) as usize)..=(high.max(0) as usize)
-            };
+        for j in RobotId::all(self.robots.len()).filter(|&j| avoid && j != id) {
+            let (x, y) = self.robots[j].world_from_robot;
             for row in span(y) {
                 for col in span(x) {
                     let c = Cell { col, row };
