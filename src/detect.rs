@@ -26,7 +26,7 @@ use crate::credit::ground_truth::shapley_of_values;
 use crate::env::WarehouseAction;
 use crate::env::WarehouseEnv;
 use crate::experiment::DetectorConfig;
-pub use crate::experiment::DetectorRule;
+pub use crate::experiment::{DetectorRule, Knockouts};
 use crate::interrupt::{self, Interrupted};
 use crate::policy::{Coalition, FleetPolicy, ForceWork, Knockout};
 use crate::rollout::{EpisodeSummary, Observer, run_episode, run_episode_observed};
@@ -51,6 +51,8 @@ pub struct Detector {
     pub idle_threshold: f64,
     /// Under the contribution rule, if given, a freeloader's knockout marginal is below this.
     pub contribution_threshold: Option<f64>,
+    /// Which robots get knockout episodes.
+    pub knockouts: Knockouts,
 }
 
 impl Detector {
@@ -60,6 +62,7 @@ impl Detector {
             rule: config.rule,
             idle_threshold: config.idle_threshold,
             contribution_threshold: config.contribution_threshold,
+            knockouts: config.knockouts,
         }
     }
 
@@ -69,6 +72,7 @@ impl Detector {
             rule: DetectorRule::Idle,
             idle_threshold,
             contribution_threshold: None,
+            knockouts: Knockouts::All,
         }
     }
 
@@ -113,7 +117,7 @@ impl Detector {
     pub fn judge(
         &self,
         episodes: Vec<EpisodeSummary>,
-        knockout_marginal: Option<Vec<f64>>,
+        knockout_marginal: Option<Vec<Option<f64>>>,
         idle_value: Option<Vec<Option<f64>>>,
     ) -> Detection {
         let robots = episodes.first().map_or(0, |e| e.robots.len());
@@ -126,7 +130,7 @@ impl Detector {
             .filter(|&id| {
                 self.is_freeloader(
                     idle_fraction[id],
-                    knockout_marginal.as_ref().map(|k| k[id]),
+                    knockout_marginal.as_ref().and_then(|k| k[id]),
                     idle_value[id],
                 )
             })
@@ -190,8 +194,9 @@ pub struct Detection {
     pub episodes: Vec<EpisodeSummary>,
     /// Per robot, averaged over the episodes.
     pub idle_fraction: Vec<f64>,
-    /// Per robot: mean team return as is minus with that robot parked all episode.
-    pub knockout_marginal: Option<Vec<f64>>,
+    /// Per robot: mean team return as is minus with that robot parked all episode (`None`
+    /// for a robot not knocked out: with `knockouts = "candidates"`, one not idle).
+    pub knockout_marginal: Option<Vec<Option<f64>>>,
     /// The freeloaders under [`Detection::rule`], by id.
     pub freeloaders: Vec<usize>,
     /// Per robot: for an idle robot, measured with the knockout marginals, the mean team
@@ -210,16 +215,17 @@ impl Detection {
             .map(|&robot| Flag {
                 robot,
                 idle_fraction: self.idle_fraction[robot],
-                knockout_marginal: self.knockout_marginal.as_ref().map(|k| k[robot]),
+                knockout_marginal: self.knockout_marginal.as_ref().and_then(|k| k[robot]),
                 idle_value: self.idle_value[robot],
             })
             .collect()
     }
 }
 
-/// Evaluates `policy` on `seeds` (at least one) and, if `knockout`, each robot's knockout
-/// marginal; `first_episode` watches the episode of `seeds[0]` (the one a recording shows).
-/// Stops between episodes when an interrupt is requested.
+/// Evaluates `policy` on `seeds` (at least one) and, if `knockout`, the knockout marginals
+/// and idling values the detector's rule reads; `first_episode` watches the episode of
+/// `seeds[0]` (the one a recording shows). Stops between episodes when an interrupt is
+/// requested.
 pub fn detect(
     statics: &Arc<Statics>,
     detector: Detector,
@@ -235,19 +241,23 @@ pub fn detect(
         seeds,
         knockout,
         first_episode,
-        &|| {},
+        &|_| {},
     )
 }
 
-/// The episodes [`detect`] runs for `seeds` before the idle robots' forced-work episodes
-/// (one per idle robot and seed, with the knockout marginals): one per seed, and one per
-/// robot and seed for the knockout marginals.
-pub fn episodes_to_run(robots: usize, seeds: usize, knockout: bool) -> usize {
-    seeds * (1 + if knockout { robots } else { 0 })
+/// What [`detect_with_progress`] tells its progress bar.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Progress {
+    /// This many more episodes are to run (said before they start).
+    Planned(usize),
+    /// One episode finished.
+    Done,
 }
 
-/// [`detect`], calling `done` after every episode it runs (from any thread), for a progress
-/// bar.
+/// [`detect`], telling `progress` what it plans and each episode it finishes (from any
+/// thread), for a progress bar: first the evaluation episodes, then the knockout episodes
+/// (one per seed and robot, or per seed and idle robot with `knockouts = "candidates"`), then
+/// the idle robots' forced-work episodes (one per seed and idle robot).
 pub fn detect_with_progress(
     statics: &Arc<Statics>,
     detector: Detector,
@@ -255,18 +265,19 @@ pub fn detect_with_progress(
     seeds: &[u64],
     knockout: bool,
     first_episode: &mut (impl Observer<WarehouseEnv> + Send),
-    done: &(dyn Fn() + Sync),
+    progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Detection, Interrupted> {
     let episode = |policy: &dyn FleetPolicy<WarehouseEnv>, seed: u64| {
         interrupt::check()?;
         let summary = run_episode(statics, policy, seed);
-        done();
+        progress(Progress::Done);
         Ok(summary)
     };
+    progress(Progress::Planned(seeds.len()));
     let (first, rest) = rayon::join(
         || {
             let summary = run_episode_observed(statics, policy, seeds[0], first_episode);
-            done();
+            progress(Progress::Done);
             summary
         },
         || {
@@ -278,70 +289,73 @@ pub fn detect_with_progress(
     );
     let episodes: Vec<EpisodeSummary> = std::iter::once(first).chain(rest?).collect();
     interrupt::check()?;
-    let knockout_marginal = if knockout {
-        let robots = statics.config().robots.count;
-        let jobs: Vec<(usize, usize)> = (0..robots)
-            .flat_map(|r| (0..seeds.len()).map(move |k| (r, k)))
-            .collect();
-        let knocked: Vec<f64> = jobs
-            .par_iter()
-            .map(|&(robot, k)| {
-                let knocked_out = Knockout {
-                    inner: policy,
-                    robot,
-                };
-                episode(&knocked_out, seeds[k]).map(|e| e.team_return)
-            })
-            .collect::<Result<_, _>>()?;
-        Some(
-            (0..robots)
-                .map(|r| {
-                    (0..seeds.len())
-                        .map(|k| episodes[k].team_return - knocked[r * seeds.len() + k])
-                        .sum::<f64>()
-                        / seeds.len() as f64
-                })
-                .collect(),
-        )
-    } else {
-        None
-    };
-    let idle: Vec<usize> = (0..statics.config().robots.count)
+    let robots = statics.config().robots.count;
+    let idle: Vec<usize> = (0..robots)
         .filter(|&id| detector.is_idle(idle_fraction(&episodes, id)))
         .collect();
-    let idle_value = if knockout {
-        // Each idle robot made to work, on every seed.
-        let jobs: Vec<(usize, usize)> = idle
-            .iter()
-            .flat_map(|&r| (0..seeds.len()).map(move |k| (r, k)))
-            .collect();
-        let worked: Vec<f64> = jobs
-            .par_iter()
-            .map(|&(robot, k)| {
-                let working = ForceWork {
-                    inner: policy,
-                    robot,
-                    action: WarehouseAction::Pick as usize,
-                };
-                episode(&working, seeds[k]).map(|e| e.team_return)
-            })
-            .collect::<Result<_, _>>()?;
-        let n = seeds.len();
-        let mut values = vec![None; statics.config().robots.count];
-        for (j, &robot) in idle.iter().enumerate() {
-            values[robot] = Some(
-                (0..n)
-                    .map(|k| episodes[k].team_return - worked[j * n + k])
-                    .sum::<f64>()
-                    / n as f64,
-            );
-        }
-        Some(values)
-    } else {
-        None
+    if !knockout {
+        return Ok(detector.judge(episodes, None, None));
+    }
+    let knocked: Vec<usize> = match detector.knockouts {
+        Knockouts::All => (0..robots).collect(),
+        Knockouts::Candidates => idle.clone(),
     };
-    let detection = detector.judge(episodes, knockout_marginal, idle_value);
-    Ok(detection)
+    let gaps = |who: &[usize], variant: &(dyn Fn(usize, u64) -> f64 + Sync)| {
+        mean_gaps(&episodes, seeds, who, robots, variant, progress)
+    };
+    let knockout_marginal = gaps(&knocked, &|robot, seed| {
+        let knocked_out = Knockout {
+            inner: policy,
+            robot,
+        };
+        run_episode(statics, &knocked_out, seed).team_return
+    })?;
+    // Each idle robot made to work, on every seed.
+    let idle_value = gaps(&idle, &|robot, seed| {
+        let working = ForceWork {
+            inner: policy,
+            robot,
+            action: WarehouseAction::Pick as usize,
+        };
+        run_episode(statics, &working, seed).team_return
+    })?;
+    Ok(detector.judge(episodes, Some(knockout_marginal), Some(idle_value)))
+}
+
+/// Per robot of `who` (`None` for the others): the team return of `as_is` minus the team
+/// return `variant(robot, seed)` gives, averaged over the seeds (common random numbers: the
+/// seeds of the episodes as is).
+fn mean_gaps(
+    as_is: &[EpisodeSummary],
+    seeds: &[u64],
+    who: &[usize],
+    robots: usize,
+    variant: &(dyn Fn(usize, u64) -> f64 + Sync),
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<Vec<Option<f64>>, Interrupted> {
+    let n = seeds.len();
+    progress(Progress::Planned(who.len() * n));
+    let jobs: Vec<(usize, usize)> = who
+        .iter()
+        .flat_map(|&r| (0..n).map(move |k| (r, k)))
+        .collect();
+    let returns: Vec<f64> = jobs
+        .par_iter()
+        .map(|&(robot, k)| {
+            interrupt::check()?;
+            let team_return = variant(robot, seeds[k]);
+            progress(Progress::Done);
+            Ok(team_return)
+        })
+        .collect::<Result<_, Interrupted>>()?;
+    let mut values = vec![None; robots];
+    for (j, &robot) in who.iter().enumerate() {
+        let gap: f64 = (0..n)
+            .map(|k| as_is[k].team_return - returns[j * n + k])
+            .sum();
+        values[robot] = Some(gap / n as f64);
+    }
+    Ok(values)
 }
 
 /// Everything the detector reads of one robot over a fleet's evaluation episodes.

@@ -169,7 +169,7 @@ impl FleetReport {
                     .fold(0.0, f64::max),
                 idle: detection.idle.contains(&id),
                 freeloader: detection.freeloaders.contains(&id),
-                knockout_marginal: detection.knockout_marginal.as_ref().map(|k| k[id]),
+                knockout_marginal: detection.knockout_marginal.as_ref().and_then(|k| k[id]),
                 idle_value: detection.idle_value[id],
                 episode_shapley: detection.episode_shapley.as_ref().map(|v| v.value[id]),
                 episode_shapley_se: detection.episode_shapley.as_ref().map(|v| v.std_error[id]),

@@ -27,3 +27,4 @@ mod sweep_command;
 mod training;
 mod tune_command;
 mod unprivileged;
+mod zones;

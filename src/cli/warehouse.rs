@@ -7,7 +7,7 @@ use super::{
     stored_fleet_inputs,
 };
 use crate::credit::CreditKind;
-use crate::detect::{Detector, detect_with_progress, episodes_to_run};
+use crate::detect::{self, Detector, detect_with_progress};
 use crate::env::WarehouseEnv;
 use crate::experiment::Experiment;
 use crate::interrupt::Interrupted;
@@ -89,8 +89,7 @@ pub(super) fn scripted(args: &RunArgs, experiment: Experiment) -> Result<(), Cli
     let env = WarehouseEnv::new(Arc::clone(&statics), seeds[0]);
     let mut capture = recorder.is_some().then(|| EpisodeCapture::new(&env));
     // A progress bar for runs long enough to want one.
-    let total = episodes_to_run(count, seeds.len(), true);
-    let bar = ProgressBar::new(total as u64).with_style(
+    let bar = ProgressBar::new(0).with_style(
         ProgressStyle::with_template("evaluating [{bar:30}] {pos}/{len} episodes, {elapsed}")
             .expect("valid template")
             .progress_chars("=> "),
@@ -102,7 +101,10 @@ pub(super) fn scripted(args: &RunArgs, experiment: Experiment) -> Result<(), Cli
         &seeds,
         true,
         &mut capture,
-        &|| bar.inc(1),
+        &|p| match p {
+            detect::Progress::Planned(n) => bar.inc_length(n as u64),
+            detect::Progress::Done => bar.inc(1),
+        },
     );
     bar.finish_and_clear();
     let detection = detection?;

@@ -92,7 +92,7 @@ impl MultiAgentEnv for WarehouseEnv {
     fn state_dim(&self) -> usize {
         let layout = &self.world.statics().scenario.layout;
         STATE_PER_ROBOT * self.n_agents()
-            + STATE_PER_ORDER * self.world.config().orders.max_pending
+            + STATE_PER_ORDER * self.world.config().queue_capacity()
             + layout.charging_pads.len()
             + STATE_TEAM
     }
@@ -111,7 +111,8 @@ impl MultiAgentEnv for WarehouseEnv {
 
     /// Battery fraction, free flag, pending-order fraction, path distance to the nearest
     /// order and to the nearest free pad (1 = none), free-pad fraction, on-pad flag,
-    /// position, time remaining, full-battery flag.
+    /// position, time remaining, full-battery flag. Orders and pads are the robot's home
+    /// zone's (`[zones]`; the whole floor's with one zone).
     fn observe(&self, agent: usize, out: &mut [f32]) {
         let w = &self.world;
         let cfg = w.config();
@@ -124,10 +125,12 @@ impl MultiAgentEnv for WarehouseEnv {
         out[0] = battery;
         out[1] = (robot.task == Task::Free) as u8 as f32;
         // At most 1: a stranded robot's order goes back to a queue that may be full.
-        out[2] = (w.orders().pending().len() as f32 / cfg.orders.max_pending as f32).min(1.0);
+        let home = w.statics().zones.home(id);
+        out[2] = (w.pending_in(home) as f32 / cfg.orders.max_pending as f32).min(1.0);
         out[3] = w.nearest_order_m(id).map_or(1.0, |d| d / diameter);
         out[4] = w.nearest_free_pad_m(id).map_or(1.0, |d| d / diameter);
-        out[5] = w.free_pad_count() as f32 / layout.charging_pads.len() as f32;
+        let (free_pads, pads) = w.home_pads(id);
+        out[5] = free_pads as f32 / pads as f32;
         out[6] = (layout.kind(w.robot_cell(id)) == CellKind::ChargingPad) as u8 as f32;
         out[7] = x / layout.width as f32;
         out[8] = y / layout.height as f32;
@@ -140,8 +143,8 @@ impl MultiAgentEnv for WarehouseEnv {
     ///   (the order's pick face, the drop point or the pad; zeros and a 0 flag when none) and
     ///   its task timer (seconds left of picking, dropping, dwelling or parking, over the
     ///   longest of those times);
-    /// - per pending-order slot (`orders.max_pending` of them, oldest first): present, pick
-    ///   face position;
+    /// - per pending-order slot (`orders.max_pending` times the zones, oldest first): present,
+    ///   pick face position;
     /// - per charging pad: held by a robot;
     /// - pending-order fraction, free-pad fraction, time remaining.
     ///
@@ -195,7 +198,7 @@ impl MultiAgentEnv for WarehouseEnv {
             o[k + 2] = until_s.map_or(0.0, |u| ((u - now) / longest_timer).clamp(0.0, 1.0) as f32);
         }
         let mut at = w.robots().len() * STATE_PER_ROBOT;
-        for slot in 0..cfg.orders.max_pending {
+        for slot in 0..cfg.queue_capacity() {
             let o = &mut out[at..at + STATE_PER_ORDER];
             match w.orders().pending().get(slot) {
                 Some(&order) => {
@@ -211,7 +214,7 @@ impl MultiAgentEnv for WarehouseEnv {
             at += 1;
         }
         let t = &mut out[at..at + STATE_TEAM];
-        t[0] = (w.orders().pending().len() as f32 / cfg.orders.max_pending as f32).min(1.0);
+        t[0] = (w.orders().pending().len() as f32 / cfg.queue_capacity() as f32).min(1.0);
         t[1] = w.free_pad_count() as f32 / layout.charging_pads.len() as f32;
         t[2] = (1.0 - w.time_s() / cfg.episode_s).max(0.0) as f32;
     }

@@ -397,6 +397,29 @@ pub struct DetectorConfig {
     /// in the reward's units (1 is one order's value in every bundled scenario).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contribution_threshold: Option<f64>,
+    /// Which robots get knockout episodes: `all` (the default) or `candidates`, the idle
+    /// robots only (the only ones the rule can flag, so the same freeloaders at a cost that
+    /// follows the idle robots, not the fleet; the others' knockout marginals go unmeasured).
+    #[serde(skip_serializing_if = "Knockouts::is_all")]
+    pub knockouts: Knockouts,
+}
+
+/// Which robots the detector knocks out (`[detector] knockouts`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Knockouts {
+    /// Every robot: every knockout marginal measured.
+    #[default]
+    All,
+    /// The idle robots only.
+    Candidates,
+}
+
+impl Knockouts {
+    /// Whether every robot is knocked out.
+    pub fn is_all(&self) -> bool {
+        *self == Knockouts::All
+    }
 }
 
 impl Default for DetectorConfig {
@@ -405,6 +428,7 @@ impl Default for DetectorConfig {
             rule: DetectorRule::Contribution,
             idle_threshold: 0.1,
             contribution_threshold: None,
+            knockouts: Knockouts::All,
         }
     }
 }

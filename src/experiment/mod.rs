@@ -15,7 +15,8 @@ mod config;
 mod seeds;
 
 pub use config::{
-    DetectorConfig, DetectorRule, HeuristicConfig, ModuleSettings, Reference, TrainingConfig,
+    DetectorConfig, DetectorRule, HeuristicConfig, Knockouts, ModuleSettings, Reference,
+    TrainingConfig,
 };
 pub use seeds::Seeds;
 

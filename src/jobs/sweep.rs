@@ -42,8 +42,9 @@ pub struct SweepRow {
     pub train_seconds: f64,
     /// Every robot's idle fraction, by id.
     pub idle_fractions: Vec<f64>,
-    /// Every robot's knockout marginal (team return as is minus with it parked), by id.
-    pub knockout_marginals: Vec<f64>,
+    /// Every robot's knockout marginal (team return as is minus with it parked), by id
+    /// (`None` for a robot not knocked out).
+    pub knockout_marginals: Vec<Option<f64>>,
     /// Decisions the training episodes played.
     pub decisions_played: u64,
     /// Decisions the module re-simulated in counterfactual branches besides (0 for the
@@ -78,11 +79,7 @@ pub fn sweep_cell(
         version: made_under.version,
         settings: made_under.settings,
         idle_fractions: report.robots.iter().map(|r| r.idle_fraction).collect(),
-        knockout_marginals: report
-            .robots
-            .iter()
-            .map(|r| r.knockout_marginal.unwrap_or(0.0))
-            .collect(),
+        knockout_marginals: report.robots.iter().map(|r| r.knockout_marginal).collect(),
         idle_robots: report.idle.len(),
         module,
         episodes: budget,

@@ -278,7 +278,11 @@ pub fn row_line(row: &SweepRow) -> String {
         row.team_return,
         row.train_seconds,
         list(&row.idle_fractions, 4),
-        list(&row.knockout_marginals, 3),
+        row.knockout_marginals
+            .iter()
+            .map(|k| k.map_or(String::new(), |k| format!("{k:.3}")))
+            .collect::<Vec<_>>()
+            .join(";"),
         row.decisions_played,
         row.decisions_simulated
     )
@@ -311,7 +315,14 @@ pub fn parse_row(line: &str) -> Result<SweepRow, String> {
         team_return: f[6].parse().map_err(|_| bad("return"))?,
         train_seconds: f[7].parse().map_err(|_| bad("train_seconds"))?,
         idle_fractions: list(f[8], "idle_fractions")?,
-        knockout_marginals: list(f[9], "knockout_marginals")?,
+        // An empty entry: a robot not knocked out (`[detector] knockouts = "candidates"`).
+        knockout_marginals: f[9]
+            .split(';')
+            .map(|x| match x {
+                "" => Ok(None),
+                x => x.parse().map(Some).map_err(|_| bad("knockout_marginals")),
+            })
+            .collect::<Result<_, _>>()?,
         decisions_played: f[10].parse().map_err(|_| bad("decisions_played"))?,
         decisions_simulated: f[11].parse().map_err(|_| bad("decisions_simulated"))?,
     }
@@ -352,7 +363,12 @@ impl SweepRow {
                 self.knockout_marginals.len()
             ));
         }
-        if let Some(k) = self.knockout_marginals.iter().find(|k| !k.is_finite()) {
+        if let Some(k) = self
+            .knockout_marginals
+            .iter()
+            .flatten()
+            .find(|k| !k.is_finite())
+        {
             return Err(format!("a knockout marginal of {k} is not finite"));
         }
         for (what, n) in [

@@ -115,9 +115,9 @@ impl FleetPolicy<WarehouseEnv> for ScriptedPolicy {
                         let battery = world.robot(id).battery;
                         let capacity = world.statics().class(id).capacity;
                         let low = battery < charge_below * capacity;
-                        // Low with every pad taken: keep working while above half the
-                        // threshold, else queue for a pad.
-                        let pad_free = world.free_pad_count() > 0;
+                        // Low with every pad of its zone taken: keep working while above
+                        // half the threshold, else queue for a pad.
+                        let pad_free = world.home_pads(id).0 > 0;
                         let can_work =
                             !low || (!pad_free && battery > 0.5 * charge_below * capacity);
                         if can_work && has(WarehouseAction::Pick) {

@@ -89,6 +89,18 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../experiments/warehouse32.toml"),
     ),
     (
+        "experiments/warehouse64.toml",
+        include_str!("../../experiments/warehouse64.toml"),
+    ),
+    (
+        "experiments/warehouse128.toml",
+        include_str!("../../experiments/warehouse128.toml"),
+    ),
+    (
+        "experiments/warehouse256.toml",
+        include_str!("../../experiments/warehouse256.toml"),
+    ),
+    (
         "experiments/warehouse8-battery.toml",
         include_str!("../../experiments/warehouse8-battery.toml"),
     ),

@@ -34,6 +34,56 @@ pub struct ScenarioConfig {
     pub orders: OrderConfig,
     /// Weights of the one shared team reward (`[reward]`).
     pub reward: RewardConfig,
+    /// The floor's zones (`[zones]`; one zone, the whole floor, when absent).
+    #[serde(default, skip_serializing_if = "ZoneGrid::is_single")]
+    pub zones: ZoneGrid,
+}
+
+/// The floor cut into zones (`[zones]`): the map inside its outer ring divided into `columns`
+/// x `rows` equal rectangles, numbered row by row. A robot works in the zone it starts in (its
+/// home zone): it picks only that zone's orders, drops at that zone's drop points and charges
+/// on that zone's pads. Orders arrive at random faces of the whole floor, and each zone keeps
+/// its own queue of at most `orders.max_pending`. With one zone (the default) the whole floor
+/// is one zone and nothing is local.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub struct ZoneGrid {
+    /// Zones across the map.
+    pub columns: usize,
+    /// Zones down the map.
+    pub rows: usize,
+}
+
+impl Default for ZoneGrid {
+    fn default() -> Self {
+        ZoneGrid {
+            columns: 1,
+            rows: 1,
+        }
+    }
+}
+
+impl ZoneGrid {
+    /// How many zones.
+    pub fn count(&self) -> usize {
+        self.columns * self.rows
+    }
+
+    /// Whether the floor is one zone.
+    pub fn is_single(&self) -> bool {
+        self.count() == 1
+    }
+
+    /// The zone (numbered row by row) of cell (`col`, `row`) on a map `width` x `height`
+    /// cells: the cells inside the outer ring are cut into equal rectangles, the ring itself
+    /// belongs to the nearest zone.
+    pub fn zone_of(&self, col: usize, row: usize, width: usize, height: usize) -> usize {
+        let band = |at: usize, cells: usize, parts: usize| {
+            let inner = cells.saturating_sub(2).max(1);
+            (at.saturating_sub(1) * parts / inner).min(parts - 1)
+        };
+        band(row, height, self.rows) * self.columns + band(col, width, self.columns)
+    }
 }
 
 /// The robots: how many, how big, how fast, and how they navigate.
@@ -446,6 +496,8 @@ impl ScenarioConfig {
             false,
         )?;
         count("orders.max_pending", o.max_pending, 1, usize::MAX)?;
+        count("zones.columns", self.zones.columns, 1, MAX_ZONES_ACROSS)?;
+        count("zones.rows", self.zones.rows, 1, MAX_ZONES_ACROSS)?;
         not_above(
             "orders.initial_pending",
             o.initial_pending,
@@ -479,15 +531,59 @@ impl ScenarioConfig {
         Ok(())
     }
 
-    /// Checks the values that depend on the layout: the order queue holds at most one order
-    /// per pick face.
+    /// Orders that can wait at once over the whole floor: `orders.max_pending` in every zone.
+    pub fn queue_capacity(&self) -> usize {
+        self.orders.max_pending * self.zones.count()
+    }
+
+    /// Checks the values that depend on the layout: every zone is a whole small warehouse
+    /// (a pick face, a drop point, a charging pad and a robot start among the fleet's), and
+    /// a zone's queue holds at most one order per pick face of the zone.
     pub fn validate_against(&self, layout: &super::Layout) -> Result<(), RangeViolation> {
-        let faces = layout.pick_faces.len();
+        let zones = self.zones;
+        let zone = |c: &super::Cell| zones.zone_of(c.col, c.row, layout.width, layout.height);
+        let mut counts = vec![[0usize; 4]; zones.count()];
+        let starts = &layout.robot_starts[..self.robots.count.min(layout.robot_starts.len())];
+        for (k, cells) in [
+            &layout.pick_faces,
+            &layout.drop_points,
+            &layout.charging_pads,
+            &starts.to_vec(),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            for c in cells {
+                counts[zone(c)][k] += 1;
+            }
+        }
+        let what = [
+            "pick face ('P')",
+            "drop point ('D')",
+            "charging pad ('C')",
+            "robot start ('S') of the fleet's",
+        ];
+        for (z, n) in counts.iter().enumerate() {
+            if let Some(k) = n.iter().position(|&n| n == 0) {
+                return Err(RangeViolation {
+                    field: "zones",
+                    message: format!(
+                        "zone {z} (column {}, row {} of {} x {}) has no {}: every zone needs a pick face, a drop point, a charging pad and a robot",
+                        z % zones.columns,
+                        z / zones.columns,
+                        zones.columns,
+                        zones.rows,
+                        what[k]
+                    ),
+                });
+            }
+        }
+        let fewest_faces = counts.iter().map(|n| n[0]).min().unwrap_or(0);
         super::limits::count(
             "orders.max_pending",
             self.orders.max_pending,
             1,
-            faces.max(1),
+            fewest_faces.max(1),
         )
     }
 }

@@ -51,6 +51,8 @@ pub const MAX_GRAD_CLIP: f64 = 1e6;
 pub const MAX_AGENTS: usize = 4_096;
 /// The most plays of an effort game per learner.
 pub const MAX_PLAYS: usize = 10_000_000;
+/// The most zones across (or down) a floor.
+pub const MAX_ZONES_ACROSS: usize = 256;
 /// The most seeds of a sweep or a study.
 pub const MAX_SEEDS: u64 = 10_000;
 

@@ -11,7 +11,7 @@ pub mod zoned;
 
 pub use config::{
     BatteryConfig, CreditKind, CriticHeads, OrderConfig, RangeViolation, RewardConfig, RobotClass,
-    RobotClassConfig, RobotConfig, ScenarioConfig, UnknownCreditKind,
+    RobotClassConfig, RobotConfig, ScenarioConfig, UnknownCreditKind, ZoneGrid,
 };
 pub use effort::{EffortConfig, EffortTraining, GameConfig, ScalingConfig, StudyMethod};
 pub use layout::{Cell, CellKind, Layout, LayoutProblem};

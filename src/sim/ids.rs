@@ -58,6 +58,11 @@ id!(
     DropId,
     "drop point "
 );
+id!(
+    /// A zone of the floor (`[zones]`): numbered row by row.
+    ZoneId,
+    "zone "
+);
 
 /// A table of the world indexed by a typed id (`robots[id]`, `pad_claims[pad]`).
 macro_rules! index_by {

@@ -2,6 +2,7 @@
 
 use super::grid::NavGrid;
 use super::physics::PhysicsState;
+use super::zones::Zones;
 use crate::scenario::{RobotClass, Scenario, ScenarioConfig};
 
 /// What never changes during an episode: the scenario, the navigation graph and the
@@ -21,6 +22,8 @@ pub struct Statics {
     /// Every robot's own speed, capacity and drain, by id (the fleet's unless the scenario has
     /// `[[robots.classes]]`).
     pub classes: Vec<RobotClass>,
+    /// The floor's zones: each robot's home zone and what each zone holds.
+    pub zones: Zones,
 }
 
 impl Statics {
@@ -28,6 +31,7 @@ impl Statics {
     pub fn new(scenario: Scenario) -> Statics {
         let cfg = &scenario.config;
         let grid = NavGrid::new(&scenario.layout);
+        let zones = Zones::new(&scenario);
         let starts = &scenario.layout.robot_starts[..cfg.robots.count];
         let classes = cfg.robot_classes();
         // Continuous collision detection is decided by the fastest robot.
@@ -50,6 +54,7 @@ impl Statics {
             ticks_per_decision,
             episode_ticks,
             classes,
+            zones,
         }
     }
 

@@ -13,7 +13,7 @@ use super::nav::Nav;
 use super::orders::OrderBook;
 use super::physics::{PhysicsScratch, PhysicsState};
 use super::robot::{Robot, RobotTally, Task};
-use super::{OrderId, PadId, RobotId};
+use super::{OrderId, PadId, RobotId, ZoneId};
 use crate::scenario::{Cell, CellKind, ScenarioConfig};
 use parry2d::bounding_volume::Aabb;
 use parry2d::math::Vector;
@@ -127,6 +127,8 @@ pub struct World {
     pending_s: f64,
     /// Scratch: each robot's velocity command of the current tick.
     commanded: Vec<(f32, f32)>,
+    /// Scratch: whether an order waits in each zone, this tick.
+    waiting_zones: Vec<bool>,
 }
 
 impl World {
@@ -166,11 +168,14 @@ impl World {
             tick: 0,
             pending_s: 0.0,
             commanded: Vec::new(),
+            waiting_zones: Vec::new(),
             statics,
         };
         let mut events = Vec::new();
-        for _ in 0..world.config().orders.initial_pending {
-            world.place_order(0.0, &mut events);
+        for zone in ZoneId::all(world.statics.zones.count()) {
+            for _ in 0..world.config().orders.initial_pending {
+                world.place_order_in(zone, 0.0, &mut events);
+            }
         }
         world
     }
@@ -276,12 +281,12 @@ impl World {
         let pads = &self.statics.scenario.layout.charging_pads;
         let mut on = vec![(0u32, RobotId::new(0)); pads.len()];
         for j in RobotId::all(self.robots.len()) {
-            let cell = self.robot_cell(j);
-            if let Some(p) = pads.iter().position(|&c| c == cell) {
-                if on[p].0 == 0 {
-                    on[p].1 = j;
+            if let Some(p) = self.statics.zones.pad_at(self.robot_cell(j)) {
+                let on = &mut on[p.index()];
+                if on.0 == 0 {
+                    on.1 = j;
                 }
-                on[p].0 += 1;
+                on.0 += 1;
             }
         }
         on
@@ -295,7 +300,8 @@ impl World {
             let (count, first) = occupancy[p.index()];
             count > 1 || (count == 1 && first != id)
         };
-        let free = PadId::all(pads.len())
+        let home = self.statics.zones.home(id);
+        let free = (self.statics.zones.pads(home).iter().copied())
             .filter(|&p| self.pad_claims[p].is_none() && !occupied(p))
             .map(|p| (pads[p.index()], p));
         let (_, pad) = self.statics.grid.nearest(self.robot_cell(id), free)?;
@@ -341,12 +347,19 @@ impl World {
         let after = self.time_s();
 
         let mut out = TickOutcome::default();
-        let orders_waiting = !self.orders.pending().is_empty();
-        if orders_waiting {
+        if !self.orders.pending().is_empty() {
             self.pending_s += dt;
+        }
+        // Idle time counts while an order waits in the robot's own zone.
+        let mut waiting_zones = std::mem::take(&mut self.waiting_zones);
+        waiting_zones.clear();
+        waiting_zones.resize(statics.zones.count(), false);
+        for &o in self.orders.pending() {
+            waiting_zones[statics.zones.of(self.orders.get(o).face).index()] = true;
         }
         for (k, &(vx, vy)) in commanded.iter().enumerate() {
             let id = RobotId::new(k);
+            let orders_waiting = waiting_zones[statics.zones.home(id).index()];
             let previous = self.robots[id].world_from_robot;
             let world_from_robot = self.physics.robot_position(k);
             let robot = &mut self.robots[id];
@@ -397,6 +410,7 @@ impl World {
             self.tally_time(id, orders_waiting, dt);
         }
         self.commanded = commanded;
+        self.waiting_zones = waiting_zones;
         out
     }
 
@@ -462,19 +476,47 @@ impl World {
         self.pad_claims.iter().filter(|c| c.is_none()).count()
     }
 
+    /// Robot `id`'s home zone's pads: how many nobody holds, and how many there are.
+    pub fn home_pads(&self, id: RobotId) -> (usize, usize) {
+        let pads = self.statics.zones.pads(self.statics.zones.home(id));
+        let free = pads.iter().filter(|&&p| self.pad_claims[p].is_none());
+        (free.count(), pads.len())
+    }
+
+    /// Unclaimed orders waiting in zone `zone`.
+    pub fn pending_in(&self, zone: ZoneId) -> usize {
+        let zones = &self.statics.zones;
+        if zones.count() == 1 {
+            return self.orders.pending().len();
+        }
+        let pending = self.orders.pending().iter();
+        pending
+            .filter(|&&o| zones.of(self.orders.get(o).face) == zone)
+            .count()
+    }
+
     /// Path length (m) from robot `id` to the nearest unclaimed order's face.
     pub fn nearest_order_m(&self, id: RobotId) -> Option<f32> {
         self.nearest_order(id).map(|(metres, _)| metres)
     }
 
-    /// The unclaimed order whose face robot `id` reaches by the shortest path, with that
-    /// path's length (m): the order a Pick claims (the first of equals, in queue order).
+    /// The unclaimed order of its home zone whose face robot `id` reaches by the shortest
+    /// path, with that path's length (m): the order a Pick claims (the first of equals, in
+    /// queue order).
     pub fn nearest_order(&self, id: RobotId) -> Option<(f32, OrderId)> {
-        let waiting = self.orders.pending().iter();
-        self.statics.grid.nearest(
-            self.robot_cell(id),
-            waiting.map(|&o| (self.orders.get(o).face, o)),
-        )
+        let zones = &self.statics.zones;
+        let home = zones.home(id);
+        let waiting = self
+            .orders
+            .pending()
+            .iter()
+            .map(|&o| (self.orders.get(o).face, o));
+        let here = self.robot_cell(id);
+        if zones.count() == 1 {
+            return self.statics.grid.nearest(here, waiting);
+        }
+        let local = waiting.filter(|&(face, _)| zones.of(face) == home);
+        self.statics.grid.nearest(here, local)
     }
 
     /// Path length (m) from robot `id` to the nearest free pad.

@@ -4,9 +4,10 @@
 use super::{Command, Event, NEEDLESS_CHARGE_FRACTION, Offered, TickOutcome, World};
 use crate::sim::Statics;
 use crate::sim::robot::Task;
-use crate::sim::{DropId, PadId, RobotId};
+use crate::sim::{PadId, RobotId, ZoneId};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
+use std::sync::Arc;
 
 impl World {
     /// Whether robot `id` may be given `cmd` now.
@@ -20,7 +21,7 @@ impl World {
         if self.robots[id].task != Task::Free {
             return Offered::default();
         }
-        let waiting = !self.orders.pending().is_empty();
+        let waiting = self.pending_in(self.statics.zones.home(id)) > 0;
         let within = self.pick_within_reserve(id);
         Offered {
             pick: waiting && within,
@@ -49,13 +50,21 @@ impl World {
             return true;
         };
         let face = self.orders.get(order).face;
-        let Some((to_drop_m, drop)) =
-            grid.nearest(face, layout.drop_points.iter().map(|&c| (c, c)))
-        else {
+        let zones = &self.statics.zones;
+        let zone = zones.of(face);
+        let drops = zones
+            .drops(zone)
+            .iter()
+            .map(|&d| layout.drop_points[d.index()]);
+        let Some((to_drop_m, drop)) = grid.nearest(face, drops.map(|c| (c, c))) else {
             return true;
         };
+        let pads = zones
+            .pads(zone)
+            .iter()
+            .map(|&p| layout.charging_pads[p.index()]);
         let to_pad_m = grid
-            .nearest(drop, layout.charging_pads.iter().map(|&c| (c, c)))
+            .nearest(drop, pads.map(|c| (c, c)))
             .map_or(0.0, |p| p.0);
         let metres = f64::from(to_face_m + to_drop_m + to_pad_m);
         let class = self.statics.class(id);
@@ -109,8 +118,8 @@ impl World {
         robot.nav.set_goal(cell);
     }
 
-    /// One Poisson arrival: at a random pick face (the next free face if that one has an open
-    /// order or a robot on it), unless the queue is full. The RNG is drawn the same way
+    /// One Poisson arrival: at a random pick face (the next free face of its zone if that one
+    /// has an open order or a robot on it), unless the zone's queue is full. The RNG is drawn the same way
     /// either way, so branches of a world share their order stream.
     pub(super) fn arrive_order(&mut self, now: f64, events: &mut Vec<Event>) {
         let rate = self.config().orders.arrival_rate_per_s;
@@ -118,16 +127,35 @@ impl World {
         self.place_order(now, events);
     }
 
-    pub(super) fn place_order(&mut self, now: f64, events: &mut Vec<Event>) {
-        let faces = &self.statics.scenario.layout.pick_faces;
+    fn place_order(&mut self, now: f64, events: &mut Vec<Event>) {
+        let statics = Arc::clone(&self.statics);
+        let faces = &statics.scenario.layout.pick_faces;
         let start = self.order_rng.random_range(0..faces.len());
-        if self.orders.pending().len() >= self.config().orders.max_pending {
+        let zone = statics.zones.of(faces[start]);
+        self.place_order_from(zone, statics.zones.face_slot(start), now, events);
+    }
+
+    /// An order at a random pick face of zone `zone` (the next free face of the zone if that
+    /// one has an open order or a robot on it), unless the zone's queue is full.
+    pub(super) fn place_order_in(&mut self, zone: ZoneId, now: f64, events: &mut Vec<Event>) {
+        let faces = self.statics.zones.faces(zone).len();
+        let slot = self.order_rng.random_range(0..faces);
+        self.place_order_from(zone, slot, now, events);
+    }
+
+    /// An order at the first free face of zone `zone` from its `slot`-th face on, unless the
+    /// zone's queue is full.
+    fn place_order_from(&mut self, zone: ZoneId, slot: usize, now: f64, events: &mut Vec<Event>) {
+        if self.pending_in(zone) >= self.config().orders.max_pending {
             self.orders.rejected += 1;
             events.push(Event::OrderRejected);
             return;
         }
-        let free_face = (0..faces.len())
-            .map(|k| faces[(start + k) % faces.len()])
+        let statics = Arc::clone(&self.statics);
+        let faces = &statics.scenario.layout.pick_faces;
+        let zone_faces = statics.zones.faces(zone);
+        let free_face = (0..zone_faces.len())
+            .map(|k| faces[zone_faces[(slot + k) % zone_faces.len()]])
             .find(|&f| {
                 !self.orders.face_has_open_order(f)
                     && !RobotId::all(self.robots.len()).any(|j| self.robot_cell(j) == f)
@@ -181,7 +209,8 @@ impl World {
             Task::Picking { order, until_s } if now >= until_s - 1e-9 => {
                 self.orders.get_mut(order).picked_s = Some(now);
                 let from = self.robot_cell(id);
-                let drop = DropId::all(layout.drop_points.len())
+                let zone = statics.zones.of(self.orders.get(order).face);
+                let drop = (statics.zones.drops(zone).iter().copied())
                     .filter_map(|d| {
                         let at = layout.drop_points[d.index()];
                         let busy = self.drop_claims[d] > 0 || self.occupied_by_other(at, id);

@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Each method's own settings on a regime: `fleetcredit tune` with 8 trials per method, tuning
+# seeds 1..=3, 80 training episodes per trial, 4 evaluation episodes per fleet. Writes
+# experiments/tuned-REGIME.toml (the leaderboard's settings) and results/tune_REGIME.{csv,txt}.
+# Run from the repository root (FLEETCREDIT names the binary, by default
+# target/release/fleetcredit; OUT the folder of the CSV and printout, by default results).
+set -euo pipefail
+B=${FLEETCREDIT:-target/release/fleetcredit}
+OUT=${OUT:-results}
+MODULES=shared,shared-td,coma,difference,mappo,ippo,vdn,qmix,shapley-q
+for r in "$@"; do
+  /usr/bin/time -f "%e s" -o $OUT/tune_${r}_time.txt \
+    $B tune --scenario $r --credit $MODULES --trials 8 --seeds 1..=3 --budgets 80 \
+      --eval-episodes 4 --out experiments/tuned-$r.toml --csv $OUT/tune_$r.csv > $OUT/tune_$r.txt
+done

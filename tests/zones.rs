@@ -1,0 +1,106 @@
+//! Zoned warehouses: every robot works in its home zone (its orders, drop points and pads),
+//! a zone that is not a whole small warehouse is refused with the zone named, and the
+//! detector's candidate-only knockouts flag what knocking out every robot flags.
+
+use crate::common;
+
+use fleetcredit::detect::{Knockouts, detect};
+use fleetcredit::policy::{FleetPolicy, Loiterers, ScriptedKind, ScriptedPolicy};
+use fleetcredit::rollout::run_episode_with;
+use fleetcredit::sim::{RobotId, Task};
+
+#[test]
+fn robots_take_orders_drops_and_pads_of_their_own_zone_only() {
+    let statics = common::statics("warehouse64");
+    let zones = &statics.zones;
+    assert_eq!(zones.count(), 8);
+    let layout = &statics.scenario.layout;
+    let policy = ScriptedPolicy::new(ScriptedKind::Heuristic, &common::heuristic("warehouse64"));
+    let mut checked = 0usize;
+    let summary = run_episode_with(&statics, &policy, 7, |w| {
+        for id in RobotId::all(w.robots().len()) {
+            let home = zones.home(id);
+            let robot = w.robot(id);
+            let goal = match robot.task {
+                Task::ToPick { order } | Task::Picking { order, .. } => {
+                    Some(w.orders().get(order).face)
+                }
+                Task::ToDrop { drop, .. } | Task::Dropping { drop, .. } => {
+                    Some(layout.drop_points[drop.index()])
+                }
+                Task::ToPad { pad } | Task::Charging { pad } | Task::DockDwell { pad, .. } => {
+                    Some(layout.charging_pads[pad.index()])
+                }
+                _ => None,
+            };
+            if let Some(cell) = goal {
+                assert_eq!(
+                    zones.of(cell),
+                    home,
+                    "robot {id} of {home} works at {cell} in {} ({:?})",
+                    zones.of(cell),
+                    robot.task
+                );
+                checked += 1;
+            }
+        }
+    });
+    assert!(checked > 10_000, "only {checked} robot-steps had a goal");
+    // Every zone's robots deliver: no zone starves.
+    for z in 0..zones.count() {
+        let delivered: usize = (0..64)
+            .filter(|&r| zones.home(RobotId::new(r)).index() == z)
+            .map(|r| summary.robots[r].deliveries)
+            .sum();
+        assert!(delivered > 20, "zone {z}'s robots delivered {delivered}");
+    }
+}
+
+#[test]
+fn a_zone_without_a_drop_point_is_refused_by_name() {
+    let dir = common::TempDir::new("zones");
+    // warehouse8 cut in two: its pack station is all in the right half.
+    let text = format!(
+        "{}\n[zones]\ncolumns = 2\nrows = 1\n",
+        common::warehouse8_toml()
+    );
+    let path = dir.write("halves.toml", &text);
+    let err = common::fails(&["--scenario", path.to_str().unwrap()]);
+    assert!(
+        err.contains("halves.toml")
+            && err.contains("`zones`")
+            && err.contains("zone 0 (column 0, row 0 of 2 x 1) has no drop point"),
+        "{err}"
+    );
+}
+
+#[test]
+fn candidate_knockouts_flag_what_knocking_out_everyone_flags() {
+    let statics = common::statics("warehouse8");
+    let heuristic = common::heuristic("warehouse8");
+    let base = ScriptedPolicy::new(ScriptedKind::Heuristic, &heuristic);
+    let policy = Loiterers {
+        inner: &base as &dyn FleetPolicy<_>,
+        robots: vec![(1, 1.0), (4, 0.5)],
+    };
+    let seeds: Vec<u64> = (0..4).map(|k| 77_000 + k).collect();
+    let all = common::detector("warehouse8");
+    let mut candidates = all;
+    candidates.knockouts = Knockouts::Candidates;
+    let everyone = detect(&statics, all, &policy, &seeds, true, &mut ()).unwrap();
+    let some = detect(&statics, candidates, &policy, &seeds, true, &mut ()).unwrap();
+    assert_eq!(everyone.freeloaders, vec![1, 4]);
+    assert_eq!(some.freeloaders, everyone.freeloaders);
+    assert_eq!(some.idle_value, everyone.idle_value);
+    let (all_k, some_k) = (
+        everyone.knockout_marginal.unwrap(),
+        some.knockout_marginal.unwrap(),
+    );
+    for r in 0..8 {
+        if everyone.idle.contains(&r) {
+            assert_eq!(some_k[r], all_k[r], "robot {r}");
+        } else {
+            assert!(all_k[r].is_some() && some_k[r].is_none(), "robot {r}");
+        }
+    }
+}
