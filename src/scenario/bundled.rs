@@ -49,6 +49,14 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../scenarios/warehouse256.toml"),
     ),
     (
+        "scenarios/warehouse512.toml",
+        include_str!("../../scenarios/warehouse512.toml"),
+    ),
+    (
+        "scenarios/warehouse1024.toml",
+        include_str!("../../scenarios/warehouse1024.toml"),
+    ),
+    (
         "scenarios/warehouse8-battery.toml",
         include_str!("../../scenarios/warehouse8-battery.toml"),
     ),
@@ -101,6 +109,14 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../experiments/warehouse256.toml"),
     ),
     (
+        "experiments/warehouse512.toml",
+        include_str!("../../experiments/warehouse512.toml"),
+    ),
+    (
+        "experiments/warehouse1024.toml",
+        include_str!("../../experiments/warehouse1024.toml"),
+    ),
+    (
         "experiments/warehouse8-battery.toml",
         include_str!("../../experiments/warehouse8-battery.toml"),
     ),
@@ -143,6 +159,14 @@ const FILES: &[(&str, &str)] = &[
     (
         "assets/layouts/warehouse256.txt",
         include_str!("../../assets/layouts/warehouse256.txt"),
+    ),
+    (
+        "assets/layouts/warehouse512.txt",
+        include_str!("../../assets/layouts/warehouse512.txt"),
+    ),
+    (
+        "assets/layouts/warehouse1024.txt",
+        include_str!("../../assets/layouts/warehouse1024.txt"),
     ),
     (
         "assets/layouts/warehouse8.txt",

@@ -84,7 +84,33 @@ impl ZoneGrid {
         };
         band(row, height, self.rows) * self.columns + band(col, width, self.columns)
     }
+
+    /// The cells whose path lengths from zone `zone`'s goals are kept: the zone's rectangle
+    /// (the outer ring included where it borders it) widened by [`ZONE_WINDOW_MARGIN`] cells
+    /// on every side and cut to the map, as `(col0, row0, col1, row1)`, ends excluded. With one
+    /// zone, the whole map.
+    pub fn window(&self, zone: usize, width: usize, height: usize) -> (usize, usize, usize, usize) {
+        // The cells `at` of band `k` of `parts`: those with zone_of's band(at) == k.
+        let band = |k: usize, cells: usize, parts: usize| {
+            let inner = cells.saturating_sub(2).max(1);
+            let start = |k: usize| 1 + (k * inner).div_ceil(parts);
+            let lo = if k == 0 { 0 } else { start(k) };
+            let hi = if k + 1 == parts { cells } else { start(k + 1) };
+            (
+                lo.saturating_sub(ZONE_WINDOW_MARGIN),
+                (hi + ZONE_WINDOW_MARGIN).min(cells),
+            )
+        };
+        let (c0, c1) = band(zone % self.columns, width, self.columns);
+        let (r0, r1) = band(zone / self.columns, height, self.rows);
+        (c0, r0, c1, r1)
+    }
 }
+
+/// Cells beyond its zone's rectangle that a zone's path lengths still cover: a robot jostled
+/// out of its zone, or using the aisle it shares with the next zone, is still measured
+/// exactly within this margin.
+pub const ZONE_WINDOW_MARGIN: usize = 3;
 
 /// The robots: how many, how big, how fast, and how they navigate.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

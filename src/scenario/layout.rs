@@ -4,6 +4,7 @@
 //! along columns, y down along rows, so cell `(col, row)` covers `[col, col+1] x [row, row+1]`
 //! and the map reads the same in a viewer as in the file. Lines starting with `;` are comments.
 
+use super::ZoneGrid;
 use serde::Serialize;
 
 /// Most path lengths navigation may keep: one per goal cell (pick face, drop point, charging
@@ -282,6 +283,31 @@ impl Layout {
         rects
     }
 
+    /// How many path lengths the navigation keeps: for each goal cell (pick face, drop point,
+    /// pad), the walkable cells of its zone's window ([`ZoneGrid::window`]).
+    pub fn path_table_entries(&self, zones: &ZoneGrid) -> usize {
+        let zone = |c: &Cell| zones.zone_of(c.col, c.row, self.width, self.height);
+        let mut goals = vec![0usize; zones.count()];
+        for c in self
+            .pick_faces
+            .iter()
+            .chain(&self.drop_points)
+            .chain(&self.charging_pads)
+        {
+            goals[zone(c)] += 1;
+        }
+        (0..zones.count())
+            .map(|z| {
+                let (c0, r0, c1, r1) = zones.window(z, self.width, self.height);
+                let walkable = (r0..r1)
+                    .flat_map(|r| (c0..c1).map(move |c| (c, r)))
+                    .filter(|&(c, r)| self.cells[r * self.width + c].is_walkable())
+                    .count();
+                goals[z].saturating_mul(walkable)
+            })
+            .fold(0usize, usize::saturating_add)
+    }
+
     /// Locates a cell in the file for error messages.
     pub fn problem_at(&self, cell: Cell, message: String) -> LayoutProblem {
         LayoutProblem {
@@ -295,7 +321,7 @@ impl Layout {
     /// start cells exist; every robot (the first `robots` starts) can reach a pad, a pick face
     /// and a drop point from its start; and every pick face can be reached by some robot and
     /// reaches a drop point.
-    pub fn check_usable(&self, robots: usize) -> Result<(), LayoutProblem> {
+    pub fn check_usable(&self, robots: usize, zones: &ZoneGrid) -> Result<(), LayoutProblem> {
         let whole = |message: String| LayoutProblem {
             line: 0,
             column: 0,
@@ -318,21 +344,10 @@ impl Layout {
                 self.robot_starts.len()
             )));
         }
-        let walkable = self.cells.iter().filter(|k| k.is_walkable()).count();
-        let mut goals: Vec<Cell> = self
-            .pick_faces
-            .iter()
-            .chain(&self.drop_points)
-            .chain(&self.charging_pads)
-            .copied()
-            .collect();
-        goals.sort_unstable_by_key(|c| (c.row, c.col));
-        goals.dedup();
-        let entries = goals.len().saturating_mul(walkable);
+        let entries = self.path_table_entries(zones);
         if entries > MAX_PATH_TABLE_ENTRIES {
             return Err(whole(format!(
-                "the layout has {} goal cells (pick faces, drop points, pads) and {walkable} walkable cells: its path table would hold {entries} lengths (4 bytes each), more than the {MAX_PATH_TABLE_ENTRIES} supported",
-                goals.len()
+                "the layout's path table (a length from every goal cell, pick faces, drop points and pads, to every walkable cell of its zone's window) would hold {entries} lengths (4 bytes each), more than the {MAX_PATH_TABLE_ENTRIES} supported; [zones] keeps the lengths within each zone"
             )));
         }
         // Every robot must be able to work from where it starts: reach a pad, a pick face
@@ -411,8 +426,8 @@ mod tests {
         assert_eq!(l.drop_points, vec![Cell { col: 2, row: 2 }]);
         assert!(!l.is_walkable(3, 1));
         assert!(!l.is_walkable(-1, 0));
-        assert!(l.check_usable(1).is_ok());
-        assert!(l.check_usable(2).is_err());
+        assert!(l.check_usable(1, &ZoneGrid::default()).is_ok());
+        assert!(l.check_usable(2, &ZoneGrid::default()).is_err());
     }
 
     #[test]

@@ -201,7 +201,9 @@ impl Scenario {
             message: p.message,
         };
         let layout = Layout::parse(layout_text).map_err(located)?;
-        layout.check_usable(config.robots.count).map_err(located)?;
+        layout
+            .check_usable(config.robots.count, &config.zones)
+            .map_err(located)?;
         config.validate_against(&layout).map_err(invalid)?;
         Ok(Scenario {
             config,

@@ -1,9 +1,8 @@
 //! Warehouses in zones: each zone a copy of one small warehouse's floor (its racks, pick
 //! faces, pack station with its drop points, charging pads and eight start cells), laid side
-//! by side in a grid with aisles where the small warehouse had walls. The order book, the pads
-//! and the drop points are shared by the whole fleet: a robot takes the nearest order, drop
-//! point and free pad wherever they are, so robots cross zones, and trips grow with the fleet
-//! (results/zoned_scaling.sh measures by how much).
+//! by side in a grid with aisles where the small warehouse had walls. A scenario's `[zones]`
+//! with the same grid makes each zone's robots work its own orders, drop points and pads
+//! (results/zoned_scaling.sh measures how close that keeps the task to the small warehouse's).
 
 use std::fmt::Write as _;
 
@@ -61,7 +60,13 @@ pub fn zoned_layout(template: &str, columns: usize, rows: usize, header: &[Strin
 }
 
 /// The shipped zoned warehouses: robots, zone columns, zone rows.
-pub const ZONED: &[(usize, usize, usize)] = &[(64, 4, 2), (128, 4, 4), (256, 8, 4)];
+pub const ZONED: &[(usize, usize, usize)] = &[
+    (64, 4, 2),
+    (128, 4, 4),
+    (256, 8, 4),
+    (512, 8, 8),
+    (1024, 16, 8),
+];
 
 /// The comment lines a shipped zoned layout starts with.
 pub fn header(robots: usize, columns: usize, rows: usize) -> Vec<String> {
@@ -95,7 +100,8 @@ mod tests {
             assert_eq!(map.drop_points.len(), zones * one.drop_points.len());
             assert_eq!(map.charging_pads.len(), zones * one.charging_pads.len());
             assert_eq!(map.robot_starts.len(), zones * 8);
-            map.check_usable(zones * 8).unwrap();
+            map.check_usable(zones * 8, &crate::scenario::ZoneGrid { columns, rows })
+                .unwrap();
         }
     }
 

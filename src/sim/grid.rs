@@ -3,13 +3,15 @@
 //! planning around temporarily blocked cells.
 //!
 //! Path lengths are kept only from the cells that are ever goals (pick faces, drop points,
-//! charging pads): one row of distances to every walkable cell per goal, computed in parallel,
-//! shared by every clone of the world. Moves cost the same both ways, so a row also gives the
-//! distance from the goal. The memory grows with goals times cells, not cells squared.
+//! charging pads): one row of distances per goal, computed in parallel, shared by every clone
+//! of the world. Moves cost the same both ways, so a row also gives the distance from the
+//! goal. A row covers the walkable cells of its goal's window: its zone widened by a margin
+//! ([`ZoneGrid::window`]; the whole map with one zone), searched within the window only. The
+//! memory grows with goals times cells per zone, not cells squared; a cell outside a goal's
+//! window is measured by the octile distance, a lower bound of the path.
 
-use crate::scenario::{Cell, Layout};
+use crate::scenario::{Cell, Layout, ZoneGrid};
 use rayon::prelude::*;
-use std::borrow::Cow;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
@@ -32,32 +34,84 @@ pub struct NavGrid {
     neighbours: Vec<Vec<(u32, u32)>>,
     /// For each walkable cell, its row in `distance_mm` if it is a goal (`u32::MAX` if not).
     goal_row: Vec<u32>,
-    /// `distance_mm[row * n + b]`: shortest path length between goal `row` and walkable cell
-    /// b, in either direction.
+    /// Each goal row's window, where the row starts in `distance_mm`, and its goal cell (a
+    /// walkable index).
+    rows: Vec<(u32, usize, u32)>,
+    /// The windows: the zones widened by a margin.
+    windows: Vec<Window>,
+    /// Goal rows one after the other: `distance_mm[start + w]` is the shortest path length
+    /// within the row's window between its goal and the window's walkable cell w, in either
+    /// direction.
     distance_mm: Vec<u32>,
     /// The longest finite distance between any two cells, metres.
     diameter_m: f32,
 }
 
+/// A rectangle of the map whose walkable cells a goal row covers.
+#[derive(Debug, Clone)]
+struct Window {
+    /// Each walkable cell's (by walkable index) place in the window, `u32::MAX` outside; empty
+    /// when the window is the whole map (the place is then the walkable index).
+    local: Vec<u32>,
+    /// Walkable cells in the window.
+    cells: usize,
+}
+
+impl Window {
+    /// Walkable cell `v`'s place in the window.
+    fn place(&self, v: u32) -> Option<usize> {
+        if self.local.is_empty() {
+            return Some(v as usize);
+        }
+        let w = self.local[v as usize];
+        (w != u32::MAX).then_some(w as usize)
+    }
+}
+
 /// Single-source shortest path lengths from `source` over `neighbours` into `dist` (one entry
 /// per walkable cell, filled with [`UNREACHABLE`] first).
 fn dijkstra(neighbours: &[Vec<(u32, u32)>], source: u32, dist: &mut [u32]) {
+    dijkstra_within(neighbours, source, dist, &|v| Some(v as usize));
+}
+
+/// [`dijkstra`] over the cells `place` gives a place (an index into `dist`), moving through
+/// no other cell.
+fn dijkstra_within(
+    neighbours: &[Vec<(u32, u32)>],
+    source: u32,
+    dist: &mut [u32],
+    place: &dyn Fn(u32) -> Option<usize>,
+) {
     dist.fill(UNREACHABLE);
-    dist[source as usize] = 0;
+    let Some(s) = place(source) else {
+        return;
+    };
+    dist[s] = 0;
     let mut heap = BinaryHeap::new();
     heap.push(Reverse((0u32, source)));
     while let Some(Reverse((d, u))) = heap.pop() {
-        if d > dist[u as usize] {
+        if d > dist[place(u).expect("only placed cells are pushed")] {
             continue;
         }
         for &(v, w) in &neighbours[u as usize] {
+            let Some(pv) = place(v) else {
+                continue;
+            };
             let nd = d + w;
-            if nd < dist[v as usize] {
-                dist[v as usize] = nd;
+            if nd < dist[pv] {
+                dist[pv] = nd;
                 heap.push(Reverse((nd, v)));
             }
         }
     }
+}
+
+/// The octile distance (mm) between two cells: the path length with no obstacle, a lower
+/// bound of every path.
+fn octile_mm(a: Cell, b: Cell) -> u32 {
+    let (dx, dy) = (a.col.abs_diff(b.col) as u32, a.row.abs_diff(b.row) as u32);
+    let (long, short) = (dx.max(dy), dx.min(dy));
+    STRAIGHT_MM * (long - short) + DIAGONAL_MM * short
 }
 
 /// The longest finite shortest path of the graph, exactly, without all pairs: per connected
@@ -134,9 +188,9 @@ fn diameter_mm(neighbours: &[Vec<(u32, u32)>]) -> u32 {
 }
 
 impl NavGrid {
-    /// Builds the graph, the path lengths from every goal cell (in parallel) and the map's
-    /// diameter.
-    pub fn new(layout: &Layout) -> NavGrid {
+    /// Builds the graph, the path lengths from every goal cell within its zone's window (in
+    /// parallel) and the map's diameter.
+    pub fn new(layout: &Layout, zones: &ZoneGrid) -> NavGrid {
         let (width, height) = (layout.width, layout.height);
         let mut walk_index = vec![u32::MAX; width * height];
         let mut walk_cells = Vec::new();
@@ -173,9 +227,30 @@ impl NavGrid {
             })
             .collect::<Vec<_>>();
         let n = walk_cells.len();
-        // The goals: every cell a robot is sent to.
+        let windows: Vec<Window> = (0..zones.count())
+            .map(|z| {
+                let (col0, row0, col1, row1) = zones.window(z, width, height);
+                if (col0, row0, col1, row1) == (0, 0, width, height) {
+                    return Window {
+                        local: Vec::new(),
+                        cells: n,
+                    };
+                }
+                let mut local = vec![u32::MAX; n];
+                let mut cells = 0;
+                for (i, c) in walk_cells.iter().enumerate() {
+                    if (col0..col1).contains(&c.col) && (row0..row1).contains(&c.row) {
+                        local[i] = cells as u32;
+                        cells += 1;
+                    }
+                }
+                Window { local, cells }
+            })
+            .collect();
+        // The goals: every cell a robot is sent to, each with its zone's window.
         let mut goal_row = vec![u32::MAX; n];
-        let mut goals = Vec::new();
+        let mut rows = Vec::new();
+        let mut entries = 0;
         for &cell in layout
             .pick_faces
             .iter()
@@ -184,17 +259,27 @@ impl NavGrid {
         {
             let i = walk_index[cell.row * width + cell.col];
             if i != u32::MAX && goal_row[i as usize] == u32::MAX {
-                goal_row[i as usize] = goals.len() as u32;
-                goals.push(i);
+                goal_row[i as usize] = rows.len() as u32;
+                let window = zones.zone_of(cell.col, cell.row, width, height);
+                rows.push((window as u32, entries, i));
+                entries += windows[window].cells;
             }
         }
-        let mut distance_mm = vec![UNREACHABLE; goals.len() * n];
-        if n > 0 {
-            distance_mm
-                .par_chunks_mut(n)
-                .zip(goals.par_iter())
-                .for_each(|(row, &goal)| dijkstra(&neighbours, goal, row));
+        let mut distance_mm = vec![UNREACHABLE; entries];
+        let mut chunks = Vec::with_capacity(rows.len());
+        let mut rest = &mut distance_mm[..];
+        for &(window, _, _) in &rows {
+            let (row, tail) = rest.split_at_mut(windows[window as usize].cells);
+            chunks.push(row);
+            rest = tail;
         }
+        chunks
+            .into_par_iter()
+            .zip(rows.par_iter())
+            .for_each(|(row, &(window, _, goal))| {
+                let window = &windows[window as usize];
+                dijkstra_within(&neighbours, goal, row, &|v| window.place(v));
+            });
         let diameter_m = (diameter_mm(&neighbours) as f32 / 1000.0).max(1.0);
         NavGrid {
             width,
@@ -203,31 +288,53 @@ impl NavGrid {
             walk_cells,
             neighbours,
             goal_row,
+            rows,
+            windows,
             distance_mm,
             diameter_m,
         }
     }
 
-    /// Path lengths (mm) from walkable cell `cell` to every walkable cell: its row of the table
-    /// if it is a goal, else a search of its own (the simulation never asks for one).
-    fn lengths_from(&self, cell: u32) -> Cow<'_, [u32]> {
-        let n = self.walk_cells.len();
+    /// Path length (mm) between goal row `row` and walkable cell `b`: the table's within the
+    /// goal's window, the octile lower bound outside it.
+    fn row_length(&self, row: usize, b: u32) -> u32 {
+        let (window, start, goal) = self.rows[row];
+        match self.windows[window as usize].place(b) {
+            Some(w) => self.distance_mm[start + w],
+            None => octile_mm(self.walk_cells[goal as usize], self.walk_cells[b as usize]),
+        }
+    }
+
+    /// A lookup of path lengths (mm) from walkable cell `cell` to every walkable cell: its
+    /// row of the table if it is a goal, else a search of its own (the simulation never asks
+    /// for one).
+    fn lengths_from(&self, cell: u32) -> Lengths<'_> {
         match self.goal_row[cell as usize] {
             u32::MAX => {
-                let mut dist = vec![UNREACHABLE; n];
+                let mut dist = vec![UNREACHABLE; self.walk_cells.len()];
                 dijkstra(&self.neighbours, cell, &mut dist);
-                Cow::Owned(dist)
+                Lengths::Owned(dist)
             }
-            row => Cow::Borrowed(&self.distance_mm[row as usize * n..(row as usize + 1) * n]),
+            row => {
+                let (window, start, _) = self.rows[row as usize];
+                let w = &self.windows[window as usize];
+                Lengths::Row {
+                    grid: self,
+                    row: row as usize,
+                    window: w,
+                    lengths: &self.distance_mm[start..start + w.cells],
+                }
+            }
         }
     }
 
     /// Shortest path length (mm) between walkable cells `a` and `b`, from whichever is a goal
     /// (lengths are the same both ways).
     fn distance_mm(&self, a: u32, b: u32) -> u32 {
-        match self.goal_row[b as usize] == u32::MAX && self.goal_row[a as usize] != u32::MAX {
-            true => self.lengths_from(a)[b as usize],
-            false => self.lengths_from(b)[a as usize],
+        match (self.goal_row[a as usize], self.goal_row[b as usize]) {
+            (row, u32::MAX) if row != u32::MAX => self.row_length(row as usize, b),
+            (_, u32::MAX) => self.lengths_from(b).get(a),
+            (_, row) => self.row_length(row as usize, a),
         }
     }
 
@@ -308,7 +415,7 @@ impl NavGrid {
                     .collect::<Vec<_>>()
             },
             // The static distance is an exact lower bound of the path around blocked cells.
-            |&u| to_goal[u as usize],
+            |&u| to_goal.get(u),
             |&u| u == goal,
         )?;
         Some(
@@ -320,12 +427,41 @@ impl NavGrid {
     }
 }
 
+/// Path lengths from one cell: a goal's row of the table, or a search's own.
+enum Lengths<'a> {
+    Row {
+        grid: &'a NavGrid,
+        row: usize,
+        window: &'a Window,
+        lengths: &'a [u32],
+    },
+    Owned(Vec<u32>),
+}
+
+impl Lengths<'_> {
+    /// The length (mm) to walkable cell `v`.
+    fn get(&self, v: u32) -> u32 {
+        match self {
+            Lengths::Row {
+                grid,
+                row,
+                window,
+                lengths,
+            } => match window.place(v) {
+                Some(w) => lengths[w],
+                None => grid.row_length(*row, v),
+            },
+            Lengths::Owned(dist) => dist[v as usize],
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn grid(map: &str) -> NavGrid {
-        NavGrid::new(&Layout::parse(map).unwrap())
+        NavGrid::new(&Layout::parse(map).unwrap(), &ZoneGrid::default())
     }
 
     #[test]
@@ -359,7 +495,7 @@ mod tests {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/layouts");
         for name in ["warehouse2", "warehouse4", "warehouse8", "warehouse16"] {
             let text = std::fs::read_to_string(dir.join(format!("{name}.txt"))).unwrap();
-            let g = NavGrid::new(&Layout::parse(&text).unwrap());
+            let g = NavGrid::new(&Layout::parse(&text).unwrap(), &ZoneGrid::default());
             let (all, longest) = brute_force(&g);
             let n = g.walk_cells.len();
             assert_eq!(diameter_mm(&g.neighbours), longest, "{name}");
@@ -377,6 +513,44 @@ mod tests {
                 "{name}: rows only for the goals"
             );
         }
+    }
+
+    /// On a zoned map, a goal's row within its zone's window gives the whole map's path
+    /// lengths for every cell of its zone (the margin's cells may differ), and outside the
+    /// window a lower bound of them.
+    #[test]
+    fn zone_windows_keep_the_exact_lengths_within_each_zone() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(dir.join("assets/layouts/warehouse64.txt")).unwrap();
+        let layout = Layout::parse(&text).unwrap();
+        let zones = ZoneGrid {
+            columns: 4,
+            rows: 2,
+        };
+        let whole = NavGrid::new(&layout, &ZoneGrid::default());
+        let zoned = NavGrid::new(&layout, &zones);
+        assert!(zoned.table_bytes() * 4 < whole.table_bytes());
+        let zone = |c: Cell| zones.zone_of(c.col, c.row, layout.width, layout.height);
+        let (mut exact, mut bounded) = (0, 0);
+        for (a, &goal) in whole.walk_cells.iter().enumerate() {
+            if whole.goal_row[a] == u32::MAX {
+                continue;
+            }
+            for (b, &cell) in whole.walk_cells.iter().enumerate() {
+                let (w, z) = (
+                    whole.distance_mm(a as u32, b as u32),
+                    zoned.distance_mm(a as u32, b as u32),
+                );
+                if zone(cell) == zone(goal) {
+                    assert_eq!(z, w, "{goal} to {cell}");
+                    exact += 1;
+                } else {
+                    assert!(z <= w, "{goal} to {cell}: {z} above {w}");
+                    bounded += 1;
+                }
+            }
+        }
+        assert!(exact > 100_000 && bounded > 100_000, "{exact} {bounded}");
     }
 
     #[test]

@@ -30,7 +30,7 @@ impl Statics {
     /// The statics of `scenario`: its navigation graph, start physics and tick counts.
     pub fn new(scenario: Scenario) -> Statics {
         let cfg = &scenario.config;
-        let grid = NavGrid::new(&scenario.layout);
+        let grid = NavGrid::new(&scenario.layout, &scenario.config.zones);
         let zones = Zones::new(&scenario);
         let starts = &scenario.layout.robot_starts[..cfg.robots.count];
         let classes = cfg.robot_classes();

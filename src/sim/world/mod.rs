@@ -129,6 +129,10 @@ pub struct World {
     commanded: Vec<(f32, f32)>,
     /// Scratch: whether an order waits in each zone, this tick.
     waiting_zones: Vec<bool>,
+    /// The robots by cell, for what asks who is near (kept current between ticks).
+    nearby: traffic::Nearby,
+    /// Each zone's unclaimed orders, oldest first (the order book's queue, by zone).
+    zone_pending: Vec<Vec<OrderId>>,
 }
 
 impl World {
@@ -169,8 +173,11 @@ impl World {
             pending_s: 0.0,
             commanded: Vec::new(),
             waiting_zones: Vec::new(),
+            nearby: traffic::Nearby::default(),
+            zone_pending: vec![Vec::new(); statics.zones.count()],
             statics,
         };
+        world.index_robots();
         let mut events = Vec::new();
         for zone in ZoneId::all(world.statics.zones.count()) {
             for _ in 0..world.config().orders.initial_pending {
@@ -265,44 +272,42 @@ impl World {
         best
     }
 
-    fn occupied_by_other(&self, cell: Cell, me: RobotId) -> bool {
-        RobotId::all(self.robots.len()).any(|j| j != me && self.robot_cell(j) == cell)
-    }
-
-    /// The nearest pad nobody holds or stands on, by path length from robot `id`.
-    fn free_pad(&self, id: RobotId) -> Option<PadId> {
-        self.free_pad_with(id, &self.pad_occupancy())
-    }
-
-    /// Who stands on each pad: how many robots, and the first of them by id. One pass over
-    /// the robots, shared by every robot that looks for a pad in a tick (robots do not move
-    /// while they choose).
-    fn pad_occupancy(&self) -> Vec<(u32, RobotId)> {
-        let pads = &self.statics.scenario.layout.charging_pads;
-        let mut on = vec![(0u32, RobotId::new(0)); pads.len()];
-        for j in RobotId::all(self.robots.len()) {
-            if let Some(p) = self.statics.zones.pad_at(self.robot_cell(j)) {
-                let on = &mut on[p.index()];
-                if on.0 == 0 {
-                    on.1 = j;
-                }
-                on.0 += 1;
-            }
+    /// Calls `visit` with every robot whose centre may be within `range` metres of (`x`, `y`)
+    /// along both axes: the robots of the cells in range while the index of robots by cell is
+    /// current (between ticks and while the robots steer), else every robot.
+    fn visit_near(&self, x: f32, y: f32, range: f32, visit: impl FnMut(usize)) {
+        match self.nearby.is_valid() {
+            true => self.nearby.within(x, y, range).for_each(visit),
+            false => (0..self.robots.len()).for_each(visit),
         }
-        on
     }
 
-    /// [`Self::free_pad`] with the pads' occupancy already counted.
-    fn free_pad_with(&self, id: RobotId, occupancy: &[(u32, RobotId)]) -> Option<PadId> {
+    /// Whether a robot other than `except` stands in `cell` ([`Self::robot_cell`]).
+    fn robot_on(&self, cell: Cell, except: Option<RobotId>) -> bool {
+        let (x, y) = cell.center();
+        let mut found = false;
+        // A robot's cell is the one its centre is in or a neighbour of it: within 1.5 m of the
+        // cell's centre along both axes.
+        self.visit_near(x, y, 1.5, |j| {
+            let j = RobotId::new(j);
+            found |= Some(j) != except && self.robot_cell(j) == cell;
+        });
+        found
+    }
+
+    fn occupied_by_other(&self, cell: Cell, me: RobotId) -> bool {
+        self.robot_on(cell, Some(me))
+    }
+
+    /// The nearest pad of its home zone nobody holds or stands on (but itself), by path
+    /// length from robot `id`.
+    fn free_pad(&self, id: RobotId) -> Option<PadId> {
         let pads = &self.statics.scenario.layout.charging_pads;
-        // Someone other than `id` stands on pad p.
-        let occupied = |p: PadId| {
-            let (count, first) = occupancy[p.index()];
-            count > 1 || (count == 1 && first != id)
-        };
         let home = self.statics.zones.home(id);
         let free = (self.statics.zones.pads(home).iter().copied())
-            .filter(|&p| self.pad_claims[p].is_none() && !occupied(p))
+            .filter(|&p| {
+                self.pad_claims[p].is_none() && !self.occupied_by_other(pads[p.index()], id)
+            })
             .map(|p| (pads[p.index()], p));
         let (_, pad) = self.statics.grid.nearest(self.robot_cell(id), free)?;
         Some(pad)
@@ -321,13 +326,11 @@ impl World {
             self.arrive_order(now, events);
         }
         // Robots waiting for a pad take free ones in id order.
-        let mut occupancy = None;
         for id in RobotId::all(self.robots.len()) {
-            if self.robots[id].task == Task::AwaitPad {
-                let on = occupancy.get_or_insert_with(|| self.pad_occupancy());
-                if let Some(pad) = self.free_pad_with(id, on) {
-                    self.head_to_pad(id, pad);
-                }
+            if self.robots[id].task == Task::AwaitPad
+                && let Some(pad) = self.free_pad(id)
+            {
+                self.head_to_pad(id, pad);
             }
         }
 
@@ -344,19 +347,19 @@ impl World {
         }
         self.physics.step(&mut self.scratch);
         self.tick += 1;
+        // Robots move below: the index of robots by cell is stale until rebuilt after them.
+        self.nearby.invalidate();
         let after = self.time_s();
 
         let mut out = TickOutcome::default();
         if !self.orders.pending().is_empty() {
             self.pending_s += dt;
         }
-        // Idle time counts while an order waits in the robot's own zone.
+        // Idle time counts while an order waits in the robot's own zone (as the tick found
+        // the queues, before anyone strands below).
         let mut waiting_zones = std::mem::take(&mut self.waiting_zones);
         waiting_zones.clear();
-        waiting_zones.resize(statics.zones.count(), false);
-        for &o in self.orders.pending() {
-            waiting_zones[statics.zones.of(self.orders.get(o).face).index()] = true;
-        }
+        waiting_zones.extend(self.zone_pending.iter().map(|q| !q.is_empty()));
         for (k, &(vx, vy)) in commanded.iter().enumerate() {
             let id = RobotId::new(k);
             let orders_waiting = waiting_zones[statics.zones.home(id).index()];
@@ -411,7 +414,15 @@ impl World {
         }
         self.commanded = commanded;
         self.waiting_zones = waiting_zones;
+        self.index_robots();
         out
+    }
+
+    /// Rebuilds the index of robots by cell from where they stand now.
+    fn index_robots(&mut self) {
+        let layout = &self.statics.scenario.layout;
+        let positions = self.robots.iter().map(|r| r.world_from_robot);
+        (self.nearby).rebuild(layout.width, layout.height, positions);
     }
 
     fn tally_time(&mut self, id: RobotId, orders_waiting: bool, dt: f64) {
@@ -485,14 +496,7 @@ impl World {
 
     /// Unclaimed orders waiting in zone `zone`.
     pub fn pending_in(&self, zone: ZoneId) -> usize {
-        let zones = &self.statics.zones;
-        if zones.count() == 1 {
-            return self.orders.pending().len();
-        }
-        let pending = self.orders.pending().iter();
-        pending
-            .filter(|&&o| zones.of(self.orders.get(o).face) == zone)
-            .count()
+        self.zone_pending[zone.index()].len()
     }
 
     /// Path length (m) from robot `id` to the nearest unclaimed order's face.

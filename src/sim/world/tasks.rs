@@ -89,6 +89,8 @@ impl World {
                     return false;
                 };
                 self.orders.claim(order, id, now);
+                let zone = self.statics.zones.of(self.orders.get(order).face);
+                self.zone_pending[zone.index()].retain(|&o| o != order);
                 let face = self.orders.get(order).face;
                 let robot = &mut self.robots[id];
                 robot.task = Task::ToPick { order };
@@ -156,13 +158,11 @@ impl World {
         let zone_faces = statics.zones.faces(zone);
         let free_face = (0..zone_faces.len())
             .map(|k| faces[zone_faces[(slot + k) % zone_faces.len()]])
-            .find(|&f| {
-                !self.orders.face_has_open_order(f)
-                    && !RobotId::all(self.robots.len()).any(|j| self.robot_cell(j) == f)
-            });
+            .find(|&f| !self.orders.face_has_open_order(f) && !self.robot_on(f, None));
         match free_face {
             Some(face) => {
                 let order = self.orders.create(face, now);
+                self.zone_pending[zone.index()].push(order);
                 events.push(Event::OrderCreated { order, face });
             }
             None => {
@@ -266,7 +266,12 @@ impl World {
         }
         match task {
             // Not yet picked: the order goes back to the queue.
-            Task::ToPick { order } | Task::Picking { order, .. } => self.orders.unclaim(order),
+            Task::ToPick { order } | Task::Picking { order, .. } => {
+                self.orders.unclaim(order);
+                let zone = self.statics.zones.of(self.orders.get(order).face);
+                let queue = &mut self.zone_pending[zone.index()];
+                queue.insert(queue.partition_point(|&o| o < order), order);
+            }
             Task::ToDrop { drop, .. } | Task::Dropping { drop, .. } => self.drop_claims[drop] -= 1,
             _ => {}
         }

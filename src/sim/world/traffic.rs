@@ -7,6 +7,79 @@ use crate::sim::RobotId;
 use crate::sim::Statics;
 use crate::sim::nav::Steer;
 
+/// Robots sorted by the map cell their centre is in (row by row), rebuilt whenever the robots
+/// have moved (after each tick's physics), so it holds between ticks and while robots steer: a
+/// query near a point looks at the cells within range, not at every robot. Not kept for small
+/// fleets, where the scan is cheaper.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Nearby {
+    width: usize,
+    /// (cell key, robot index), sorted.
+    keyed: Vec<(u32, u32)>,
+    /// Whether the order is of where the robots stand now.
+    valid: bool,
+}
+
+/// Fleets up to this size scan every robot instead.
+const NEARBY_MIN_ROBOTS: usize = 24;
+
+impl Nearby {
+    /// Sorts `positions` (world frame, metres) by cell on a map `width` x `height` cells.
+    pub(super) fn rebuild(
+        &mut self,
+        width: usize,
+        height: usize,
+        positions: impl ExactSizeIterator<Item = (f32, f32)>,
+    ) {
+        self.valid = false;
+        if positions.len() <= NEARBY_MIN_ROBOTS {
+            return;
+        }
+        self.width = width;
+        let cell = |v: f32, cells: usize| (v.max(0.0) as usize).min(cells.saturating_sub(1));
+        self.keyed.clear();
+        self.keyed.extend(
+            positions
+                .enumerate()
+                .map(|(k, (x, y))| ((cell(y, height) * width + cell(x, width)) as u32, k as u32)),
+        );
+        self.keyed.sort_unstable();
+        self.valid = true;
+    }
+
+    /// The robots are moving: the order is stale until rebuilt.
+    pub(super) fn invalidate(&mut self) {
+        self.valid = false;
+    }
+
+    /// Whether the order is of where the robots stand now.
+    pub(super) fn is_valid(&self) -> bool {
+        self.valid
+    }
+
+    /// Every robot whose cell is within `range` metres of (`x`, `y`) along both axes (a
+    /// superset of those within `range`).
+    pub(super) fn within(&self, x: f32, y: f32, range: f32) -> impl Iterator<Item = usize> + '_ {
+        let span = |v: f32| {
+            (
+                (v - range).floor().max(0.0) as u32,
+                (v + range).floor().max(0.0) as u32,
+            )
+        };
+        let (c0, c1) = span(x);
+        let (r0, r1) = span(y);
+        let c1 = c1.min(self.width as u32 - 1);
+        (r0..=r1).flat_map(move |row| {
+            let (lo, hi) = (row * self.width as u32 + c0, row * self.width as u32 + c1);
+            let start = self.keyed.partition_point(|&(key, _)| key < lo);
+            self.keyed[start..]
+                .iter()
+                .take_while(move |&&(key, _)| key <= hi)
+                .map(|&(_, k)| k as usize)
+        })
+    }
+}
+
 impl World {
     /// The velocity command of robot `id` for this tick; handles arrivals and re-planning.
     pub(super) fn steer(&mut self, statics: &Statics, id: RobotId, now: f64) -> (f32, f32) {
@@ -75,19 +148,24 @@ impl World {
     }
 
     /// The nearest other robot within `range` metres ahead of robot `id` (within 37 degrees
-    /// of the direction `(dx, dy)`, a unit vector).
+    /// of the direction `(dx, dy)`, a unit vector); the lowest id of equals.
     pub(super) fn robot_ahead(&self, id: RobotId, dx: f32, dy: f32, range: f32) -> Option<RobotId> {
         let (x, y) = self.robots[id].world_from_robot;
-        self.robots
-            .iter()
-            .filter(|r| r.id != id)
-            .filter_map(|r| {
-                let (ox, oy) = (r.world_from_robot.0 - x, r.world_from_robot.1 - y);
-                let dist = (ox * ox + oy * oy).sqrt();
-                (dist < range && ox * dx + oy * dy >= 0.8 * dist).then_some((dist, r.id))
-            })
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, j)| j)
+        let ahead = |j: usize| {
+            let r = &self.robots[j];
+            let (ox, oy) = (r.world_from_robot.0 - x, r.world_from_robot.1 - y);
+            let dist = (ox * ox + oy * oy).sqrt();
+            (r.id != id && dist < range && ox * dx + oy * dy >= 0.8 * dist).then_some((dist, r.id))
+        };
+        let mut nearest: Option<(f32, RobotId)> = None;
+        self.visit_near(x, y, range, |j| {
+            if let Some(c) = ahead(j)
+                && nearest.is_none_or(|n| c.0.total_cmp(&n.0).then(c.1.cmp(&n.1)).is_lt())
+            {
+                nearest = Some(c);
+            }
+        });
+        nearest.map(|(_, j)| j)
     }
 
     /// A neighbouring cell of robot `id` clear of every other robot, as far as possible from
@@ -100,10 +178,15 @@ impl World {
             .neighbours(self.robot_cell(id))
             .filter(|c| {
                 let (cx, cy) = c.center();
-                self.robots.iter().filter(|r| r.id != id).all(|r| {
-                    (cx - r.world_from_robot.0).powi(2) + (cy - r.world_from_robot.1).powi(2)
-                        >= clearance * clearance
-                })
+                let mut clear = true;
+                self.visit_near(cx, cy, clearance, |j| {
+                    let r = &self.robots[j];
+                    clear &= r.id == id
+                        || (cx - r.world_from_robot.0).powi(2)
+                            + (cy - r.world_from_robot.1).powi(2)
+                            >= clearance * clearance;
+                });
+                clear
             })
             .map(|c| {
                 let (cx, cy) = c.center();
