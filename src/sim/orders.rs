@@ -4,6 +4,7 @@
 use super::{OrderId, RobotId};
 use crate::scenario::Cell;
 use serde::Serialize;
+use std::collections::HashMap;
 
 /// One customer order: a pick at a face, delivered to the pack station.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -59,6 +60,8 @@ pub struct OrderBook {
     pub completed: usize,
     /// Simulated time of the next arrival.
     pub next_arrival_s: f64,
+    /// Orders not yet picked at each pick face that has any.
+    open_at: HashMap<Cell, u32>,
 }
 
 /// Order counts by stage; `created == pending + in_progress + completed` always holds.
@@ -85,6 +88,7 @@ impl OrderBook {
             rejected: 0,
             completed: 0,
             next_arrival_s: first_arrival_s,
+            open_at: HashMap::new(),
         }
     }
 
@@ -101,6 +105,7 @@ impl OrderBook {
             robot: None,
         });
         self.pending.push(id);
+        *self.open_at.entry(face).or_insert(0) += 1;
         id
     }
 
@@ -129,20 +134,24 @@ impl OrderBook {
 
     /// Whether a face already has an order that is not yet picked.
     pub fn face_has_open_order(&self, face: Cell) -> bool {
-        self.orders
-            .iter()
-            .rev()
-            .any(|o| o.face == face && o.picked_s.is_none() && o.completed_s.is_none())
+        self.open_at.get(&face).is_some_and(|&n| n > 0)
+    }
+
+    /// Order `id` picked at `now_s`: its face is open for a new order.
+    pub(crate) fn pick(&mut self, id: OrderId, now_s: f64) {
+        let order = &mut self.orders[id.index()];
+        order.picked_s = Some(now_s);
+        if let Some(n) = self.open_at.get_mut(&order.face) {
+            *n -= 1;
+            if *n == 0 {
+                self.open_at.remove(&order.face);
+            }
+        }
     }
 
     /// Order `id`.
     pub fn get(&self, id: OrderId) -> &Order {
         &self.orders[id.index()]
-    }
-
-    /// Order `id`, to record its pick.
-    pub(crate) fn get_mut(&mut self, id: OrderId) -> &mut Order {
-        &mut self.orders[id.index()]
     }
 
     /// Every order of the episode so far, by id.

@@ -508,19 +508,9 @@ impl World {
     /// path, with that path's length (m): the order a Pick claims (the first of equals, in
     /// queue order).
     pub fn nearest_order(&self, id: RobotId) -> Option<(f32, OrderId)> {
-        let zones = &self.statics.zones;
-        let home = zones.home(id);
-        let waiting = self
-            .orders
-            .pending()
-            .iter()
-            .map(|&o| (self.orders.get(o).face, o));
-        let here = self.robot_cell(id);
-        if zones.count() == 1 {
-            return self.statics.grid.nearest(here, waiting);
-        }
-        let local = waiting.filter(|&(face, _)| zones.of(face) == home);
-        self.statics.grid.nearest(here, local)
+        let waiting = &self.zone_pending[self.statics.zones.home(id).index()];
+        let waiting = waiting.iter().map(|&o| (self.orders.get(o).face, o));
+        self.statics.grid.nearest(self.robot_cell(id), waiting)
     }
 
     /// Path length (m) from robot `id` to the nearest free pad.

@@ -207,7 +207,7 @@ impl World {
         let layout = &statics.scenario.layout;
         match self.robots[id].task {
             Task::Picking { order, until_s } if now >= until_s - 1e-9 => {
-                self.orders.get_mut(order).picked_s = Some(now);
+                self.orders.pick(order, now);
                 let from = self.robot_cell(id);
                 let zone = statics.zones.of(self.orders.get(order).face);
                 let drop = (statics.zones.drops(zone).iter().copied())
