@@ -85,6 +85,10 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../experiments/effort4.toml"),
     ),
     (
+        "experiments/tuned-warehouse8-battery.toml",
+        include_str!("../../experiments/tuned-warehouse8-battery.toml"),
+    ),
+    (
         "experiments/tuned-warehouse8-mixed.toml",
         include_str!("../../experiments/tuned-warehouse8-mixed.toml"),
     ),
