@@ -29,6 +29,10 @@ use rand_chacha::ChaCha8Rng;
 /// (decision, robot) pairs the critic trains on per update: every pair where the robot had a
 /// choice, topped up with a random sample of the forced ones.
 const CRITIC_SAMPLES: usize = CRITIC_STEPS * MINIBATCH;
+/// The critic predicts at most this many (decision, robot) columns at once: a whole episode
+/// of a large fleet's inputs (joint state, actions and one-hot for every robot at every
+/// decision) would not fit in memory (about 28 GB at 1,024 robots).
+const PREDICT_CHUNK: usize = 4096;
 
 /// The `coma` module: a centralized action-value critic whose counterfactual baseline marginalises
 /// each robot's own action out.
@@ -89,6 +93,31 @@ impl Coma {
         &column[first..first + n_actions]
     }
 
+    /// `net`'s outputs (raw units) at the (episode, decision, robot) `pairs`, a column each,
+    /// computed [`PREDICT_CHUNK`] columns at a time.
+    fn predict_pairs<E>(
+        &self,
+        net: &crate::nn::Mlp,
+        batch: &Batch<E>,
+        pairs: &[(usize, usize, usize)],
+    ) -> DMatrix<f32> {
+        if pairs.len() <= PREDICT_CHUNK {
+            return self.critic.predict(net, Self::inputs_of(batch, pairs));
+        }
+        let parts: Vec<DMatrix<f32>> = pairs
+            .chunks(PREDICT_CHUNK)
+            .map(|chunk| self.critic.predict(net, Self::inputs_of(batch, chunk)))
+            .collect();
+        let rows = parts[0].nrows();
+        let mut out = DMatrix::zeros(rows, pairs.len());
+        let mut at = 0;
+        for part in &parts {
+            out.columns_mut(at, part.ncols()).copy_from(part);
+            at += part.ncols();
+        }
+        out
+    }
+
     fn inputs_of<E>(batch: &Batch<E>, pairs: &[(usize, usize, usize)]) -> DMatrix<f32> {
         let rows =
             batch.state_dim + batch.obs_dim + batch.n_agents * batch.n_actions + batch.n_agents;
@@ -141,9 +170,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
             let pairs: Vec<(usize, usize, usize)> = (0..ep.len)
                 .flat_map(|t| (0..n).map(move |i| (e, t, i)))
                 .collect();
-            let q_target = self
-                .critic
-                .predict(&self.critic.target, Self::inputs_of(batch, &pairs));
+            let q_target = self.predict_pairs(&self.critic.target, batch, &pairs);
             let mut ep_targets = vec![0.0; ep.len * n];
             for i in 0..n {
                 let next_values: Vec<f64> = (0..ep.len)
@@ -196,9 +223,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
             .iter()
             .map(|ep| vec![0.0; ep.len * n])
             .collect();
-        let q = self
-            .critic
-            .predict(&self.critic.net, Self::inputs_of(batch, &choice_pairs));
+        let q = self.predict_pairs(&self.critic.net, batch, &choice_pairs);
         for (c, &(e, t, i)) in choice_pairs.iter().enumerate() {
             let all = counterfactual_advantages(
                 self.q_of(q.column(c).as_slice(), batch.n_actions, i),
@@ -331,6 +356,51 @@ mod tests {
             );
             assert_eq!(coma.row(2, agent, 1), 2 * agent + 1);
         }
+    }
+
+    /// Predicting in chunks gives every column exactly what one pass over them all gives.
+    #[test]
+    fn chunked_predictions_equal_one_pass() {
+        use crate::credit::CriticSettings;
+        use crate::effort::EffortGame;
+        use crate::rollout::{Batch, Episode};
+        let game = EffortGame::new(vec![1.0, 0.1], 0.25, 0.3);
+        let len = PREDICT_CHUNK + 100;
+        let ep = Episode {
+            seed: 0,
+            sample_seed: 0,
+            len,
+            obs: (0..2 * len).map(|k| (k % 7) as f32 / 7.0).collect(),
+            states: (0..2 * len).map(|k| (k % 5) as f32 / 5.0).collect(),
+            actions: (0..2 * len).map(|k| k % 2).collect(),
+            masks: vec![ActionMask::only(0).with(1); 2 * len],
+            probs: vec![0.5; 4 * len],
+            rewards: vec![1.0; len],
+            snapshots: vec![None; len],
+            final_env: game.clone(),
+        };
+        let batch = Batch::new(&game, vec![ep]);
+        let coma = Coma::new(
+            &game,
+            CriticSettings {
+                hidden: 8,
+                heads: CriticHeads::Shared,
+                lr: 1e-3,
+                grad_clip: 1.0,
+                value_clip: 0.2,
+                q: crate::credit::QSettings::default(),
+                seed: 5,
+            },
+        );
+        let pairs: Vec<(usize, usize, usize)> = (0..len)
+            .flat_map(|t| (0..2).map(move |i| (0, t, i)))
+            .collect();
+        let whole = coma
+            .critic
+            .predict(&coma.critic.net, Coma::inputs_of(&batch, &pairs));
+        let chunked = coma.predict_pairs(&coma.critic.net, &batch, &pairs);
+        assert!(pairs.len() > 2 * PREDICT_CHUNK);
+        assert_eq!(whole, chunked);
     }
 
     #[test]
