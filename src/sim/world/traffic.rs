@@ -21,7 +21,7 @@ pub(super) struct Nearby {
 }
 
 /// Fleets up to this size scan every robot instead.
-const NEARBY_MIN_ROBOTS: usize = 24;
+const NEARBY_MIN_ROBOTS: usize = 48;
 
 impl Nearby {
     /// Sorts `positions` (world frame, metres) by cell on a map `width` x `height` cells.
