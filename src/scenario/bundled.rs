@@ -89,6 +89,10 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../experiments/tuned-warehouse8-battery.toml"),
     ),
     (
+        "experiments/tuned-warehouse8-rush.toml",
+        include_str!("../../experiments/tuned-warehouse8-rush.toml"),
+    ),
+    (
         "experiments/tuned-warehouse8-mixed.toml",
         include_str!("../../experiments/tuned-warehouse8-mixed.toml"),
     ),
