@@ -571,10 +571,10 @@ impl ScenarioConfig {
         let mut counts = vec![[0usize; 4]; zones.count()];
         let starts = &layout.robot_starts[..self.robots.count.min(layout.robot_starts.len())];
         for (k, cells) in [
-            &layout.pick_faces,
-            &layout.drop_points,
-            &layout.charging_pads,
-            &starts.to_vec(),
+            &layout.pick_faces[..],
+            &layout.drop_points[..],
+            &layout.charging_pads[..],
+            starts,
         ]
         .into_iter()
         .enumerate()

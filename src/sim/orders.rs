@@ -1,7 +1,7 @@
 //! The order stream: Poisson arrivals at pick faces, a bounded queue of unclaimed orders, and
 //! every order's life (created, claimed, picked, completed) with its times.
 
-use super::{OrderId, RobotId};
+use super::{OrderId, RobotId, ZoneId};
 use crate::scenario::Cell;
 use serde::Serialize;
 use std::collections::HashMap;
@@ -54,6 +54,10 @@ pub struct OrderBook {
     orders: Vec<Order>,
     /// Ids of unclaimed orders, oldest first.
     pending: Vec<OrderId>,
+    /// Each order's zone, by id.
+    zone: Vec<ZoneId>,
+    /// Each zone's unclaimed orders, oldest first (`pending` by zone).
+    zone_pending: Vec<Vec<OrderId>>,
     /// Arrivals turned away because the pending queue was full.
     pub rejected: usize,
     /// Orders completed so far.
@@ -80,11 +84,14 @@ pub struct OrderCounts {
 }
 
 impl OrderBook {
-    /// An empty order book whose first arrival is at `first_arrival_s` seconds.
-    pub fn new(first_arrival_s: f64) -> Self {
+    /// An empty order book for a floor of `zones` zones whose first arrival is at
+    /// `first_arrival_s` seconds.
+    pub fn new(first_arrival_s: f64, zones: usize) -> Self {
         Self {
             orders: Vec::new(),
             pending: Vec::new(),
+            zone: Vec::new(),
+            zone_pending: vec![Vec::new(); zones],
             rejected: 0,
             completed: 0,
             next_arrival_s: first_arrival_s,
@@ -92,8 +99,8 @@ impl OrderBook {
         }
     }
 
-    /// Adds an order at `face` created at `now_s`; returns its id.
-    pub fn create(&mut self, face: Cell, now_s: f64) -> OrderId {
+    /// Adds an order at `face`, in zone `zone`, created at `now_s`; returns its id.
+    pub fn create(&mut self, face: Cell, zone: ZoneId, now_s: f64) -> OrderId {
         let id = OrderId::new(self.orders.len());
         self.orders.push(Order {
             id,
@@ -105,6 +112,8 @@ impl OrderBook {
             robot: None,
         });
         self.pending.push(id);
+        self.zone.push(zone);
+        self.zone_pending[zone.index()].push(id);
         *self.open_at.entry(face).or_insert(0) += 1;
         id
     }
@@ -112,6 +121,7 @@ impl OrderBook {
     /// Gives pending order `id` to `robot`.
     pub fn claim(&mut self, id: OrderId, robot: RobotId, now_s: f64) {
         self.pending.retain(|&o| o != id);
+        self.zone_pending[self.zone[id.index()].index()].retain(|&o| o != id);
         let order = &mut self.orders[id.index()];
         order.robot = Some(robot);
         order.claimed_s = Some(now_s);
@@ -122,8 +132,12 @@ impl OrderBook {
         let order = &mut self.orders[id.index()];
         order.robot = None;
         order.claimed_s = None;
-        let pos = self.pending.partition_point(|&o| o < id);
-        self.pending.insert(pos, id);
+        for queue in [
+            &mut self.pending,
+            &mut self.zone_pending[self.zone[id.index()].index()],
+        ] {
+            queue.insert(queue.partition_point(|&o| o < id), id);
+        }
     }
 
     /// Order `id` delivered at `now_s`.
@@ -162,6 +176,16 @@ impl OrderBook {
     /// The unclaimed orders' ids, oldest first.
     pub fn pending(&self) -> &[OrderId] {
         &self.pending
+    }
+
+    /// Zone `zone`'s unclaimed orders' ids, oldest first.
+    pub fn pending_in(&self, zone: ZoneId) -> &[OrderId] {
+        &self.zone_pending[zone.index()]
+    }
+
+    /// Whether an order waits in each zone, by zone.
+    pub fn zones_waiting(&self) -> impl Iterator<Item = bool> + '_ {
+        self.zone_pending.iter().map(|q| !q.is_empty())
     }
 
     /// The orders by stage, and the arrivals turned away.

@@ -19,8 +19,6 @@ pub struct Zones {
     face_slot: Vec<usize>,
     drops: Vec<Vec<DropId>>,
     pads: Vec<Vec<PadId>>,
-    /// The pad at each cell (row-major), if any.
-    pad_at: Vec<Option<PadId>>,
 }
 
 impl Zones {
@@ -43,11 +41,9 @@ impl Zones {
             drops[zone(layout.drop_points[d.index()]).index()].push(d);
         }
         let mut pads = vec![Vec::new(); grid.count()];
-        let mut pad_at = vec![None; width * height];
         for p in PadId::all(layout.charging_pads.len()) {
             let c = layout.charging_pads[p.index()];
             pads[zone(c).index()].push(p);
-            pad_at[c.row * width + c.col] = Some(p);
         }
         let home = layout.robot_starts[..scenario.config.robots.count]
             .iter()
@@ -62,7 +58,6 @@ impl Zones {
             face_slot,
             drops,
             pads,
-            pad_at,
         }
     }
 
@@ -102,10 +97,5 @@ impl Zones {
     /// Zone `z`'s charging pads, in the layout's order.
     pub fn pads(&self, z: ZoneId) -> &[PadId] {
         &self.pads[z.index()]
-    }
-
-    /// The charging pad at `cell`, if there is one.
-    pub fn pad_at(&self, cell: Cell) -> Option<PadId> {
-        self.pad_at[cell.row * self.width + cell.col]
     }
 }

@@ -131,8 +131,6 @@ pub struct World {
     waiting_zones: Vec<bool>,
     /// The robots by cell, for what asks who is near (kept current between ticks).
     nearby: traffic::Nearby,
-    /// Each zone's unclaimed orders, oldest first (the order book's queue, by zone).
-    zone_pending: Vec<Vec<OrderId>>,
 }
 
 impl World {
@@ -165,7 +163,7 @@ impl World {
             physics: statics.initial_physics.clone(),
             scratch: PhysicsScratch::new(),
             robots,
-            orders: OrderBook::new(first_arrival),
+            orders: OrderBook::new(first_arrival, statics.zones.count()),
             pad_claims: vec![None; layout.charging_pads.len()],
             drop_claims: vec![0; layout.drop_points.len()],
             order_rng,
@@ -174,7 +172,6 @@ impl World {
             commanded: Vec::new(),
             waiting_zones: Vec::new(),
             nearby: traffic::Nearby::default(),
-            zone_pending: vec![Vec::new(); statics.zones.count()],
             statics,
         };
         world.index_robots();
@@ -359,7 +356,7 @@ impl World {
         // the queues, before anyone strands below).
         let mut waiting_zones = std::mem::take(&mut self.waiting_zones);
         waiting_zones.clear();
-        waiting_zones.extend(self.zone_pending.iter().map(|q| !q.is_empty()));
+        waiting_zones.extend(self.orders.zones_waiting());
         for (k, &(vx, vy)) in commanded.iter().enumerate() {
             let id = RobotId::new(k);
             let orders_waiting = waiting_zones[statics.zones.home(id).index()];
@@ -496,7 +493,7 @@ impl World {
 
     /// Unclaimed orders waiting in zone `zone`.
     pub fn pending_in(&self, zone: ZoneId) -> usize {
-        self.zone_pending[zone.index()].len()
+        self.orders.pending_in(zone).len()
     }
 
     /// Path length (m) from robot `id` to the nearest unclaimed order's face.
@@ -508,7 +505,7 @@ impl World {
     /// path, with that path's length (m): the order a Pick claims (the first of equals, in
     /// queue order).
     pub fn nearest_order(&self, id: RobotId) -> Option<(f32, OrderId)> {
-        let waiting = &self.zone_pending[self.statics.zones.home(id).index()];
+        let waiting = self.orders.pending_in(self.statics.zones.home(id));
         let waiting = waiting.iter().map(|&o| (self.orders.get(o).face, o));
         self.statics.grid.nearest(self.robot_cell(id), waiting)
     }

@@ -89,8 +89,6 @@ impl World {
                     return false;
                 };
                 self.orders.claim(order, id, now);
-                let zone = self.statics.zones.of(self.orders.get(order).face);
-                self.zone_pending[zone.index()].retain(|&o| o != order);
                 let face = self.orders.get(order).face;
                 let robot = &mut self.robots[id];
                 robot.task = Task::ToPick { order };
@@ -161,8 +159,7 @@ impl World {
             .find(|&f| !self.orders.face_has_open_order(f) && !self.robot_on(f, None));
         match free_face {
             Some(face) => {
-                let order = self.orders.create(face, now);
-                self.zone_pending[zone.index()].push(order);
+                let order = self.orders.create(face, zone, now);
                 events.push(Event::OrderCreated { order, face });
             }
             None => {
@@ -266,12 +263,7 @@ impl World {
         }
         match task {
             // Not yet picked: the order goes back to the queue.
-            Task::ToPick { order } | Task::Picking { order, .. } => {
-                self.orders.unclaim(order);
-                let zone = self.statics.zones.of(self.orders.get(order).face);
-                let queue = &mut self.zone_pending[zone.index()];
-                queue.insert(queue.partition_point(|&o| o < order), order);
-            }
+            Task::ToPick { order } | Task::Picking { order, .. } => self.orders.unclaim(order),
             Task::ToDrop { drop, .. } | Task::Dropping { drop, .. } => self.drop_claims[drop] -= 1,
             _ => {}
         }
