@@ -25,6 +25,7 @@ use crate::experiment::TrainingConfig;
 use crate::nn::{Adam, clip_grad_norm};
 use crate::policy::{ActorFleet, masked_softmax, sample_seed};
 use crate::rollout::{Batch, collect_batch};
+use crate::scenario::CounterfactualScope;
 use crate::sim::Statics;
 use nalgebra::DMatrix;
 use std::sync::Arc;
@@ -49,6 +50,8 @@ pub struct TrainSettings {
     pub lambda: f64,
     /// Difference-reward horizon in decisions.
     pub horizon: usize,
+    /// What the re-simulating modules' branches simulate.
+    pub scope: CounterfactualScope,
     /// Clipped-surrogate steps per batch of the PPO modules (others take one plain step).
     pub ppo_epochs: usize,
     /// The PPO modules' ratio clip epsilon.
@@ -82,6 +85,7 @@ impl TrainSettings {
                     .map_or(episode, |h| (h / cfg.decision_interval_s).round())
                     .clamp(1.0, episode) as usize
             },
+            scope: t.counterfactual_scope,
             ppo_epochs: t.ppo_epochs,
             ppo_clip: t.ppo_clip,
             seed,
@@ -279,6 +283,7 @@ pub fn train_from<E: MultiAgentEnv>(
             gamma: s.gamma,
             lambda: s.lambda,
             horizon: s.horizon,
+            scope: s.scope,
             update,
             fit_critic: true,
         };
@@ -559,6 +564,7 @@ mod tests {
             gamma: 0.99,
             lambda: 0.8,
             horizon: 1,
+            scope: CounterfactualScope::Fleet,
             ppo_epochs: 1,
             ppo_clip: 0.2,
             seed: 0,

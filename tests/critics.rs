@@ -10,6 +10,7 @@ use fleetcredit::policy::{ActorFleet, sample_seed};
 use fleetcredit::policy::{Decision, FleetPolicy, ScriptedKind, ScriptedPolicy};
 use fleetcredit::rollout::collect_batch;
 use fleetcredit::rollout::{Observer, Rollout};
+use fleetcredit::scenario::CounterfactualScope;
 use fleetcredit::sim::{Phase, Task};
 use fleetcredit::train::TrainSettings;
 use std::sync::Arc;
@@ -37,6 +38,7 @@ fn every_module_reads_the_critic_from_before_the_batch() {
         gamma: settings.gamma,
         lambda: settings.lambda,
         horizon: settings.horizon,
+        scope: CounterfactualScope::Fleet,
         update,
         fit_critic,
     };

@@ -9,6 +9,8 @@ use fleetcredit::credit::{
 use fleetcredit::env::{ActionMask, EnvError, MultiAgentEnv, Transition, WarehouseEnv};
 use fleetcredit::policy::{ActorFleet, sample_seed};
 use fleetcredit::rollout::collect_batch;
+use fleetcredit::scenario::CounterfactualScope;
+use fleetcredit::sim::Statics;
 use std::sync::Arc;
 
 /// A tiny cooperative game: each agent works (action 0) or idles (action 1, the no-op).
@@ -105,6 +107,7 @@ fn difference_reward_equals_the_hand_computed_marginal_on_a_tiny_game() {
         gamma: 0.9,
         lambda: 0.8,
         horizon: 3,
+        scope: CounterfactualScope::Fleet,
         update: 0,
         fit_critic: true,
     };
@@ -143,6 +146,7 @@ fn difference_reward_on_the_warehouse_matches_an_explicit_re_simulation_of_both_
         gamma: 0.99,
         lambda: 0.8,
         horizon,
+        scope: CounterfactualScope::Fleet,
         update: 0,
         fit_critic: true,
     };
@@ -239,6 +243,7 @@ fn coma_critic_learns_each_agents_own_marginal_on_the_tiny_game() {
             gamma: 0.0,
             lambda: 0.0,
             horizon: 1,
+            scope: CounterfactualScope::Fleet,
             update: update as usize,
             fit_critic: true,
         };
@@ -258,4 +263,51 @@ fn coma_critic_learns_each_agents_own_marginal_on_the_tiny_game() {
     ];
     assert!(mean[0] > 0.2, "agent 0's work advantage {mean:?}");
     assert!(mean[1] < 0.0, "agent 1's work advantage {mean:?}");
+}
+
+/// The difference reward of every choice of one uniform-policy episode of `statics`, its
+/// branches `horizon` decisions long, simulating `scope`.
+fn differences(statics: &Arc<Statics>, horizon: usize, scope: CounterfactualScope) -> Vec<f32> {
+    let env = WarehouseEnv::new(Arc::clone(statics), 0);
+    let fleet = ActorFleet::new(&env, 0, false, "uniform", 3);
+    let batch = collect_batch(&env, &fleet, &[(11, sample_seed(11))], true);
+    let ctx = CreditContext {
+        fleet: &fleet,
+        gamma: 0.99,
+        lambda: 0.8,
+        horizon,
+        scope,
+        update: 0,
+        fit_critic: true,
+    };
+    let mut module = credit::build(CreditKind::Difference, &env, settings());
+    module.advantages(&batch, &ctx).unwrap().remove(0)
+}
+
+#[test]
+fn zone_branches_are_the_whole_worlds_on_one_zone() {
+    let statics = common::statics("warehouse8");
+    let fleet = differences(&statics, 12, CounterfactualScope::Fleet);
+    assert!(fleet.iter().filter(|d| **d != 0.0).count() > 20);
+    assert_eq!(differences(&statics, 12, CounterfactualScope::Zone), fleet);
+}
+
+#[test]
+fn zone_branches_are_exact_where_zones_never_meet() {
+    // Robots of the two zones never meet: re-simulating the chooser's zone alone gives the
+    // whole world's difference.
+    let dir = common::TempDir::new("zone-scope");
+    let statics = common::walled_halves(&dir);
+    assert_eq!(statics.zones.count(), 2);
+    let fleet = differences(&statics, 10, CounterfactualScope::Fleet);
+    let zone = differences(&statics, 10, CounterfactualScope::Zone);
+    assert!(fleet.iter().filter(|d| **d != 0.0).count() > 20);
+    for (k, (f, z)) in fleet.iter().zip(&zone).enumerate() {
+        assert!(
+            (f - z).abs() < 1e-4,
+            "decision {} robot {}: {f} vs {z}",
+            k / 16,
+            k % 16
+        );
+    }
 }

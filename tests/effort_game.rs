@@ -9,6 +9,7 @@ use fleetcredit::env::MultiAgentEnv;
 use fleetcredit::experiment::{Loaded, Request};
 use fleetcredit::policy::ActorFleet;
 use fleetcredit::rollout::{Batch, Episode};
+use fleetcredit::scenario::CounterfactualScope;
 use fleetcredit::scenario::{EffortConfig, ScalingConfig, StudyMethod};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -131,6 +132,7 @@ fn difference_rewards_are_factored_on_the_effort_game() {
                 gamma: 0.99,
                 lambda: 0.8,
                 horizon: 1,
+                scope: CounterfactualScope::Fleet,
                 update: 0,
                 fit_critic: false,
             };

@@ -13,6 +13,7 @@ use fleetcredit::experiment::evaluation_seeds;
 use fleetcredit::jobs::fidelity::{FidelityJob, Truth};
 use fleetcredit::policy::{ActorFleet, sample_seed};
 use fleetcredit::rollout::{Batch, collect_batch};
+use fleetcredit::scenario::CounterfactualScope;
 use std::sync::Arc;
 
 const GAMMA: f64 = 0.99;
@@ -106,6 +107,7 @@ fn the_aristocrat_module_is_the_policy_weighted_re_simulation_of_every_action() 
         gamma: GAMMA,
         lambda: 0.8,
         horizon: HORIZON,
+        scope: CounterfactualScope::Fleet,
         update: 0,
         fit_critic: true,
     };
@@ -152,6 +154,7 @@ fn exact_shapley_credit_is_efficient_on_warehouse_decisions_and_the_module_gives
         gamma: GAMMA,
         lambda: 0.8,
         horizon: HORIZON,
+        scope: CounterfactualScope::Fleet,
         update: 0,
         fit_critic: true,
     };

@@ -8,6 +8,7 @@ use fleetcredit::credit::{self, CreditKind, CriticHeads, CriticSettings};
 use fleetcredit::env::{ActionMask, EnvError, MultiAgentEnv, Transition};
 use fleetcredit::jobs::evaluate;
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
+use fleetcredit::scenario::CounterfactualScope;
 use fleetcredit::sim::Statics;
 use fleetcredit::train::{TrainSettings, train, train_warehouse};
 use std::sync::Arc;
@@ -231,6 +232,7 @@ fn a_non_finite_signal_stops_training_names_the_module_and_update_and_keeps_the_
         gamma: 0.99,
         lambda: 0.8,
         horizon: 1,
+        scope: CounterfactualScope::Fleet,
         ppo_epochs: 4,
         ppo_clip: 0.2,
         seed: 1,

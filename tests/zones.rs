@@ -7,7 +7,8 @@ use crate::common;
 use fleetcredit::detect::{Knockouts, detect};
 use fleetcredit::policy::{FleetPolicy, Loiterers, ScriptedKind, ScriptedPolicy};
 use fleetcredit::rollout::run_episode_with;
-use fleetcredit::sim::{RobotId, Task};
+use fleetcredit::sim::{Command, RobotId, Task, World, ZoneId};
+use std::sync::Arc;
 
 #[test]
 fn robots_take_orders_drops_and_pads_of_their_own_zone_only() {
@@ -103,4 +104,56 @@ fn candidate_knockouts_flag_what_knocking_out_everyone_flags() {
             assert!(all_k[r].is_some() && some_k[r].is_none(), "robot {r}");
         }
     }
+}
+
+#[test]
+fn a_world_kept_to_one_zone_runs_that_zone_as_the_whole_world_does() {
+    let dir = common::TempDir::new("keep-zone");
+    let statics = common::walled_halves(&dir);
+    let mut whole = World::new(Arc::clone(&statics), 5);
+    let mut kept = whole.clone();
+    kept.keep_zone(ZoneId::new(0));
+    let zone = |id: RobotId| statics.zones.home(id).index();
+    let start: Vec<_> = kept.robots().to_vec();
+    let (mut events, mut delivered) = (Vec::new(), [0usize; 2]);
+    for _ in 0..2000 {
+        for world in [&mut whole, &mut kept] {
+            for id in RobotId::all(16) {
+                if !world.command(id, Command::Pick) {
+                    world.command(id, Command::Charge);
+                }
+            }
+        }
+        delivered[0] += whole.tick(&mut events).completed;
+        delivered[1] += kept.tick(&mut events).completed;
+    }
+    for id in RobotId::all(16) {
+        let (w, k) = (whole.robot(id), kept.robot(id));
+        match zone(id) {
+            0 => {
+                assert_eq!(w.world_from_robot, k.world_from_robot, "robot {id}");
+                assert_eq!(w.battery, k.battery, "robot {id}");
+                assert_eq!(w.tally.deliveries, k.tally.deliveries, "robot {id}");
+            }
+            _ => {
+                assert!(kept.is_absent(id));
+                assert_eq!(k.world_from_robot, start[id.index()].world_from_robot);
+                assert_eq!(k.battery, start[id.index()].battery);
+                assert_eq!(k.tally.deliveries, 0);
+                assert!(
+                    w.tally.deliveries > 0,
+                    "robot {id} of the whole world delivered"
+                );
+            }
+        }
+    }
+    let zone0: usize = (RobotId::all(16).filter(|&id| zone(id) == 0))
+        .map(|id| whole.robot(id).tally.deliveries)
+        .sum();
+    assert!(zone0 > 10, "zone 0 delivered {zone0}");
+    assert_eq!(
+        delivered[1], zone0,
+        "the kept world's deliveries are zone 0's"
+    );
+    assert!(delivered[0] > delivered[1]);
 }

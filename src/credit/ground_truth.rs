@@ -23,6 +23,7 @@ use super::{Advantages, CreditContext, CreditError, Simulated};
 use crate::env::{ActionMask, MultiAgentEnv};
 use crate::policy::{ActorFleet, FleetPolicy};
 use crate::rollout::{Batch, DiscountedReturn, Rollout};
+use crate::scenario::CounterfactualScope;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
@@ -163,6 +164,8 @@ pub struct Branches<'a, E: MultiAgentEnv> {
     horizon: Option<usize>,
     gamma: f64,
     values: HashMap<Vec<usize>, f64>,
+    /// The neighbourhood every branch is restricted to ([`Branches::within`]).
+    neighbourhood: Option<usize>,
     /// Once set, branches not yet simulated are not simulated (a caller gave up: an error, an
     /// interrupt); their values are then meaningless.
     stop: Option<&'a AtomicBool>,
@@ -187,6 +190,7 @@ impl<'a, E: MultiAgentEnv> Branches<'a, E> {
             horizon,
             gamma,
             values: HashMap::new(),
+            neighbourhood: None,
             stop: None,
             simulated: 0,
             simulated_decisions: 0,
@@ -199,6 +203,28 @@ impl<'a, E: MultiAgentEnv> Branches<'a, E> {
     pub fn with_actual(mut self, g: f64) -> Self {
         self.values.insert(self.point.actions.to_vec(), g);
         self
+    }
+
+    /// Restricts the branches to neighbourhood `n` ([`MultiAgentEnv::keep_neighbourhood`]):
+    /// every branch, the actual one included, re-simulates only the agents of `n`, and the
+    /// choosers credited are theirs. With one neighbourhood, the same as unrestricted.
+    pub fn within(mut self, n: usize) -> Self {
+        if self.point.env.neighbourhoods() > 1 {
+            self.neighbourhood = Some(n);
+            // A recorded actual return is the whole world's.
+            self.values.clear();
+        }
+        self
+    }
+
+    /// The robots credited: those of [`DecisionPoint::choosers`] in the neighbourhood the
+    /// branches are restricted to, if any.
+    pub fn choosers(&self) -> Vec<usize> {
+        let mut choosers = self.point.choosers();
+        if let Some(n) = self.neighbourhood {
+            choosers.retain(|&i| self.point.env.neighbourhood(i) == n);
+        }
+        choosers
     }
 
     /// Simulates no further branch once `stop` is set: [`Branches::value`] then returns 0
@@ -223,10 +249,25 @@ impl<'a, E: MultiAgentEnv> Branches<'a, E> {
             return 0.0;
         }
         let mut branch = self.point.env.clone();
+        let restricted: Vec<usize>;
+        let first = match self.neighbourhood {
+            None => joint,
+            Some(n) => {
+                branch.keep_neighbourhood(n);
+                // The agents taken out have only their no-choice action left.
+                restricted = (joint.iter().enumerate())
+                    .map(|(j, &a)| match branch.neighbourhood(j) == n {
+                        true => a,
+                        false => branch.available_actions(j).iter().next().unwrap_or(a),
+                    })
+                    .collect();
+                &restricted
+            }
+        };
         let mut g = DiscountedReturn::new(self.gamma);
         let mut rollout = Rollout::new(self.policy, self.point.sample_seed)
             .from_step(self.point.step)
-            .first_actions(joint);
+            .first_actions(first);
         if let Some(h) = self.horizon {
             rollout = rollout.horizon(h);
         }
@@ -272,7 +313,7 @@ impl<'a, E: MultiAgentEnv> Branches<'a, E> {
     /// Every chooser's credit under `truth`, as (robot, credit) pairs in the order of
     /// [`DecisionPoint::choosers`]; `seed` draws the orderings of sampled Shapley credit.
     pub fn credit(&mut self, truth: Truth, seed: u64) -> Vec<(usize, f64)> {
-        let choosers = self.point.choosers();
+        let choosers = self.choosers();
         match truth {
             Truth::Difference => choosers
                 .into_iter()
@@ -312,7 +353,7 @@ impl<'a, E: MultiAgentEnv> Branches<'a, E> {
     /// to [`EXACT_SHAPLEY_MAX`] choosers, else from [`SHAPLEY_ORDERINGS`] orderings drawn
     /// from `seed`.
     pub fn shapley(&mut self, seed: u64) -> Vec<f64> {
-        let choosers = self.point.choosers();
+        let choosers = self.choosers();
         if choosers.len() <= EXACT_SHAPLEY_MAX {
             self.shapley_exact(&choosers)
         } else {
@@ -390,15 +431,34 @@ pub fn resimulated_advantages<E: MultiAgentEnv>(
                 masks: &ep.masks[t * n..(t + 1) * n],
                 probs: &ep.probs[t * n * a..(t + 1) * n * a],
             };
-            let actual = recorded_return(&ep.rewards, t, Some(ctx.horizon), ctx.gamma);
-            let mut branches =
-                Branches::new(point, ctx.fleet, Some(ctx.horizon), ctx.gamma).with_actual(actual);
             let seed = ep.sample_seed ^ (t as u64).wrapping_mul(0xD1B5_4A32_D192_ED03);
-            let credits = branches.credit(truth, seed);
-            let cost = Simulated {
-                branches: branches.simulated as u64,
-                decisions: branches.simulated_decisions as u64,
+            let branches = || Branches::new(point, ctx.fleet, Some(ctx.horizon), ctx.gamma);
+            let mut cost = Simulated::default();
+            let mut credits = Vec::new();
+            let mut run = |mut branches: Branches<E>| {
+                credits.extend(branches.credit(truth, seed));
+                cost.add(Simulated {
+                    branches: branches.simulated as u64,
+                    decisions: branches.simulated_decisions as u64,
+                });
             };
+            match neighbourhoods_of(ctx.scope, &point) {
+                // The whole world: the actual return is the recorded one.
+                None => run(branches().with_actual(recorded_return(
+                    &ep.rewards,
+                    t,
+                    Some(ctx.horizon),
+                    ctx.gamma,
+                ))),
+                // One set of branches per neighbourhood with a chooser, its actual return
+                // re-simulated within it; credits in robot order as in the whole world.
+                Some(ns) => {
+                    for n in ns {
+                        run(branches().within(n));
+                    }
+                    credits.sort_by_key(|&(i, _)| i);
+                }
+            }
             (credits, cost)
         })
         .collect();
@@ -421,6 +481,24 @@ pub fn resimulated_advantages<E: MultiAgentEnv>(
         }
     }
     Ok((advantages, total))
+}
+
+/// The neighbourhoods of `point`'s choosers, in increasing order, where `scope` restricts
+/// branches to them and the environment has more than one; `None`: branches simulate the
+/// whole world.
+fn neighbourhoods_of<E: MultiAgentEnv>(
+    scope: CounterfactualScope,
+    point: &DecisionPoint<'_, E>,
+) -> Option<Vec<usize>> {
+    if scope.is_fleet() || point.env.neighbourhoods() <= 1 {
+        return None;
+    }
+    let mut ns: Vec<usize> = (point.choosers().into_iter())
+        .map(|i| point.env.neighbourhood(i))
+        .collect();
+    ns.sort_unstable();
+    ns.dedup();
+    Some(ns)
 }
 
 /// The discounted team return of the next `horizon` decisions of `branch` from decision

@@ -28,6 +28,7 @@ use ground_truth::Truth;
 use crate::env::MultiAgentEnv;
 use crate::policy::{ActorFleet, PolicyHead};
 use crate::rollout::Batch;
+use crate::scenario::CounterfactualScope;
 
 /// What a module may need besides the batch.
 pub struct CreditContext<'a> {
@@ -39,6 +40,8 @@ pub struct CreditContext<'a> {
     pub lambda: f64,
     /// The difference reward's re-simulation horizon, in decisions.
     pub horizon: usize,
+    /// What the re-simulating modules' branches simulate.
+    pub scope: CounterfactualScope,
     /// Index of the update, for seeding a module's own minibatch order.
     pub update: usize,
     /// Whether the module may fit its critic on this batch (false: read the signal only,

@@ -9,7 +9,7 @@ use super::game::{EFFORT, EffortGame, standard_normal};
 use crate::credit::{self, CreditKind, CriticSettings};
 use crate::env::ActionMask;
 use crate::interrupt::Interrupted;
-use crate::scenario::EffortConfig;
+use crate::scenario::{CounterfactualScope, EffortConfig};
 use crate::train::{TrainError, TrainSettings, train};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -95,6 +95,7 @@ pub fn module_settings(config: &EffortConfig, module: CreditKind, seed: u64) -> 
         gamma: 0.99,
         lambda: 0.8,
         horizon: 1,
+        scope: CounterfactualScope::Fleet,
         ppo_epochs: defaults.ppo_epochs,
         ppo_clip: defaults.ppo_clip,
         seed,

@@ -127,4 +127,22 @@ pub trait MultiAgentEnv: Clone + Send + Sync {
     }
     /// Whether the episode is over.
     fn is_done(&self) -> bool;
+
+    /// How many neighbourhoods the agents fall into: groups that interact only at their
+    /// borders (the warehouse's zones). One by default: every agent with every other.
+    fn neighbourhoods(&self) -> usize {
+        1
+    }
+    /// The neighbourhood of agent `agent`, below [`MultiAgentEnv::neighbourhoods`].
+    fn neighbourhood(&self, agent: usize) -> usize {
+        let _ = agent;
+        0
+    }
+    /// Takes every agent outside neighbourhood `n` out of the environment: they act no
+    /// more and earn nothing, so the team reward from here on is the neighbourhood's (for
+    /// a counterfactual branch that re-simulates one neighbourhood). A no-op with one
+    /// neighbourhood.
+    fn keep_neighbourhood(&mut self, n: usize) {
+        let _ = n;
+    }
 }

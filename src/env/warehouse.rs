@@ -4,7 +4,7 @@
 use super::{ActionMask, EnvError, MultiAgentEnv, Transition};
 use crate::scenario::CellKind;
 use crate::sim::{
-    Command, Event, OrderId, PadId, Phase, RobotId, Statics, Task, TickOutcome, World,
+    Command, Event, OrderId, PadId, Phase, RobotId, Statics, Task, TickOutcome, World, ZoneId,
 };
 use std::sync::Arc;
 
@@ -292,5 +292,22 @@ impl MultiAgentEnv for WarehouseEnv {
 
     fn is_done(&self) -> bool {
         self.world.is_over()
+    }
+
+    /// The floor's zones (`[zones]`).
+    fn neighbourhoods(&self) -> usize {
+        self.world.statics().zones.count()
+    }
+
+    /// The robot's home zone.
+    fn neighbourhood(&self, agent: usize) -> usize {
+        self.world.statics().zones.home(RobotId::new(agent)).index()
+    }
+
+    /// [`World::keep_zone`].
+    fn keep_neighbourhood(&mut self, n: usize) {
+        if self.neighbourhoods() > 1 {
+            self.world.keep_zone(ZoneId::new(n));
+        }
     }
 }

@@ -7,7 +7,7 @@ use crate::scenario::limits::{
     MAX_LEARNING_RATE, MAX_MAGNITUDE, MAX_PPO_EPOCHS, MAX_TRAINING_EPISODES, count, distinct,
     positive, real,
 };
-use crate::scenario::{CreditKind, CriticHeads, RangeViolation};
+use crate::scenario::{CounterfactualScope, CreditKind, CriticHeads, RangeViolation};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -122,6 +122,11 @@ pub struct TrainingConfig {
     /// episode's end. Set, those modules optimise a truncated return the others do not.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub difference_horizon_s: Option<f64>,
+    /// What the re-simulating modules' branches simulate: `fleet` (the default), the whole
+    /// world; `zone`, only the chooser's zone (`[zones]`), the other zones' robots taken
+    /// out ([`CounterfactualScope`]).
+    #[serde(skip_serializing_if = "CounterfactualScope::is_fleet")]
+    pub counterfactual_scope: CounterfactualScope,
     /// Evaluation episodes per fleet.
     pub eval_episodes: usize,
     /// Passes of the PPO modules (`mappo`, `ippo`) over each batch: one Adam step of the
@@ -219,6 +224,7 @@ impl Default for TrainingConfig {
             actor_hidden: 0,
             share_actor: false,
             difference_horizon_s: None,
+            counterfactual_scope: CounterfactualScope::Fleet,
             eval_episodes: 4,
             ppo_epochs: DEFAULT_PPO_EPOCHS,
             ppo_clip: DEFAULT_CLIP,

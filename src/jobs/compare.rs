@@ -265,6 +265,7 @@ pub fn credit_signal(
         gamma: settings.gamma,
         lambda: settings.lambda,
         horizon: settings.horizon,
+        scope: settings.scope,
         update: usize::MAX,
         fit_critic: false,
     };

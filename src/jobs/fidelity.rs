@@ -380,6 +380,7 @@ pub fn measure(
         gamma: settings.gamma,
         lambda: settings.lambda,
         horizon: settings.horizon,
+        scope: settings.scope,
         update: 0,
         fit_critic: false,
     };

@@ -285,6 +285,28 @@ pub enum CriticHeads {
     PerAgent,
 }
 
+/// What a branch of the re-simulating modules (`difference`, `aristocrat`, `shapley`) simulates
+/// (`[training] counterfactual_scope`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CounterfactualScope {
+    /// The whole world: the exact counterfactual.
+    #[default]
+    Fleet,
+    /// The chooser's zone only, both branches of its difference (actual and counterfactual)
+    /// re-simulated with the other zones' robots taken out: its cost grows with the zone,
+    /// not the fleet, and it differs from the exact value only where robots of different
+    /// zones meet. The same as `fleet` on a floor of one zone.
+    Zone,
+}
+
+impl CounterfactualScope {
+    /// Whether branches simulate the whole world.
+    pub fn is_fleet(&self) -> bool {
+        *self == CounterfactualScope::Fleet
+    }
+}
+
 impl CreditKind {
     /// Every module, in the order reports list them.
     pub const ALL: [CreditKind; 11] = [

@@ -10,8 +10,9 @@ pub mod limits;
 pub mod zoned;
 
 pub use config::{
-    BatteryConfig, CreditKind, CriticHeads, OrderConfig, RangeViolation, RewardConfig, RobotClass,
-    RobotClassConfig, RobotConfig, ScenarioConfig, UnknownCreditKind, ZoneGrid,
+    BatteryConfig, CounterfactualScope, CreditKind, CriticHeads, OrderConfig, RangeViolation,
+    RewardConfig, RobotClass, RobotClassConfig, RobotConfig, ScenarioConfig, UnknownCreditKind,
+    ZoneGrid,
 };
 pub use effort::{EffortConfig, EffortTraining, GameConfig, ScalingConfig, StudyMethod};
 pub use layout::{Cell, CellKind, Layout, LayoutProblem};

@@ -173,6 +173,12 @@ impl PhysicsState {
         self.bodies[self.robot_bodies[id]].set_linvel(Vector::new(vx, vy), true);
     }
 
+    /// Takes robot `id`'s body out of the simulation (`false`: it neither moves nor
+    /// collides) or puts it back.
+    pub fn set_robot_enabled(&mut self, id: usize, enabled: bool) {
+        self.bodies[self.robot_bodies[id]].set_enabled(enabled);
+    }
+
     /// Advances physics by one time step, top-down (no gravity).
     pub fn step(&mut self, scratch: &mut PhysicsScratch) {
         scratch.pipeline.step(

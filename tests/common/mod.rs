@@ -142,3 +142,32 @@ pub fn error_starts(stderr: &str, start: &str) -> bool {
         .strip_prefix("error: ")
         .is_some_and(|message| message.starts_with(start))
 }
+
+/// warehouse8's floor twice side by side as two zones of eight robots, a wall between them
+/// (robots of different zones never meet), written to `dir`.
+pub fn walled_halves(dir: &TempDir) -> Arc<Statics> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let template = std::fs::read_to_string(root.join("assets/layouts/warehouse8.txt")).unwrap();
+    let rows: Vec<Vec<char>> = fleetcredit::scenario::zoned::zoned_layout(&template, 2, 1, &[])
+        .lines()
+        .map(|l| l.chars().collect())
+        .collect();
+    let boundary = (rows[0].len() - 2) / 2;
+    let walled: String = rows
+        .into_iter()
+        .map(|mut row| {
+            row[boundary] = '#';
+            row.into_iter().chain(['\n']).collect::<String>()
+        })
+        .collect();
+    let layout = dir.write("halves.txt", &walled);
+    let scenario: Vec<String> = replaced(&warehouse8_toml(), "count = 8", "count = 16")
+        .lines()
+        .map(|l| match l.starts_with("layout = ") {
+            true => format!("layout = {:?}", layout.display().to_string()),
+            false => l.to_string(),
+        })
+        .collect();
+    let text = format!("{}\n[zones]\ncolumns = 2\nrows = 1\n", scenario.join("\n"));
+    statics(dir.write("halves.toml", &text).to_str().unwrap())
+}

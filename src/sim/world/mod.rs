@@ -131,6 +131,8 @@ pub struct World {
     waiting_zones: Vec<bool>,
     /// The robots by cell, for what asks who is near (kept current between ticks).
     nearby: traffic::Nearby,
+    /// The robots taken out of a branch by [`World::keep_zone`], by id (empty: none).
+    absent: Vec<bool>,
 }
 
 impl World {
@@ -172,6 +174,7 @@ impl World {
             commanded: Vec::new(),
             waiting_zones: Vec::new(),
             nearby: traffic::Nearby::default(),
+            absent: Vec::new(),
             statics,
         };
         world.index_robots();
@@ -197,6 +200,31 @@ impl World {
     /// Robot `id`.
     pub fn robot(&self, id: RobotId) -> &Robot {
         &self.robots[id]
+    }
+
+    /// Takes every robot whose home is not `zone` out of the world, for a branch that
+    /// re-simulates one zone only: they stop where they stand, drain nothing, take no
+    /// decision (no action is offered them and commands to them are ignored), and neither
+    /// collide with nor are seen by the robots that stay. Their claims and the orders of
+    /// their zones stay as they were; the order stream is drawn as before, so the zone's
+    /// orders are those of the whole world. The zone's own course differs from the whole
+    /// world's only where robots of other zones would have met its robots.
+    pub fn keep_zone(&mut self, zone: ZoneId) {
+        let zones = &self.statics.zones;
+        self.absent = RobotId::all(self.robots.len())
+            .map(|id| zones.home(id) != zone)
+            .collect();
+        for (k, &gone) in self.absent.iter().enumerate() {
+            if gone {
+                self.physics.set_robot_enabled(k, false);
+            }
+        }
+        self.index_robots();
+    }
+
+    /// Whether robot `id` was taken out by [`World::keep_zone`].
+    pub fn is_absent(&self, id: RobotId) -> bool {
+        self.absent.get(id.index()).copied().unwrap_or(false)
     }
 
     /// Sets robot `id`'s charge (energy units): a fixture for tests and what-if studies, as
@@ -274,8 +302,12 @@ impl World {
     /// current (between ticks and while the robots steer), else every robot.
     fn visit_near(&self, x: f32, y: f32, range: f32, visit: impl FnMut(usize)) {
         match self.nearby.is_valid() {
+            // The index leaves absent robots out.
             true => self.nearby.within(x, y, range).for_each(visit),
-            false => (0..self.robots.len()).for_each(visit),
+            false if self.absent.is_empty() => (0..self.robots.len()).for_each(visit),
+            false => (0..self.robots.len())
+                .filter(|&j| !self.absent[j])
+                .for_each(visit),
         }
     }
 
@@ -325,6 +357,7 @@ impl World {
         // Robots waiting for a pad take free ones in id order.
         for id in RobotId::all(self.robots.len()) {
             if self.robots[id].task == Task::AwaitPad
+                && !self.is_absent(id)
                 && let Some(pad) = self.free_pad(id)
             {
                 self.head_to_pad(id, pad);
@@ -334,6 +367,10 @@ impl World {
         let mut commanded = std::mem::take(&mut self.commanded);
         commanded.clear();
         for id in RobotId::all(self.robots.len()) {
+            if self.is_absent(id) {
+                commanded.push((0.0, 0.0));
+                continue;
+            }
             // The navigation's wish; the safety field may slow the wheels below it, and the
             // shortfall is what counts as being blocked.
             let (vx, vy) = self.steer(statics, id, now);
@@ -359,6 +396,9 @@ impl World {
         waiting_zones.extend(self.orders.zones_waiting());
         for (k, &(vx, vy)) in commanded.iter().enumerate() {
             let id = RobotId::new(k);
+            if self.is_absent(id) {
+                continue;
+            }
             let orders_waiting = waiting_zones[statics.zones.home(id).index()];
             let previous = self.robots[id].world_from_robot;
             let world_from_robot = self.physics.robot_position(k);
@@ -418,7 +458,9 @@ impl World {
     /// Rebuilds the index of robots by cell from where they stand now.
     fn index_robots(&mut self) {
         let layout = &self.statics.scenario.layout;
-        let positions = self.robots.iter().map(|r| r.world_from_robot);
+        let absent = &self.absent;
+        let positions = (self.robots.iter().enumerate())
+            .map(|(k, r)| (!absent.get(k).copied().unwrap_or(false)).then_some(r.world_from_robot));
         (self.nearby).rebuild(layout.width, layout.height, positions);
     }
 

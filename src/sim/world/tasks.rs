@@ -18,7 +18,7 @@ impl World {
     /// The macro-actions robot `id` may be given now (none unless it is free), the battery
     /// reserve judged once.
     pub fn offered(&self, id: RobotId) -> Offered {
-        if self.robots[id].task != Task::Free {
+        if self.robots[id].task != Task::Free || self.is_absent(id) {
             return Offered::default();
         }
         let waiting = self.pending_in(self.statics.zones.home(id)) > 0;

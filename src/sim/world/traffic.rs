@@ -24,12 +24,13 @@ pub(super) struct Nearby {
 const NEARBY_MIN_ROBOTS: usize = 48;
 
 impl Nearby {
-    /// Sorts `positions` (world frame, metres) by cell on a map `width` x `height` cells.
+    /// Sorts `positions` (world frame, metres; `None` for a robot left out) by cell on a map
+    /// `width` x `height` cells.
     pub(super) fn rebuild(
         &mut self,
         width: usize,
         height: usize,
-        positions: impl ExactSizeIterator<Item = (f32, f32)>,
+        positions: impl ExactSizeIterator<Item = Option<(f32, f32)>>,
     ) {
         self.valid = false;
         if positions.len() <= NEARBY_MIN_ROBOTS {
@@ -38,11 +39,11 @@ impl Nearby {
         self.width = width;
         let cell = |v: f32, cells: usize| (v.max(0.0) as usize).min(cells.saturating_sub(1));
         self.keyed.clear();
-        self.keyed.extend(
-            positions
-                .enumerate()
-                .map(|(k, (x, y))| ((cell(y, height) * width + cell(x, width)) as u32, k as u32)),
-        );
+        self.keyed
+            .extend(positions.enumerate().filter_map(|(k, at)| {
+                let (x, y) = at?;
+                Some(((cell(y, height) * width + cell(x, width)) as u32, k as u32))
+            }));
         self.keyed.sort_unstable();
         self.valid = true;
     }
