@@ -38,6 +38,20 @@
 //! [`super::ground_truth`]). Unlike the difference reward, the credits of one decision add up
 //! to v(C_t) - v(empty). Exact up to [`super::ground_truth::EXACT_SHAPLEY_MAX`] choosers
 //! (2^k branches, fewer when some chose Park), from sampled orderings above it.
+//!
+//! Scope (`[training] counterfactual_scope`). With `fleet` (the default) a branch is the
+//! whole world. With `zone`, on a floor of several zones, the choosers of each zone are
+//! credited from branches of that zone alone ([`crate::sim::World::keep_zone`]: the other
+//! zones' robots taken out), the zone's actual branch re-simulated the same way:
+//!
+//!   D_i^zone(t) = G^z(u) - G^z(u with u_i -> Park),   z robot i's zone
+//!
+//! G^z the discounted return of zone z's robots alone. Robots of different zones share no
+//! order, pad or drop point, and observe only their own zone, so D_i^zone = D_i wherever
+//! they never meet on the floor (a test checks a floor whose zones a wall divides); where
+//! they do, the error is measured (`examples/zone_counterfactual.rs`). A branch then costs
+//! the zone's robots, not the fleet's. Shapley credit becomes each zone's game among its
+//! own choosers. With one zone the two scopes are the same.
 
 use super::ground_truth::{Truth, resimulated_advantages};
 use super::{Advantages, CreditContext, CreditError, CreditKind, CreditModule, Simulated};

@@ -173,10 +173,19 @@ impl PhysicsState {
         self.bodies[self.robot_bodies[id]].set_linvel(Vector::new(vx, vy), true);
     }
 
-    /// Takes robot `id`'s body out of the simulation (`false`: it neither moves nor
-    /// collides) or puts it back.
-    pub fn set_robot_enabled(&mut self, id: usize, enabled: bool) {
-        self.bodies[self.robot_bodies[id]].set_enabled(enabled);
+    /// Removes robot `id`'s body and collider from the simulation for good (a branch that
+    /// simulates some robots only): the robot's position and velocity may not be asked for
+    /// or set after this.
+    pub fn remove_robot(&mut self, id: usize) {
+        self.bodies.remove(
+            self.robot_bodies[id],
+            &mut self.islands,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
+            true,
+        );
     }
 
     /// Advances physics by one time step, top-down (no gravity).

@@ -209,14 +209,17 @@ impl World {
     /// their zones stay as they were; the order stream is drawn as before, so the zone's
     /// orders are those of the whole world. The zone's own course differs from the whole
     /// world's only where robots of other zones would have met its robots.
+    ///
+    /// Once per world: robots taken out do not come back.
     pub fn keep_zone(&mut self, zone: ZoneId) {
+        assert!(self.absent.is_empty(), "a world is kept to one zone once");
         let zones = &self.statics.zones;
         self.absent = RobotId::all(self.robots.len())
             .map(|id| zones.home(id) != zone)
             .collect();
         for (k, &gone) in self.absent.iter().enumerate() {
             if gone {
-                self.physics.set_robot_enabled(k, false);
+                self.physics.remove_robot(k);
             }
         }
         self.index_robots();
