@@ -369,3 +369,55 @@ fn away_from_the_repository_the_bundled_scenarios_and_experiments_run_the_same()
         stderr(&missing)
     );
 }
+
+#[test]
+fn the_value_decomposition_fleets_work_on_the_mixed_warehouse() {
+    // VDN and QMIX at the experiment's settings and default-sized budget (80 episodes), on
+    // tuning seeds: each fleet delivers well over half the heuristic's orders/hour (summed
+    // over the choosers alone, VDN's Q_tot had it park: 27 orders/hour against 545).
+    let dir = TempDir::new("value-decomposition");
+    let csv = dir.path().join("runs.csv");
+    let out = fleetcredit(&[
+        "sweep",
+        "--scenario",
+        "warehouse8-mixed",
+        "--credit",
+        "vdn,qmix",
+        "--budgets",
+        "80",
+        "--seeds",
+        "1..=2",
+        "--eval-seed",
+        "1",
+        "--eval-episodes",
+        "4",
+        "--set",
+        "references=[]",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    let heuristic: f64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("heuristic: "))
+        .and_then(|l| l.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("the heuristic's orders/hour:\n{text}"));
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = rows.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for module in ["vdn", "qmix"] {
+        let orders: Vec<f64> = (rows.lines().skip(1))
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .filter(|r| r[col("module")] == module)
+            .map(|r| r[col("orders_per_hour")].parse().unwrap())
+            .collect();
+        assert_eq!(orders.len(), 2, "{rows}");
+        let mean = orders.iter().sum::<f64>() / 2.0;
+        assert!(
+            mean > 0.6 * heuristic,
+            "{module}: {orders:?} orders/hour against the heuristic's {heuristic}"
+        );
+    }
+}

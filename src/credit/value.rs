@@ -18,9 +18,20 @@
 //! Busy robots: a decision where no robot has a choice is not a transition. A transition runs
 //! from one decision where some robot chooses to the next: R is the team reward summed,
 //! discounted, over the decisions between, D = gamma^span (0 at the episode's end). Only the
-//! robots that chose enter the mix (VDN sums the choosers; QMIX gets a zero for a busy
-//! robot, and the state tells it who is busy), the replay and the loss's mean, which is over
-//! transitions.
+//! transitions enter the replay and the loss's mean, and only choosers' Q enter a robot's net.
+//! QMIX mixes the choosers' Q, a busy robot's input a zero: the state tells the hypernetworks
+//! who is busy, and its V(s) carries the value of the work under way. VDN's sum has no such
+//! term, so a busy robot adds its own, the value of the macro-action it has under way:
+//!
+//!   VDN:  Q_tot(s, u) = sum_{i chose} Q_i(o_i, u_i) + sum_{j busy} B(o_j, c_j),
+//!
+//! c_j robot j's latest choice (one-hot), B one net for every robot (the critics' width),
+//! learned in the same TD loss. Without it (the choosers summed alone) Q_tot left the busy
+//! robots' share of the team's value to whichever robots chose, a different set at every
+//! decision, and VDN learned to park (27 orders/hour on `warehouse8-mixed`, 80 episodes).
+//! EPyMARL needs no B: its agents are recurrent and see their last action, so a busy agent's
+//! Q of its one legal action knows its task; the actors here are memoryless, and the
+//! observation of a robot with no choice says only that it is busy.
 //!
 //! Where this differs from EPyMARL, and why: the replay holds transitions rather than whole
 //! episodes (the robots' nets are feed-forward, EPyMARL's default for these two), and each
@@ -189,6 +200,14 @@ impl Mixer {
     }
 }
 
+/// B's input for a busy robot: its observation, then its macro-action under way one-hot
+/// over `n_actions` (all zero before its first choice).
+fn busy_input(ch: &Choice, n_actions: usize) -> Vec<f32> {
+    let mut x = ch.obs.clone();
+    x.extend((0..n_actions).map(|a| (ch.under_way == Some(a)) as u8 as f32));
+    x
+}
+
 fn elu(x: f32) -> f32 {
     if x > 0.0 { x } else { x.exp() - 1.0 }
 }
@@ -218,6 +237,9 @@ struct Choice {
     obs: Vec<f32>,
     mask: ActionMask,
     action: usize,
+    /// Its latest choice before this decision (`None` before its first): for a busy robot,
+    /// the macro-action under way.
+    under_way: Option<usize>,
 }
 
 /// From one decision where some robot chooses to the next.
@@ -238,6 +260,10 @@ struct Transition {
 pub struct ValueDecomposition {
     mixer: Option<Mixer>,
     target_mixer: Option<Mixer>,
+    /// VDN's value of a busy robot's macro-action under way, B(o, c), and its target.
+    busy: Option<Mlp>,
+    target_busy: Option<Mlp>,
+    busy_adam: Option<Adam>,
     target_agents: Vec<Mlp>,
     agent_adam: Vec<Adam>,
     mixer_adam: Vec<Adam>,
@@ -271,9 +297,19 @@ impl ValueDecomposition {
                     .map(|n| Adam::new(n.params.len(), settings.lr as f32))
             })
             .collect();
+        let busy = (!qmix).then(|| {
+            let mut rng = ChaCha8Rng::seed_from_u64(settings.seed ^ 0xB5AD_4ECE_DA1C_E2A9);
+            let inputs = env.obs_dim() + env.n_actions();
+            Mlp::new(&[inputs, settings.hidden, 1], 1.0, &mut rng)
+        });
         ValueDecomposition {
             target_mixer: mixer.clone(),
             mixer,
+            target_busy: busy.clone(),
+            busy_adam: busy
+                .as_ref()
+                .map(|b| Adam::new(b.params.len(), settings.lr as f32)),
+            busy,
             target_agents: Vec::new(),
             agent_adam: Vec::new(),
             mixer_adam,
@@ -288,18 +324,33 @@ impl ValueDecomposition {
         }
     }
 
-    /// The transitions of episode `e` of `batch`.
-    fn transitions<E>(batch: &Batch<E>, e: usize, gamma: f64) -> Vec<Transition> {
+    /// The transitions of episode `e` of `batch`; each holds the choosers' parts, or with
+    /// `everyone` every robot's (a busy one's action its only one, Continue).
+    fn transitions<E>(batch: &Batch<E>, e: usize, gamma: f64, everyone: bool) -> Vec<Transition> {
         let ep = &batch.episodes[e];
         let n = batch.n_agents;
+        // Each robot's latest choice before each decision.
+        let mut latest = vec![None; n];
+        let under_way: Vec<Vec<Option<usize>>> = (0..=ep.len)
+            .map(|t| {
+                let now = latest.clone();
+                for (i, slot) in latest.iter_mut().enumerate() {
+                    if t < ep.len && batch.mask(e, t, i).is_choice() {
+                        *slot = Some(batch.action(e, t, i));
+                    }
+                }
+                now
+            })
+            .collect();
         let choices = |t: usize| -> Vec<Choice> {
             (0..n)
-                .filter(|&i| batch.mask(e, t, i).is_choice())
+                .filter(|&i| everyone || batch.mask(e, t, i).is_choice())
                 .map(|i| Choice {
                     agent: i,
                     obs: batch.obs(e, t, i).to_vec(),
                     mask: batch.mask(e, t, i),
                     action: batch.action(e, t, i),
+                    under_way: under_way[t][i],
                 })
                 .collect()
         };
@@ -325,7 +376,7 @@ impl ValueDecomposition {
         out
     }
 
-    /// Q_tot of columns `q` (`n x batch`, zero for robots that did not choose) under `mixer`
+    /// Q_tot of columns `q` (`n x batch`; for QMIX zero for robots that did not choose) under `mixer`
     /// (none: VDN's sum), with its cache.
     fn mix(
         mixer: Option<&Mixer>,
@@ -383,14 +434,46 @@ impl ValueDecomposition {
         let next_states = DMatrix::from_fn(state_dim, b, |r, c| minibatch[c].next_state[r]);
         // The choosers' Q now, and the next choosers' Q by the online nets (which action) and
         // by the targets (its value).
-        let rows: Vec<(usize, &[f32])> = minibatch
-            .iter()
-            .flat_map(|tr| tr.choices.iter().map(|ch| (ch.agent, ch.obs.as_slice())))
+        let chose = |ch: &&Choice| ch.mask.is_choice();
+        let rows: Vec<(usize, &[f32])> = (minibatch.iter())
+            .flat_map(|tr| tr.choices.iter().filter(chose))
+            .map(|ch| (ch.agent, ch.obs.as_slice()))
             .collect();
-        let next_rows: Vec<(usize, &[f32])> = minibatch
-            .iter()
-            .flat_map(|tr| tr.next.iter().map(|ch| (ch.agent, ch.obs.as_slice())))
+        let next_rows: Vec<(usize, &[f32])> = (minibatch.iter())
+            .flat_map(|tr| tr.next.iter().filter(chose))
+            .map(|ch| (ch.agent, ch.obs.as_slice()))
             .collect();
+        // VDN's busy robots, now (online B) and next (target B): (column, robot, B's input).
+        let busy_of = |next: bool| -> Vec<(usize, usize, Vec<f32>)> {
+            let mut out = Vec::new();
+            for (c, tr) in minibatch.iter().enumerate() {
+                let part = if next { &tr.next } else { &tr.choices };
+                for ch in part.iter().filter(|ch| !ch.mask.is_choice()) {
+                    out.push((c, ch.agent, busy_input(ch, fleet.n_actions)));
+                }
+            }
+            out
+        };
+        let busy_now = busy_of(false);
+        let busy_next = busy_of(true);
+        let busy_pass = |net: &Mlp, rows: &[(usize, usize, Vec<f32>)]| {
+            let d = net.sizes[0];
+            net.forward(DMatrix::from_fn(d, rows.len(), |r, k| rows[k].2[r]))
+        };
+        let busy_cache = (self.busy.as_ref())
+            .filter(|_| !busy_now.is_empty())
+            .map(|net| busy_pass(net, &busy_now));
+        let busy_next_values = (self.target_busy.as_ref())
+            .filter(|_| !busy_next.is_empty())
+            .map(|net| {
+                busy_pass(net, &busy_next)
+                    .output()
+                    .row(0)
+                    .iter()
+                    .copied()
+                    .collect()
+            })
+            .unwrap_or_else(Vec::new);
         let online: Vec<&Mlp> = fleet.actors.iter().map(|a| &a.net).collect();
         let targets: Vec<&Mlp> = self.target_agents.iter().collect();
         let (q_rows, caches) = Self::agent_q(fleet, &online, &rows);
@@ -400,15 +483,23 @@ impl ValueDecomposition {
         let mut q_next = DMatrix::zeros(n, b);
         let (mut r, mut r_next) = (0, 0);
         for (c, tr) in minibatch.iter().enumerate() {
-            for ch in &tr.choices {
+            for ch in tr.choices.iter().filter(chose) {
                 q[(ch.agent, c)] = q_rows[r][ch.action];
                 r += 1;
             }
-            for ch in &tr.next {
+            for ch in tr.next.iter().filter(chose) {
                 let best = greedy(&q_next_online[r_next], ch.mask);
                 q_next[(ch.agent, c)] = q_next_target[r_next][best];
                 r_next += 1;
             }
+        }
+        if let Some(cache) = &busy_cache {
+            for (k, &(c, agent, _)) in busy_now.iter().enumerate() {
+                q[(agent, c)] = cache.output()[(0, k)];
+            }
+        }
+        for (&(c, agent, _), &v) in busy_next.iter().zip(&busy_next_values) {
+            q_next[(agent, c)] = v;
         }
         let (q_tot, cache) = Self::mix(self.mixer.as_ref(), q, &states);
         let (q_tot_next, _) = Self::mix(self.target_mixer.as_ref(), q_next, &next_states);
@@ -440,10 +531,19 @@ impl ValueDecomposition {
         let mut d_rows = vec![(0usize, 0.0f32); rows.len()];
         let mut r = 0;
         for (c, tr) in minibatch.iter().enumerate() {
-            for ch in &tr.choices {
+            for ch in tr.choices.iter().filter(chose) {
                 d_rows[r] = (ch.action, d_q[(ch.agent, c)]);
                 r += 1;
             }
+        }
+        // And through each busy robot's B into B's net.
+        let mut busy_grads = self.busy.as_ref().map(|b| vec![0.0; b.params.len()]);
+        if let (Some(net), Some(cache), Some(g)) = (&self.busy, &busy_cache, &mut busy_grads) {
+            let d = DMatrix::from_fn(1, busy_now.len(), |_, k| {
+                let (c, agent, _) = busy_now[k];
+                d_q[(agent, c)]
+            });
+            net.backward(cache, d, g);
         }
         let mut agent_grads: Vec<Vec<f32>> = fleet
             .actors
@@ -463,6 +563,7 @@ impl ValueDecomposition {
         let norm = agent_grads
             .iter()
             .chain(mixer_grads.iter())
+            .chain(busy_grads.iter())
             .flatten()
             .map(|g| g * g)
             .sum::<f32>()
@@ -485,6 +586,12 @@ impl ValueDecomposition {
         {
             grad.iter_mut().for_each(|g| *g *= shrink);
             adam.step(&mut actor.net.params, grad);
+        }
+        if let (Some(net), Some(adam), Some(grad)) =
+            (&mut self.busy, &mut self.busy_adam, &mut busy_grads)
+        {
+            grad.iter_mut().for_each(|g| *g *= shrink);
+            adam.step(&mut net.params, grad);
         }
         if let Some(m) = &mut self.mixer {
             for ((net, adam), grad) in m
@@ -522,7 +629,10 @@ impl<E: MultiAgentEnv> CreditModule<E> for ValueDecomposition {
         update: usize,
     ) -> Option<Result<f64, CreditError>> {
         for e in 0..batch.episodes.len() {
-            self.replay.push_back(Self::transitions(batch, e, gamma));
+            // VDN's sum runs over every robot, QMIX's mix over the choosers.
+            let everyone = self.mixer.is_none();
+            self.replay
+                .push_back(Self::transitions(batch, e, gamma, everyone));
         }
         while self.replay.len() > self.q.replay_episodes {
             self.replay.pop_front();
@@ -547,6 +657,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for ValueDecomposition {
         if self.updates.is_multiple_of(self.q.target_period) || self.target_agents.is_empty() {
             self.target_agents = fleet.actors.iter().map(|a| a.net.clone()).collect();
             self.target_mixer = self.mixer.clone();
+            self.target_busy = self.busy.clone();
         }
         // Out of `self` while the steps borrow it mutably.
         let replay = std::mem::take(&mut self.replay);
@@ -655,6 +766,77 @@ impl<E: MultiAgentEnv> CreditModule<E> for ValueDecomposition {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::effort::EffortGame;
+
+    #[test]
+    fn vdns_q_tot_is_the_choosers_q_plus_the_busy_robots_value_of_their_task() {
+        let game = EffortGame::new(vec![1.0; 3], 0.0, 0.0);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut fleet = ActorFleet::new(&game, 0, false, "test", 3);
+        for actor in &mut fleet.actors {
+            actor
+                .net
+                .params
+                .iter_mut()
+                .for_each(|p| *p = rng.random_range(-1.0..1.0));
+        }
+        let settings = CriticSettings {
+            hidden: 4,
+            heads: crate::scenario::CriticHeads::Shared,
+            lr: 1e-3,
+            grad_clip: 10.0,
+            value_clip: 0.2,
+            q: QSettings::default(),
+            seed: 5,
+        };
+        let mut vdn = ValueDecomposition::new(&game, settings, false);
+        let busy = vdn.busy.as_mut().expect("VDN has B");
+        busy.params
+            .iter_mut()
+            .for_each(|p| *p = rng.random_range(-1.0..1.0));
+        let d = game.obs_dim();
+        let both = ActionMask::only(0).with(1);
+        let choice = |agent: usize, mask, action, under_way| Choice {
+            agent,
+            obs: vec![0.2 + 0.3 * agent as f32; d],
+            mask,
+            action,
+            under_way,
+        };
+        // Robots 0 and 1 choose; robot 2 is busy with the macro-action 1 it chose before.
+        let choices = vec![
+            choice(0, both, 1, None),
+            choice(1, both, 0, Some(1)),
+            choice(2, ActionMask::only(0), 0, Some(1)),
+        ];
+        let q = |i: usize, a: usize| {
+            let mut out = Vec::new();
+            fleet.actors[i].net.forward_one(&choices[i].obs, &mut out);
+            out[a] as f64
+        };
+        let mut b = Vec::new();
+        let busy = vdn.busy.as_ref().unwrap();
+        busy.forward_one(&busy_input(&choices[2], game.n_actions()), &mut b);
+        let q_tot = q(0, 1) + q(1, 0) + b[0] as f64;
+        let tr = Transition {
+            state: vec![0.0; game.state_dim()],
+            choices,
+            reward: 2.0,
+            discount: 0.0,
+            next_state: vec![0.0; game.state_dim()],
+            next: Vec::new(),
+        };
+        // The step's loss is taken before its update: (Q_tot - y)^2 / 2 with y = R.
+        let loss = vdn.step(&mut fleet, &[&tr], 1.0).unwrap();
+        assert!(
+            (loss - 0.5 * (q_tot - 2.0).powi(2)).abs() < 1e-5,
+            "loss {loss}, Q_tot {q_tot}"
+        );
+        // And the step moves Q_tot towards the target.
+        let before = (q_tot - 2.0).abs();
+        let again = vdn.step(&mut fleet, &[&tr], 1.0).unwrap();
+        assert!((2.0 * again).sqrt() < before, "{again} vs {before}");
+    }
 
     #[test]
     fn the_qmix_mixer_is_monotonic_in_every_robots_q_and_its_gradient_is_right() {
