@@ -1,10 +1,12 @@
 //! Simulation costs mid-episode (warehouse8, and one rapier step of warehouse32): one rapier
 //! step, one world tick (navigation + physics + batteries + orders) of a fresh clone, one
 //! decision epoch (all ticks until the next decision), a whole-world clone, and a whole
-//! heuristic episode (the steady-state cost per tick is its time / 3000).
+//! heuristic episode (the steady-state cost per tick is its time / 3000). On the zoned
+//! warehouses (64, 256 and 1,024 robots): a whole-world clone, a decision epoch of the whole
+//! world, and one of a clone kept to one zone (the zone-scoped counterfactual's branch).
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
-use fleetcredit::env::WarehouseEnv;
+use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
 use fleetcredit::experiment::HeuristicConfig;
 use fleetcredit::policy::{ScriptedKind, ScriptedPolicy};
 use fleetcredit::rollout::{Rollout, run_episode};
@@ -93,5 +95,35 @@ fn simulation(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, simulation);
+fn zoned(c: &mut Criterion) {
+    for scenario in ["warehouse64", "warehouse256", "warehouse1024"] {
+        let (env, policy) = mid_episode(scenario, 60);
+        let mut group = c.benchmark_group(scenario);
+        group.sample_size(20);
+        group.bench_function("world_clone", |b| b.iter(|| black_box(env.clone())));
+        let epoch = |env: &mut WarehouseEnv| {
+            Rollout::new(&policy, 1)
+                .from_step(60)
+                .horizon(1)
+                .run(env, &mut ())
+        };
+        group.bench_function("decision_epoch", |b| {
+            b.iter_batched_ref(|| env.clone(), epoch, BatchSize::SmallInput)
+        });
+        group.bench_function("decision_epoch_one_zone", |b| {
+            b.iter_batched_ref(
+                || {
+                    let mut branch = env.clone();
+                    branch.keep_neighbourhood(0);
+                    branch
+                },
+                epoch,
+                BatchSize::SmallInput,
+            )
+        });
+        group.finish();
+    }
+}
+
+criterion_group!(benches, simulation, zoned);
 criterion_main!(benches);

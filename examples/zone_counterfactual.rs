@@ -103,18 +103,7 @@ fn measure(name: &str, episodes: u64, per_episode: usize) {
                 .map(|&t| (e, t)),
         );
     }
-    let point = |e: usize, t: usize| {
-        let ep = &batch.episodes[e];
-        let a = batch.n_actions;
-        DecisionPoint {
-            env: ep.snapshots[t].as_ref().expect("snapshots kept"),
-            step: t as u32,
-            sample_seed: ep.sample_seed,
-            actions: &ep.actions[t * n..(t + 1) * n],
-            masks: &ep.masks[t * n..(t + 1) * n],
-            probs: &ep.probs[t * n * a..(t + 1) * n * a],
-        }
-    };
+    let point = |e: usize, t: usize| DecisionPoint::of(&batch, e, t).expect("snapshots kept");
     let zone_size = n as f64 / env.neighbourhoods() as f64;
     let run = |zoned: bool| -> Run {
         let started = Instant::now();

@@ -118,6 +118,23 @@ impl<E> Clone for DecisionPoint<'_, E> {
 
 impl<E> Copy for DecisionPoint<'_, E> {}
 
+impl<'a, E: MultiAgentEnv> DecisionPoint<'a, E> {
+    /// Decision `t` of episode `e` of `batch`, recorded with its snapshots (`None` where the
+    /// decision kept none: no robot chose there, or the batch kept no snapshots).
+    pub fn of(batch: &'a Batch<E>, e: usize, t: usize) -> Option<Self> {
+        let (n, a) = (batch.n_agents, batch.n_actions);
+        let ep = &batch.episodes[e];
+        Some(DecisionPoint {
+            env: ep.snapshots.get(t)?.as_ref()?,
+            step: t as u32,
+            sample_seed: ep.sample_seed,
+            actions: &ep.actions[t * n..(t + 1) * n],
+            masks: &ep.masks[t * n..(t + 1) * n],
+            probs: &ep.probs[t * n * a..(t + 1) * n * a],
+        })
+    }
+}
+
 impl<E> DecisionPoint<'_, E> {
     /// The robots with a real choice, C_t, in increasing id.
     pub fn choosers(&self) -> Vec<usize> {
@@ -201,6 +218,10 @@ impl<'a, E: MultiAgentEnv> Branches<'a, E> {
     /// [`recorded_return`]): a policy that is a pure function of (state, dice) would replay
     /// them exactly, so it is not simulated again.
     pub fn with_actual(mut self, g: f64) -> Self {
+        assert!(
+            self.neighbourhood.is_none(),
+            "a recorded return is the whole world's, not a neighbourhood's"
+        );
         self.values.insert(self.point.actions.to_vec(), g);
         self
     }
@@ -258,7 +279,8 @@ impl<'a, E: MultiAgentEnv> Branches<'a, E> {
                 restricted = (joint.iter().enumerate())
                     .map(|(j, &a)| match branch.neighbourhood(j) == n {
                         true => a,
-                        false => branch.available_actions(j).iter().next().unwrap_or(a),
+                        false => (branch.available_actions(j).iter().next())
+                            .expect("a mask is never empty"),
                     })
                     .collect();
                 &restricted
@@ -408,7 +430,7 @@ pub fn resimulated_advantages<E: MultiAgentEnv>(
     ctx: &CreditContext,
     truth: Truth,
 ) -> Result<(Advantages, Simulated), CreditError> {
-    let (n, a) = (batch.n_agents, batch.n_actions);
+    let n = batch.n_agents;
     let decisions: Vec<(usize, usize)> = batch
         .episodes
         .iter()
@@ -420,17 +442,8 @@ pub fn resimulated_advantages<E: MultiAgentEnv>(
         .par_iter()
         .map(|&(e, t)| {
             let ep = &batch.episodes[e];
-            let snapshot = ep.snapshots[t]
-                .as_ref()
+            let point = DecisionPoint::of(batch, e, t)
                 .expect("snapshots are kept at every decision with a choice");
-            let point = DecisionPoint {
-                env: snapshot,
-                step: t as u32,
-                sample_seed: ep.sample_seed,
-                actions: &ep.actions[t * n..(t + 1) * n],
-                masks: &ep.masks[t * n..(t + 1) * n],
-                probs: &ep.probs[t * n * a..(t + 1) * n * a],
-            };
             let seed = ep.sample_seed ^ (t as u64).wrapping_mul(0xD1B5_4A32_D192_ED03);
             let branches = || Branches::new(point, ctx.fleet, Some(ctx.horizon), ctx.gamma);
             let mut cost = Simulated::default();

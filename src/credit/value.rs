@@ -245,6 +245,7 @@ struct Choice {
 /// From one decision where some robot chooses to the next.
 #[derive(Debug, Clone)]
 struct Transition {
+    /// The global state (empty for VDN).
     state: Vec<f32>,
     choices: Vec<Choice>,
     /// The team reward over the decisions spanned, discounted to the first (raw units).
@@ -252,7 +253,7 @@ struct Transition {
     /// gamma^span, 0 where the episode ends first.
     discount: f64,
     next_state: Vec<f32>,
-    /// The next decision's choosers (their `action` unused).
+    /// The next decision's parts, as `choices` holds them (their `action` unused).
     next: Vec<Choice>,
 }
 
@@ -262,6 +263,8 @@ pub struct ValueDecomposition {
     target_mixer: Option<Mixer>,
     /// VDN's value of a busy robot's macro-action under way, B(o, c), and its target.
     busy: Option<Mlp>,
+    /// The environment's action of a busy robot ([`MultiAgentEnv::continue_action`]).
+    continue_action: Option<usize>,
     target_busy: Option<Mlp>,
     busy_adam: Option<Adam>,
     target_agents: Vec<Mlp>,
@@ -310,6 +313,7 @@ impl ValueDecomposition {
                 .as_ref()
                 .map(|b| Adam::new(b.params.len(), settings.lr as f32)),
             busy,
+            continue_action: env.continue_action(),
             target_agents: Vec::new(),
             agent_adam: Vec::new(),
             mixer_adam,
@@ -325,23 +329,38 @@ impl ValueDecomposition {
     }
 
     /// The transitions of episode `e` of `batch`; each holds the choosers' parts, or with
-    /// `everyone` every robot's (a busy one's action its only one, Continue).
-    fn transitions<E>(batch: &Batch<E>, e: usize, gamma: f64, everyone: bool) -> Vec<Transition> {
+    /// `everyone` (VDN) every robot's and no states (VDN's sum reads none).
+    fn transitions<E>(
+        batch: &Batch<E>,
+        e: usize,
+        gamma: f64,
+        everyone: bool,
+        continue_action: Option<usize>,
+    ) -> Vec<Transition> {
         let ep = &batch.episodes[e];
         let n = batch.n_agents;
-        // Each robot's latest choice before each decision.
+        // Each robot's latest action before each decision other than continuing one (a
+        // choice, or a command it was left no choice about, such as Charge below its reserve).
+        let new_action = |t: usize, i: usize| match continue_action {
+            Some(c) => batch.action(e, t, i) != c,
+            None => batch.mask(e, t, i).is_choice(),
+        };
         let mut latest = vec![None; n];
         let under_way: Vec<Vec<Option<usize>>> = (0..=ep.len)
             .map(|t| {
                 let now = latest.clone();
                 for (i, slot) in latest.iter_mut().enumerate() {
-                    if t < ep.len && batch.mask(e, t, i).is_choice() {
+                    if t < ep.len && new_action(t, i) {
                         *slot = Some(batch.action(e, t, i));
                     }
                 }
                 now
             })
             .collect();
+        let state = |t: usize| match everyone {
+            true => Vec::new(),
+            false => batch.state(e, t).to_vec(),
+        };
         let choices = |t: usize| -> Vec<Choice> {
             (0..n)
                 .filter(|&i| everyone || batch.mask(e, t, i).is_choice())
@@ -365,11 +384,11 @@ impl ValueDecomposition {
                 .map(|u| gamma.powi((u - t) as i32) * ep.rewards[u])
                 .sum();
             out.push(Transition {
-                state: batch.state(e, t).to_vec(),
+                state: state(t),
                 choices: choices(t),
                 reward,
                 discount: next.map_or(0.0, |u| gamma.powi((u - t) as i32)),
-                next_state: batch.state(e, end).to_vec(),
+                next_state: state(end),
                 next: next.map(choices).unwrap_or_default(),
             });
         }
@@ -631,8 +650,9 @@ impl<E: MultiAgentEnv> CreditModule<E> for ValueDecomposition {
         for e in 0..batch.episodes.len() {
             // VDN's sum runs over every robot, QMIX's mix over the choosers.
             let everyone = self.mixer.is_none();
+            let c = self.continue_action;
             self.replay
-                .push_back(Self::transitions(batch, e, gamma, everyone));
+                .push_back(Self::transitions(batch, e, gamma, everyone, c));
         }
         while self.replay.len() > self.q.replay_episodes {
             self.replay.pop_front();

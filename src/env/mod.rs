@@ -128,6 +128,11 @@ pub trait MultiAgentEnv: Clone + Send + Sync {
     /// Whether the episode is over.
     fn is_done(&self) -> bool;
 
+    /// The action of an agent busy with the one it took before (the warehouse's Continue), if
+    /// agents can be busy across decisions: any other action is a new one, chosen or forced.
+    fn continue_action(&self) -> Option<usize> {
+        None
+    }
     /// How many neighbourhoods the agents fall into: groups that interact only at their
     /// borders (the warehouse's zones). One by default: every agent with every other.
     fn neighbourhoods(&self) -> usize {

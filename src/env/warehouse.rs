@@ -294,6 +294,11 @@ impl MultiAgentEnv for WarehouseEnv {
         self.world.is_over()
     }
 
+    /// Continue: the robot's task goes on.
+    fn continue_action(&self) -> Option<usize> {
+        Some(WarehouseAction::Continue as usize)
+    }
+
     /// The floor's zones (`[zones]`).
     fn neighbourhoods(&self) -> usize {
         self.world.statics().zones.count()

@@ -385,7 +385,7 @@ pub fn measure(
         fit_critic: false,
     };
     let credit = module.advantages(&batch, &ctx)?;
-    let (n, a) = (batch.n_agents, batch.n_actions);
+    let n = batch.n_agents;
     let points: Vec<(usize, usize)> = batch
         .episodes
         .iter()
@@ -403,14 +403,7 @@ pub fn measure(
         .par_iter()
         .map(|&(e, t)| {
             let ep = &batch.episodes[e];
-            let point = DecisionPoint {
-                env: ep.snapshots[t].as_ref().expect("snapshots at every choice"),
-                step: t as u32,
-                sample_seed: ep.sample_seed,
-                actions: &ep.actions[t * n..(t + 1) * n],
-                masks: &ep.masks[t * n..(t + 1) * n],
-                probs: &ep.probs[t * n * a..(t + 1) * n * a],
-            };
+            let point = DecisionPoint::of(&batch, e, t).expect("snapshots at every choice");
             let branches = |h: Option<usize>| {
                 Branches::new(point, fleet, h, settings.gamma).with_actual(recorded_return(
                     &ep.rewards,

@@ -93,6 +93,10 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../experiments/tuned-warehouse8-rush.toml"),
     ),
     (
+        "experiments/tuned-warehouse8-lowload.toml",
+        include_str!("../../experiments/tuned-warehouse8-lowload.toml"),
+    ),
+    (
         "experiments/tuned-warehouse8-mixed.toml",
         include_str!("../../experiments/tuned-warehouse8-mixed.toml"),
     ),

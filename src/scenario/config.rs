@@ -294,9 +294,10 @@ pub enum CounterfactualScope {
     #[default]
     Fleet,
     /// The chooser's zone only, both branches of its difference (actual and counterfactual)
-    /// re-simulated with the other zones' robots taken out: its cost grows with the zone,
-    /// not the fleet, and it differs from the exact value only where robots of different
-    /// zones meet. The same as `fleet` on a floor of one zone.
+    /// re-simulated with the other zones' robots taken out: the physics, steering and
+    /// planning of a branch are the zone's (its clone, and a pass over the robot list each
+    /// tick, are still the whole world's), and it differs from the exact value only where
+    /// robots of different zones meet. The same as `fleet` on a floor of one zone.
     Zone,
 }
 

@@ -231,7 +231,8 @@ impl World {
             (low.max(0) as usize)..=(high.max(0) as usize)
         };
         let mut near: Vec<Cell> = Vec::new();
-        for j in RobotId::all(self.robots.len()).filter(|&j| avoid && j != id) {
+        let others = RobotId::all(self.robots.len()).filter(|&j| j != id && !self.is_absent(j));
+        for j in others.filter(|_| avoid) {
             let (x, y) = self.robots[j].world_from_robot;
             for row in span(y) {
                 for col in span(x) {
