@@ -17,3 +17,11 @@ for s in warehouse256 warehouse512 warehouse1024; do
   "$B" bench --scenario "$s" --credit shared,shared-td,coma,mappo,ippo,vdn,qmix,shapley-q \
     --budgets 2 --repeats 1 | grep -E "training run"
 done
+# Zone-scoped branches (training.counterfactual_scope = "zone": the chooser's zone re-simulated
+# alone) against the exact ones, one thread.
+for spec in warehouse64:4:zone warehouse64:4:fleet warehouse128:2:zone warehouse128:2:fleet warehouse256:2:zone; do
+  IFS=: read -r s budget scope <<< "$spec"
+  echo "== $s (training runs of $budget episodes, one thread), counterfactual_scope = \"$scope\""
+  RAYON_NUM_THREADS=1 "$B" bench --scenario "$s" --credit shared,difference --budgets "$budget" \
+    --repeats 1 --set "training.counterfactual_scope=\"$scope\"" | grep -E "training run|re-simulates"
+done
