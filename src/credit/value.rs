@@ -482,7 +482,7 @@ impl ValueDecomposition {
         let busy_cache = (self.busy.as_ref())
             .filter(|_| !busy_now.is_empty())
             .map(|net| busy_pass(net, &busy_now));
-        let busy_next_values = (self.target_busy.as_ref())
+        let busy_next_values: Vec<f32> = (self.target_busy.as_ref())
             .filter(|_| !busy_next.is_empty())
             .map(|net| {
                 busy_pass(net, &busy_next)
@@ -492,7 +492,7 @@ impl ValueDecomposition {
                     .copied()
                     .collect()
             })
-            .unwrap_or_else(Vec::new);
+            .unwrap_or_default();
         let online: Vec<&Mlp> = fleet.actors.iter().map(|a| &a.net).collect();
         let targets: Vec<&Mlp> = self.target_agents.iter().collect();
         let (q_rows, caches) = Self::agent_q(fleet, &online, &rows);
