@@ -1,6 +1,7 @@
-"""COMA against shared-td on the zoned team-size study's CSVs: one-sided exact permutation tests
-(COMA fewer freeloaders, more orders per hour), Holm-Bonferroni adjusted over the four
-comparisons. Run from the repository root: python3 results/team_size_versus.py"""
+"""COMA and the difference reward against shared-td, and the difference reward against shared,
+on the zoned team-size study's CSVs: one-sided exact permutation tests (fewer freeloaders, more
+orders per hour), Holm-Bonferroni adjusted over the twelve comparisons. Run from the repository
+root: python3 results/team_size_versus.py > results/team_size_zoned/versus.txt"""
 
 import csv
 import itertools
@@ -21,13 +22,19 @@ def p_greater(a, b):
         count += 1
     return hits / count
 
+def runs(size, module):
+    """The study's CSV of `module` at `size` robots: the difference reward's branches are
+    zone-scoped, so its runs are a study of their own (difference_zone/)."""
+    folder = "results/team_size_zoned" + ("/difference_zone" if module == "difference" else "")
+    return f"{folder}/scaling_warehouse{size}.csv"
+
 tests = []
-for size in (8, 64):
-    path = f"results/team_size_zoned/scaling_warehouse{size}.csv"
-    coma_f, td_f = column(path, "coma", "freeloaders"), column(path, "shared-td", "freeloaders")
-    coma_o, td_o = column(path, "coma", "orders_per_hour"), column(path, "shared-td", "orders_per_hour")
-    tests.append((f"warehouse{size}: coma fewer freeloaders than shared-td", p_greater(td_f, coma_f)))
-    tests.append((f"warehouse{size}: coma more orders/hour than shared-td", p_greater(coma_o, td_o)))
+for better, worse in (("coma", "shared-td"), ("difference", "shared-td"), ("difference", "shared")):
+    for size in (8, 64):
+        b_f, w_f = column(runs(size, better), better, "freeloaders"), column(runs(size, worse), worse, "freeloaders")
+        b_o, w_o = column(runs(size, better), better, "orders_per_hour"), column(runs(size, worse), worse, "orders_per_hour")
+        tests.append((f"warehouse{size}: {better} fewer freeloaders than {worse}", p_greater(w_f, b_f)))
+        tests.append((f"warehouse{size}: {better} more orders/hour than {worse}", p_greater(b_o, w_o)))
 order = sorted(range(len(tests)), key=lambda k: tests[k][1])
 adjusted, running = [0.0] * len(tests), 0.0
 for rank, k in enumerate(order):
