@@ -200,12 +200,13 @@ impl Mixer {
     }
 }
 
-/// B's input for a busy robot: its observation, then its macro-action under way one-hot
-/// over `n_actions` (all zero before its first choice).
-fn busy_input(ch: &Choice, n_actions: usize) -> Vec<f32> {
-    let mut x = ch.obs.clone();
-    x.extend((0..n_actions).map(|a| (ch.under_way == Some(a)) as u8 as f32));
-    x
+/// Feature `r` of B's input for a busy robot: its observation, then its macro-action under
+/// way one-hot (all zero before its first choice).
+fn busy_feature(ch: &Choice, r: usize) -> f32 {
+    match ch.obs.get(r) {
+        Some(&x) => x,
+        None => (ch.under_way == Some(r - ch.obs.len())) as u8 as f32,
+    }
 }
 
 fn elu(x: f32) -> f32 {
@@ -462,22 +463,26 @@ impl ValueDecomposition {
             .flat_map(|tr| tr.next.iter().filter(chose))
             .map(|ch| (ch.agent, ch.obs.as_slice()))
             .collect();
-        // VDN's busy robots, now (online B) and next (target B): (column, robot, B's input).
-        let busy_of = |next: bool| -> Vec<(usize, usize, Vec<f32>)> {
+        // VDN's busy robots, now (online B) and next (target B): (column, part).
+        let busy_of = |next: bool| -> Vec<(usize, &Choice)> {
             let mut out = Vec::new();
             for (c, tr) in minibatch.iter().enumerate() {
                 let part = if next { &tr.next } else { &tr.choices };
-                for ch in part.iter().filter(|ch| !ch.mask.is_choice()) {
-                    out.push((c, ch.agent, busy_input(ch, fleet.n_actions)));
-                }
+                out.extend(
+                    part.iter()
+                        .filter(|ch| !ch.mask.is_choice())
+                        .map(|ch| (c, ch)),
+                );
             }
             out
         };
         let busy_now = busy_of(false);
         let busy_next = busy_of(true);
-        let busy_pass = |net: &Mlp, rows: &[(usize, usize, Vec<f32>)]| {
+        let busy_pass = |net: &Mlp, rows: &[(usize, &Choice)]| {
             let d = net.sizes[0];
-            net.forward(DMatrix::from_fn(d, rows.len(), |r, k| rows[k].2[r]))
+            net.forward(DMatrix::from_fn(d, rows.len(), |r, k| {
+                busy_feature(rows[k].1, r)
+            }))
         };
         let busy_cache = (self.busy.as_ref())
             .filter(|_| !busy_now.is_empty())
@@ -513,12 +518,12 @@ impl ValueDecomposition {
             }
         }
         if let Some(cache) = &busy_cache {
-            for (k, &(c, agent, _)) in busy_now.iter().enumerate() {
-                q[(agent, c)] = cache.output()[(0, k)];
+            for (k, &(c, ch)) in busy_now.iter().enumerate() {
+                q[(ch.agent, c)] = cache.output()[(0, k)];
             }
         }
-        for (&(c, agent, _), &v) in busy_next.iter().zip(&busy_next_values) {
-            q_next[(agent, c)] = v;
+        for (&(c, ch), &v) in busy_next.iter().zip(&busy_next_values) {
+            q_next[(ch.agent, c)] = v;
         }
         let (q_tot, cache) = Self::mix(self.mixer.as_ref(), q, &states);
         let (q_tot_next, _) = Self::mix(self.target_mixer.as_ref(), q_next, &next_states);
@@ -559,8 +564,8 @@ impl ValueDecomposition {
         let mut busy_grads = self.busy.as_ref().map(|b| vec![0.0; b.params.len()]);
         if let (Some(net), Some(cache), Some(g)) = (&self.busy, &busy_cache, &mut busy_grads) {
             let d = DMatrix::from_fn(1, busy_now.len(), |_, k| {
-                let (c, agent, _) = busy_now[k];
-                d_q[(agent, c)]
+                let (c, ch) = busy_now[k];
+                d_q[(ch.agent, c)]
             });
             net.backward(cache, d, g);
         }
@@ -836,7 +841,10 @@ mod tests {
         };
         let mut b = Vec::new();
         let busy = vdn.busy.as_ref().unwrap();
-        busy.forward_one(&busy_input(&choices[2], game.n_actions()), &mut b);
+        let input: Vec<f32> = (0..d + game.n_actions())
+            .map(|r| busy_feature(&choices[2], r))
+            .collect();
+        busy.forward_one(&input, &mut b);
         let q_tot = q(0, 1) + q(1, 0) + b[0] as f64;
         let tr = Transition {
             state: vec![0.0; game.state_dim()],

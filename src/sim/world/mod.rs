@@ -28,6 +28,11 @@ use std::sync::Arc;
 /// its pad holds about 99.5%).
 pub const NEEDLESS_CHARGE_FRACTION: f64 = 0.9;
 
+/// Whether robot `k` is taken out, by [`World`]'s `absent` table (empty: nobody is).
+fn absent(table: &[bool], k: usize) -> bool {
+    table.get(k).copied().unwrap_or(false)
+}
+
 /// A fleet-level macro-action given to a free robot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum Command {
@@ -227,7 +232,7 @@ impl World {
 
     /// Whether robot `id` was taken out by [`World::keep_zone`].
     pub fn is_absent(&self, id: RobotId) -> bool {
-        self.absent.get(id.index()).copied().unwrap_or(false)
+        absent(&self.absent, id.index())
     }
 
     /// Sets robot `id`'s charge (energy units): a fixture for tests and what-if studies, as
@@ -307,9 +312,8 @@ impl World {
         match self.nearby.is_valid() {
             // The index leaves absent robots out.
             true => self.nearby.within(x, y, range).for_each(visit),
-            false if self.absent.is_empty() => (0..self.robots.len()).for_each(visit),
             false => (0..self.robots.len())
-                .filter(|&j| !self.absent[j])
+                .filter(|&j| !absent(&self.absent, j))
                 .for_each(visit),
         }
     }
@@ -461,9 +465,9 @@ impl World {
     /// Rebuilds the index of robots by cell from where they stand now.
     fn index_robots(&mut self) {
         let layout = &self.statics.scenario.layout;
-        let absent = &self.absent;
+        let gone = &self.absent;
         let positions = (self.robots.iter().enumerate())
-            .map(|(k, r)| (!absent.get(k).copied().unwrap_or(false)).then_some(r.world_from_robot));
+            .map(|(k, r)| (!absent(gone, k)).then_some(r.world_from_robot));
         (self.nearby).rebuild(layout.width, layout.height, positions);
     }
 
