@@ -202,10 +202,10 @@ impl Mixer {
 
 /// Feature `r` of B's input for a busy robot: its observation, then its macro-action under
 /// way one-hot (all zero before its first choice).
-fn busy_feature(ch: &Choice, r: usize) -> f32 {
-    match ch.obs.get(r) {
+fn busy_feature(obs: &[f32], part: &Part, r: usize) -> f32 {
+    match obs.get(r) {
         Some(&x) => x,
-        None => (ch.under_way == Some(r - ch.obs.len())) as u8 as f32,
+        None => (part.under_way == Some(r - obs.len())) as u8 as f32,
     }
 }
 
@@ -231,11 +231,10 @@ fn sign(x: f32) -> f32 {
 /// One net's forward pass over the rows it serves (`None`: it serves none), and which rows.
 type NetPass = Option<(ForwardCache, Vec<usize>)>;
 
-/// One robot's part of a transition.
+/// One robot's part of a decision in the replay (its observation is in [`Point::obs`]).
 #[derive(Debug, Clone)]
-struct Choice {
+struct Part {
     agent: usize,
-    obs: Vec<f32>,
     mask: ActionMask,
     action: usize,
     /// Its latest choice before this decision (`None` before its first): for a busy robot,
@@ -243,19 +242,54 @@ struct Choice {
     under_way: Option<usize>,
 }
 
-/// From one decision where some robot chooses to the next.
+/// A decision where some robot chooses, or an episode's end (no parts), as the replay keeps
+/// it: once, as one transition's start and the previous transition's next.
 #[derive(Debug, Clone)]
-struct Transition {
+struct Point {
     /// The global state (empty for VDN).
     state: Vec<f32>,
-    choices: Vec<Choice>,
-    /// The team reward over the decisions spanned, discounted to the first (raw units).
+    parts: Vec<Part>,
+    /// The parts' observations, one after another (`obs_dim` each).
+    obs: Vec<f32>,
+    obs_dim: usize,
+}
+
+impl Point {
+    /// Each part with its observation.
+    fn each(&self) -> impl Iterator<Item = (&Part, &[f32])> {
+        let d = self.obs_dim;
+        (self.parts.iter().enumerate()).map(move |(k, part)| (part, &self.obs[k * d..(k + 1) * d]))
+    }
+}
+
+/// An episode in the replay: its points, and from each point to the next the team reward
+/// over the decisions spanned, discounted to the first (raw units), and gamma^span (0 into
+/// the episode's end).
+#[derive(Debug, Clone)]
+struct EpisodeReplay {
+    points: Vec<Point>,
+    links: Vec<(f64, f64)>,
+}
+
+impl EpisodeReplay {
+    fn transitions(&self) -> impl Iterator<Item = Transition<'_>> {
+        (self.links.iter().enumerate()).map(|(k, &(reward, discount))| Transition {
+            now: &self.points[k],
+            next: &self.points[k + 1],
+            reward,
+            discount,
+        })
+    }
+}
+
+/// From one decision where some robot chooses to the next.
+#[derive(Debug, Clone, Copy)]
+struct Transition<'a> {
+    now: &'a Point,
+    /// The next decision's parts (their `action` unused), or the episode's end.
+    next: &'a Point,
     reward: f64,
-    /// gamma^span, 0 where the episode ends first.
     discount: f64,
-    next_state: Vec<f32>,
-    /// The next decision's parts, as `choices` holds them (their `action` unused).
-    next: Vec<Choice>,
 }
 
 /// The `vdn` and `qmix` modules: the replay, the mixer, and the target networks.
@@ -271,7 +305,7 @@ pub struct ValueDecomposition {
     target_agents: Vec<Mlp>,
     agent_adam: Vec<Adam>,
     mixer_adam: Vec<Adam>,
-    replay: VecDeque<Vec<Transition>>,
+    replay: VecDeque<EpisodeReplay>,
     q: QSettings,
     lr: f32,
     grad_clip: f32,
@@ -329,7 +363,7 @@ impl ValueDecomposition {
         }
     }
 
-    /// The transitions of episode `e` of `batch`; each holds the choosers' parts, or with
+    /// Episode `e` of `batch` for the replay; each point holds the choosers' parts, or with
     /// `everyone` (VDN) every robot's and no states (VDN's sum reads none).
     fn transitions<E>(
         batch: &Batch<E>,
@@ -337,7 +371,7 @@ impl ValueDecomposition {
         gamma: f64,
         everyone: bool,
         continue_action: Option<usize>,
-    ) -> Vec<Transition> {
+    ) -> EpisodeReplay {
         let ep = &batch.episodes[e];
         let n = batch.n_agents;
         // Each robot's latest action before each decision other than continuing one (a
@@ -362,38 +396,44 @@ impl ValueDecomposition {
             true => Vec::new(),
             false => batch.state(e, t).to_vec(),
         };
-        let choices = |t: usize| -> Vec<Choice> {
-            (0..n)
-                .filter(|&i| everyone || batch.mask(e, t, i).is_choice())
-                .map(|i| Choice {
-                    agent: i,
-                    obs: batch.obs(e, t, i).to_vec(),
-                    mask: batch.mask(e, t, i),
-                    action: batch.action(e, t, i),
-                    under_way: under_way[t][i],
-                })
-                .collect()
+        let point = |t: usize| -> Point {
+            let robots: Vec<usize> = (0..n)
+                .filter(|&i| t < ep.len && (everyone || batch.mask(e, t, i).is_choice()))
+                .collect();
+            Point {
+                state: state(t),
+                parts: (robots.iter())
+                    .map(|&i| Part {
+                        agent: i,
+                        mask: batch.mask(e, t, i),
+                        action: batch.action(e, t, i),
+                        under_way: under_way[t][i],
+                    })
+                    .collect(),
+                obs: (robots.iter())
+                    .flat_map(|&i| batch.obs(e, t, i).iter().copied())
+                    .collect(),
+                obs_dim: batch.obs_dim,
+            }
         };
         let times: Vec<usize> = (0..ep.len)
             .filter(|&t| (0..n).any(|i| batch.mask(e, t, i).is_choice()))
             .collect();
-        let mut out = Vec::with_capacity(times.len());
-        for (k, &t) in times.iter().enumerate() {
-            let next = times.get(k + 1).copied();
-            let end = next.unwrap_or(ep.len);
-            let reward = (t..end)
-                .map(|u| gamma.powi((u - t) as i32) * ep.rewards[u])
-                .sum();
-            out.push(Transition {
-                state: state(t),
-                choices: choices(t),
-                reward,
-                discount: next.map_or(0.0, |u| gamma.powi((u - t) as i32)),
-                next_state: state(end),
-                next: next.map(choices).unwrap_or_default(),
-            });
+        let mut points: Vec<Point> = times.iter().map(|&t| point(t)).collect();
+        let links = (times.iter().enumerate())
+            .map(|(k, &t)| {
+                let next = times.get(k + 1).copied();
+                let end = next.unwrap_or(ep.len);
+                let reward = (t..end)
+                    .map(|u| gamma.powi((u - t) as i32) * ep.rewards[u])
+                    .sum();
+                (reward, next.map_or(0.0, |u| gamma.powi((u - t) as i32)))
+            })
+            .collect();
+        if !times.is_empty() {
+            points.push(point(ep.len));
         }
-        out
+        EpisodeReplay { points, links }
     }
 
     /// Q_tot of columns `q` (`n x batch`; for QMIX zero for robots that did not choose) under `mixer`
@@ -444,44 +484,45 @@ impl ValueDecomposition {
     fn step(
         &mut self,
         fleet: &mut ActorFleet,
-        minibatch: &[&Transition],
+        minibatch: &[Transition<'_>],
         reward_scale: f64,
     ) -> Result<f64, CreditError> {
         let n = fleet.n_agents;
         let b = minibatch.len();
-        let state_dim = minibatch[0].state.len();
-        let states = DMatrix::from_fn(state_dim, b, |r, c| minibatch[c].state[r]);
-        let next_states = DMatrix::from_fn(state_dim, b, |r, c| minibatch[c].next_state[r]);
+        let state_dim = minibatch[0].now.state.len();
+        let states = DMatrix::from_fn(state_dim, b, |r, c| minibatch[c].now.state[r]);
+        let next_states = DMatrix::from_fn(state_dim, b, |r, c| minibatch[c].next.state[r]);
         // The choosers' Q now, and the next choosers' Q by the online nets (which action) and
         // by the targets (its value).
-        let chose = |ch: &&Choice| ch.mask.is_choice();
+        let chose = |(part, _): &(&Part, &[f32])| part.mask.is_choice();
         let rows: Vec<(usize, &[f32])> = (minibatch.iter())
-            .flat_map(|tr| tr.choices.iter().filter(chose))
-            .map(|ch| (ch.agent, ch.obs.as_slice()))
+            .flat_map(|tr| tr.now.each().filter(chose))
+            .map(|(part, obs)| (part.agent, obs))
             .collect();
         let next_rows: Vec<(usize, &[f32])> = (minibatch.iter())
-            .flat_map(|tr| tr.next.iter().filter(chose))
-            .map(|ch| (ch.agent, ch.obs.as_slice()))
+            .flat_map(|tr| tr.next.each().filter(chose))
+            .map(|(part, obs)| (part.agent, obs))
             .collect();
-        // VDN's busy robots, now (online B) and next (target B): (column, part).
-        let busy_of = |next: bool| -> Vec<(usize, &Choice)> {
+        // VDN's busy robots, now (online B) and next (target B): (column, part, observation).
+        let busy_of = |next: bool| -> Vec<(usize, &Part, &[f32])> {
             let mut out = Vec::new();
             for (c, tr) in minibatch.iter().enumerate() {
-                let part = if next { &tr.next } else { &tr.choices };
+                let point = if next { tr.next } else { tr.now };
                 out.extend(
-                    part.iter()
-                        .filter(|ch| !ch.mask.is_choice())
-                        .map(|ch| (c, ch)),
+                    point
+                        .each()
+                        .filter(|(part, _)| !part.mask.is_choice())
+                        .map(|(part, obs)| (c, part, obs)),
                 );
             }
             out
         };
         let busy_now = busy_of(false);
         let busy_next = busy_of(true);
-        let busy_pass = |net: &Mlp, rows: &[(usize, &Choice)]| {
+        let busy_pass = |net: &Mlp, rows: &[(usize, &Part, &[f32])]| {
             let d = net.sizes[0];
             net.forward(DMatrix::from_fn(d, rows.len(), |r, k| {
-                busy_feature(rows[k].1, r)
+                busy_feature(rows[k].2, rows[k].1, r)
             }))
         };
         let busy_cache = (self.busy.as_ref())
@@ -507,23 +548,23 @@ impl ValueDecomposition {
         let mut q_next = DMatrix::zeros(n, b);
         let (mut r, mut r_next) = (0, 0);
         for (c, tr) in minibatch.iter().enumerate() {
-            for ch in tr.choices.iter().filter(chose) {
-                q[(ch.agent, c)] = q_rows[r][ch.action];
+            for (part, _) in tr.now.each().filter(chose) {
+                q[(part.agent, c)] = q_rows[r][part.action];
                 r += 1;
             }
-            for ch in tr.next.iter().filter(chose) {
-                let best = greedy(&q_next_online[r_next], ch.mask);
-                q_next[(ch.agent, c)] = q_next_target[r_next][best];
+            for (part, _) in tr.next.each().filter(chose) {
+                let best = greedy(&q_next_online[r_next], part.mask);
+                q_next[(part.agent, c)] = q_next_target[r_next][best];
                 r_next += 1;
             }
         }
         if let Some(cache) = &busy_cache {
-            for (k, &(c, ch)) in busy_now.iter().enumerate() {
-                q[(ch.agent, c)] = cache.output()[(0, k)];
+            for (k, &(c, part, _)) in busy_now.iter().enumerate() {
+                q[(part.agent, c)] = cache.output()[(0, k)];
             }
         }
-        for (&(c, ch), &v) in busy_next.iter().zip(&busy_next_values) {
-            q_next[(ch.agent, c)] = v;
+        for (&(c, part, _), &v) in busy_next.iter().zip(&busy_next_values) {
+            q_next[(part.agent, c)] = v;
         }
         let (q_tot, cache) = Self::mix(self.mixer.as_ref(), q, &states);
         let (q_tot_next, _) = Self::mix(self.target_mixer.as_ref(), q_next, &next_states);
@@ -531,7 +572,7 @@ impl ValueDecomposition {
         let mut loss = 0.0;
         let d_y: Vec<f32> = (0..b)
             .map(|c| {
-                let tr = minibatch[c];
+                let tr = &minibatch[c];
                 let y = tr.reward * reward_scale + tr.discount * q_tot_next[c] as f64;
                 let err = q_tot[c] as f64 - y;
                 loss += 0.5 * err * err / b as f64;
@@ -555,8 +596,8 @@ impl ValueDecomposition {
         let mut d_rows = vec![(0usize, 0.0f32); rows.len()];
         let mut r = 0;
         for (c, tr) in minibatch.iter().enumerate() {
-            for ch in tr.choices.iter().filter(chose) {
-                d_rows[r] = (ch.action, d_q[(ch.agent, c)]);
+            for (part, _) in tr.now.each().filter(chose) {
+                d_rows[r] = (part.action, d_q[(part.agent, c)]);
                 r += 1;
             }
         }
@@ -564,8 +605,8 @@ impl ValueDecomposition {
         let mut busy_grads = self.busy.as_ref().map(|b| vec![0.0; b.params.len()]);
         if let (Some(net), Some(cache), Some(g)) = (&self.busy, &busy_cache, &mut busy_grads) {
             let d = DMatrix::from_fn(1, busy_now.len(), |_, k| {
-                let (c, ch) = busy_now[k];
-                d_q[(ch.agent, c)]
+                let (c, part, _) = busy_now[k];
+                d_q[(part.agent, c)]
             });
             net.backward(cache, d, g);
         }
@@ -686,7 +727,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for ValueDecomposition {
         }
         // Out of `self` while the steps borrow it mutably.
         let replay = std::mem::take(&mut self.replay);
-        let all: Vec<&Transition> = replay.iter().flatten().collect();
+        let all: Vec<Transition> = replay.iter().flat_map(|ep| ep.transitions()).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(
             self.seed ^ (update as u64).wrapping_mul(0x2545_F491_4F6C_DD1D),
         );
@@ -696,7 +737,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for ValueDecomposition {
         let steps = if all.is_empty() { 0 } else { CRITIC_STEPS };
         for _ in 0..steps {
             // Uniform over the replay's transitions, with replacement.
-            let minibatch: Vec<&Transition> = (0..MINIBATCH.min(all.len()))
+            let minibatch: Vec<Transition> = (0..MINIBATCH.min(all.len()))
                 .map(|_| all[rng.random_range(0..all.len())])
                 .collect();
             match self.step(fleet, &minibatch, reward_scale) {
@@ -821,48 +862,57 @@ mod tests {
             .for_each(|p| *p = rng.random_range(-1.0..1.0));
         let d = game.obs_dim();
         let both = ActionMask::only(0).with(1);
-        let choice = |agent: usize, mask, action, under_way| Choice {
+        let part = |agent: usize, mask, action, under_way| Part {
             agent,
-            obs: vec![0.2 + 0.3 * agent as f32; d],
             mask,
             action,
             under_way,
         };
+        let obs = |agent: usize| vec![0.2 + 0.3 * agent as f32; d];
         // Robots 0 and 1 choose; robot 2 is busy with the macro-action 1 it chose before.
-        let choices = vec![
-            choice(0, both, 1, None),
-            choice(1, both, 0, Some(1)),
-            choice(2, ActionMask::only(0), 0, Some(1)),
-        ];
+        let now = Point {
+            state: vec![0.0; game.state_dim()],
+            parts: vec![
+                part(0, both, 1, None),
+                part(1, both, 0, Some(1)),
+                part(2, ActionMask::only(0), 0, Some(1)),
+            ],
+            obs: (0..3).flat_map(obs).collect(),
+            obs_dim: d,
+        };
         let q = |i: usize, a: usize| {
             let mut out = Vec::new();
-            fleet.actors[i].net.forward_one(&choices[i].obs, &mut out);
+            fleet.actors[i].net.forward_one(&obs(i), &mut out);
             out[a] as f64
         };
         let mut b = Vec::new();
         let busy = vdn.busy.as_ref().unwrap();
         let input: Vec<f32> = (0..d + game.n_actions())
-            .map(|r| busy_feature(&choices[2], r))
+            .map(|r| busy_feature(&obs(2), &now.parts[2], r))
             .collect();
         busy.forward_one(&input, &mut b);
         let q_tot = q(0, 1) + q(1, 0) + b[0] as f64;
-        let tr = Transition {
+        let end = Point {
             state: vec![0.0; game.state_dim()],
-            choices,
+            parts: Vec::new(),
+            obs: Vec::new(),
+            obs_dim: d,
+        };
+        let tr = Transition {
+            now: &now,
+            next: &end,
             reward: 2.0,
             discount: 0.0,
-            next_state: vec![0.0; game.state_dim()],
-            next: Vec::new(),
         };
         // The step's loss is taken before its update: (Q_tot - y)^2 / 2 with y = R.
-        let loss = vdn.step(&mut fleet, &[&tr], 1.0).unwrap();
+        let loss = vdn.step(&mut fleet, &[tr], 1.0).unwrap();
         assert!(
             (loss - 0.5 * (q_tot - 2.0).powi(2)).abs() < 1e-5,
             "loss {loss}, Q_tot {q_tot}"
         );
         // And the step moves Q_tot towards the target.
         let before = (q_tot - 2.0).abs();
-        let again = vdn.step(&mut fleet, &[&tr], 1.0).unwrap();
+        let again = vdn.step(&mut fleet, &[tr], 1.0).unwrap();
         assert!((2.0 * again).sqrt() < before, "{again} vs {before}");
     }
 
