@@ -157,3 +157,30 @@ fn a_world_kept_to_one_zone_runs_that_zone_as_the_whole_world_does() {
     );
     assert!(delivered[0] > delivered[1]);
 }
+
+/// warehouse32-mixed is warehouse8-mixed four times over: robot `r` works in zone `r / 8`,
+/// has the class of warehouse8-mixed's robot `r % 8` and starts where that robot starts
+/// within its zone.
+#[test]
+fn warehouse32_mixed_is_four_zones_of_warehouse8_mixed() {
+    let small = common::statics("warehouse8-mixed");
+    let big = common::statics("warehouse32-mixed");
+    assert_eq!(big.zones.count(), 4);
+    let start = |s: &fleetcredit::sim::Statics, r: usize| {
+        let c = s.scenario.layout.robot_starts[r];
+        (c.col as i64, c.row as i64)
+    };
+    for r in 0..32 {
+        let (id, twin) = (RobotId::new(r), RobotId::new(r % 8));
+        assert_eq!(big.zones.home(id).index(), r / 8, "robot {r}'s zone");
+        assert_eq!(big.class(id), small.class(twin), "robot {r}'s class");
+        let first = r - r % 8;
+        let (a, b) = (start(&big, r), start(&big, first));
+        let (c, d) = (start(&small, r % 8), start(&small, 0));
+        assert_eq!(
+            (a.0 - b.0, a.1 - b.1),
+            (c.0 - d.0, c.1 - d.1),
+            "robot {r}'s start"
+        );
+    }
+}

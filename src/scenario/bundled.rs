@@ -25,12 +25,24 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../scenarios/warehouse16.toml"),
     ),
     (
+        "scenarios/warehouse16-zoned.toml",
+        include_str!("../../scenarios/warehouse16-zoned.toml"),
+    ),
+    (
         "scenarios/warehouse2.toml",
         include_str!("../../scenarios/warehouse2.toml"),
     ),
     (
         "scenarios/warehouse32.toml",
         include_str!("../../scenarios/warehouse32.toml"),
+    ),
+    (
+        "scenarios/warehouse32-zoned.toml",
+        include_str!("../../scenarios/warehouse32-zoned.toml"),
+    ),
+    (
+        "scenarios/warehouse32-mixed.toml",
+        include_str!("../../scenarios/warehouse32-mixed.toml"),
     ),
     (
         "scenarios/warehouse4.toml",
@@ -101,12 +113,28 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../experiments/tuned-warehouse8-mixed.toml"),
     ),
     (
+        "experiments/tuned-warehouse32-mixed.toml",
+        include_str!("../../experiments/tuned-warehouse32-mixed.toml"),
+    ),
+    (
         "experiments/warehouse.toml",
         include_str!("../../experiments/warehouse.toml"),
     ),
     (
         "experiments/warehouse32.toml",
         include_str!("../../experiments/warehouse32.toml"),
+    ),
+    (
+        "experiments/warehouse16-zoned.toml",
+        include_str!("../../experiments/warehouse16-zoned.toml"),
+    ),
+    (
+        "experiments/warehouse32-zoned.toml",
+        include_str!("../../experiments/warehouse32-zoned.toml"),
+    ),
+    (
+        "experiments/warehouse32-mixed.toml",
+        include_str!("../../experiments/warehouse32-mixed.toml"),
     ),
     (
         "experiments/warehouse64.toml",
@@ -155,6 +183,14 @@ const FILES: &[(&str, &str)] = &[
     (
         "assets/layouts/warehouse32.txt",
         include_str!("../../assets/layouts/warehouse32.txt"),
+    ),
+    (
+        "assets/layouts/warehouse16-zoned.txt",
+        include_str!("../../assets/layouts/warehouse16-zoned.txt"),
+    ),
+    (
+        "assets/layouts/warehouse32-zoned.txt",
+        include_str!("../../assets/layouts/warehouse32-zoned.txt"),
     ),
     (
         "assets/layouts/warehouse4.txt",

@@ -59,20 +59,22 @@ pub fn zoned_layout(template: &str, columns: usize, rows: usize, header: &[Strin
     out
 }
 
-/// The shipped zoned warehouses: robots, zone columns, zone rows.
-pub const ZONED: &[(usize, usize, usize)] = &[
-    (64, 4, 2),
-    (128, 4, 4),
-    (256, 8, 4),
-    (512, 8, 8),
-    (1024, 16, 8),
+/// The shipped zoned layouts (`assets/layouts/NAME.txt`): name, zone columns, zone rows.
+pub const ZONED: &[(&str, usize, usize)] = &[
+    ("warehouse16-zoned", 2, 1),
+    ("warehouse32-zoned", 2, 2),
+    ("warehouse64", 4, 2),
+    ("warehouse128", 4, 4),
+    ("warehouse256", 8, 4),
+    ("warehouse512", 8, 8),
+    ("warehouse1024", 16, 8),
 ];
 
 /// The comment lines a shipped zoned layout starts with.
-pub fn header(robots: usize, columns: usize, rows: usize) -> Vec<String> {
+pub fn header(name: &str, columns: usize, rows: usize) -> Vec<String> {
     vec![
         format!(
-            "warehouse{robots}: {} zones ({columns} x {rows}), each warehouse8's floor with its pack station, four pads and eight starts.",
+            "{name}: {} zones ({columns} x {rows}), each warehouse8's floor with its pack station, four pads and eight starts.",
             columns * rows
         ),
         "Made by fleetcredit::scenario::zoned::zoned_layout from assets/layouts/warehouse8.txt (a test checks it).".into(),
@@ -109,20 +111,20 @@ mod tests {
     #[test]
     fn the_shipped_zoned_layouts_are_the_generators() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/layouts");
-        for (robots, columns, rows) in ZONED {
-            let path = dir.join(format!("warehouse{robots}.txt"));
+        for (name, columns, rows) in ZONED {
+            let path = dir.join(format!("{name}.txt"));
             let made = zoned_layout(
                 &warehouse8(),
                 *columns,
                 *rows,
-                &header(*robots, *columns, *rows),
+                &header(name, *columns, *rows),
             );
             // FLEETCREDIT_BLESS=1 writes the maps instead of comparing.
             if std::env::var("FLEETCREDIT_BLESS").is_ok_and(|v| v == "1") {
                 std::fs::write(&path, &made).unwrap();
             }
             let shipped = std::fs::read_to_string(&path).unwrap();
-            assert_eq!(shipped, made, "warehouse{robots}");
+            assert_eq!(shipped, made, "{name}");
         }
     }
 }
