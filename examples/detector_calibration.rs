@@ -13,7 +13,7 @@
 //!
 //!   cargo run --release --example detector_calibration > results/detector_calibration.txt
 
-use fleetcredit::detect::{Detector, DetectorRule, Evidence, Knockouts, evidence};
+use fleetcredit::detect::{Detector, DetectorRule, Evidence, evidence};
 use fleetcredit::experiment::HeuristicConfig;
 use fleetcredit::policy::{FleetPolicy, Loiterers, ScriptedKind, ScriptedPolicy};
 use fleetcredit::scenario::Scenario;
@@ -154,7 +154,7 @@ fn main() {
                 rule: DetectorRule::Contribution,
                 idle_threshold,
                 contribution_threshold,
-                knockouts: Knockouts::All,
+                ..Detector::idle(idle_threshold)
             });
         }
     }

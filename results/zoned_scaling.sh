@@ -8,7 +8,7 @@
 # binary (default target/release/fleetcredit), SIZES the scenarios.
 set -euo pipefail
 B=${FLEETCREDIT:-target/release/fleetcredit}
-SIZES=${SIZES:-warehouse8 warehouse64 warehouse128 warehouse256 warehouse512 warehouse1024}
+SIZES=${SIZES:-warehouse8 warehouse16-zoned warehouse32-zoned warehouse64 warehouse128 warehouse256 warehouse512 warehouse1024 warehouse8-mixed warehouse32-mixed}
 DIR=$(mktemp -d)
 trap 'rm -rf "$DIR"' EXIT
 echo "scenario robots orders_per_robot metres_per_delivery blocked_pct episodes cpu_s us_per_robot_s max_rss_mb"

@@ -21,6 +21,11 @@
 //! `results/detector_calibration.txt`). Where the knockout marginals are not measured it
 //! falls back to the `idle` rule, which flags every idle robot; [`Detection::rule`] says
 //! which was applied.
+//!
+//! With `[detector] scope = "zone"` on a zoned floor, a robot's knockout and forced-work
+//! episodes simulate its home zone alone (the other zones' robots taken out), and are
+//! measured against that zone's episode as is on the same seed: exact where zones never meet,
+//! at a cost per episode of one zone's robots instead of the fleet's.
 
 use crate::credit::ground_truth::shapley_of_values;
 use crate::env::WarehouseAction;
@@ -29,8 +34,11 @@ use crate::experiment::DetectorConfig;
 pub use crate::experiment::{DetectorRule, Knockouts};
 use crate::interrupt::{self, Interrupted};
 use crate::policy::{Coalition, FleetPolicy, ForceWork, Knockout};
-use crate::rollout::{EpisodeSummary, Observer, run_episode, run_episode_observed};
-use crate::sim::Statics;
+use crate::rollout::{
+    EpisodeSummary, Observer, run_episode, run_episode_in_zone, run_episode_observed,
+};
+use crate::scenario::CounterfactualScope;
+use crate::sim::{RobotId, Statics};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rayon::prelude::*;
@@ -53,6 +61,8 @@ pub struct Detector {
     pub contribution_threshold: Option<f64>,
     /// Which robots get knockout episodes.
     pub knockouts: Knockouts,
+    /// What the knockout and forced-work episodes simulate: the fleet, or the robot's zone.
+    pub scope: CounterfactualScope,
 }
 
 impl Detector {
@@ -63,6 +73,7 @@ impl Detector {
             idle_threshold: config.idle_threshold,
             contribution_threshold: config.contribution_threshold,
             knockouts: config.knockouts,
+            scope: config.scope,
         }
     }
 
@@ -73,6 +84,7 @@ impl Detector {
             idle_threshold,
             contribution_threshold: None,
             knockouts: Knockouts::All,
+            scope: CounterfactualScope::Fleet,
         }
     }
 
@@ -300,15 +312,54 @@ pub fn detect_with_progress(
         Knockouts::All => (0..robots).collect(),
         Knockouts::Candidates => idle.clone(),
     };
+    // One robot's variant episode: the whole world's, or its home zone's alone.
+    let zones = &statics.zones;
+    let by_zone = !detector.scope.is_fleet() && zones.count() > 1;
+    let home = |robot: usize| zones.home(RobotId::new(robot));
+    let run = |policy: &dyn FleetPolicy<WarehouseEnv>, robot: usize, seed: u64| match by_zone {
+        true => run_episode_in_zone(statics, policy, seed, home(robot)),
+        false => run_episode(statics, policy, seed),
+    };
+    // What the variants are measured against: the evaluation episodes, or each zone alone
+    // as is on the same seeds (one episode per seed and zone with a robot to measure).
+    let mut zone_returns: Vec<Option<Vec<f64>>> = vec![None; zones.count()];
+    if by_zone {
+        let mut needed: Vec<usize> = (knocked.iter().chain(&idle))
+            .map(|&r| home(r).index())
+            .collect();
+        needed.sort_unstable();
+        needed.dedup();
+        progress(Progress::Planned(needed.len() * seeds.len()));
+        let jobs: Vec<(usize, u64)> = (needed.iter())
+            .flat_map(|&z| seeds.iter().map(move |&s| (z, s)))
+            .collect();
+        let returns: Vec<f64> = jobs
+            .par_iter()
+            .map(|&(z, seed)| {
+                interrupt::check()?;
+                let zone = crate::sim::ZoneId::new(z);
+                let team_return = run_episode_in_zone(statics, policy, seed, zone).team_return;
+                progress(Progress::Done);
+                Ok(team_return)
+            })
+            .collect::<Result<_, Interrupted>>()?;
+        for (k, &z) in needed.iter().enumerate() {
+            zone_returns[z] = Some(returns[k * seeds.len()..(k + 1) * seeds.len()].to_vec());
+        }
+    }
+    let as_is = |robot: usize, k: usize| match &zone_returns[home(robot).index()] {
+        Some(zone) => zone[k],
+        None => episodes[k].team_return,
+    };
     let gaps = |who: &[usize], variant: &(dyn Fn(usize, u64) -> f64 + Sync)| {
-        mean_gaps(&episodes, seeds, who, robots, variant, progress)
+        mean_gaps(&as_is, seeds, who, robots, variant, progress)
     };
     let knockout_marginal = gaps(&knocked, &|robot, seed| {
         let knocked_out = Knockout {
             inner: policy,
             robot,
         };
-        run_episode(statics, &knocked_out, seed).team_return
+        run(&knocked_out, robot, seed).team_return
     })?;
     // Each idle robot made to work, on every seed.
     let idle_value = gaps(&idle, &|robot, seed| {
@@ -317,16 +368,16 @@ pub fn detect_with_progress(
             robot,
             action: WarehouseAction::Pick as usize,
         };
-        run_episode(statics, &working, seed).team_return
+        run(&working, robot, seed).team_return
     })?;
     Ok(detector.judge(episodes, Some(knockout_marginal), Some(idle_value)))
 }
 
-/// Per robot of `who` (`None` for the others): the team return of `as_is` minus the team
-/// return `variant(robot, seed)` gives, averaged over the seeds (common random numbers: the
-/// seeds of the episodes as is).
+/// Per robot of `who` (`None` for the others): the team return as is, `as_is(robot, k)` on
+/// seed `k`, minus the team return `variant(robot, seed)` gives, averaged over the seeds
+/// (common random numbers: the seeds of the episodes as is).
 fn mean_gaps(
-    as_is: &[EpisodeSummary],
+    as_is: &(dyn Fn(usize, usize) -> f64 + Sync),
     seeds: &[u64],
     who: &[usize],
     robots: usize,
@@ -350,9 +401,7 @@ fn mean_gaps(
         .collect::<Result<_, Interrupted>>()?;
     let mut values = vec![None; robots];
     for (j, &robot) in who.iter().enumerate() {
-        let gap: f64 = (0..n)
-            .map(|k| as_is[k].team_return - returns[j * n + k])
-            .sum();
+        let gap: f64 = (0..n).map(|k| as_is(robot, k) - returns[j * n + k]).sum();
         values[robot] = Some(gap / n as f64);
     }
     Ok(values)

@@ -7,6 +7,7 @@ use crate::common;
 use fleetcredit::detect::{Knockouts, detect};
 use fleetcredit::policy::{FleetPolicy, Loiterers, ScriptedKind, ScriptedPolicy};
 use fleetcredit::rollout::run_episode_with;
+use fleetcredit::scenario::CounterfactualScope;
 use fleetcredit::sim::{Command, RobotId, Task, World, ZoneId};
 use std::sync::Arc;
 
@@ -183,4 +184,69 @@ fn warehouse32_mixed_is_four_zones_of_warehouse8_mixed() {
             "robot {r}'s start"
         );
     }
+}
+
+/// The detector with `scope = "zone"` runs each robot's knockout and forced-work episodes in
+/// its zone alone, against that zone alone as is: where zones never meet (a wall between
+/// them), its marginals are the whole world's.
+#[test]
+fn zone_scoped_detection_is_exact_where_zones_never_meet() {
+    let dir = common::TempDir::new("zone-detect");
+    let statics = common::walled_halves(&dir);
+    let heuristic = common::heuristic("warehouse8");
+    let base = ScriptedPolicy::new(ScriptedKind::Heuristic, &heuristic);
+    let policy = Loiterers {
+        inner: &base as &dyn FleetPolicy<_>,
+        robots: vec![(1, 1.0), (4, 0.5), (10, 1.0)],
+    };
+    let seeds = [31_000, 31_001];
+    let fleet = common::detector("warehouse8");
+    let mut zone = fleet;
+    zone.scope = CounterfactualScope::Zone;
+    let whole = detect(&statics, fleet, &policy, &seeds, true, &mut ()).unwrap();
+    let zoned = detect(&statics, zone, &policy, &seeds, true, &mut ()).unwrap();
+    assert!(whole.freeloaders.contains(&1) && whole.freeloaders.contains(&10));
+    assert_eq!(zoned.freeloaders, whole.freeloaders);
+    let pairs = [
+        (
+            whole.knockout_marginal.unwrap(),
+            zoned.knockout_marginal.unwrap(),
+        ),
+        (whole.idle_value.clone(), zoned.idle_value.clone()),
+    ];
+    let mut compared = 0;
+    for (a, b) in pairs {
+        for r in 0..16 {
+            assert_eq!(a[r].is_some(), b[r].is_some(), "robot {r}");
+            if let (Some(x), Some(y)) = (a[r], b[r]) {
+                assert!((x - y).abs() < 1e-6, "robot {r}: {x} vs {y}");
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared > 16, "{compared} values compared");
+}
+
+/// On warehouse64, where robots of neighbouring zones share the cross-aisles, the zone-scoped
+/// detector flags the freeloaders the whole-world one flags.
+#[test]
+fn zone_scoped_detection_flags_the_same_freeloaders_on_warehouse64() {
+    let statics = common::statics("warehouse64");
+    let heuristic = common::heuristic("warehouse64");
+    let base = ScriptedPolicy::new(ScriptedKind::Heuristic, &heuristic);
+    let policy = Loiterers {
+        inner: &base as &dyn FleetPolicy<_>,
+        robots: vec![(3, 1.0), (12, 1.0), (40, 0.5), (61, 1.0)],
+    };
+    let seeds = [32_000, 32_001];
+    let fleet = common::detector("warehouse64");
+    assert_eq!(fleet.knockouts, Knockouts::Candidates);
+    let mut zone = fleet;
+    zone.scope = CounterfactualScope::Zone;
+    let whole = detect(&statics, fleet, &policy, &seeds, true, &mut ()).unwrap();
+    let zoned = detect(&statics, zone, &policy, &seeds, true, &mut ()).unwrap();
+    for r in [3, 12, 61] {
+        assert!(whole.freeloaders.contains(&r), "{:?}", whole.freeloaders);
+    }
+    assert_eq!(zoned.freeloaders, whole.freeloaders);
 }

@@ -408,6 +408,11 @@ pub struct DetectorConfig {
     /// follows the idle robots, not the fleet; the others' knockout marginals go unmeasured).
     #[serde(skip_serializing_if = "Knockouts::is_all")]
     pub knockouts: Knockouts,
+    /// What the knockout and forced-work episodes simulate: `fleet` (the default), or `zone`,
+    /// the robot's home zone alone, measured against that zone alone as is
+    /// ([`CounterfactualScope`]): a cost per episode that follows the zone, not the fleet.
+    #[serde(skip_serializing_if = "CounterfactualScope::is_fleet")]
+    pub scope: CounterfactualScope,
 }
 
 /// Which robots the detector knocks out (`[detector] knockouts`).
@@ -435,6 +440,7 @@ impl Default for DetectorConfig {
             idle_threshold: 0.1,
             contribution_threshold: None,
             knockouts: Knockouts::All,
+            scope: CounterfactualScope::Fleet,
         }
     }
 }

@@ -10,7 +10,7 @@ pub use episode::{DiscountedReturn, Observer, Rollout};
 
 use crate::env::{MultiAgentEnv, Transition, WarehouseEnv};
 use crate::policy::{Decision, FleetPolicy, sample_seed};
-use crate::sim::{OrderCounts, RobotTally, Statics, World};
+use crate::sim::{OrderCounts, RobotTally, Statics, World, ZoneId};
 use std::sync::Arc;
 
 /// What one episode produced.
@@ -94,6 +94,21 @@ pub fn run_episode_with(
         }
     }
     run_episode_observed(statics, policy, seed, &mut OnTick(on_tick))
+}
+
+/// Runs warehouse episode `seed` of `policy` in `zone` alone: from the start, the robots of
+/// the other zones taken out ([`World::keep_zone`]).
+pub fn run_episode_in_zone(
+    statics: &Arc<Statics>,
+    policy: &dyn FleetPolicy<WarehouseEnv>,
+    seed: u64,
+    zone: ZoneId,
+) -> EpisodeSummary {
+    let mut env = WarehouseEnv::new(Arc::clone(statics), seed);
+    env.keep_neighbourhood(zone.index());
+    let mut team_return = TeamReturn::default();
+    let decisions = Rollout::new(policy, sample_seed(seed)).run(&mut env, &mut team_return);
+    EpisodeSummary::of_world(env.world(), seed, team_return.0, decisions)
 }
 
 /// Runs warehouse episode `seed` of `policy`.

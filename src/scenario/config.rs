@@ -285,19 +285,20 @@ pub enum CriticHeads {
     PerAgent,
 }
 
-/// What a branch of the re-simulating modules (`difference`, `aristocrat`, `shapley`) simulates
-/// (`[training] counterfactual_scope`).
+/// What a counterfactual episode simulates: a branch of the re-simulating modules
+/// (`difference`, `aristocrat`, `shapley`; `[training] counterfactual_scope`), or the
+/// detector's knockout and forced-work episodes (`[detector] scope`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CounterfactualScope {
     /// The whole world: the exact counterfactual.
     #[default]
     Fleet,
-    /// The chooser's zone only, both branches of its difference (actual and counterfactual)
-    /// re-simulated with the other zones' robots taken out: the physics, steering and
-    /// planning of a branch are the zone's (its clone, and a pass over the robot list each
-    /// tick, are still the whole world's), and it differs from the exact value only where
-    /// robots of different zones meet. The same as `fleet` on a floor of one zone.
+    /// The robot's zone only, both sides of its difference (as is and counterfactual)
+    /// simulated with the other zones' robots taken out: the physics, steering and planning
+    /// of such an episode are the zone's (a branch's clone, and a pass over the robot list
+    /// each tick, are still the whole world's), and it differs from the exact value only
+    /// where robots of different zones meet. The same as `fleet` on a floor of one zone.
     Zone,
 }
 
