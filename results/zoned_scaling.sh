@@ -3,9 +3,11 @@
 # episode, metres driven per delivery, blocked time, and the cost (CPU seconds per simulated
 # robot-second, peak memory). One evaluation episode per size (seed 1000) with the detector's
 # knockout and forced-work episodes (every robot knocked out on warehouse8, the idle robots
-# only on the zoned ones: their experiments say `knockouts = "candidates"`); CPU per
-# robot-second counts every episode run. Run from the repository root; FLEETCREDIT names the
-# binary (default target/release/fleetcredit), SIZES the scenarios.
+# only on the zoned ones: their experiments say `knockouts = "candidates"`, and from
+# warehouse128 up `scope = "zone"`, a knocked-out robot's episodes its zone's alone, with one
+# more episode per zone measured); CPU per robot-second counts every episode run, a zone's
+# episode at its zone's robots. Run from the repository root; FLEETCREDIT names the binary
+# (default target/release/fleetcredit), SIZES the scenarios.
 set -euo pipefail
 B=${FLEETCREDIT:-target/release/fleetcredit}
 SIZES=${SIZES:-warehouse8 warehouse16-zoned warehouse32-zoned warehouse64 warehouse128 warehouse256 warehouse512 warehouse1024 warehouse8-mixed warehouse32-mixed}
@@ -16,8 +18,17 @@ for s in $SIZES; do
   /usr/bin/time -f "%U %S %M" -o "$DIR/time" "$B" --scenario "$s" --policy heuristic \
     --eval-seed 1000 --eval-episodes 1 --set 'references=[]' --json "$DIR/$s.json" > /dev/null
   python3 - "$DIR/$s.json" "$DIR/time" "$s" <<'PY'
-import json, sys
+import json, sys, tomllib
 report = json.load(open(sys.argv[1]))
+def toml(path):
+    try:
+        return tomllib.load(open(path, "rb"))
+    except FileNotFoundError:
+        return {}
+world = toml(f"scenarios/{sys.argv[3]}.toml").get("zones", {})
+zones = world.get("columns", 1) * world.get("rows", 1)
+by_zone = toml(f"experiments/{sys.argv[3]}.toml").get("detector", {}).get("scope") == "zone"
+
 user, system, rss = open(sys.argv[2]).read().split()[-3:]
 fleet = report["fleets"][0]
 robots = fleet["robots"]
@@ -30,10 +41,14 @@ worked = sum(r.get("idle_value") is not None for r in robots)
 cpu = float(user) + float(system)
 episode_s = 300.0
 # The evaluation episode, a knockout episode per knocked-out robot (n - 1 robots working)
-# and a forced-work episode per idle robot (n robots).
-robot_seconds = episode_s * (n + knocked * (n - 1) + worked * n)
+# and a forced-work episode per idle robot (n robots); zone-scoped, those of the zone's
+# robots, and one episode as is of each zone with a robot knocked out (counted as many as
+# the zones: an upper bound).
+team = n // zones if by_zone and zones > 1 else n
+baselines = min(knocked, zones) if by_zone and zones > 1 else 0
+robot_seconds = episode_s * (n + knocked * (team - 1) + worked * team + baselines * team)
 print(f"{sys.argv[3]} {n} {deliveries / n:.2f} {metres / max(deliveries, 1e-9):.1f} "
-      f"{100 * blocked:.1f} {1 + knocked + worked} {cpu:.1f} {1e6 * cpu / robot_seconds:.2f} "
-      f"{int(rss) / 1024:.0f}")
+      f"{100 * blocked:.1f} {1 + knocked + worked + baselines} {cpu:.1f} "
+      f"{1e6 * cpu / robot_seconds:.2f} {int(rss) / 1024:.0f}")
 PY
 done

@@ -242,3 +242,41 @@ fn one_number_is_one_seed_and_a_range_is_a_range() {
     // Without --seeds, the evaluation seed alone.
     assert_eq!(cells(&["--eval-seed", "9"]), ["0,shared,2,9"]);
 }
+
+/// The shipped leaderboard CSVs resume: a run already there is printed, not trained again,
+/// because the settings fingerprint the current code computes for the leaderboard's settings
+/// is the one the rows carry (a change to what the fingerprint reads fails here).
+#[test]
+fn the_shipped_leaderboard_csv_resumes_under_the_current_fingerprint() {
+    let dir = TempDir::new("leaderboard-resume");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let shipped = std::fs::read_to_string(root.join("results/leaderboard_warehouse8-lowload.csv"))
+        .expect("the shipped leaderboard CSV");
+    let csv = dir.write("leaderboard.csv", &shipped);
+    let out = fleetcredit(&[
+        "sweep",
+        "--scenario",
+        "warehouse8-lowload",
+        "--experiment",
+        "experiments/tuned-warehouse8-lowload.toml",
+        "--credit",
+        "shared",
+        "--budgets",
+        "80",
+        "--seeds",
+        "3000..3020",
+        "--eval-seed",
+        "3000",
+        "--eval-episodes",
+        "16",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--cell",
+        "0",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), shipped);
+    let row = shipped.lines().nth(1).unwrap();
+    assert!(row.contains(",shared,80,3000,"), "{row}");
+    assert!(stdout(&out).contains("3000"), "{}", stdout(&out));
+}

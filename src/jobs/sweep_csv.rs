@@ -65,14 +65,20 @@ impl RunsOf {
         learner.credit.clear();
         learner.episodes = 0;
         learner.eval_episodes = eval_seeds.len();
+        let mut judged = serde_json::json!({
+            "rule": detector.rule,
+            "idle_threshold": detector.idle_threshold,
+            "contribution_threshold": detector.contribution_threshold,
+        });
+        // Zone-scoped knockouts can move a marginal (where zones meet); the whole world's
+        // leave the fingerprints made before the setting existed as they were.
+        if !detector.scope.is_fleet() {
+            judged["scope"] = serde_json::json!(detector.scope);
+        }
         let text = serde_json::json!({
             "world": world,
             "training": learner,
-            "detector": {
-                "rule": detector.rule,
-                "idle_threshold": detector.idle_threshold,
-                "contribution_threshold": detector.contribution_threshold,
-            },
+            "detector": judged,
             "eval_seed": eval_seeds.first(),
         })
         .to_string();
@@ -205,7 +211,7 @@ impl SweepCsv {
             }
             if row.settings != of.settings {
                 return Err(resume(format!(
-                    "line {at}: a run made under other settings (fingerprint {}, this sweep's is {}: another evaluation seed, evaluation episode count, learner setting or world value); name another file",
+                    "line {at}: a run made under other settings (fingerprint {}, this sweep's is {}: another evaluation seed, evaluation episode count, learner setting, detector setting or world value); name another file",
                     limits::excerpt(&row.settings),
                     of.settings
                 )));
