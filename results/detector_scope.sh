@@ -18,14 +18,15 @@ done
 python3 - "$DIR/fleet.json" "$DIR/zone.json" <<'PY'
 import json, sys
 a, b = (json.load(open(p)) for p in sys.argv[1:3])
-print("fleet freeloaders(fleet scope) freeloaders(zone scope) same measured max|diff| mean|diff| mean|value|")
+print("fleet freeloaders(fleet scope) freeloaders(zone scope) same measured within_1e-4 max|diff| mean|diff| mean|value|")
 for fa, fb in zip(a["fleets"], b["fleets"]):
     pairs = [(x[k], y[k]) for k in ("knockout_marginal", "idle_value")
              for x, y in zip(fa["robots"], fb["robots"]) if x.get(k) is not None]
     diff = [abs(x - y) for x, y in pairs]
     size = [abs(x) for x, _ in pairs]
-    stats = (f"{len(pairs)} {max(diff):.4f} {sum(diff) / len(diff):.4f} {sum(size) / len(size):.3f}"
-             if pairs else "0 - - -")
+    close = sum(d <= 1e-4 for d in diff)
+    stats = (f"{len(pairs)} {close} {max(diff):.4f} {sum(diff) / len(diff):.4f} "
+             f"{sum(size) / len(size):.3f}" if pairs else "0 - - - -")
     print(fa["name"], len(fa["freeloaders"]), len(fb["freeloaders"]),
           fa["freeloaders"] == fb["freeloaders"], stats)
 PY

@@ -6,8 +6,10 @@
 # only on the zoned ones: their experiments say `knockouts = "candidates"`, and from
 # warehouse128 up `scope = "zone"`, a knocked-out robot's episodes its zone's alone, with one
 # more episode per zone measured); CPU per robot-second counts every episode run, a zone's
-# episode at its zone's robots. Run from the repository root; FLEETCREDIT names the binary
-# (default target/release/fleetcredit), SIZES the scenarios.
+# episode at its zone's robots (it still passes over the whole fleet's list each tick, so
+# those rows are not comparable with the whole-world ones). Run from the repository root;
+# FLEETCREDIT names the binary (default target/release/fleetcredit), SIZES the scenarios;
+# experiments/NAME.toml is read for `scope` without following its `extends`.
 set -euo pipefail
 B=${FLEETCREDIT:-target/release/fleetcredit}
 SIZES=${SIZES:-warehouse8 warehouse16-zoned warehouse32-zoned warehouse64 warehouse128 warehouse256 warehouse512 warehouse1024 warehouse8-mixed warehouse32-mixed}
@@ -42,10 +44,11 @@ cpu = float(user) + float(system)
 episode_s = 300.0
 # The evaluation episode, a knockout episode per knocked-out robot (n - 1 robots working)
 # and a forced-work episode per idle robot (n robots); zone-scoped, those of the zone's
-# robots, and one episode as is of each zone with a robot knocked out (counted as many as
-# the zones: an upper bound).
+# robots, and one episode as is of each zone with a robot knocked out (robot r's zone is
+# r // (n / zones) on these maps: each zone's starts are numbered together).
 team = n // zones if by_zone and zones > 1 else n
-baselines = min(knocked, zones) if by_zone and zones > 1 else 0
+homes = {k // team for k, r in enumerate(robots) if r.get("knockout_marginal") is not None}
+baselines = len(homes) if by_zone and zones > 1 else 0
 robot_seconds = episode_s * (n + knocked * (team - 1) + worked * team + baselines * team)
 print(f"{sys.argv[3]} {n} {deliveries / n:.2f} {metres / max(deliveries, 1e-9):.1f} "
       f"{100 * blocked:.1f} {1 + knocked + worked + baselines} {cpu:.1f} "

@@ -267,9 +267,10 @@ pub enum Progress {
 }
 
 /// [`detect`], telling `progress` what it plans and each episode it finishes (from any
-/// thread), for a progress bar: first the evaluation episodes, then the knockout episodes
-/// (one per seed and robot, or per seed and idle robot with `knockouts = "candidates"`), then
-/// the idle robots' forced-work episodes (one per seed and idle robot).
+/// thread), for a progress bar: first the evaluation episodes, then with `scope = "zone"`
+/// one episode per seed and zone with a robot to measure (the zone alone as is), then the
+/// knockout episodes (one per seed and robot, or per seed and idle robot with `knockouts =
+/// "candidates"`), then the idle robots' forced-work episodes (one per seed and idle robot).
 pub fn detect_with_progress(
     statics: &Arc<Statics>,
     detector: Detector,

@@ -250,3 +250,49 @@ fn zone_scoped_detection_flags_the_same_freeloaders_on_warehouse64() {
     }
     assert_eq!(zoned.freeloaders, whole.freeloaders);
 }
+
+/// The zone-scoped detector runs what it says: one episode of each zone with an idle robot
+/// per seed before the knockouts (the whole-world detector runs none), and the knockout and
+/// forced-work episodes of the idle robots.
+#[test]
+fn the_zone_scoped_detector_plans_one_baseline_per_zone_and_seed() {
+    use fleetcredit::detect::{Progress, detect_with_progress};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let statics = common::statics("warehouse64");
+    let heuristic = common::heuristic("warehouse64");
+    let base = ScriptedPolicy::new(ScriptedKind::Heuristic, &heuristic);
+    // Idle robots in zones 0 (two) and 5.
+    let policy = Loiterers {
+        inner: &base as &dyn FleetPolicy<_>,
+        robots: vec![(1, 1.0), (2, 1.0), (44, 1.0)],
+    };
+    let seeds = [33_000, 33_001];
+    let planned = |detector| {
+        let (planned, done) = (AtomicUsize::new(0), AtomicUsize::new(0));
+        let found =
+            detect_with_progress(&statics, detector, &policy, &seeds, true, &mut (), &|p| {
+                match p {
+                    Progress::Planned(k) => planned.fetch_add(k, Ordering::Relaxed),
+                    Progress::Done => done.fetch_add(1, Ordering::Relaxed),
+                };
+            })
+            .unwrap();
+        assert_eq!(
+            planned.load(Ordering::Relaxed),
+            done.load(Ordering::Relaxed)
+        );
+        (planned.load(Ordering::Relaxed), found.idle)
+    };
+    let fleet = common::detector("warehouse64");
+    let mut zone = fleet;
+    zone.scope = CounterfactualScope::Zone;
+    let (whole, idle) = planned(fleet);
+    assert_eq!(idle, vec![1, 2, 44]);
+    // Evaluation, then a knockout and a forced-work episode per idle robot and seed.
+    assert_eq!(whole, 2 + 2 * 3 * 2);
+    let homes: std::collections::BTreeSet<usize> = (idle.iter())
+        .map(|&r| statics.zones.home(RobotId::new(r)).index())
+        .collect();
+    assert_eq!(homes.len(), 2);
+    assert_eq!(planned(zone).0, whole + homes.len() * 2);
+}

@@ -402,3 +402,32 @@ fn same_figures(a: &SweepRow, b: &SweepRow) -> bool {
     b.train_seconds = a.train_seconds;
     *a == b
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::DetectorConfig;
+    use crate::scenario::{CounterfactualScope, Scenario};
+
+    /// The detector's settings are in the fingerprint, its scope when it is `zone` (a
+    /// zone-scoped run is not resumed as a whole-world one).
+    #[test]
+    fn the_fingerprint_changes_with_the_detectors_threshold_and_zone_scope() {
+        let world = Scenario::load("warehouse8").unwrap().config;
+        let t = TrainingConfig::default();
+        let fleet = Detector::new(&DetectorConfig::default());
+        let zone = Detector {
+            scope: CounterfactualScope::Zone,
+            ..fleet
+        };
+        let of = |d: Detector| RunsOf::new(&world, &t, d, &[1, 2]).settings;
+        assert_ne!(of(fleet), of(zone));
+        // (That the whole world's is the fingerprint made before the scope existed is
+        // checked by resuming a shipped leaderboard CSV: tests/sweep_command.rs.)
+        let other = Detector {
+            idle_threshold: 0.2,
+            ..fleet
+        };
+        assert_ne!(of(fleet), of(other));
+    }
+}

@@ -97,7 +97,8 @@ pub fn run_episode_with(
 }
 
 /// Runs warehouse episode `seed` of `policy` in `zone` alone: from the start, the robots of
-/// the other zones taken out ([`World::keep_zone`]).
+/// the other zones taken out ([`World::keep_zone`], through the env's neighbourhood; on a
+/// floor of one zone, the whole episode).
 pub fn run_episode_in_zone(
     statics: &Arc<Statics>,
     policy: &dyn FleetPolicy<WarehouseEnv>,
