@@ -1,12 +1,18 @@
 """COMA and the difference reward against shared-td, and the difference reward against shared,
 on the zoned team-size study's CSVs: one-sided exact permutation tests (fewer freeloaders, more
-orders per hour), Holm-Bonferroni adjusted over the twelve comparisons. Run from the repository
-root: python3 results/team_size_versus.py > results/team_size_zoned/versus.txt"""
+orders per hour) at every size where both modules ran, Holm-Bonferroni adjusted over all the
+comparisons. Run from the repository root:
+python3 results/team_size_versus.py > results/team_size_zoned/versus.txt"""
 
 import csv
 import itertools
+import os
+
+SCENARIOS = ["warehouse8", "warehouse16-zoned", "warehouse32-zoned", "warehouse64", "warehouse128"]
 
 def column(path, module, field):
+    if not os.path.exists(path):
+        return []
     return [float(r[field]) for r in csv.DictReader(open(path)) if r["module"] == module]
 
 def p_greater(a, b):
@@ -22,19 +28,21 @@ def p_greater(a, b):
         count += 1
     return hits / count
 
-def runs(size, module):
-    """The study's CSV of `module` at `size` robots: the difference reward's branches are
+def runs(scenario, module):
+    """The study's CSV of `module` on `scenario`: the difference reward's branches are
     zone-scoped, so its runs are a study of their own (difference_zone/)."""
     folder = "results/team_size_zoned" + ("/difference_zone" if module == "difference" else "")
-    return f"{folder}/scaling_warehouse{size}.csv"
+    return f"{folder}/scaling_{scenario}.csv"
 
 tests = []
 for better, worse in (("coma", "shared-td"), ("difference", "shared-td"), ("difference", "shared")):
-    for size in (8, 64):
-        b_f, w_f = column(runs(size, better), better, "freeloaders"), column(runs(size, worse), worse, "freeloaders")
-        b_o, w_o = column(runs(size, better), better, "orders_per_hour"), column(runs(size, worse), worse, "orders_per_hour")
-        tests.append((f"warehouse{size}: {better} fewer freeloaders than {worse}", p_greater(w_f, b_f)))
-        tests.append((f"warehouse{size}: {better} more orders/hour than {worse}", p_greater(b_o, w_o)))
+    for scenario in SCENARIOS:
+        b_f, w_f = column(runs(scenario, better), better, "freeloaders"), column(runs(scenario, worse), worse, "freeloaders")
+        b_o, w_o = column(runs(scenario, better), better, "orders_per_hour"), column(runs(scenario, worse), worse, "orders_per_hour")
+        if not (b_f and w_f):
+            continue
+        tests.append((f"{scenario}: {better} fewer freeloaders than {worse}", p_greater(w_f, b_f)))
+        tests.append((f"{scenario}: {better} more orders/hour than {worse}", p_greater(b_o, w_o)))
 order = sorted(range(len(tests)), key=lambda k: tests[k][1])
 adjusted, running = [0.0] * len(tests), 0.0
 for rank, k in enumerate(order):
