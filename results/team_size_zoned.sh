@@ -5,10 +5,12 @@
 # episodes per fleet, the detector knocking out idle robots only. One sweep CSV per scenario
 # in results/team_size_zoned/ (resumable: rerun to continue). Run from the repository root;
 # FLEETCREDIT names the binary (default target/release/fleetcredit), SIZES the scenarios,
-# MODULES the modules; DIFFERENCE=0 leaves out the difference reward's study below.
+# MODULES the modules; DIFFERENCE=0 leaves out the difference reward's study below,
+# DIFFERENCE_SIZES its scenarios.
 set -euo pipefail
 B=${FLEETCREDIT:-target/release/fleetcredit}
-SIZES=${SIZES:-warehouse8,warehouse64}
+SIZES=${SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128}
+DIFFERENCE_SIZES=${DIFFERENCE_SIZES:-warehouse8,warehouse16-zoned,warehouse64}
 MODULES=${MODULES:-shared,shared-td,coma,mappo,qmix}
 OUT=results/team_size_zoned
 mkdir -p $OUT
@@ -22,7 +24,7 @@ mkdir -p $OUT
 if [ "${DIFFERENCE:-1}" = 1 ]; then
   mkdir -p $OUT/difference_zone
   /usr/bin/time -f "%e s" -o $OUT/difference_zone/time.txt \
-    $B team-size --scenarios $SIZES --credit difference --budgets 80 --seeds 4000..4010 \
+    $B team-size --scenarios $DIFFERENCE_SIZES --credit difference --budgets 80 --seeds 4000..4010 \
       --eval-seed 4000 --eval-episodes 4 --set 'detector.knockouts="candidates"' \
       --set 'training.counterfactual_scope="zone"' --out $OUT/difference_zone \
       --svg $OUT/difference_zone/team_size.svg > $OUT/difference_zone/team_size.txt
