@@ -38,7 +38,7 @@ use crate::rollout::{
     EpisodeSummary, Observer, run_episode, run_episode_in_zone, run_episode_observed,
 };
 use crate::scenario::CounterfactualScope;
-use crate::sim::{RobotId, Statics};
+use crate::sim::{RobotId, Statics, ZoneId};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rayon::prelude::*;
@@ -330,20 +330,9 @@ pub fn detect_with_progress(
             .collect();
         needed.sort_unstable();
         needed.dedup();
-        progress(Progress::Planned(needed.len() * seeds.len()));
-        let jobs: Vec<(usize, u64)> = (needed.iter())
-            .flat_map(|&z| seeds.iter().map(move |&s| (z, s)))
-            .collect();
-        let returns: Vec<f64> = jobs
-            .par_iter()
-            .map(|&(z, seed)| {
-                interrupt::check()?;
-                let zone = crate::sim::ZoneId::new(z);
-                let team_return = run_episode_in_zone(statics, policy, seed, zone).team_return;
-                progress(Progress::Done);
-                Ok(team_return)
-            })
-            .collect::<Result<_, Interrupted>>()?;
+        let returns = team_returns(&needed, seeds, progress, &|z, seed| {
+            run_episode_in_zone(statics, policy, seed, ZoneId::new(z)).team_return
+        })?;
         for (k, &z) in needed.iter().enumerate() {
             zone_returns[z] = Some(returns[k * seeds.len()..(k + 1) * seeds.len()].to_vec());
         }
@@ -374,6 +363,28 @@ pub fn detect_with_progress(
     Ok(detector.judge(episodes, Some(knockout_marginal), Some(idle_value)))
 }
 
+/// `run(key, seed)` for every key and seed, in parallel, key by key: `out[j * seeds.len() + k]`
+/// is `run(keys[j], seeds[k])`. Tells `progress` of each episode; stops at an interrupt.
+fn team_returns(
+    keys: &[usize],
+    seeds: &[u64],
+    progress: &(dyn Fn(Progress) + Sync),
+    run: &(dyn Fn(usize, u64) -> f64 + Sync),
+) -> Result<Vec<f64>, Interrupted> {
+    progress(Progress::Planned(keys.len() * seeds.len()));
+    let jobs: Vec<(usize, u64)> = (keys.iter())
+        .flat_map(|&key| seeds.iter().map(move |&s| (key, s)))
+        .collect();
+    jobs.par_iter()
+        .map(|&(key, seed)| {
+            interrupt::check()?;
+            let team_return = run(key, seed);
+            progress(Progress::Done);
+            Ok(team_return)
+        })
+        .collect()
+}
+
 /// Per robot of `who` (`None` for the others): the team return as is, `as_is(robot, k)` on
 /// seed `k`, minus the team return `variant(robot, seed)` gives, averaged over the seeds
 /// (common random numbers: the seeds of the episodes as is).
@@ -386,20 +397,7 @@ fn mean_gaps(
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Vec<Option<f64>>, Interrupted> {
     let n = seeds.len();
-    progress(Progress::Planned(who.len() * n));
-    let jobs: Vec<(usize, usize)> = who
-        .iter()
-        .flat_map(|&r| (0..n).map(move |k| (r, k)))
-        .collect();
-    let returns: Vec<f64> = jobs
-        .par_iter()
-        .map(|&(robot, k)| {
-            interrupt::check()?;
-            let team_return = variant(robot, seeds[k]);
-            progress(Progress::Done);
-            Ok(team_return)
-        })
-        .collect::<Result<_, Interrupted>>()?;
+    let returns = team_returns(who, seeds, progress, variant)?;
     let mut values = vec![None; robots];
     for (j, &robot) in who.iter().enumerate() {
         let gap: f64 = (0..n).map(|k| as_is(robot, k) - returns[j * n + k]).sum();

@@ -72,7 +72,21 @@ pub fn run_episode_observed(
     seed: u64,
     observer: &mut impl Observer<WarehouseEnv>,
 ) -> EpisodeSummary {
-    let mut env = WarehouseEnv::new(Arc::clone(statics), seed);
+    run_to_end(
+        WarehouseEnv::new(Arc::clone(statics), seed),
+        policy,
+        seed,
+        observer,
+    )
+}
+
+/// Runs `env`, fresh from episode `seed`'s start, to its end under `policy`.
+fn run_to_end(
+    mut env: WarehouseEnv,
+    policy: &dyn FleetPolicy<WarehouseEnv>,
+    seed: u64,
+    observer: &mut impl Observer<WarehouseEnv>,
+) -> EpisodeSummary {
     let mut team_return = TeamReturn::default();
     let decisions =
         Rollout::new(policy, sample_seed(seed)).run(&mut env, &mut (&mut team_return, observer));
@@ -107,9 +121,7 @@ pub fn run_episode_in_zone(
 ) -> EpisodeSummary {
     let mut env = WarehouseEnv::new(Arc::clone(statics), seed);
     env.keep_neighbourhood(zone.index());
-    let mut team_return = TeamReturn::default();
-    let decisions = Rollout::new(policy, sample_seed(seed)).run(&mut env, &mut team_return);
-    EpisodeSummary::of_world(env.world(), seed, team_return.0, decisions)
+    run_to_end(env, policy, seed, &mut ())
 }
 
 /// Runs warehouse episode `seed` of `policy`.
