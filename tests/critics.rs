@@ -4,7 +4,7 @@
 
 use crate::common;
 
-use fleetcredit::credit::{self, CreditContext, CreditKind};
+use fleetcredit::credit::{self, CreditContext, CreditKind, CriticHeads, CriticSettings};
 use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
 use fleetcredit::policy::{ActorFleet, sample_seed};
 use fleetcredit::policy::{Decision, FleetPolicy, ScriptedKind, ScriptedPolicy};
@@ -42,12 +42,21 @@ fn every_module_reads_the_critic_from_before_the_batch() {
         update,
         fit_critic,
     };
-    for kind in [CreditKind::Shared, CreditKind::SharedTd, CreditKind::Coma] {
+    let zones = CriticSettings {
+        heads: CriticHeads::Zones,
+        ..settings.critic
+    };
+    for (kind, critic) in [
+        (CreditKind::Shared, settings.critic),
+        (CreditKind::SharedTd, settings.critic),
+        (CreditKind::Coma, settings.critic),
+        (CreditKind::Coma, zones),
+    ] {
         // Two identical modules fit the first batch; on the second, one fits and one only
         // reads. If the advantages came from a critic that had seen the second batch, they
         // would differ.
-        let mut fitting = credit::build(kind, &env, settings.critic);
-        let mut reading = credit::build(kind, &env, settings.critic);
+        let mut fitting = credit::build(kind, &env, critic);
+        let mut reading = credit::build(kind, &env, critic);
         fitting.advantages(&first, &ctx(0, true)).unwrap();
         reading.advantages(&first, &ctx(0, true)).unwrap();
         let fitted = fitting.advantages(&second, &ctx(1, true)).unwrap();

@@ -4,11 +4,16 @@
 
 use crate::common;
 
+use fleetcredit::credit::{self, CreditContext, CreditKind, CriticHeads};
 use fleetcredit::detect::{Knockouts, detect};
+use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
+use fleetcredit::policy::{ActorFleet, sample_seed};
 use fleetcredit::policy::{FleetPolicy, Loiterers, ScriptedKind, ScriptedPolicy};
+use fleetcredit::rollout::collect_batch;
 use fleetcredit::rollout::run_episode_with;
 use fleetcredit::scenario::CounterfactualScope;
 use fleetcredit::sim::{Command, RobotId, Task, World, ZoneId};
+use fleetcredit::train::TrainSettings;
 use std::sync::Arc;
 
 #[test]
@@ -295,4 +300,131 @@ fn the_zone_scoped_detector_plans_one_baseline_per_zone_and_seed() {
         .collect();
     assert_eq!(homes.len(), 2);
     assert_eq!(planned(zone).0, whole + homes.len() * 2);
+}
+
+/// A zone's state is its own robots, orders and pads in the zone's frame: on
+/// warehouse16-zoned (two copies of warehouse8's floor) both zones' robots start at the same
+/// place in their frames, and each zone's pending-order count is its own.
+#[test]
+fn a_zones_state_lists_its_robots_orders_and_pads_in_its_own_frame() {
+    let statics = common::statics("warehouse16-zoned");
+    let mut env = WarehouseEnv::new(Arc::clone(&statics), 3);
+    let zd = env
+        .neighbourhood_state_dim()
+        .expect("two zones of one shape");
+    let max_pending = statics.config().orders.max_pending;
+    let pads = statics.zones.pads(ZoneId::new(0)).len();
+    let per_robot = (zd - 3 * max_pending - pads - 3) / 8;
+    assert_eq!(8 * per_robot + 3 * max_pending + pads + 3, zd);
+    let mut state = vec![0.0; env.state_dim()];
+    let mut zone = [vec![0.0; zd], vec![0.0; zd]];
+    let read = |env: &WarehouseEnv, state: &mut Vec<f32>, zone: &mut [Vec<f32>; 2]| {
+        env.global_state(state);
+        for (z, out) in zone.iter_mut().enumerate() {
+            env.neighbourhood_state(state, z, out);
+        }
+    };
+    read(&env, &mut state, &mut zone);
+    for r in 0..8 {
+        for k in 0..2 {
+            let (a, b) = (zone[0][r * per_robot + k], zone[1][r * per_robot + k]);
+            assert!(
+                (a - b).abs() < 1e-5,
+                "robot {r} coordinate {k}: {a} and {b}"
+            );
+            assert!((0.0..=1.0).contains(&a), "robot {r} coordinate {k}: {a}");
+        }
+    }
+    let mut events = Vec::new();
+    let mut seen_orders = 0;
+    for _ in 0..60 {
+        let actions: Vec<usize> = (0..16)
+            .map(|i| {
+                let mask = env.available_actions(i);
+                mask.iter().next().expect("an action")
+            })
+            .collect();
+        env.step(&actions, &mut events).unwrap();
+        if env.is_done() {
+            break;
+        }
+        read(&env, &mut state, &mut zone);
+        for (z, out) in zone.iter().enumerate() {
+            let pending = env.world().pending_in(ZoneId::new(z));
+            let fraction = (pending as f32 / max_pending as f32).min(1.0);
+            assert_eq!(out[zd - 3], fraction, "zone {z}'s pending orders");
+            assert_eq!(out[zd - 1], state[state.len() - 1], "the time remaining");
+            let slots = &out[8 * per_robot..8 * per_robot + 3 * max_pending];
+            let listed = slots.chunks(3).filter(|s| s[0] == 1.0).count();
+            assert_eq!(listed, pending.min(max_pending), "zone {z}'s order slots");
+            for s in slots.chunks(3).filter(|s| s[0] == 1.0) {
+                assert!(
+                    s[1..].iter().all(|v| (0.0..=1.0).contains(v)),
+                    "zone {z}: an order at {s:?} outside the zone's frame"
+                );
+                seen_orders += 1;
+            }
+        }
+    }
+    assert!(seen_orders > 50, "{seen_orders} orders seen");
+}
+
+/// COMA's zone critic gives robot i an advantage that reads robot i's zone only: the other
+/// zone's actions changed, its advantages stay as they were, to the bit, while the changed
+/// zone's move.
+#[test]
+fn the_zone_critics_advantages_read_the_choosers_zone_only() {
+    let statics = common::statics("warehouse16-zoned");
+    let mut settings = TrainSettings::new(&statics, &common::training("warehouse16-zoned"), 5);
+    settings.critic.heads = CriticHeads::Zones;
+    let env = WarehouseEnv::new(Arc::clone(&statics), 0);
+    let fleet = ActorFleet::new(&env, 0, false, "uniform", 5);
+    let batch =
+        |seeds: [u64; 2]| collect_batch(&env, &fleet, &seeds.map(|s| (s, sample_seed(s))), false);
+    let ctx = |update, fit_critic| CreditContext {
+        fleet: &fleet,
+        gamma: settings.gamma,
+        lambda: settings.lambda,
+        horizon: settings.horizon,
+        scope: CounterfactualScope::Fleet,
+        update,
+        fit_critic,
+    };
+    let mut coma = credit::build(CreditKind::Coma, &env, settings.critic);
+    coma.advantages(&batch([31, 32]), &ctx(0, true)).unwrap();
+    let mut second = batch([33, 34]);
+    let before = coma.advantages(&second, &ctx(1, false)).unwrap();
+    for ep in &mut second.episodes {
+        for t in 0..ep.len {
+            for i in 8..16 {
+                let a = &mut ep.actions[t * 16 + i];
+                *a = (*a + 1) % 4;
+            }
+        }
+    }
+    let after = coma.advantages(&second, &ctx(1, false)).unwrap();
+    let zone = |z: usize| {
+        move |adv: &Vec<Vec<f32>>| -> Vec<f32> {
+            adv.iter()
+                .flat_map(|ep| {
+                    ep.chunks(16)
+                        .flat_map(move |d| d[8 * z..8 * (z + 1)].to_vec())
+                })
+                .collect()
+        }
+    };
+    assert!(
+        zone(0)(&before).iter().any(|&a| a != 0.0),
+        "a signal at all"
+    );
+    assert_eq!(
+        zone(0)(&before),
+        zone(0)(&after),
+        "zone 0 read zone 1's actions"
+    );
+    assert_ne!(
+        zone(1)(&before),
+        zone(1)(&after),
+        "zone 1's own actions count"
+    );
 }

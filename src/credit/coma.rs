@@ -32,13 +32,15 @@ const CRITIC_SAMPLES: usize = CRITIC_STEPS * MINIBATCH;
 /// The critic predicts at most this many (decision, robot) columns at once: a whole episode
 /// of a large fleet's inputs (joint state, actions and one-hot for every robot at every
 /// decision) would not fit in memory (about 28 GB at 1,024 robots).
-const PREDICT_CHUNK: usize = 4096;
+pub(super) const PREDICT_CHUNK: usize = 4096;
 
-/// The `coma` module: a centralized action-value critic whose counterfactual baseline marginalises
+/// The `coma` module (with a shared or per-agent head; [`super::ZoneComa`] with a critic
+/// over zones): a centralized action-value critic whose counterfactual baseline marginalises
 /// each robot's own action out.
 pub struct Coma {
     critic: Critic,
-    heads: CriticHeads,
+    /// One head per robot (`critic_heads = "per-agent"`), else one shared head.
+    per_agent: bool,
     seed: u64,
 }
 
@@ -47,13 +49,14 @@ impl Coma {
     pub fn new<E: MultiAgentEnv>(env: &E, settings: CriticSettings) -> Coma {
         let inputs =
             env.state_dim() + env.obs_dim() + env.n_agents() * env.n_actions() + env.n_agents();
-        let outputs = match settings.heads {
-            CriticHeads::Shared => env.n_actions(),
-            CriticHeads::PerAgent => env.n_agents() * env.n_actions(),
+        let per_agent = settings.heads == CriticHeads::PerAgent;
+        let outputs = match per_agent {
+            false => env.n_actions(),
+            true => env.n_agents() * env.n_actions(),
         };
         Coma {
             critic: Critic::new(inputs, outputs, settings),
-            heads: settings.heads,
+            per_agent,
             seed: settings.seed,
         }
     }
@@ -81,9 +84,9 @@ impl Coma {
     /// The critic's output row holding Q[`action`] of robot `agent`: the action's row of the
     /// one shared head, or of the robot's own head.
     fn row(&self, n_actions: usize, agent: usize, action: usize) -> usize {
-        match self.heads {
-            CriticHeads::Shared => action,
-            CriticHeads::PerAgent => agent * n_actions + action,
+        match self.per_agent {
+            false => action,
+            true => agent * n_actions + action,
         }
     }
 

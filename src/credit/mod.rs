@@ -7,6 +7,7 @@
 //! advantage is a variant of [`ground_truth::Truth`] instead, served by [`Resimulated`].
 
 mod coma;
+mod coma_zones;
 pub mod critic;
 pub mod ground_truth;
 mod ppo;
@@ -17,6 +18,7 @@ mod value;
 
 pub use crate::scenario::{CreditKind, CriticHeads};
 pub use coma::Coma;
+pub use coma_zones::ZoneComa;
 pub use ppo::{Ppo, semi_markov_returns};
 pub use resimulated::Resimulated;
 pub use shapley_q::ShapleyQ;
@@ -56,6 +58,12 @@ pub enum CreditError {
     #[error("{what} is not finite")]
     NonFinite {
         /// What was not finite.
+        what: String,
+    },
+    /// The module cannot work with this environment's shape.
+    #[error("{what}")]
+    Unsupported {
+        /// What the module needs and the environment lacks.
         what: String,
     },
 }
@@ -227,6 +235,9 @@ pub fn build<E: MultiAgentEnv + 'static>(
         CreditKind::Shared => Box::new(Shared::new(env, critic, false)),
         CreditKind::SharedTd => Box::new(Shared::new(env, critic, true)),
         CreditKind::Difference => Box::new(Resimulated::new(Truth::Difference)),
+        CreditKind::Coma if critic.heads == CriticHeads::Zones => {
+            Box::new(ZoneComa::new(env, critic))
+        }
         CreditKind::Coma => Box::new(Coma::new(env, critic)),
         CreditKind::Aristocrat => Box::new(Resimulated::new(Truth::Aristocrat)),
         CreditKind::Shapley => Box::new(Resimulated::new(Truth::Shapley)),

@@ -143,6 +143,21 @@ pub trait MultiAgentEnv: Clone + Send + Sync {
         let _ = agent;
         0
     }
+    /// Length of a neighbourhood's state ([`MultiAgentEnv::neighbourhood_state`]) when every
+    /// neighbourhood has the same shape (agents, and whatever else its state lists), so that
+    /// one network can read any of them; `None` when they differ. By default, with one
+    /// neighbourhood, the global state's length.
+    fn neighbourhood_state_dim(&self) -> Option<usize> {
+        (self.neighbourhoods() == 1).then(|| self.state_dim())
+    }
+    /// Writes neighbourhood `n`'s part of the global state `state` (as
+    /// [`MultiAgentEnv::global_state`] wrote it) into `out` (length
+    /// [`MultiAgentEnv::neighbourhood_state_dim`]), in the neighbourhood's own frame, its
+    /// agents in increasing order. By default, with one neighbourhood, the state itself.
+    fn neighbourhood_state(&self, state: &[f32], n: usize, out: &mut [f32]) {
+        let _ = n;
+        out.copy_from_slice(state);
+    }
     /// Takes every agent outside neighbourhood `n` out of the environment: they act no
     /// more and earn nothing, so the team reward from here on is the neighbourhood's (for
     /// a counterfactual branch that re-simulates one neighbourhood). A no-op with one

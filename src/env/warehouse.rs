@@ -309,6 +309,99 @@ impl MultiAgentEnv for WarehouseEnv {
         self.world.statics().zones.home(RobotId::new(agent)).index()
     }
 
+    /// With zones of one shape (robots and pads per zone): the state of a zone's robots, its
+    /// `orders.max_pending` order slots and its pads, then its pending-order fraction, its
+    /// free-pad fraction and the time remaining (see [`WarehouseEnv::neighbourhood_state`]).
+    fn neighbourhood_state_dim(&self) -> Option<usize> {
+        let zones = &self.world.statics().zones;
+        let robots = |z: ZoneId| {
+            (0..self.n_agents())
+                .filter(|&i| self.neighbourhood(i) == z.index())
+                .count()
+        };
+        let shape = |z: ZoneId| (robots(z), zones.pads(z).len());
+        let first = shape(ZoneId::new(0));
+        (1..zones.count())
+            .all(|z| shape(ZoneId::new(z)) == first)
+            .then(|| {
+                first.0 * STATE_PER_ROBOT
+                    + STATE_PER_ORDER * self.world.config().orders.max_pending
+                    + first.1
+                    + STATE_TEAM
+            })
+    }
+
+    /// Zone `n`'s part of [`WarehouseEnv::global_state`], positions in the zone's frame
+    /// ([`crate::scenario::ZoneGrid::frame`]: the zone's share of the floor spans [0, 1], so
+    /// zones alike read alike): its robots' blocks in id order, its pending orders oldest
+    /// first (the global slots whose pick face lies in the zone, up to `orders.max_pending`;
+    /// zeros after), its pads' claimed flags, then its pending-order fraction, its free-pad
+    /// fraction and the time remaining.
+    fn neighbourhood_state(&self, state: &[f32], n: usize, out: &mut [f32]) {
+        let statics = self.world.statics();
+        let (cfg, layout) = (&statics.scenario.config, &statics.scenario.layout);
+        let (width, height) = (layout.width as f32, layout.height as f32);
+        let ((x0, y0), (w, h)) = cfg.zones.frame(n, layout.width, layout.height);
+        // A global coordinate (over the map's width or height) in the zone's frame.
+        let local = |x: f32, y: f32| {
+            (
+                ((x * width) as f64 - x0) as f32 / w as f32,
+                ((y * height) as f64 - y0) as f32 / h as f32,
+            )
+        };
+        let mut at = 0;
+        for i in (0..self.n_agents()).filter(|&i| self.neighbourhood(i) == n) {
+            let o = &mut out[at..at + STATE_PER_ROBOT];
+            o.copy_from_slice(&state[i * STATE_PER_ROBOT..(i + 1) * STATE_PER_ROBOT]);
+            (o[0], o[1]) = local(o[0], o[1]);
+            let k = 3 + Phase::ALL.len();
+            // A target of (0, 0) is none.
+            if (o[k], o[k + 1]) != (0.0, 0.0) {
+                (o[k], o[k + 1]) = local(o[k], o[k + 1]);
+            }
+            at += STATE_PER_ROBOT;
+        }
+        let slots = cfg.orders.max_pending;
+        let orders = self.n_agents() * STATE_PER_ROBOT;
+        let mut pending = 0;
+        for slot in 0..cfg.queue_capacity() {
+            let g = &state[orders + slot * STATE_PER_ORDER..orders + (slot + 1) * STATE_PER_ORDER];
+            if g[0] == 0.0 {
+                continue;
+            }
+            let cell = crate::scenario::Cell {
+                col: (g[1] * width) as usize,
+                row: (g[2] * height) as usize,
+            };
+            if statics.zones.of(cell).index() != n {
+                continue;
+            }
+            if pending < slots {
+                let o =
+                    &mut out[at + pending * STATE_PER_ORDER..at + (pending + 1) * STATE_PER_ORDER];
+                o[0] = 1.0;
+                (o[1], o[2]) = local(g[1], g[2]);
+            }
+            pending += 1;
+        }
+        for v in &mut out[at + pending.min(slots) * STATE_PER_ORDER..at + slots * STATE_PER_ORDER] {
+            *v = 0.0;
+        }
+        at += slots * STATE_PER_ORDER;
+        let pads_at = orders + cfg.queue_capacity() * STATE_PER_ORDER;
+        let pads = statics.zones.pads(ZoneId::new(n));
+        let mut claimed = 0.0;
+        for pad in pads {
+            out[at] = state[pads_at + pad.index()];
+            claimed += out[at];
+            at += 1;
+        }
+        let team = pads_at + layout.charging_pads.len();
+        out[at] = (pending as f32 / slots as f32).min(1.0);
+        out[at + 1] = 1.0 - claimed / pads.len() as f32;
+        out[at + 2] = state[team + 2];
+    }
+
     /// [`World::keep_zone`].
     fn keep_neighbourhood(&mut self, n: usize) {
         if self.neighbourhoods() > 1 {

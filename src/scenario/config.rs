@@ -85,6 +85,20 @@ impl ZoneGrid {
         band(row, height, self.rows) * self.columns + band(col, width, self.columns)
     }
 
+    /// Zone `zone`'s frame on a map `width` x `height` cells: the corner of its share of the
+    /// cells inside the outer ring and that share's size, in cells, as `((x0, y0), (w, h))`
+    /// (real numbers: the inner cells are cut evenly). On a floor of identical zones each
+    /// zone's contents sit at the same place in its frame.
+    pub fn frame(&self, zone: usize, width: usize, height: usize) -> ((f64, f64), (f64, f64)) {
+        let band = |k: usize, cells: usize, parts: usize| {
+            let size = cells.saturating_sub(2).max(1) as f64 / parts as f64;
+            (1.0 + k as f64 * size, size)
+        };
+        let (x0, w) = band(zone % self.columns, width, self.columns);
+        let (y0, h) = band(zone / self.columns, height, self.rows);
+        ((x0, y0), (w, h))
+    }
+
     /// The cells whose path lengths from zone `zone`'s goals are kept: the zone's rectangle
     /// (the outer ring included where it borders it) widened by [`ZONE_WINDOW_MARGIN`] cells
     /// on every side and cut to the map, as `(col0, row0, col1, row1)`, ends excluded. With one
@@ -273,7 +287,7 @@ pub enum CreditKind {
     ShapleyQ,
 }
 
-/// How COMA's critic lays out its outputs (`[training] critic_heads`).
+/// How COMA's critic is laid out (`[training] critic_heads`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CriticHeads {
@@ -283,6 +297,11 @@ pub enum CriticHeads {
     Shared,
     /// One head of Q per action for each agent, over the shared hidden layers.
     PerAgent,
+    /// One head per zone: the team's Q is the sum over zones of one network's value of a
+    /// zone's state and its robots' actions, so the critic's input is a zone's whatever the
+    /// fleet (needs zones of one shape; with one zone, a joint-action critic of the whole
+    /// state).
+    Zones,
 }
 
 /// What a counterfactual episode simulates: a branch of the re-simulating modules
