@@ -1,18 +1,21 @@
-"""COMA and the difference reward against shared-td, and the difference reward against shared,
-on the zoned team-size study's CSVs: one-sided exact permutation tests (fewer freeloaders, more
-orders per hour) at every size where both modules ran, Holm-Bonferroni adjusted over all the
-comparisons. Run from the repository root:
+"""COMA and the difference reward against shared-td, the difference reward against shared, and
+COMA with the zone critic (`coma-zones`, coma_zones/) against COMA (pymarl's critic) and
+shared-td, on the zoned team-size study's CSVs: one-sided exact permutation tests
+(fewer freeloaders, more orders per hour) at every size where both modules ran,
+Holm-Bonferroni adjusted over all the comparisons. Run from the repository root:
 python3 results/team_size_versus.py > results/team_size_zoned/versus.txt"""
 
 import csv
 import itertools
 import os
 
-SCENARIOS = ["warehouse8", "warehouse16-zoned", "warehouse32-zoned", "warehouse64", "warehouse128"]
+SCENARIOS = ["warehouse8", "warehouse16-zoned", "warehouse32-zoned", "warehouse64", "warehouse128",
+             "warehouse256"]
 
 def column(path, module, field):
     if not os.path.exists(path):
         return []
+    module = "coma" if module == "coma-zones" else module
     return [float(r[field]) for r in csv.DictReader(open(path)) if r["module"] == module]
 
 def p_greater(a, b):
@@ -30,12 +33,14 @@ def p_greater(a, b):
 
 def runs(scenario, module):
     """The study's CSV of `module` on `scenario`: the difference reward's branches are
-    zone-scoped, so its runs are a study of their own (difference_zone/)."""
-    folder = "results/team_size_zoned" + ("/difference_zone" if module == "difference" else "")
-    return f"{folder}/scaling_{scenario}.csv"
+    zone-scoped and coma-zones's critic reads one zone, so their runs are studies of their own
+    (difference_zone/, coma_zones/)."""
+    own = {"difference": "/difference_zone", "coma-zones": "/coma_zones"}
+    return f"results/team_size_zoned{own.get(module, '')}/scaling_{scenario}.csv"
 
 tests = []
-for better, worse in (("coma", "shared-td"), ("difference", "shared-td"), ("difference", "shared")):
+for better, worse in (("coma", "shared-td"), ("difference", "shared-td"), ("difference", "shared"),
+                      ("coma-zones", "coma"), ("coma-zones", "shared-td")):
     for scenario in SCENARIOS:
         b_f, w_f = column(runs(scenario, better), better, "freeloaders"), column(runs(scenario, worse), worse, "freeloaders")
         b_o, w_o = column(runs(scenario, better), better, "orders_per_hour"), column(runs(scenario, worse), worse, "orders_per_hour")

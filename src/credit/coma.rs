@@ -5,8 +5,19 @@
 //! own observation, the other robots' actions one-hot (robot i's own slot zeroed) and robot
 //! i's id one-hot, as in pymarl's COMA critic. Its outputs are one head of `n_actions` Q values
 //! shared by every robot (the default, pymarl's) or, with `critic_heads = "per-agent"`, one head
-//! per robot over the same hidden layers (robot i reads its own). The advantage marginalises
-//! robot i's own action out:
+//! per robot over the same hidden layers (robot i reads its own).
+//!
+//! With `critic_heads = "zones"` the critic reads robot i's zone alone: the zone's state in
+//! the zone's own frame ([`MultiAgentEnv::neighbourhood_state`]), robot i's observation, its
+//! zone-mates' actions one-hot (its own slot zeroed) and its place in the zone one-hot, into
+//! one shared head. Its input is then a zone's whatever the fleet (at 128 robots pymarl's
+//! critic reads about 2,700 numbers into 64 hidden units), and every zone's robots train the
+//! one network. It still regresses the team's return: the other zones' part of it is noise
+//! to this critic, which it cannot explain, but that part does not depend on robot i's
+//! action, so it moves Q(s, (u_-i, a')) alike for every a' and leaves A_i unbiased where
+//! zones do not meet. With one zone it is pymarl's critic with the state in the zone's frame.
+//!
+//! The advantage marginalises robot i's own action out:
 //!
 //!   A_i = Q(s, u)[u_i] - sum_a' pi_i(a' | tau_i) Q(s, (u_-i, a'))
 //!
@@ -32,23 +43,75 @@ const CRITIC_SAMPLES: usize = CRITIC_STEPS * MINIBATCH;
 /// The critic predicts at most this many (decision, robot) columns at once: a whole episode
 /// of a large fleet's inputs (joint state, actions and one-hot for every robot at every
 /// decision) would not fit in memory (about 28 GB at 1,024 robots).
-pub(super) const PREDICT_CHUNK: usize = 4096;
+const PREDICT_CHUNK: usize = 4096;
 
-/// The `coma` module (with a shared or per-agent head; [`super::ZoneComa`] with a critic
-/// over zones): a centralized action-value critic whose counterfactual baseline marginalises
-/// each robot's own action out.
+/// The `coma` module: a centralized action-value critic whose counterfactual baseline
+/// marginalises each robot's own action out.
 pub struct Coma {
     critic: Critic,
     /// One head per robot (`critic_heads = "per-agent"`), else one shared head.
     per_agent: bool,
+    /// `critic_heads = "zones"`: the critic reads the robot's zone alone.
+    zones: Option<ZoneView>,
     seed: u64,
+}
+
+/// The robots by zone, for a critic that reads one zone.
+struct ZoneView {
+    /// Each zone's robots, in id order.
+    members: Vec<Vec<usize>>,
+    /// Each robot's zone and place in its zone's list.
+    place: Vec<(usize, usize)>,
+    /// Length of a zone's state; `None` when the zones differ in shape (robots or pads).
+    state_dim: Option<usize>,
+}
+
+impl ZoneView {
+    fn new<E: MultiAgentEnv>(env: &E) -> ZoneView {
+        let mut members = vec![Vec::new(); env.neighbourhoods()];
+        let place = (0..env.n_agents())
+            .map(|i| {
+                let z = env.neighbourhood(i);
+                members[z].push(i);
+                (z, members[z].len() - 1)
+            })
+            .collect();
+        let robots = members.first().map_or(0, Vec::len);
+        let state_dim = env
+            .neighbourhood_state_dim()
+            .filter(|_| members.iter().all(|m| m.len() == robots));
+        ZoneView {
+            members,
+            place,
+            state_dim,
+        }
+    }
+
+    /// Robots per zone.
+    fn robots(&self) -> usize {
+        self.members.first().map_or(0, Vec::len)
+    }
+}
+
+/// What the critic's inputs are read from: the batch and, for a zone critic, every zone's
+/// state before each decision of each episode (`zone_states[e][(t * zones + z) * dim..]`).
+struct Reader<'a, E> {
+    batch: &'a Batch<E>,
+    zone_states: Vec<Vec<f32>>,
 }
 
 impl Coma {
     /// A COMA module for environments shaped like `env`, its critic built from `settings`.
     pub fn new<E: MultiAgentEnv>(env: &E, settings: CriticSettings) -> Coma {
-        let inputs =
-            env.state_dim() + env.obs_dim() + env.n_agents() * env.n_actions() + env.n_agents();
+        let zones = (settings.heads == CriticHeads::Zones).then(|| ZoneView::new(env));
+        let inputs = match &zones {
+            None => {
+                env.state_dim() + env.obs_dim() + env.n_agents() * env.n_actions() + env.n_agents()
+            }
+            Some(v) => {
+                v.state_dim.unwrap_or(0) + env.obs_dim() + v.robots() * (env.n_actions() + 1)
+            }
+        };
         let per_agent = settings.heads == CriticHeads::PerAgent;
         let outputs = match per_agent {
             false => env.n_actions(),
@@ -57,6 +120,7 @@ impl Coma {
         Coma {
             critic: Critic::new(inputs, outputs, settings),
             per_agent,
+            zones,
             seed: settings.seed,
         }
     }
@@ -81,6 +145,73 @@ impl Coma {
         col[actions + n * a + agent] = 1.0;
     }
 
+    /// The zone critic's input for robot `agent` at decision `t` of episode `e`, written into
+    /// `col`: [its zone's state, own observation, zone-mates' actions one-hot (own zeroed),
+    /// its place in the zone one-hot].
+    fn zone_input<E>(
+        view: &ZoneView,
+        r: &Reader<E>,
+        e: usize,
+        t: usize,
+        agent: usize,
+        col: &mut [f32],
+    ) {
+        let batch = r.batch;
+        let (d, a) = (batch.obs_dim, batch.n_actions);
+        let (zone, place) = view.place[agent];
+        let mates = &view.members[zone];
+        let zd = col.len() - d - mates.len() * (a + 1);
+        let at = (t * view.members.len() + zone) * zd;
+        col.iter_mut().for_each(|v| *v = 0.0);
+        col[..zd].copy_from_slice(&r.zone_states[e][at..at + zd]);
+        col[zd..zd + d].copy_from_slice(batch.obs(e, t, agent));
+        let actions = zd + d;
+        for (k, &j) in mates.iter().enumerate().filter(|&(k, _)| k != place) {
+            col[actions + k * a + batch.action(e, t, j)] = 1.0;
+        }
+        col[actions + mates.len() * a + place] = 1.0;
+    }
+
+    /// A reader of `batch`'s critic inputs: for a zone critic, with every zone's state at every
+    /// decision (an error when the zones differ in shape).
+    fn reader<'a, E: MultiAgentEnv>(
+        &self,
+        batch: &'a Batch<E>,
+    ) -> Result<Reader<'a, E>, CreditError> {
+        let Some(view) = &self.zones else {
+            return Ok(Reader {
+                batch,
+                zone_states: Vec::new(),
+            });
+        };
+        let zd = view.state_dim.ok_or_else(|| CreditError::Unsupported {
+            what: "COMA's zone critic (`critic_heads = \"zones\"`) needs zones of one shape \
+                   (as many robots and charging pads in each)"
+                .into(),
+        })?;
+        let zones = view.members.len();
+        let zone_states = batch
+            .episodes
+            .iter()
+            .enumerate()
+            .map(|(e, ep)| {
+                let mut out = vec![0.0; ep.len * zones * zd];
+                for t in 0..ep.len {
+                    for z in 0..zones {
+                        let at = (t * zones + z) * zd;
+                        ep.final_env.neighbourhood_state(
+                            batch.state(e, t),
+                            z,
+                            &mut out[at..at + zd],
+                        );
+                    }
+                }
+                out
+            })
+            .collect();
+        Ok(Reader { batch, zone_states })
+    }
+
     /// The critic's output row holding Q[`action`] of robot `agent`: the action's row of the
     /// one shared head, or of the robot's own head.
     fn row(&self, n_actions: usize, agent: usize, action: usize) -> usize {
@@ -101,15 +232,15 @@ impl Coma {
     fn predict_pairs<E>(
         &self,
         net: &crate::nn::Mlp,
-        batch: &Batch<E>,
+        r: &Reader<E>,
         pairs: &[(usize, usize, usize)],
     ) -> DMatrix<f32> {
         if pairs.len() <= PREDICT_CHUNK {
-            return self.critic.predict(net, Self::inputs_of(batch, pairs));
+            return self.critic.predict(net, self.inputs_of(r, pairs));
         }
         let parts: Vec<DMatrix<f32>> = pairs
             .chunks(PREDICT_CHUNK)
-            .map(|chunk| self.critic.predict(net, Self::inputs_of(batch, chunk)))
+            .map(|chunk| self.critic.predict(net, self.inputs_of(r, chunk)))
             .collect();
         let rows = parts[0].nrows();
         let mut out = DMatrix::zeros(rows, pairs.len());
@@ -121,12 +252,14 @@ impl Coma {
         out
     }
 
-    fn inputs_of<E>(batch: &Batch<E>, pairs: &[(usize, usize, usize)]) -> DMatrix<f32> {
-        let rows =
-            batch.state_dim + batch.obs_dim + batch.n_agents * batch.n_actions + batch.n_agents;
-        let mut x = DMatrix::zeros(rows, pairs.len());
+    fn inputs_of<E>(&self, r: &Reader<E>, pairs: &[(usize, usize, usize)]) -> DMatrix<f32> {
+        let mut x = DMatrix::zeros(self.critic.net.inputs(), pairs.len());
         for (c, &(e, t, i)) in pairs.iter().enumerate() {
-            Self::input(batch, e, t, i, x.column_mut(c).as_mut_slice());
+            let mut col = x.column_mut(c);
+            match &self.zones {
+                None => Self::input(r.batch, e, t, i, col.as_mut_slice()),
+                Some(view) => Self::zone_input(view, r, e, t, i, col.as_mut_slice()),
+            }
         }
         x
     }
@@ -138,9 +271,10 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
     }
 
     fn critic_q(&self, batch: &Batch<E>, e: usize, t: usize, agent: usize) -> Option<Vec<f32>> {
+        let r = self.reader(batch).ok()?;
         let q = self
             .critic
-            .predict(&self.critic.net, Self::inputs_of(batch, &[(e, t, agent)]));
+            .predict(&self.critic.net, self.inputs_of(&r, &[(e, t, agent)]));
         Some(
             self.q_of(q.column(0).as_slice(), batch.n_actions, agent)
                 .to_vec(),
@@ -149,7 +283,8 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
 
     fn critic_live_units(&self, batch: &Batch<E>) -> Option<Vec<usize>> {
         let choices: Vec<(usize, usize, usize)> = batch.choices().collect();
-        Some(self.critic.net.live_units(Self::inputs_of(batch, &choices)))
+        let r = self.reader(batch).ok()?;
+        Some(self.critic.net.live_units(self.inputs_of(&r, &choices)))
     }
 
     fn has_critic(&self) -> bool {
@@ -161,6 +296,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
         batch: &Batch<E>,
         ctx: &CreditContext,
     ) -> Result<Advantages, CreditError> {
+        let r = self.reader(batch)?;
         if ctx.fit_critic {
             self.critic.refresh_target();
         }
@@ -173,7 +309,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
             let pairs: Vec<(usize, usize, usize)> = (0..ep.len)
                 .flat_map(|t| (0..n).map(move |i| (e, t, i)))
                 .collect();
-            let q_target = self.predict_pairs(&self.critic.target, batch, &pairs);
+            let q_target = self.predict_pairs(&self.critic.target, &r, &pairs);
             let mut ep_targets = vec![0.0; ep.len * n];
             for i in 0..n {
                 let next_values: Vec<f64> = (0..ep.len)
@@ -226,7 +362,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
             .iter()
             .map(|ep| vec![0.0; ep.len * n])
             .collect();
-        let q = self.predict_pairs(&self.critic.net, batch, &choice_pairs);
+        let q = self.predict_pairs(&self.critic.net, &r, &choice_pairs);
         for (c, &(e, t, i)) in choice_pairs.iter().enumerate() {
             let all = counterfactual_advantages(
                 self.q_of(q.column(c).as_slice(), batch.n_actions, i),
@@ -242,12 +378,8 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
             advantages[e][t * n + i] = a;
         }
         if ctx.fit_critic {
-            self.critic.fit(
-                &Self::inputs_of(batch, &train_pairs),
-                &outputs,
-                &y,
-                ctx.update,
-            )?;
+            self.critic
+                .fit(&self.inputs_of(&r, &train_pairs), &outputs, &y, ctx.update)?;
         }
 
         Ok(advantages)
@@ -307,6 +439,48 @@ mod tests {
     }
 
     #[test]
+    fn the_zone_critics_input_is_the_robots_zone_its_observation_and_its_zone_mates_actions() {
+        use crate::rollout::{Batch, Episode};
+        // Four robots in two zones ({0, 2} and {1, 3}), one decision, zone states of length 2.
+        let ep = Episode {
+            seed: 0,
+            sample_seed: 0,
+            len: 1,
+            obs: vec![0.1, 0.2, 0.3, 0.4],
+            states: vec![0.0; 3],
+            actions: vec![1, 0, 0, 1],
+            masks: vec![ActionMask::only(0).with(1); 4],
+            probs: vec![0.5; 8],
+            rewards: vec![0.0],
+            snapshots: vec![None],
+            final_env: (),
+        };
+        let batch = Batch {
+            episodes: vec![ep],
+            n_agents: 4,
+            n_actions: 2,
+            obs_dim: 1,
+            state_dim: 3,
+        };
+        let view = ZoneView {
+            members: vec![vec![0, 2], vec![1, 3]],
+            place: vec![(0, 0), (1, 0), (0, 1), (1, 1)],
+            state_dim: Some(2),
+        };
+        let reader = Reader {
+            batch: &batch,
+            zone_states: vec![vec![0.5, 0.6, 0.7, 0.8]],
+        };
+        let mut col = vec![9.0; 2 + 1 + 2 * 2 + 2];
+        Coma::zone_input(&view, &reader, 0, 0, 3, &mut col);
+        // [zone 1's state | robot 3's obs | robot 1 took 0 | own slot empty | place 1]
+        assert_eq!(col, vec![0.7, 0.8, 0.4, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+        Coma::zone_input(&view, &reader, 0, 0, 0, &mut col);
+        // [zone 0's state | robot 0's obs | own slot empty | robot 2 took 0 | place 0]
+        assert_eq!(col, vec![0.5, 0.6, 0.1, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0]);
+    }
+
+    #[test]
     fn per_agent_heads_give_each_robot_its_own_rows_of_the_critic() {
         use crate::credit::CriticSettings;
         use crate::effort::EffortGame;
@@ -340,16 +514,17 @@ mod tests {
             shared
                 .critic
                 .net
-                .forward(Coma::inputs_of(&batch, &[(0, 0, 0)]))
+                .forward(shared.inputs_of(&shared.reader(&batch).unwrap(), &[(0, 0, 0)]))
                 .output()
                 .nrows(),
             2
         );
         let coma = Coma::new(&game, settings(CriticHeads::PerAgent));
         for agent in 0..2 {
-            let raw = coma
-                .critic
-                .predict(&coma.critic.net, Coma::inputs_of(&batch, &[(0, 0, agent)]));
+            let raw = coma.critic.predict(
+                &coma.critic.net,
+                coma.inputs_of(&coma.reader(&batch).unwrap(), &[(0, 0, agent)]),
+            );
             assert_eq!(raw.nrows(), 4, "two heads of two actions");
             let q = CreditModule::<EffortGame>::critic_q(&coma, &batch, 0, 0, agent).unwrap();
             assert_eq!(
@@ -398,10 +573,11 @@ mod tests {
         let pairs: Vec<(usize, usize, usize)> = (0..len)
             .flat_map(|t| (0..2).map(move |i| (0, t, i)))
             .collect();
-        let whole = coma
-            .critic
-            .predict(&coma.critic.net, Coma::inputs_of(&batch, &pairs));
-        let chunked = coma.predict_pairs(&coma.critic.net, &batch, &pairs);
+        let whole = coma.critic.predict(
+            &coma.critic.net,
+            coma.inputs_of(&coma.reader(&batch).unwrap(), &pairs),
+        );
+        let chunked = coma.predict_pairs(&coma.critic.net, &coma.reader(&batch).unwrap(), &pairs);
         assert!(pairs.len() > 2 * PREDICT_CHUNK);
         assert_eq!(whole, chunked);
     }

@@ -90,47 +90,10 @@ impl Critic {
         old: Option<(&[f64], f64)>,
         update: usize,
     ) -> Result<f64, CreditError> {
-        self.fit_groups(inputs, 1, outputs, targets, old, update)
-    }
-
-    /// Fits sums: sample `k` owns the `group` input columns from `k * group`, and its
-    /// prediction, the sum of output 0 over them, is fitted to `targets[k]` (a critic that
-    /// adds up parts, such as COMA's over zones). In raw units a prediction is
-    /// `mean + std * sum` ([`Critic::standardisation`]). Returns the mean loss.
-    pub fn fit_sums(
-        &mut self,
-        inputs: &DMatrix<f32>,
-        group: usize,
-        targets: &[f64],
-        update: usize,
-    ) -> Result<f64, CreditError> {
-        let outputs = vec![0; inputs.ncols()];
-        self.fit_groups(inputs, group, &outputs, targets, None, update)
-    }
-
-    /// The running mean and standard deviation that turn the network's standardised outputs
-    /// into raw values.
-    pub fn standardisation(&self) -> (f64, f64) {
-        (self.mean, self.std)
-    }
-
-    /// Minibatch Adam on samples of `group` columns each (column `c` read at output
-    /// `outputs[c]`, a sample's prediction the sum over its columns), [`CRITIC_STEPS`] steps
-    /// of [`MINIBATCH`] samples; `old` clips as [`Critic::fit_clipped`] says.
-    fn fit_groups(
-        &mut self,
-        inputs: &DMatrix<f32>,
-        group: usize,
-        outputs: &[usize],
-        targets: &[f64],
-        old: Option<(&[f64], f64)>,
-        update: usize,
-    ) -> Result<f64, CreditError> {
         let n = targets.len();
         if n == 0 {
             return Ok(0.0);
         }
-        debug_assert_eq!(inputs.ncols(), n * group);
         // Running standardisation of the targets (EPyMARL standardises returns likewise):
         // moving averages of the mean and of the mean square, so the spread between batches
         // counts too (a batch whose targets are all equal must not shrink the scale). The
@@ -164,20 +127,15 @@ impl Critic {
                 chunk.push(order[next]);
                 next += 1;
             }
-            let x = DMatrix::from_fn(inputs.nrows(), chunk.len() * group, |r, c| {
-                inputs[(r, chunk[c / group] * group + c % group)]
-            });
+            let x = DMatrix::from_fn(inputs.nrows(), chunk.len(), |r, c| inputs[(r, chunk[c])]);
             let cache = self.net.forward(x);
             let out = cache.output();
-            // L = mean over the minibatch of (v - y)^2 / 2, standardised units, v the sum of
-            // the sample's outputs (one output with groups of one).
+            // L = mean over the minibatch of (q[a] - y)^2 / 2, standardised units.
             let mut d = DMatrix::zeros(out.nrows(), out.ncols());
             let mut loss = 0.0;
             for (c, &k) in chunk.iter().enumerate() {
                 let y = ((targets[k] - self.mean) / self.std) as f32;
-                let columns = c * group..(c + 1) * group;
-                let row = |j: usize| outputs[k * group + j - c * group];
-                let v: f32 = columns.clone().map(|j| out[(row(j), j)]).sum();
+                let v = out[(outputs[k], c)];
                 let err = v - y;
                 // The clipped term is the larger only outside the clip, where it is constant
                 // in v: its gradient is then zero.
@@ -195,9 +153,7 @@ impl Critic {
                     _ => (err, err),
                 };
                 loss += 0.5 * (l as f64).powi(2);
-                for j in columns {
-                    d[(row(j), j)] = g / chunk.len() as f32;
-                }
+                d[(outputs[k], c)] = g / chunk.len() as f32;
             }
             if !loss.is_finite() {
                 return Err(CreditError::NonFinite {
@@ -249,57 +205,6 @@ mod tests {
         );
         let td = lambda_returns(&r, &v, 0.5, 0.0);
         assert_eq!(td, vec![1.0 + 0.5 * 10.0, 0.0 + 0.5 * 20.0, 2.0]);
-    }
-
-    /// A critic fitted on sums recovers the parts: each sample is two columns (two of four
-    /// one-hot "zones"), its target f(a) + f(b); one network read on one column gives f.
-    #[test]
-    fn a_critic_fitted_on_sums_recovers_each_part() {
-        let f = [1.0, -2.0, 0.5, 3.0];
-        let settings = CriticSettings {
-            hidden: 32,
-            heads: crate::credit::CriticHeads::Zones,
-            lr: 3e-3,
-            grad_clip: 10.0,
-            value_clip: 0.0,
-            q: crate::credit::QSettings::default(),
-            seed: 2,
-        };
-        let mut critic = Critic::new(4, 1, settings);
-        let pairs: Vec<(usize, usize)> = (0..4).flat_map(|a| (0..4).map(move |b| (a, b))).collect();
-        let reps = 20;
-        let n = pairs.len() * reps;
-        let x = DMatrix::from_fn(4, 2 * n, |r, c| {
-            let (a, b) = pairs[(c / 2) % pairs.len()];
-            (r == if c % 2 == 0 { a } else { b }) as u8 as f32
-        });
-        let targets: Vec<f64> = (0..n)
-            .map(|k| {
-                let (a, b) = pairs[k % pairs.len()];
-                f[a] + f[b]
-            })
-            .collect();
-        for update in 0..400 {
-            critic.fit_sums(&x, 2, &targets, update).unwrap();
-        }
-        let (mean, std) = critic.standardisation();
-        let one_hot = DMatrix::from_fn(4, 4, |r, c| (r == c) as u8 as f32);
-        let q = critic.net.forward(one_hot).output().clone();
-        // Q(a, b) = mean + std * (q(a) + q(b)); the parts are f up to one constant that the
-        // sum's mean absorbs: q(a) * std - f(a) is the same for every a.
-        let offsets: Vec<f64> = (0..4).map(|a| q[(0, a)] as f64 * std - f[a]).collect();
-        for (a, o) in offsets.iter().enumerate() {
-            assert!(
-                (o - offsets[0]).abs() < 0.1,
-                "part {a}: {} against {} (offsets {offsets:?})",
-                q[(0, a)] as f64 * std,
-                f[a]
-            );
-        }
-        assert!(
-            (mean + 2.0 * offsets[0]).abs() < 0.1,
-            "mean {mean}, offsets {offsets:?}"
-        );
     }
 
     #[test]

@@ -7,7 +7,6 @@
 //! advantage is a variant of [`ground_truth::Truth`] instead, served by [`Resimulated`].
 
 mod coma;
-mod coma_zones;
 pub mod critic;
 pub mod ground_truth;
 mod ppo;
@@ -18,7 +17,6 @@ mod value;
 
 pub use crate::scenario::{CreditKind, CriticHeads};
 pub use coma::Coma;
-pub use coma_zones::ZoneComa;
 pub use ppo::{Ppo, semi_markov_returns};
 pub use resimulated::Resimulated;
 pub use shapley_q::ShapleyQ;
@@ -235,9 +233,6 @@ pub fn build<E: MultiAgentEnv + 'static>(
         CreditKind::Shared => Box::new(Shared::new(env, critic, false)),
         CreditKind::SharedTd => Box::new(Shared::new(env, critic, true)),
         CreditKind::Difference => Box::new(Resimulated::new(Truth::Difference)),
-        CreditKind::Coma if critic.heads == CriticHeads::Zones => {
-            Box::new(ZoneComa::new(env, critic))
-        }
         CreditKind::Coma => Box::new(Coma::new(env, critic)),
         CreditKind::Aristocrat => Box::new(Resimulated::new(Truth::Aristocrat)),
         CreditKind::Shapley => Box::new(Resimulated::new(Truth::Shapley)),
