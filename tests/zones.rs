@@ -357,13 +357,32 @@ fn a_zones_state_lists_its_robots_orders_and_pads_in_its_own_frame() {
             let slots = &out[8 * per_robot..8 * per_robot + 3 * max_pending];
             let listed = slots.chunks(3).filter(|s| s[0] == 1.0).count();
             assert_eq!(listed, pending.min(max_pending), "zone {z}'s order slots");
-            for s in slots.chunks(3).filter(|s| s[0] == 1.0) {
+            // Each of the zone's pending orders at its pick face's place in the zone's frame.
+            let layout = &statics.scenario.layout;
+            let ((x0, y0), (w, h)) = statics.config().zones.frame(z, layout.width, layout.height);
+            let orders = env.world().orders();
+            let own = orders.pending_in(ZoneId::new(z));
+            for (slot, &order) in own.iter().take(max_pending).enumerate() {
+                let (x, y) = orders.get(order).face.center();
+                let s = &slots[3 * slot..3 * slot + 3];
+                let expected = [((x as f64 - x0) / w) as f32, ((y as f64 - y0) / h) as f32];
                 assert!(
-                    s[1..].iter().all(|v| (0.0..=1.0).contains(v)),
-                    "zone {z}: an order at {s:?} outside the zone's frame"
+                    (s[1] - expected[0]).abs() < 1e-4 && (s[2] - expected[1]).abs() < 1e-4,
+                    "zone {z} slot {slot}: {s:?}, its pick face at {expected:?}"
                 );
                 seen_orders += 1;
             }
+            // Its pads' claims and free fraction.
+            let (free, total) = env.world().home_pads(RobotId::new(8 * z));
+            let claims = &out[8 * per_robot + 3 * max_pending..zd - 3];
+            assert_eq!(claims.len(), total, "zone {z}'s pads");
+            let unclaimed = claims.iter().filter(|&&c| c == 0.0).count();
+            assert_eq!(unclaimed, free, "zone {z}'s free pads");
+            assert_eq!(
+                out[zd - 2],
+                free as f32 / total as f32,
+                "zone {z}'s free fraction"
+            );
         }
     }
     assert!(seen_orders > 50, "{seen_orders} orders seen");
@@ -390,19 +409,36 @@ fn the_zone_critics_advantages_read_the_choosers_zone_only() {
         update,
         fit_critic,
     };
+    // The robots' blocks lead the global state, one per robot, each `per_robot` long.
+    let zd = env
+        .neighbourhood_state_dim()
+        .expect("two zones of one shape");
+    let max_pending = statics.config().orders.max_pending;
+    let pads = statics.zones.pads(ZoneId::new(0)).len();
+    let per_robot = (zd - 3 * max_pending - pads - 3) / 8;
+    let state_dim = env.state_dim();
     let mut coma = credit::build(CreditKind::Coma, &env, settings.critic);
     coma.advantages(&batch([31, 32]), &ctx(0, true)).unwrap();
-    let mut second = batch([33, 34]);
-    let before = coma.advantages(&second, &ctx(1, false)).unwrap();
-    for ep in &mut second.episodes {
-        for t in 0..ep.len {
-            for i in 8..16 {
-                let a = &mut ep.actions[t * 16 + i];
-                *a = (*a + 1) % 4;
+    let before = coma.advantages(&batch([33, 34]), &ctx(1, false)).unwrap();
+    // One zone's robots' actions and state blocks changed (position and battery).
+    let changed = |robots: std::ops::Range<usize>| {
+        let mut b = batch([33, 34]);
+        for ep in &mut b.episodes {
+            for t in 0..ep.len {
+                for i in robots.clone() {
+                    let a = &mut ep.actions[t * 16 + i];
+                    *a = (*a + 1) % 4;
+                    let block = t * state_dim + i * per_robot;
+                    for v in &mut ep.states[block..block + 3] {
+                        *v = 1.0 - *v;
+                    }
+                }
             }
         }
-    }
-    let after = coma.advantages(&second, &ctx(1, false)).unwrap();
+        b
+    };
+    let after = coma.advantages(&changed(8..16), &ctx(1, false)).unwrap();
+    let own = coma.advantages(&changed(0..8), &ctx(1, false)).unwrap();
     let zone = |z: usize| {
         move |adv: &Vec<Vec<f32>>| -> Vec<f32> {
             adv.iter()
@@ -417,14 +453,16 @@ fn the_zone_critics_advantages_read_the_choosers_zone_only() {
         zone(0)(&before).iter().any(|&a| a != 0.0),
         "a signal at all"
     );
-    assert_eq!(
-        zone(0)(&before),
-        zone(0)(&after),
-        "zone 0 read zone 1's actions"
-    );
+    assert_eq!(zone(0)(&before), zone(0)(&after), "zone 0 read zone 1");
     assert_ne!(
         zone(1)(&before),
         zone(1)(&after),
-        "zone 1's own actions count"
+        "zone 1's own actions and state count"
     );
+    assert_ne!(
+        zone(0)(&before),
+        zone(0)(&own),
+        "zone 0's own actions and state count"
+    );
+    assert_eq!(zone(1)(&before), zone(1)(&own), "zone 1 read zone 0");
 }

@@ -11,7 +11,7 @@
 //! the zone's own frame ([`MultiAgentEnv::neighbourhood_state`]), robot i's observation, its
 //! zone-mates' actions one-hot (its own slot zeroed) and its place in the zone one-hot, into
 //! one shared head. Its input is then a zone's whatever the fleet (at 128 robots pymarl's
-//! critic reads about 2,700 numbers into 64 hidden units), and every zone's robots train the
+//! critic reads 2,830 numbers into 64 hidden units), and every zone's robots train the
 //! one network. It still regresses the team's return: the other zones' part of it is noise
 //! to this critic, which it cannot explain, but that part does not depend on robot i's
 //! action, so it moves Q(s, (u_-i, a')) alike for every a' and leaves A_i unbiased where

@@ -153,7 +153,9 @@ pub trait MultiAgentEnv: Clone + Send + Sync {
     /// Writes neighbourhood `n`'s part of the global state `state` (as
     /// [`MultiAgentEnv::global_state`] wrote it) into `out` (length
     /// [`MultiAgentEnv::neighbourhood_state_dim`]), in the neighbourhood's own frame, its
-    /// agents in increasing order. By default, with one neighbourhood, the state itself.
+    /// agents in increasing order. It reads only what every clone of the environment shares
+    /// (its layout and neighbourhoods), so any environment of a batch can answer for any of its
+    /// states. By default, with one neighbourhood, the state itself.
     fn neighbourhood_state(&self, state: &[f32], n: usize, out: &mut [f32]) {
         let _ = n;
         out.copy_from_slice(state);

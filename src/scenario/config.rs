@@ -297,10 +297,9 @@ pub enum CriticHeads {
     Shared,
     /// One head of Q per action for each agent, over the shared hidden layers.
     PerAgent,
-    /// One head per zone: the team's Q is the sum over zones of one network's value of a
-    /// zone's state and its robots' actions, so the critic's input is a zone's whatever the
-    /// fleet (needs zones of one shape; with one zone, a joint-action critic of the whole
-    /// state).
+    /// One shared head over an input of the robot's zone alone: the zone's state in its own
+    /// frame, the robot's observation, its zone-mates' actions and its place in the zone, so
+    /// the critic's input is a zone's whatever the fleet (needs zones of one shape).
     Zones,
 }
 
