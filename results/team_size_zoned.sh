@@ -14,32 +14,30 @@ DIFFERENCE_SIZES=${DIFFERENCE_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zo
 MODULES=${MODULES:-shared,shared-td,coma,mappo,qmix}
 COMA_ZONES_SIZES=${COMA_ZONES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128,warehouse256}
 OUT=results/team_size_zoned
-mkdir -p $OUT
+# study DIR SCENARIOS MODULES [--set ...]: one team-size study into DIR (its CSVs, printout,
+# figure and wall time), the seeds, budget and evaluation of every study here.
+study() {
+  local dir=$1 sizes=$2 modules=$3
+  shift 3
+  mkdir -p "$dir"
+  /usr/bin/time -f "%e s" -o "$dir/time.txt" \
+    $B team-size --scenarios "$sizes" --credit "$modules" --budgets 80 --seeds 4000..4010 \
+      --eval-seed 4000 --eval-episodes 4 --set 'detector.knockouts="candidates"' "$@" \
+      --out "$dir" --svg "$dir/team_size.svg" > "$dir/team_size.txt"
+}
 if [ "${MAIN:-1}" = 1 ]; then
-  /usr/bin/time -f "%e s" -o $OUT/time.txt \
-    $B team-size --scenarios $SIZES --credit $MODULES --budgets 80 --seeds 4000..4010 \
-      --eval-seed 4000 --eval-episodes 4 --set 'detector.knockouts="candidates"' \
-      --out $OUT --svg $OUT/team_size.svg > $OUT/team_size.txt
+  study $OUT "$SIZES" "$MODULES"
 fi
 # The difference reward with zone-scoped branches (`training.counterfactual_scope = "zone"`:
 # each chooser's zone re-simulated alone; the exact branches on warehouse8's one zone), the
 # same seeds, budget and evaluation: a study of its own (another settings fingerprint).
 if [ "${DIFFERENCE:-1}" = 1 ]; then
-  mkdir -p $OUT/difference_zone
-  /usr/bin/time -f "%e s" -o $OUT/difference_zone/time.txt \
-    $B team-size --scenarios $DIFFERENCE_SIZES --credit difference --budgets 80 --seeds 4000..4010 \
-      --eval-seed 4000 --eval-episodes 4 --set 'detector.knockouts="candidates"' \
-      --set 'training.counterfactual_scope="zone"' --out $OUT/difference_zone \
-      --svg $OUT/difference_zone/team_size.svg > $OUT/difference_zone/team_size.txt
+  study $OUT/difference_zone "$DIFFERENCE_SIZES" difference \
+    --set 'training.counterfactual_scope="zone"'
 fi
 # COMA with the zone critic (`training.critic_heads = "zones"`: the critic reads the robot's
 # zone alone, src/credit/coma.rs), the same seeds, budget and evaluation: a study of its own
 # beside the main one's COMA (pymarl's critic reads the whole fleet).
 if [ "${COMA_ZONES:-1}" = 1 ]; then
-  mkdir -p $OUT/coma_zones
-  /usr/bin/time -f "%e s" -o $OUT/coma_zones/time.txt \
-    $B team-size --scenarios $COMA_ZONES_SIZES --credit coma --budgets 80 --seeds 4000..4010 \
-      --eval-seed 4000 --eval-episodes 4 --set 'detector.knockouts="candidates"' \
-      --set 'training.critic_heads="zones"' --out $OUT/coma_zones \
-      --svg $OUT/coma_zones/team_size.svg > $OUT/coma_zones/team_size.txt
+  study $OUT/coma_zones "$COMA_ZONES_SIZES" coma --set 'training.critic_heads="zones"'
 fi

@@ -4,13 +4,12 @@
 
 use crate::common;
 
-use fleetcredit::credit::{self, CreditContext, CreditKind, CriticHeads, CriticSettings};
+use fleetcredit::credit::{self, CreditKind, CriticHeads, CriticSettings};
 use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
 use fleetcredit::policy::{ActorFleet, sample_seed};
 use fleetcredit::policy::{Decision, FleetPolicy, ScriptedKind, ScriptedPolicy};
 use fleetcredit::rollout::collect_batch;
 use fleetcredit::rollout::{Observer, Rollout};
-use fleetcredit::scenario::CounterfactualScope;
 use fleetcredit::sim::{Phase, Task};
 use fleetcredit::train::TrainSettings;
 use std::sync::Arc;
@@ -33,15 +32,7 @@ fn every_module_reads_the_critic_from_before_the_batch() {
         &[(23, sample_seed(23)), (24, sample_seed(24))],
         true,
     );
-    let ctx = |update, fit_critic| CreditContext {
-        fleet: &fleet,
-        gamma: settings.gamma,
-        lambda: settings.lambda,
-        horizon: settings.horizon,
-        scope: CounterfactualScope::Fleet,
-        update,
-        fit_critic,
-    };
+    let ctx = |update, fit_critic| common::credit_context(&fleet, &settings, update, fit_critic);
     let zones = CriticSettings {
         heads: CriticHeads::Zones,
         ..settings.critic

@@ -4,7 +4,7 @@
 
 use crate::common;
 
-use fleetcredit::credit::{self, CreditContext, CreditKind, CriticHeads};
+use fleetcredit::credit::{self, CreditKind, CriticHeads};
 use fleetcredit::detect::{Knockouts, detect};
 use fleetcredit::env::{MultiAgentEnv, WarehouseEnv};
 use fleetcredit::policy::{ActorFleet, sample_seed};
@@ -12,7 +12,7 @@ use fleetcredit::policy::{FleetPolicy, Loiterers, ScriptedKind, ScriptedPolicy};
 use fleetcredit::rollout::collect_batch;
 use fleetcredit::rollout::run_episode_with;
 use fleetcredit::scenario::CounterfactualScope;
-use fleetcredit::sim::{Command, RobotId, Task, World, ZoneId};
+use fleetcredit::sim::{Command, RobotId, Statics, Task, World, ZoneId};
 use fleetcredit::train::TrainSettings;
 use std::sync::Arc;
 
@@ -302,13 +302,9 @@ fn the_zone_scoped_detector_plans_one_baseline_per_zone_and_seed() {
     assert_eq!(planned(zone).0, whole + homes.len() * 2);
 }
 
-/// A zone's state is its own robots, orders and pads in the zone's frame: on
-/// warehouse16-zoned (two copies of warehouse8's floor) both zones' robots start at the same
-/// place in their frames, and each zone's pending-order count is its own.
-#[test]
-fn a_zones_state_lists_its_robots_orders_and_pads_in_its_own_frame() {
-    let statics = common::statics("warehouse16-zoned");
-    let mut env = WarehouseEnv::new(Arc::clone(&statics), 3);
+/// A warehouse16-zoned zone's state length, its order slots and the length of a robot's block
+/// in it (its 8 robots' blocks, 3 numbers an order slot, a claim a pad, 3 zone features).
+fn zone_state_shape(statics: &Statics, env: &WarehouseEnv) -> (usize, usize, usize) {
     let zd = env
         .neighbourhood_state_dim()
         .expect("two zones of one shape");
@@ -316,6 +312,17 @@ fn a_zones_state_lists_its_robots_orders_and_pads_in_its_own_frame() {
     let pads = statics.zones.pads(ZoneId::new(0)).len();
     let per_robot = (zd - 3 * max_pending - pads - 3) / 8;
     assert_eq!(8 * per_robot + 3 * max_pending + pads + 3, zd);
+    (zd, max_pending, per_robot)
+}
+
+/// A zone's state is its own robots, orders and pads in the zone's frame: on
+/// warehouse16-zoned (two copies of warehouse8's floor) both zones' robots start at the same
+/// place in their frames, and each zone's pending-order count is its own.
+#[test]
+fn a_zones_state_lists_its_robots_orders_and_pads_in_its_own_frame() {
+    let statics = common::statics("warehouse16-zoned");
+    let mut env = WarehouseEnv::new(Arc::clone(&statics), 3);
+    let (zd, max_pending, per_robot) = zone_state_shape(&statics, &env);
     let mut state = vec![0.0; env.state_dim()];
     let mut zone = [vec![0.0; zd], vec![0.0; zd]];
     let read = |env: &WarehouseEnv, state: &mut Vec<f32>, zone: &mut [Vec<f32>; 2]| {
@@ -400,22 +407,9 @@ fn the_zone_critics_advantages_read_the_choosers_zone_only() {
     let fleet = ActorFleet::new(&env, 0, false, "uniform", 5);
     let batch =
         |seeds: [u64; 2]| collect_batch(&env, &fleet, &seeds.map(|s| (s, sample_seed(s))), false);
-    let ctx = |update, fit_critic| CreditContext {
-        fleet: &fleet,
-        gamma: settings.gamma,
-        lambda: settings.lambda,
-        horizon: settings.horizon,
-        scope: CounterfactualScope::Fleet,
-        update,
-        fit_critic,
-    };
+    let ctx = |update, fit_critic| common::credit_context(&fleet, &settings, update, fit_critic);
     // The robots' blocks lead the global state, one per robot, each `per_robot` long.
-    let zd = env
-        .neighbourhood_state_dim()
-        .expect("two zones of one shape");
-    let max_pending = statics.config().orders.max_pending;
-    let pads = statics.zones.pads(ZoneId::new(0)).len();
-    let per_robot = (zd - 3 * max_pending - pads - 3) / 8;
+    let (_, _, per_robot) = zone_state_shape(&statics, &env);
     let state_dim = env.state_dim();
     let mut coma = credit::build(CreditKind::Coma, &env, settings.critic);
     coma.advantages(&batch([31, 32]), &ctx(0, true)).unwrap();

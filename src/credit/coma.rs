@@ -62,7 +62,8 @@ struct ZoneView {
     members: Vec<Vec<usize>>,
     /// Each robot's zone and place in its zone's list.
     place: Vec<(usize, usize)>,
-    /// Length of a zone's state; `None` when the zones differ in shape (robots or pads).
+    /// Length of a zone's state; `None` when the zones differ in shape (robots or pads:
+    /// [`MultiAgentEnv::neighbourhood_state_dim`]).
     state_dim: Option<usize>,
 }
 
@@ -76,14 +77,10 @@ impl ZoneView {
                 (z, members[z].len() - 1)
             })
             .collect();
-        let robots = members.first().map_or(0, Vec::len);
-        let state_dim = env
-            .neighbourhood_state_dim()
-            .filter(|_| members.iter().all(|m| m.len() == robots));
         ZoneView {
             members,
             place,
-            state_dim,
+            state_dim: env.neighbourhood_state_dim(),
         }
     }
 

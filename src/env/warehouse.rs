@@ -314,12 +314,7 @@ impl MultiAgentEnv for WarehouseEnv {
     /// free-pad fraction and the time remaining (see [`WarehouseEnv::neighbourhood_state`]).
     fn neighbourhood_state_dim(&self) -> Option<usize> {
         let zones = &self.world.statics().zones;
-        let robots = |z: ZoneId| {
-            (0..self.n_agents())
-                .filter(|&i| self.neighbourhood(i) == z.index())
-                .count()
-        };
-        let shape = |z: ZoneId| (robots(z), zones.pads(z).len());
+        let shape = |z: ZoneId| (zones.robots(z).len(), zones.pads(z).len());
         let first = shape(ZoneId::new(0));
         (1..zones.count())
             .all(|z| shape(ZoneId::new(z)) == first)
@@ -350,7 +345,12 @@ impl MultiAgentEnv for WarehouseEnv {
             )
         };
         let mut at = 0;
-        for i in (0..self.n_agents()).filter(|&i| self.neighbourhood(i) == n) {
+        for i in statics
+            .zones
+            .robots(ZoneId::new(n))
+            .iter()
+            .map(|id| id.index())
+        {
             let o = &mut out[at..at + STATE_PER_ROBOT];
             o.copy_from_slice(&state[i * STATE_PER_ROBOT..(i + 1) * STATE_PER_ROBOT]);
             (o[0], o[1]) = local(o[0], o[1]);

@@ -13,6 +13,8 @@ pub struct Zones {
     height: usize,
     /// Each robot's home zone: the zone of its start cell.
     home: Vec<ZoneId>,
+    /// Each zone's robots, in id order.
+    robots: Vec<Vec<RobotId>>,
     /// Each zone's pick faces, as indices into the layout's list.
     faces: Vec<Vec<usize>>,
     /// Each pick face's place in its zone's list.
@@ -45,15 +47,20 @@ impl Zones {
             let c = layout.charging_pads[p.index()];
             pads[zone(c).index()].push(p);
         }
-        let home = layout.robot_starts[..scenario.config.robots.count]
+        let home: Vec<ZoneId> = layout.robot_starts[..scenario.config.robots.count]
             .iter()
             .map(|&c| zone(c))
             .collect();
+        let mut robots = vec![Vec::new(); grid.count()];
+        for id in RobotId::all(home.len()) {
+            robots[home[id.index()].index()].push(id);
+        }
         Zones {
             grid,
             width,
             height,
             home,
+            robots,
             faces,
             face_slot,
             drops,
@@ -77,6 +84,11 @@ impl Zones {
     /// Robot `id`'s home zone, where it takes orders, drops and charges.
     pub fn home(&self, id: RobotId) -> ZoneId {
         self.home[id.index()]
+    }
+
+    /// Zone `z`'s robots, in id order.
+    pub fn robots(&self, z: ZoneId) -> &[RobotId] {
+        &self.robots[z.index()]
     }
 
     /// Zone `z`'s pick faces, as indices into the layout's list, in its order.

@@ -1,15 +1,37 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+use fleetcredit::credit::CreditContext;
 use fleetcredit::detect::Detector;
 use fleetcredit::experiment::{
     Experiment, HeuristicConfig, Request, TrainingConfig, load_warehouse,
 };
-use fleetcredit::scenario::Scenario;
+use fleetcredit::policy::ActorFleet;
+use fleetcredit::scenario::{CounterfactualScope, Scenario};
 use fleetcredit::sim::Statics;
+use fleetcredit::train::TrainSettings;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::Arc;
+
+/// What a credit module is given at update `update` of a training run with `settings`, the
+/// branches the whole world's: the learner's context, built by hand.
+pub fn credit_context<'a>(
+    fleet: &'a ActorFleet,
+    settings: &TrainSettings,
+    update: usize,
+    fit_critic: bool,
+) -> CreditContext<'a> {
+    CreditContext {
+        fleet,
+        gamma: settings.gamma,
+        lambda: settings.lambda,
+        horizon: settings.horizon,
+        scope: CounterfactualScope::Fleet,
+        update,
+        fit_critic,
+    }
+}
 
 /// The static part of a bundled scenario (a name) or of a scenario file (a path).
 pub fn statics(name: &str) -> Arc<Statics> {
