@@ -3,7 +3,7 @@
 
 use crate::common;
 
-use common::{TempDir, fleetcredit, stderr};
+use common::{TempDir, fleetcredit, stderr, stdout};
 
 fn assert_figure(path: &std::path::Path, texts: &[&str]) {
     let svg = std::fs::read_to_string(path).unwrap();
@@ -98,4 +98,56 @@ fn the_team_size_study_draws_every_fleet_and_resumes_from_its_csvs() {
         rows,
         "the runs were reused"
     );
+}
+
+#[test]
+fn the_team_size_study_on_a_budget_grid_reports_episodes_to_a_good_fleet_per_size() {
+    let dir = TempDir::new("team-size-grid");
+    let svg = dir.path().join("t.svg");
+    let out = fleetcredit(&[
+        "team-size",
+        "--scenarios",
+        "warehouse2,warehouse4",
+        "--credit",
+        "shared,shared-td",
+        "--budgets",
+        "1,2",
+        "--seeds",
+        "1",
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--svg",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    // Each budget's line, then one table over the sizes.
+    assert!(
+        text.contains("shared-td at    2 episodes: freeloaders"),
+        "{text}"
+    );
+    assert!(text.contains("episodes to a good fleet"), "{text}");
+    let table = text
+        .lines()
+        .find(|l| l.contains("2 robots") && l.contains("4 robots"))
+        .unwrap_or_else(|| panic!("no header over both sizes in\n{text}"));
+    assert!(table.trim_start().starts_with("module"), "{table}");
+    for module in ["shared", "shared-td"] {
+        let line = text
+            .lines()
+            .find(|l| l.trim_start().starts_with(&format!("{module} ")) && l.contains("/1"))
+            .unwrap_or_else(|| panic!("no row for {module} in\n{text}"));
+        assert_eq!(line.matches("/1 ").count(), 2, "one cell per size: {line}");
+    }
+    assert_figure(
+        &svg,
+        &[
+            "episodes to a good fleet",
+            "training episodes",
+            "largest budget, 2",
+        ],
+    );
+    // Both budgets of every module and seed are in each size's CSV.
+    let rows = std::fs::read_to_string(dir.path().join("scaling_warehouse2.csv")).unwrap();
+    assert_eq!(rows.lines().count(), 1 + 2 * 2, "{rows}");
 }

@@ -72,7 +72,8 @@ pub(crate) enum Command {
     /// training run at the experiment's budget.
     Bench(BenchArgs),
     /// The team-size study in the warehouse: a budget sweep of each scenario (one CSV each,
-    /// resumable), then freeloaders and orders/hour per robot against the fleet size.
+    /// resumable), then freeloaders and orders/hour per robot against the fleet size (at the
+    /// largest budget) and, on a budget grid, episodes to a good fleet against it.
     TeamSize(TeamSizeArgs),
     /// Train each module's fleet, then measure its credit against the simulator's ground
     /// truth (difference, aristocrat utility, Shapley; by re-simulation) at sampled decisions
@@ -292,7 +293,8 @@ pub(crate) struct TeamSizeArgs {
     #[arg(long, value_name = "DIR")]
     pub(crate) out: Option<PathBuf>,
 
-    /// Draw freeloaders and orders/hour per robot against the fleet size to this SVG file.
+    /// Draw freeloaders and orders/hour per robot against the fleet size to this SVG file
+    /// (and, on a budget grid, episodes to a good fleet).
     #[arg(long, value_name = "PATH")]
     pub(crate) svg: Option<PathBuf>,
 }

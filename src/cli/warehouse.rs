@@ -14,9 +14,9 @@ use crate::interrupt::Interrupted;
 use crate::jobs::bench::bench;
 use crate::jobs::compare::{Compare, Progress, batch_figures};
 use crate::jobs::sweep::{
-    CellSummary, GOOD_FLEET_SHARE, Interval, SweepAxis, SweepCell, SweepRow, TeamSizePoint,
-    TimeToGood, find_run, idle_figure, run_sweep, summarize, sweep_cell, sweep_cells, sweep_figure,
-    team_size_figure, time_to_good,
+    CellSummary, EpisodesToGood, GOOD_FLEET_SHARE, Interval, SweepAxis, SweepCell, SweepRow,
+    TeamSizePoint, TimeToGood, episodes_to_good, find_run, idle_figure, run_sweep, summarize,
+    sweep_cell, sweep_cells, sweep_figure, team_size_figure, time_to_good,
 };
 use crate::jobs::sweep_csv::{RunsOf, SWEEP_HEADER, SweepCsv, row_line};
 use crate::jobs::{evaluate_heuristic, evaluate_references};
@@ -476,8 +476,7 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
     let mut experiments = Vec::new();
     let mut inputs = Vec::new();
     for name in &args.scenarios {
-        let mut experiment = args.experiment.warehouse(name)?;
-        experiment.single_budget("team-size")?;
+        let experiment = args.experiment.warehouse(name)?;
         inputs.extend(experiment_inputs(&experiment));
         experiments.push(experiment);
     }
@@ -532,10 +531,17 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
         // permutation test against shared, as in the sweep.
         let p = |p: Option<f64>| or_dash(p, 4);
         let per_robot = robots as f64;
+        let grid = experiment.budgets.len() > 1;
         for c in summarize(&rows) {
             let (f, o) = (&c.freeloaders, &c.orders_per_hour);
+            // On a budget grid each line names its budget; with one budget the lines are as
+            // they have always been.
+            let at = match grid {
+                true => format!(" at {:>4} episodes", c.episodes),
+                false => String::new(),
+            };
             sayln!(
-                "{:>12}: freeloaders {:.2} [{:.2}, {:.2}] (p fewer {}), orders/hour per robot {:.1} [{:.1}, {:.1}] (p more {})",
+                "{:>12}{at}: freeloaders {:.2} [{:.2}, {:.2}] (p fewer {}), orders/hour per robot {:.1} [{:.1}, {:.1}] (p more {})",
                 c.module.name(),
                 f.mean,
                 f.low,
@@ -553,11 +559,76 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
             rows,
         });
     }
+    if experiment_budgets(&experiments) > 1 {
+        say!("{}", episodes_to_good_table(&points));
+    }
     if let (Some(out), Some(path)) = (figure, &args.svg) {
         out.commit(team_size_figure(&points)?.as_bytes())?;
         sayln!("wrote {}", path.display());
     }
     Ok(())
+}
+
+/// The budget grid's size (every scenario of a team-size study takes the same flags).
+fn experiment_budgets(experiments: &[Experiment]) -> usize {
+    experiments
+        .iter()
+        .map(|e| e.budgets.len())
+        .max()
+        .unwrap_or(0)
+}
+
+/// Episodes to a good fleet against the fleet size, as printed: one row per module, one
+/// column per size.
+fn episodes_to_good_table(points: &[TeamSizePoint]) -> String {
+    let grid_max = points
+        .iter()
+        .flat_map(|p| &p.rows)
+        .map(|r| r.episodes)
+        .max()
+        .unwrap_or(0);
+    let beyond = format!(">{grid_max}");
+    let end = |b: Option<usize>| b.map_or(beyond.clone(), |b| b.to_string());
+    let mut s = wrapped(
+        &format!(
+            "episodes to a good fleet (no freeloaders, at least {:.0}% of the heuristic's orders/hour) against team size: each training seed's smallest such budget, >{grid_max} for a seed with none; seeds reaching one, the median over every seed [order-statistic interval covering it with at least 95%, from 6 seeds]",
+            GOOD_FLEET_SHARE * 100.0
+        ),
+        0,
+    );
+    let per_size: Vec<(usize, Vec<EpisodesToGood>)> = points
+        .iter()
+        .map(|p| {
+            (
+                p.robots,
+                episodes_to_good(&p.rows, p.heuristic_orders_per_hour),
+            )
+        })
+        .collect();
+    s += &format!("{:>10}", "module");
+    for (robots, _) in &per_size {
+        s += &format!(" {:>24}", format!("{robots} robots"));
+    }
+    s += "\n";
+    let modules = crate::jobs::first_seen(points.iter().flat_map(|p| &p.rows).map(|r| r.module));
+    for m in modules {
+        s += &format!("{:>10}", m.name());
+        for (_, cells) in &per_size {
+            let cell = match cells.iter().find(|e| e.module == m) {
+                Some(e) => {
+                    let median = e.median.map_or(beyond.clone(), |m| format!("{m:.0}"));
+                    let interval = e
+                        .interval
+                        .map_or(String::new(), |(l, h)| format!(" [{}, {}]", end(l), end(h)));
+                    format!("{}/{} {median}{interval}", e.reached, e.seeds)
+                }
+                None => "-".to_string(),
+            };
+            s += &format!(" {cell:>24}");
+        }
+        s += "\n";
+    }
+    s
 }
 
 /// The sweep's `--csv`, if it names one, opened for appending, and the runs already in it.

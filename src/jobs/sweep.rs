@@ -248,6 +248,89 @@ pub fn time_to_good(rows: &[SweepRow], heuristic_orders_per_hour: f64) -> Vec<Ti
         .collect()
 }
 
+/// Episodes to a good fleet over all of a module's training seeds at one fleet size (the
+/// team-size study on a budget grid): seeds that reach none within the grid count as beyond
+/// it, so the median and its interval are defined from the seeds that do not reach one too.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodesToGood {
+    /// The credit module.
+    pub module: CreditKind,
+    /// Training seeds, and how many reached a good fleet within the grid.
+    pub seeds: usize,
+    /// Seeds that reached a good fleet at some budget of the grid.
+    pub reached: usize,
+    /// The median over every seed of its first good budget; `None` where half the seeds or
+    /// more reach none (the median lies beyond the grid).
+    pub median: Option<f64>,
+    /// The distribution-free interval of the median from order statistics, covering it
+    /// with probability at least 95%: its ends, each `None` where it lies beyond the grid.
+    /// `None` with fewer than 6 seeds, where no such interval exists.
+    pub interval: Option<(Option<usize>, Option<usize>)>,
+}
+
+/// For every module of `rows` (one fleet size, several budgets): each training seed's first
+/// budget with a good fleet (as in [`time_to_good`]), `None` for a seed with none, and the
+/// median over all seeds with its order-statistic 95% interval: for n seeds, the k-th
+/// smallest and k-th largest values for the largest k with P(Binomial(n, 1/2) < k) <= 2.5%
+/// (k = 2 for 10 seeds, coverage 97.9%).
+pub fn episodes_to_good(rows: &[SweepRow], heuristic_orders_per_hour: f64) -> Vec<EpisodesToGood> {
+    let good = |r: &SweepRow| {
+        r.freeloaders == 0 && r.orders_per_hour >= GOOD_FLEET_SHARE * heuristic_orders_per_hour
+    };
+    first_seen(rows.iter().map(|r| r.module))
+        .into_iter()
+        .map(|module| {
+            let seeds = first_seen(rows.iter().filter(|r| r.module == module).map(|r| r.seed));
+            // Sorted first good budgets, beyond-the-grid (None) last.
+            let mut firsts: Vec<Option<usize>> = seeds
+                .iter()
+                .map(|&s| {
+                    rows.iter()
+                        .filter(|r| r.module == module && r.seed == s && good(r))
+                        .map(|r| r.episodes)
+                        .min()
+                })
+                .collect();
+            firsts.sort_by_key(|f| f.unwrap_or(usize::MAX));
+            let n = firsts.len();
+            let median = match n {
+                0 => None,
+                _ if n % 2 == 1 => firsts[n / 2].map(|b| b as f64),
+                _ => match (firsts[n / 2 - 1], firsts[n / 2]) {
+                    (Some(a), Some(b)) => Some((a + b) as f64 / 2.0),
+                    _ => None,
+                },
+            };
+            let interval = median_rank(n).map(|k| (firsts[k - 1], firsts[n - k]));
+            EpisodesToGood {
+                module,
+                seeds: n,
+                reached: firsts.iter().filter(|f| f.is_some()).count(),
+                median,
+                interval,
+            }
+        })
+        .collect()
+}
+
+/// The largest k (1-based) with P(Binomial(n, 1/2) < k) <= 0.025: the order statistics
+/// x_(k) and x_(n+1-k) bound the median with probability at least 95%. `None` where no k
+/// does (fewer than 6 values).
+fn median_rank(n: usize) -> Option<usize> {
+    let mut below = 0.0; // P(B < k), summed term by term
+    let mut term = 0.5f64.powi(n as i32); // P(B = 0)
+    let mut best = None;
+    for k in 1..=n / 2 {
+        below += term;
+        if below > 0.025 {
+            break;
+        }
+        best = Some(k);
+        term *= (n - (k - 1)) as f64 / k as f64; // P(B = k) from P(B = k - 1)
+    }
+    best
+}
+
 /// A mean with its 95% bootstrap interval over training seeds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Interval {
@@ -579,6 +662,8 @@ pub struct TeamSizePoint {
 /// heuristic's orders/hour per robot.
 pub fn team_size_figure(points: &[TeamSizePoint]) -> Result<String, PlotError> {
     let modules = first_seen(points.iter().flat_map(|p| &p.rows).map(|r| r.module));
+    let budgets = first_seen(points.iter().flat_map(|p| &p.rows).map(|r| r.episodes));
+    let budget = budgets.iter().copied().max().unwrap_or(0);
     let panel = |title: &str, y_label: &str, value: &dyn Fn(&SweepRow, usize) -> f64| Panel {
         title: title.into(),
         y_label: y_label.into(),
@@ -593,7 +678,7 @@ pub fn team_size_figure(points: &[TeamSizePoint]) -> Result<String, PlotError> {
                             let xs: Vec<f64> = p
                                 .rows
                                 .iter()
-                                .filter(|r| r.module == m)
+                                .filter(|r| r.module == m && r.episodes == budget)
                                 .map(|r| value(r, p.robots))
                                 .collect();
                             let (mean, lo, hi) = mean_ci95(&xs);
@@ -623,27 +708,73 @@ pub fn team_size_figure(points: &[TeamSizePoint]) -> Result<String, PlotError> {
     let seeds = points
         .first()
         .map_or(0, |p| first_seen(p.rows.iter().map(|r| r.seed)).len());
-    let budget = points
-        .first()
-        .and_then(|p| p.rows.first())
-        .map_or(0, |r| r.episodes);
+    let mut panels = vec![
+        panel(
+            "freeloaders left by training",
+            "freeloaders (robots)",
+            &|r, _| r.freeloaders as f64,
+        ),
+        throughput,
+    ];
+    if budgets.len() > 1 {
+        panels.push(episodes_to_good_panel(points, &modules, budget));
+    }
     svg(&Figure {
-        title: format!("the warehouse team-size study ({budget} training episodes per module)"),
+        title: match budgets.len() {
+            1 => format!("the warehouse team-size study ({budget} training episodes per module)"),
+            _ => format!(
+                "the warehouse team-size study (freeloaders and orders at {budget} training episodes)"
+            ),
+        },
         x_label: "robots in the fleet".into(),
         log_x: true,
         ticks_at_data: true,
         interval: format!(
             "means over {seeds} training seeds a size; error bars: 95% bootstrap intervals"
         ),
-        panels: vec![
-            panel(
-                "freeloaders left by training",
-                "freeloaders (robots)",
-                &|r, _| r.freeloaders as f64,
-            ),
-            throughput,
-        ],
+        panels,
     })
+}
+
+/// The team-size figure's panel on a budget grid: each module's median episodes to a good
+/// fleet against the fleet size, where the median lies within the grid, with its
+/// order-statistic interval (an end beyond the grid drawn at its largest budget).
+fn episodes_to_good_panel(
+    points: &[TeamSizePoint],
+    modules: &[CreditKind],
+    grid_max: usize,
+) -> Panel {
+    let series = modules
+        .iter()
+        .map(|&m| {
+            let line = points
+                .iter()
+                .filter_map(|p| {
+                    let e = episodes_to_good(&p.rows, p.heuristic_orders_per_hour)
+                        .into_iter()
+                        .find(|e| e.module == m)?;
+                    let median = e.median?;
+                    let end = |b: Option<usize>| b.unwrap_or(grid_max) as f64;
+                    let (low, high) = e
+                        .interval
+                        .map_or((median, median), |(low, high)| (end(low), end(high)));
+                    Some((p.robots as f64, median, low, high))
+                })
+                .collect();
+            Series::fleet(m.name(), line)
+        })
+        .collect();
+    Panel {
+        title: format!(
+            "episodes to a good fleet: median over seeds (bars: order-statistic 95% interval, {grid_max} where beyond the grid)"
+        ),
+        y_label: "training episodes".into(),
+        series,
+        marks: vec![Mark::Y {
+            at: grid_max as f64,
+            label: format!("largest budget, {grid_max}"),
+        }],
+    }
 }
 
 #[cfg(test)]
@@ -675,6 +806,47 @@ mod tests {
             decisions_played: episodes as u64 * 300,
             decisions_simulated: 0,
         }
+    }
+
+    #[test]
+    fn the_medians_order_statistic_interval_covers_it_with_95_percent() {
+        // P(Binomial(10, 1/2) < 2) = 11/1024, < 3 = 56/1024: k = 2 for ten seeds.
+        assert_eq!(median_rank(10), Some(2));
+        // P(B(6) = 0) = 1/64 <= 2.5%, P(B(5) = 0) = 1/32 is not.
+        assert_eq!((median_rank(6), median_rank(5)), (Some(1), None));
+        // Twenty seeds: P(B < 6) = 0.0207, P(B < 7) = 0.0577.
+        assert_eq!(median_rank(20), Some(6));
+    }
+
+    #[test]
+    fn episodes_to_good_counts_seeds_without_one_as_beyond_the_grid() {
+        let (s, c) = (CreditKind::Shared, CreditKind::Coma);
+        let mut rows = Vec::new();
+        // coma: seeds 0..10 good from budget 20 (seeds 0..4), 40 (4..8), never (8, 9).
+        // shared: good at 80 on seeds 0..4 only.
+        for seed in 0..10u64 {
+            for b in [20, 40, 80] {
+                let coma_good = (seed < 4) || (seed < 8 && b >= 40);
+                rows.push(row(c, b, seed, usize::from(!coma_good), 800.0, 1.0));
+                let shared_good = seed < 4 && b == 80;
+                rows.push(row(s, b, seed, usize::from(!shared_good), 800.0, 1.0));
+            }
+        }
+        // A fleet without freeloaders but too slow is not good.
+        rows.push(row(c, 160, 9, 0, 700.0, 1.0));
+        let e = episodes_to_good(&rows, 800.0);
+        let coma = e.iter().find(|e| e.module == c).unwrap();
+        // Sorted: 20 x4, 40 x4, beyond x2: median (40 + 40) / 2, interval x_(2) and x_(9).
+        assert_eq!((coma.seeds, coma.reached), (10, 8));
+        assert_eq!(coma.median, Some(40.0));
+        assert_eq!(coma.interval, Some((Some(20), None)));
+        let shared = e.iter().find(|e| e.module == s).unwrap();
+        // Sorted: 80 x4, beyond x6: the median lies beyond the grid.
+        assert_eq!((shared.reached, shared.median), (4, None));
+        assert_eq!(shared.interval, Some((Some(80), None)));
+        // Five seeds have no 95% interval of their median.
+        let five: Vec<SweepRow> = rows.iter().filter(|r| r.seed < 5).cloned().collect();
+        assert_eq!(episodes_to_good(&five, 800.0)[0].interval, None);
     }
 
     #[test]
