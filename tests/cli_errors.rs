@@ -582,3 +582,51 @@ fn a_scenario_name_that_is_not_a_plain_file_name_is_refused() {
     let err = common::fails(&["--scenario", "warehouse8", "--set", "name=\"a/b\""]);
     assert!(err.contains("plain file name"), "{err}");
 }
+
+#[test]
+fn the_zone_critic_on_zones_of_different_shapes_is_refused_at_load() {
+    // warehouse16-zoned with 12 robots: 8 in zone 0, 4 in zone 1.
+    let uneven = [
+        "--scenario",
+        "warehouse16-zoned",
+        "--set",
+        "robots.count=12",
+    ];
+    let with = |extra: &[&'static str]| -> Vec<&'static str> {
+        let mut args = uneven.to_vec();
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--budgets", "1", "--eval-episodes", "1"]);
+        args
+    };
+    let err = common::fails(&with(&[
+        "--credit",
+        "coma",
+        "--set",
+        "training.critic_heads=\"zones\"",
+    ]));
+    assert!(
+        common::error_starts(&err, "--set training.critic_heads")
+            && err.contains("zone 0 holds 8 robots")
+            && err.contains("zone 1 holds 4 robots"),
+        "{err}"
+    );
+    // Set in COMA's own table, that key is named.
+    let err = common::fails(&with(&[
+        "--credit",
+        "shared,coma",
+        "--set",
+        "training.modules.coma.critic_heads=\"zones\"",
+    ]));
+    assert!(
+        common::error_starts(&err, "--set training.modules.coma.critic_heads"),
+        "{err}"
+    );
+    // Without COMA the setting is read by no module, and the run goes ahead.
+    let out = common::fleetcredit(&with(&[
+        "--credit",
+        "shared",
+        "--set",
+        "training.critic_heads=\"zones\"",
+    ]));
+    assert!(out.status.success(), "{}", common::stderr(&out));
+}

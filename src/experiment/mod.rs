@@ -24,8 +24,8 @@ use crate::error::ScenarioError;
 use crate::scenario::bundled;
 use crate::scenario::limits::{self, MAX_TRAINING_EPISODES};
 use crate::scenario::{
-    EffortConfig, Override, RangeViolation, ScalingConfig, Scenario, ScenarioConfig, Source,
-    apply_override, find, parse_toml, read,
+    CreditKind, CriticHeads, EffortConfig, Override, RangeViolation, ScalingConfig, Scenario,
+    ScenarioConfig, Source, apply_override, find, parse_toml, read,
 };
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -108,6 +108,43 @@ impl Experiment {
                     "{job} trains each module once: it takes one training seed, not {n} (a sweep takes several)"
                 ),
             )),
+        }
+    }
+
+    /// COMA's zone critic (`critic_heads = "zones"`) reads one zone's state, so every zone
+    /// must hold as many robots and charging pads: refused at load, before any training,
+    /// where COMA trains with it on a floor whose zones differ.
+    fn check_zone_critic(&self) -> Result<(), ScenarioError> {
+        let t = &self.training;
+        let zone_critic = t.credit.contains(&CreditKind::Coma)
+            && t.for_module(CreditKind::Coma).critic_heads == CriticHeads::Zones;
+        if !zone_critic {
+            return Ok(());
+        }
+        let zones = crate::sim::Zones::new(&self.scenario);
+        let shape = |z: usize| {
+            let z = crate::sim::ZoneId::new(z);
+            (zones.robots(z).len(), zones.pads(z).len())
+        };
+        match (1..zones.count()).find(|&z| shape(z) != shape(0)) {
+            None => Ok(()),
+            Some(z) => {
+                let ((r0, p0), (r, p)) = (shape(0), shape(z));
+                // The key that asked for the zone critic: COMA's own table's, else the one
+                // every module reads.
+                let own = t.modules.get(&CreditKind::Coma);
+                let field = match own.and_then(|m| m.critic_heads) {
+                    Some(_) => "training.modules.coma.critic_heads",
+                    None => "training.critic_heads",
+                };
+                Err(self.error(
+                    field,
+                    format!(
+                        "COMA's zone critic needs zones of one shape, but in {} zone 0 holds {r0} robots and {p0} charging pads and zone {z} holds {r} robots and {p} pads",
+                        self.scenario.config.name
+                    ),
+                ))
+            }
         }
     }
 
@@ -338,7 +375,7 @@ pub fn load(request: &Request) -> Result<Loaded, ScenarioError> {
                 Some(s) => s,
                 None => Seeds::one(parsed.eval_seed).expect("eval_seed is checked"),
             };
-            Ok(Loaded::Warehouse(Box::new(Experiment {
+            let experiment = Experiment {
                 scenario,
                 files,
                 training: parsed.training,
@@ -349,7 +386,9 @@ pub fn load(request: &Request) -> Result<Loaded, ScenarioError> {
                 seeds,
                 budgets,
                 overrides: request.overrides.to_vec(),
-            })))
+            };
+            experiment.check_zone_critic()?;
+            Ok(Loaded::Warehouse(Box::new(experiment)))
         }
         Kind::Effort | Kind::EffortScaling => {
             // Keys of a warehouse experiment an effort game has no use for, set by a flag.
