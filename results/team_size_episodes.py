@@ -12,7 +12,8 @@ together over the whole family:
   values over the sizes (a fixed random seed, so the output is the same on every run).
 The script checks its seeds reaching a good fleet against the study's printed table and stops
 if they differ. Run from the repository root:
-python3 results/team_size_episodes.py > results/team_size_zoned/episodes/tests.txt"""
+python3 results/team_size_episodes.py > results/team_size_zoned/episodes/tests.txt
+(a study's folder may be given as the first argument)."""
 
 import csv
 import itertools
@@ -20,7 +21,7 @@ import random
 import re
 import sys
 
-DIR = "results/team_size_zoned/episodes"
+DIR = sys.argv[1] if len(sys.argv) > 1 else "results/team_size_zoned/episodes"
 SHARE = 0.95
 BEYOND = float("inf")
 
@@ -119,7 +120,7 @@ for (module, robots), vs in values.items():
         sys.exit(f"{module} at {robots} robots: {mine} seeds reach a good fleet here, "
                  f"{printed.get((module, robots))} in the study's table")
 
-modules = sorted({m for m, _ in values}, key=["shared", "shared-td", "coma", "mappo"].index)
+modules = list(dict.fromkeys(m for m, _ in printed))  # the table's order
 robots_list = [r for r, _ in sizes.values()]
 print("each seed's first budget with a good fleet (sorted):")
 for m in modules:

@@ -6,22 +6,26 @@
 # in results/team_size_zoned/ (resumable: rerun to continue). Run from the repository root;
 # FLEETCREDIT names the binary (default target/release/fleetcredit), SIZES the scenarios,
 # MODULES the modules; MAIN=0 leaves out that study, DIFFERENCE=0 the difference reward's
-# below (DIFFERENCE_SIZES its scenarios), COMA_ZONES=0 COMA's with the zone critic (COMA_ZONES_SIZES).
+# below (DIFFERENCE_SIZES its scenarios), COMA_ZONES=0 COMA's with the zone critic (COMA_ZONES_SIZES),
+# EPISODES=0 the study of episodes to a good fleet (EPISODES_SIZES, EPISODES_MODULES).
 set -euo pipefail
 B=${FLEETCREDIT:-target/release/fleetcredit}
 SIZES=${SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128,warehouse256}
 DIFFERENCE_SIZES=${DIFFERENCE_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64}
 MODULES=${MODULES:-shared,shared-td,coma,mappo,qmix}
 COMA_ZONES_SIZES=${COMA_ZONES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128,warehouse256}
+EPISODES_SIZES=${EPISODES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64}
+EPISODES_MODULES=${EPISODES_MODULES:-shared,shared-td,coma,mappo}
 OUT=results/team_size_zoned
 # study DIR SCENARIOS MODULES [--set ...]: one team-size study into DIR (its CSVs, printout,
 # figure and wall time), the seeds, budget and evaluation of every study here.
+# BUDGETS (default 80) is the budget grid.
 study() {
   local dir=$1 sizes=$2 modules=$3
   shift 3
   mkdir -p "$dir"
   /usr/bin/time -f "%e s" -o "$dir/time.txt" \
-    $B team-size --scenarios "$sizes" --credit "$modules" --budgets 80 --seeds 4000..4010 \
+    $B team-size --scenarios "$sizes" --credit "$modules" --budgets "${BUDGETS:-80}" --seeds 4000..4010 \
       --eval-seed 4000 --eval-episodes 4 --set 'detector.knockouts="candidates"' "$@" \
       --out "$dir" --svg "$dir/team_size.svg" > "$dir/team_size.txt"
 }
@@ -40,4 +44,10 @@ fi
 # beside the main one's COMA (pymarl's critic reads the whole fleet).
 if [ "${COMA_ZONES:-1}" = 1 ]; then
   study $OUT/coma_zones "$COMA_ZONES_SIZES" coma --set 'training.critic_heads="zones"'
+fi
+# Episodes to a good fleet against team size: the main study's modules on a budget grid, the
+# same seeds and evaluation (its 80-episode runs are the main study's own: the same runs).
+# python3 results/team_size_episodes.py tests it.
+if [ "${EPISODES:-1}" = 1 ]; then
+  BUDGETS=10,20,40,80,160,320 study $OUT/episodes "$EPISODES_SIZES" "$EPISODES_MODULES"
 fi

@@ -324,13 +324,9 @@ fn thin(ticks: &[f64]) -> Vec<f64> {
     kept
 }
 
-fn draw_panel(
-    figure: &Figure,
-    panel: &Panel,
-    area: &Area,
-    x_range: (f64, f64),
-    x_ticks: &[f64],
-) -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
+/// A panel's y range: every point's interval and every horizontal mark, with a margin; from
+/// zero to the value where all are one value, and [0, 1] where there is none.
+fn y_range(panel: &Panel) -> (f64, f64) {
     let (mut y0, mut y1) = (f64::MAX, f64::MIN);
     for &(_, m, lo, hi) in panel.series.iter().flat_map(|s| s.points.iter()) {
         (y0, y1) = (y0.min(lo.min(m)), y1.max(hi.max(m)));
@@ -343,8 +339,25 @@ fn draw_panel(
     if y0 > y1 {
         (y0, y1) = (0.0, 1.0);
     }
+    // One value alone (every point and mark alike): the axis from zero to it.
+    if y1 - y0 < 1e-9 * y1.abs().max(1.0) {
+        (y0, y1) = (y0.min(0.0), y1.max(0.0));
+        if y1 - y0 < 1e-9 {
+            y1 = y0 + 1.0;
+        }
+    }
     let pad = ((y1 - y0) * 0.08).max(1e-6);
-    let (y0, y1) = (y0 - pad, y1 + pad);
+    (y0 - pad, y1 + pad)
+}
+
+fn draw_panel(
+    figure: &Figure,
+    panel: &Panel,
+    area: &Area,
+    x_range: (f64, f64),
+    x_ticks: &[f64],
+) -> Result<(), DrawingAreaErrorKind<std::io::Error>> {
+    let (y0, y1) = y_range(panel);
     let mut builder = ChartBuilder::on(area);
     builder
         .caption(
@@ -493,6 +506,38 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_panel_of_one_value_spans_zero_to_it() {
+        let panel = |points: Vec<(f64, f64, f64, f64)>, marks: Vec<Mark>| Panel {
+            title: "t".into(),
+            y_label: "y".into(),
+            series: vec![Series::fleet("shared", points)],
+            marks,
+        };
+        let mark = |at| Mark::Y {
+            at,
+            label: "largest budget".into(),
+        };
+        // Only a mark at 320: 0 to 320, with the 8% margin.
+        let (a, b) = y_range(&panel(vec![], vec![mark(320.0)]));
+        assert!(
+            (a + 25.6).abs() < 1e-9 && (b - 345.6).abs() < 1e-9,
+            "{a} {b}"
+        );
+        // All zero: 0 to 1.
+        let (a, b) = y_range(&panel(vec![(8.0, 0.0, 0.0, 0.0)], vec![]));
+        assert!(
+            (a + 0.08).abs() < 1e-9 && (b - 1.08).abs() < 1e-9,
+            "{a} {b}"
+        );
+        // Values that differ keep their own range.
+        let (a, b) = y_range(&panel(vec![(8.0, 40.0, 20.0, 80.0)], vec![mark(320.0)]));
+        assert!(
+            (a - (20.0 - 24.0)).abs() < 1e-9 && (b - 344.0).abs() < 1e-9,
+            "{a} {b}"
+        );
+    }
 
     fn figure(log_x: bool, xs: &[f64]) -> Figure {
         Figure {

@@ -729,9 +729,14 @@ pub fn team_size_figure(points: &[TeamSizePoint]) -> Result<String, PlotError> {
         x_label: "robots in the fleet".into(),
         log_x: true,
         ticks_at_data: true,
-        interval: format!(
-            "means over {seeds} training seeds a size; error bars: 95% bootstrap intervals"
-        ),
+        interval: match budgets.len() {
+            1 => format!(
+                "means over {seeds} training seeds a size; error bars: 95% bootstrap intervals"
+            ),
+            _ => format!(
+                "means over {seeds} training seeds a size; error bars: 95% bootstrap intervals; episodes to a good fleet: the median, bars its order-statistic 95% interval (an end beyond the grid drawn at {budget})"
+            ),
+        },
         panels,
     })
 }
@@ -765,9 +770,7 @@ fn episodes_to_good_panel(
         })
         .collect();
     Panel {
-        title: format!(
-            "episodes to a good fleet: median over seeds (bars: order-statistic 95% interval, {grid_max} where beyond the grid)"
-        ),
+        title: "episodes to a good fleet (median over seeds)".into(),
         y_label: "training episodes".into(),
         series,
         marks: vec![Mark::Y {
