@@ -12,42 +12,43 @@ set -euo pipefail
 B=${FLEETCREDIT:-target/release/fleetcredit}
 SIZES=${SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128,warehouse256}
 DIFFERENCE_SIZES=${DIFFERENCE_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64}
-MODULES=${MODULES:-shared,shared-td,coma,mappo,qmix}
+MODULES=${MODULES:-shared,shared-td,coma,mappo,qmix,vdn,ippo,shapley-q}
 COMA_ZONES_SIZES=${COMA_ZONES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128,warehouse256}
 EPISODES_SIZES=${EPISODES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64}
 EPISODES_MODULES=${EPISODES_MODULES:-shared,shared-td,coma,mappo}
 OUT=results/team_size_zoned
-# study DIR SCENARIOS MODULES [--set ...]: one team-size study into DIR (its CSVs, printout,
-# figure and wall time), the seeds, budget and evaluation of every study here.
-# BUDGETS (default 80) is the budget grid.
+# study DIR SCENARIOS MODULES BUDGETS [--set ...]: one team-size study into DIR (its CSVs,
+# printout, figure and wall time), the seeds and evaluation of every study here.
 study() {
-  local dir=$1 sizes=$2 modules=$3
-  shift 3
+  local dir=$1 sizes=$2 modules=$3 budgets=$4
+  shift 4
   mkdir -p "$dir"
   /usr/bin/time -f "%e s" -o "$dir/time.txt" \
-    $B team-size --scenarios "$sizes" --credit "$modules" --budgets "${BUDGETS:-80}" --seeds 4000..4010 \
+    $B team-size --scenarios "$sizes" --credit "$modules" --budgets "$budgets" --seeds 4000..4010 \
       --eval-seed 4000 --eval-episodes 4 --set 'detector.knockouts="candidates"' "$@" \
       --out "$dir" --svg "$dir/team_size.svg" > "$dir/team_size.txt"
 }
 if [ "${MAIN:-1}" = 1 ]; then
-  study $OUT "$SIZES" "$MODULES"
+  study $OUT "$SIZES" "$MODULES" 80
 fi
 # The difference reward with zone-scoped branches (`training.counterfactual_scope = "zone"`:
 # each chooser's zone re-simulated alone; the exact branches on warehouse8's one zone), the
 # same seeds, budget and evaluation: a study of its own (another settings fingerprint).
 if [ "${DIFFERENCE:-1}" = 1 ]; then
-  study $OUT/difference_zone "$DIFFERENCE_SIZES" difference \
+  study $OUT/difference_zone "$DIFFERENCE_SIZES" difference 80 \
     --set 'training.counterfactual_scope="zone"'
 fi
 # COMA with the zone critic (`training.critic_heads = "zones"`: the critic reads the robot's
 # zone alone, src/credit/coma.rs), the same seeds, budget and evaluation: a study of its own
 # beside the main one's COMA (pymarl's critic reads the whole fleet).
 if [ "${COMA_ZONES:-1}" = 1 ]; then
-  study $OUT/coma_zones "$COMA_ZONES_SIZES" coma --set 'training.critic_heads="zones"'
+  study $OUT/coma_zones "$COMA_ZONES_SIZES" coma 80 --set 'training.critic_heads="zones"'
 fi
 # Episodes to a good fleet against team size: the main study's modules on a budget grid, the
-# same seeds and evaluation (its 80-episode runs are the main study's own: the same runs).
-# python3 results/team_size_episodes.py tests it.
+# same seeds and evaluation, a study of its own in episodes/ (its 80-episode runs are the main
+# study's runs again: the same seeds and settings give the same rows, so the main CSVs' rows of
+# these modules may be copied into episodes/ to skip them). Its p-values against shared are
+# Holm-adjusted over every budget's. python3 results/team_size_episodes.py tests it.
 if [ "${EPISODES:-1}" = 1 ]; then
-  BUDGETS=10,20,40,80,160,320 study $OUT/episodes "$EPISODES_SIZES" "$EPISODES_MODULES"
+  study $OUT/episodes "$EPISODES_SIZES" "$EPISODES_MODULES" 10,20,40,80,160,320
 fi

@@ -127,6 +127,13 @@ fn the_team_size_study_on_a_budget_grid_reports_episodes_to_a_good_fleet_per_siz
         "{text}"
     );
     assert!(text.contains("episodes to a good fleet"), "{text}");
+    // Each size names the unrounded figure a good fleet is measured against.
+    assert_eq!(
+        text.matches("  a good fleet: no freeloaders and at least 95% of the heuristic's ")
+            .count(),
+        2,
+        "{text}"
+    );
     let table = text
         .lines()
         .find(|l| l.contains("2 robots") && l.contains("4 robots"))
@@ -150,4 +157,42 @@ fn the_team_size_study_on_a_budget_grid_reports_episodes_to_a_good_fleet_per_siz
     // Both budgets of every module and seed are in each size's CSV.
     let rows = std::fs::read_to_string(dir.path().join("scaling_warehouse2.csv")).unwrap();
     assert_eq!(rows.lines().count(), 1 + 2 * 2, "{rows}");
+}
+
+#[test]
+fn a_team_size_study_takes_one_budget_grid_for_every_size() {
+    // warehouse4's experiment (in the working folder) asks for a grid of its own.
+    let dir = TempDir::new("team-size-grids");
+    std::fs::create_dir_all(dir.path().join("experiments")).unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::copy(
+        root.join("experiments/warehouse.toml"),
+        dir.path().join("experiments/warehouse.toml"),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("experiments/warehouse4.toml"),
+        "extends = \"warehouse\"\nbudgets = [1, 2]\n",
+    )
+    .unwrap();
+    let out = common::fleetcredit_in(
+        dir.path(),
+        &[
+            "team-size",
+            "--scenarios",
+            "warehouse2,warehouse4",
+            "--credit",
+            "shared",
+            "--seeds",
+            "1",
+        ],
+    );
+    let err = stderr(&out);
+    assert!(!out.status.success() && !err.contains("panicked"), "{err}");
+    assert!(
+        common::error_starts(&err, "--budgets")
+            && err.contains("warehouse2 trains at [40]")
+            && err.contains("warehouse4 at [1, 2]"),
+        "{err}"
+    );
 }

@@ -72,8 +72,9 @@ pub(crate) enum Command {
     /// training run at the experiment's budget.
     Bench(BenchArgs),
     /// The team-size study in the warehouse: a budget sweep of each scenario (one CSV each,
-    /// resumable), then freeloaders and orders/hour per robot against the fleet size (at the
-    /// largest budget) and, on a budget grid, episodes to a good fleet against it.
+    /// resumable), then freeloaders and orders/hour per robot against the fleet size (printed
+    /// per budget, drawn at the largest) and, on a budget grid (one for every size), episodes
+    /// to a good fleet against it.
     TeamSize(TeamSizeArgs),
     /// Train each module's fleet, then measure its credit against the simulator's ground
     /// truth (difference, aristocrat utility, Shapley; by re-simulation) at sampled decisions

@@ -480,6 +480,24 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
         inputs.extend(experiment_inputs(&experiment));
         experiments.push(experiment);
     }
+    // A grid is one for every size (with one budget each, a scenario may keep its own).
+    let grid = experiments.iter().any(|e| e.budgets.len() > 1);
+    if let Some(other) = experiments
+        .iter()
+        .find(|e| grid && e.budgets != experiments[0].budgets)
+    {
+        let first = &experiments[0];
+        return Err(CliError::BadFlag {
+            flag: "budgets",
+            message: format!(
+                "a team-size study takes one budget grid for every size, but {} trains at {:?} and {} at {:?} (their experiments'; give --budgets)",
+                first.scenario.config.name,
+                first.budgets,
+                other.scenario.config.name,
+                other.budgets
+            ),
+        });
+    }
     let mut plan = OutputPlan::default();
     let figure = plan.file("--svg", args.svg.as_ref());
     let csv_paths: Vec<Option<PathBuf>> = experiments
@@ -527,11 +545,19 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
             statics.config().name,
             heuristic.orders_per_hour / robots as f64
         );
+        if grid {
+            // What a good fleet is measured against, unrounded (results/team_size_episodes.py
+            // reads it).
+            sayln!(
+                "  a good fleet: no freeloaders and at least {:.0}% of the heuristic's {} orders/hour",
+                GOOD_FLEET_SHARE * 100.0,
+                heuristic.orders_per_hour
+            );
+        }
         // Means over the training seeds with 95% bootstrap intervals; p: one-sided
         // permutation test against shared, as in the sweep.
         let p = |p: Option<f64>| or_dash(p, 4);
         let per_robot = robots as f64;
-        let grid = experiment.budgets.len() > 1;
         for c in summarize(&rows) {
             let (f, o) = (&c.freeloaders, &c.orders_per_hour);
             // On a budget grid each line names its budget; with one budget the lines are as
@@ -559,7 +585,7 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
             rows,
         });
     }
-    if experiment_budgets(&experiments) > 1 {
+    if grid {
         say!("{}", episodes_to_good_table(&points));
     }
     if let (Some(out), Some(path)) = (figure, &args.svg) {
@@ -567,15 +593,6 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
         sayln!("wrote {}", path.display());
     }
     Ok(())
-}
-
-/// The budget grid's size (every scenario of a team-size study takes the same flags).
-fn experiment_budgets(experiments: &[Experiment]) -> usize {
-    experiments
-        .iter()
-        .map(|e| e.budgets.len())
-        .max()
-        .unwrap_or(0)
 }
 
 /// Episodes to a good fleet against the fleet size, as printed: one row per module, one
@@ -607,7 +624,7 @@ fn episodes_to_good_table(points: &[TeamSizePoint]) -> String {
         .collect();
     s += &format!("{:>10}", "module");
     for (robots, _) in &per_size {
-        s += &format!(" {:>24}", format!("{robots} robots"));
+        s += &format!(" {:>21}", format!("{robots} robots"));
     }
     s += "\n";
     let modules = crate::jobs::first_seen(points.iter().flat_map(|p| &p.rows).map(|r| r.module));
@@ -616,7 +633,11 @@ fn episodes_to_good_table(points: &[TeamSizePoint]) -> String {
         for (_, cells) in &per_size {
             let cell = match cells.iter().find(|e| e.module == m) {
                 Some(e) => {
-                    let median = e.median.map_or(beyond.clone(), |m| format!("{m:.0}"));
+                    // A median of an even number of seeds may fall between two budgets.
+                    let median = e.median.map_or(beyond.clone(), |m| match m.fract() {
+                        0.0 => format!("{m:.0}"),
+                        _ => format!("{m:.1}"),
+                    });
                     let interval = e
                         .interval
                         .map_or(String::new(), |(l, h)| format!(" [{}, {}]", end(l), end(h)));
@@ -624,7 +645,7 @@ fn episodes_to_good_table(points: &[TeamSizePoint]) -> String {
                 }
                 None => "-".to_string(),
             };
-            s += &format!(" {cell:>24}");
+            s += &format!(" {cell:>21}");
         }
         s += "\n";
     }

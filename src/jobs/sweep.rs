@@ -255,7 +255,7 @@ pub fn time_to_good(rows: &[SweepRow], heuristic_orders_per_hour: f64) -> Vec<Ti
 pub struct EpisodesToGood {
     /// The credit module.
     pub module: CreditKind,
-    /// Training seeds, and how many reached a good fleet within the grid.
+    /// Training seeds.
     pub seeds: usize,
     /// Seeds that reached a good fleet at some budget of the grid.
     pub reached: usize,
@@ -318,15 +318,17 @@ pub fn episodes_to_good(rows: &[SweepRow], heuristic_orders_per_hour: f64) -> Ve
 /// does (fewer than 6 values).
 fn median_rank(n: usize) -> Option<usize> {
     let mut below = 0.0; // P(B < k), summed term by term
-    let mut term = 0.5f64.powi(n as i32); // P(B = 0)
+    // ln P(B = k), from ln P(B = 0) = n ln(1/2): in logarithms, since P(B = 0) alone
+    // underflows from n = 1075.
+    let mut ln_term = n as f64 * 0.5f64.ln();
     let mut best = None;
     for k in 1..=n / 2 {
-        below += term;
+        below += ln_term.exp();
         if below > 0.025 {
             break;
         }
         best = Some(k);
-        term *= (n - (k - 1)) as f64 / k as f64; // P(B = k) from P(B = k - 1)
+        ln_term += ((n - (k - 1)) as f64 / k as f64).ln(); // P(B = k) from P(B = k - 1)
     }
     best
 }
@@ -647,7 +649,7 @@ pub fn sweep_figure(
     })
 }
 
-/// One fleet size of the team-size study: its sweep rows at one budget.
+/// One fleet size of the team-size study: its sweep rows, at one budget or at each of a grid.
 pub struct TeamSizePoint {
     /// Robots in the fleet.
     pub robots: usize,
@@ -658,12 +660,18 @@ pub struct TeamSizePoint {
 }
 
 /// The team-size study's figure: freeloaders and orders/hour per robot against the fleet
-/// size, one line per module with 95% bootstrap intervals over its training seeds, and the
-/// heuristic's orders/hour per robot.
+/// size (at each size's largest budget), one line per module with 95% bootstrap intervals over
+/// its training seeds, and the heuristic's orders/hour per robot; on a budget grid, a third
+/// panel of episodes to a good fleet ([`episodes_to_good`]).
 pub fn team_size_figure(points: &[TeamSizePoint]) -> Result<String, PlotError> {
     let modules = first_seen(points.iter().flat_map(|p| &p.rows).map(|r| r.module));
-    let budgets = first_seen(points.iter().flat_map(|p| &p.rows).map(|r| r.episodes));
-    let budget = budgets.iter().copied().max().unwrap_or(0);
+    // Each size's largest budget (with one budget a size, each scenario's own), and whether
+    // any size ran a grid.
+    let largest = |p: &TeamSizePoint| p.rows.iter().map(|r| r.episodes).max().unwrap_or(0);
+    let grid = points
+        .iter()
+        .any(|p| first_seen(p.rows.iter().map(|r| r.episodes)).len() > 1);
+    let budget = points.first().map_or(0, largest);
     let panel = |title: &str, y_label: &str, value: &dyn Fn(&SweepRow, usize) -> f64| Panel {
         title: title.into(),
         y_label: y_label.into(),
@@ -678,7 +686,7 @@ pub fn team_size_figure(points: &[TeamSizePoint]) -> Result<String, PlotError> {
                             let xs: Vec<f64> = p
                                 .rows
                                 .iter()
-                                .filter(|r| r.module == m && r.episodes == budget)
+                                .filter(|r| r.module == m && r.episodes == largest(p))
                                 .map(|r| value(r, p.robots))
                                 .collect();
                             let (mean, lo, hi) = mean_ci95(&xs);
@@ -716,25 +724,27 @@ pub fn team_size_figure(points: &[TeamSizePoint]) -> Result<String, PlotError> {
         ),
         throughput,
     ];
-    if budgets.len() > 1 {
+    if grid {
         panels.push(episodes_to_good_panel(points, &modules, budget));
     }
     svg(&Figure {
-        title: match budgets.len() {
-            1 => format!("the warehouse team-size study ({budget} training episodes per module)"),
-            _ => format!(
+        title: match grid {
+            false => {
+                format!("the warehouse team-size study ({budget} training episodes per module)")
+            }
+            true => format!(
                 "the warehouse team-size study (freeloaders and orders at {budget} training episodes)"
             ),
         },
         x_label: "robots in the fleet".into(),
         log_x: true,
         ticks_at_data: true,
-        interval: match budgets.len() {
-            1 => format!(
+        interval: match grid {
+            false => format!(
                 "means over {seeds} training seeds a size; error bars: 95% bootstrap intervals"
             ),
-            _ => format!(
-                "means over {seeds} training seeds a size; error bars: 95% bootstrap intervals; episodes to a good fleet: the median, bars its order-statistic 95% interval (an end beyond the grid drawn at {budget})"
+            true => format!(
+                "means over {seeds} training seeds a size; error bars: 95% bootstrap intervals; episodes to a good fleet: the median, bars its order-statistic 95% interval from 6 seeds (a median or an end beyond the grid drawn at {budget})"
             ),
         },
         panels,
@@ -742,8 +752,8 @@ pub fn team_size_figure(points: &[TeamSizePoint]) -> Result<String, PlotError> {
 }
 
 /// The team-size figure's panel on a budget grid: each module's median episodes to a good
-/// fleet against the fleet size, where the median lies within the grid, with its
-/// order-statistic interval (an end beyond the grid drawn at its largest budget).
+/// fleet against the fleet size with its order-statistic interval (a median or an end beyond
+/// the grid drawn at its largest budget, where a line marks it).
 fn episodes_to_good_panel(
     points: &[TeamSizePoint],
     modules: &[CreditKind],
@@ -758,7 +768,8 @@ fn episodes_to_good_panel(
                     let e = episodes_to_good(&p.rows, p.heuristic_orders_per_hour)
                         .into_iter()
                         .find(|e| e.module == m)?;
-                    let median = e.median?;
+                    // Beyond the grid: drawn on the largest budget's line.
+                    let median = e.median.unwrap_or(grid_max as f64);
                     let end = |b: Option<usize>| b.unwrap_or(grid_max) as f64;
                     let (low, high) = e
                         .interval
@@ -819,6 +830,9 @@ mod tests {
         assert_eq!((median_rank(6), median_rank(5)), (Some(1), None));
         // Twenty seeds: P(B < 6) = 0.0207, P(B < 7) = 0.0577.
         assert_eq!(median_rank(20), Some(6));
+        // Past the underflow of 2^-n (n = 1075 and up): about n/2 - 0.98 sqrt(n), not n/2.
+        let k = median_rank(10_000).unwrap();
+        assert!((4900..4903).contains(&k), "{k}");
     }
 
     #[test]
