@@ -46,9 +46,12 @@ def study():
         if b:
             budgets.add(int(b.group(1)))
         if line[:10].strip() == "module" and "robots" in line:
-            header = [int(line[at:at + 22].split()[0]) for at in range(10, len(line), 22)]
+            # Each column ends where its header does (cells are right-aligned under it).
+            found = list(re.finditer(r"(\d+) robots", line))
+            header = [int(m.group(1)) for m in found]
+            spans = list(zip([10] + [m.end() for m in found[:-1]], [m.end() for m in found]))
         elif header:
-            row = [line[10 + 22 * i:10 + 22 * (i + 1)].strip() for i in range(len(header))]
+            row = [line[a:b].strip() for a, b in spans]
             if not all(re.match(r"(\d+/\d+ |-$)", c) for c in row):
                 header = None  # the table has ended
                 continue

@@ -1,6 +1,7 @@
-"""COMA and the difference reward against shared-td, the difference reward against shared, and
+"""COMA and the difference reward against shared-td, the difference reward against shared,
 COMA with the zone critic (`coma-zones`, coma_zones/) against COMA (pymarl's critic) and
-shared-td, on the zoned team-size study's CSVs: one-sided exact permutation tests
+shared-td, and COMA against VDN, IPPO and Shapley-Q (baselines/), on the zoned team-size
+study's CSVs: one-sided exact permutation tests
 (fewer freeloaders, more orders per hour) at every size where both modules ran,
 Holm-Bonferroni adjusted over all the comparisons. Run from the repository root:
 python3 results/team_size_versus.py > results/team_size_zoned/versus.txt"""
@@ -34,13 +35,16 @@ def p_greater(a, b):
 def runs(scenario, module):
     """The study's CSV of `module` on `scenario`: the difference reward's branches are
     zone-scoped and coma-zones's critic reads one zone, so their runs are studies of their own
-    (difference_zone/, coma_zones/)."""
-    own = {"difference": "/difference_zone", "coma-zones": "/coma_zones"}
+    (difference_zone/, coma_zones/); VDN, IPPO and Shapley-Q ran later, beside `shared`'s runs
+    again (baselines/)."""
+    own = {"difference": "/difference_zone", "coma-zones": "/coma_zones", "vdn": "/baselines",
+           "ippo": "/baselines", "shapley-q": "/baselines"}
     return f"results/team_size_zoned{own.get(module, '')}/scaling_{scenario}.csv"
 
 tests = []
 for better, worse in (("coma", "shared-td"), ("difference", "shared-td"), ("difference", "shared"),
-                      ("coma-zones", "coma"), ("coma-zones", "shared-td")):
+                      ("coma-zones", "coma"), ("coma-zones", "shared-td"), ("coma", "vdn"),
+                      ("coma", "ippo"), ("coma", "shapley-q")):
     for scenario in SCENARIOS:
         b_f, w_f = column(runs(scenario, better), better, "freeloaders"), column(runs(scenario, worse), worse, "freeloaders")
         b_o, w_o = column(runs(scenario, better), better, "orders_per_hour"), column(runs(scenario, worse), worse, "orders_per_hour")

@@ -624,7 +624,7 @@ fn episodes_to_good_table(points: &[TeamSizePoint]) -> String {
         .collect();
     s += &format!("{:>10}", "module");
     for (robots, _) in &per_size {
-        s += &format!(" {:>21}", format!("{robots} robots"));
+        s += &format!(" {:>22}", format!("{robots} robots"));
     }
     s += "\n";
     let modules = crate::jobs::first_seen(points.iter().flat_map(|p| &p.rows).map(|r| r.module));
@@ -645,7 +645,7 @@ fn episodes_to_good_table(points: &[TeamSizePoint]) -> String {
                 }
                 None => "-".to_string(),
             };
-            s += &format!(" {cell:>21}");
+            s += &format!(" {cell:>22}");
         }
         s += "\n";
     }
