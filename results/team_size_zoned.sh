@@ -7,13 +7,15 @@
 # FLEETCREDIT names the binary (default target/release/fleetcredit), SIZES the scenarios,
 # MODULES the modules; MAIN=0 leaves out that study, DIFFERENCE=0 the difference reward's
 # below (DIFFERENCE_SIZES its scenarios), COMA_ZONES=0 COMA's with the zone critic (COMA_ZONES_SIZES),
-# EPISODES=0 the study of episodes to a good fleet (EPISODES_SIZES, EPISODES_MODULES).
+# BASELINES=0 VDN's, IPPO's and Shapley-Q's (BASELINES_SIZES), EPISODES=0 the study of episodes
+# to a good fleet (EPISODES_SIZES, EPISODES_MODULES).
 set -euo pipefail
 B=${FLEETCREDIT:-target/release/fleetcredit}
 SIZES=${SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128,warehouse256}
 DIFFERENCE_SIZES=${DIFFERENCE_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64}
-MODULES=${MODULES:-shared,shared-td,coma,mappo,qmix,vdn,ippo,shapley-q}
+MODULES=${MODULES:-shared,shared-td,coma,mappo,qmix}
 COMA_ZONES_SIZES=${COMA_ZONES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128,warehouse256}
+BASELINES_SIZES=${BASELINES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128}
 EPISODES_SIZES=${EPISODES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64}
 EPISODES_MODULES=${EPISODES_MODULES:-shared,shared-td,coma,mappo}
 OUT=results/team_size_zoned
@@ -43,6 +45,11 @@ fi
 # beside the main one's COMA (pymarl's critic reads the whole fleet).
 if [ "${COMA_ZONES:-1}" = 1 ]; then
   study $OUT/coma_zones "$COMA_ZONES_SIZES" coma 80 --set 'training.critic_heads="zones"'
+fi
+# VDN, IPPO and Shapley-Q, the same seeds, budget and evaluation, beside shared's runs again
+# (the same rows as the main study's: copy them into baselines/ to skip them), to 128 robots.
+if [ "${BASELINES:-1}" = 1 ]; then
+  study $OUT/baselines "$BASELINES_SIZES" shared,vdn,ippo,shapley-q 80
 fi
 # Episodes to a good fleet against team size: the main study's modules on a budget grid, the
 # same seeds and evaluation, a study of its own in episodes/ (its 80-episode runs are the main
