@@ -61,27 +61,36 @@ fn a_sweep_draws_its_rows() {
     );
 }
 
+/// `team-size` on warehouse2 and warehouse4 with `credit` and `budgets`, training seed 1,
+/// its CSVs in `dir` and its figure at `svg`.
+fn team_size_on_two_sizes(
+    dir: &TempDir,
+    svg: &std::path::Path,
+    credit: &str,
+    budgets: &str,
+) -> std::process::Output {
+    fleetcredit(&[
+        "team-size",
+        "--scenarios",
+        "warehouse2,warehouse4",
+        "--credit",
+        credit,
+        "--budgets",
+        budgets,
+        "--seeds",
+        "1",
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--svg",
+        svg.to_str().unwrap(),
+    ])
+}
+
 #[test]
 fn the_team_size_study_draws_every_fleet_and_resumes_from_its_csvs() {
     let dir = TempDir::new("team-size");
     let svg = dir.path().join("t.svg");
-    let run = || {
-        fleetcredit(&[
-            "team-size",
-            "--scenarios",
-            "warehouse2,warehouse4",
-            "--credit",
-            "shared",
-            "--budgets",
-            "2",
-            "--seeds",
-            "1",
-            "--out",
-            dir.path().to_str().unwrap(),
-            "--svg",
-            svg.to_str().unwrap(),
-        ])
-    };
+    let run = || team_size_on_two_sizes(&dir, &svg, "shared", "2");
     let first = run();
     assert!(first.status.success(), "{}", stderr(&first));
     assert_figure(
@@ -104,21 +113,7 @@ fn the_team_size_study_draws_every_fleet_and_resumes_from_its_csvs() {
 fn the_team_size_study_on_a_budget_grid_reports_episodes_to_a_good_fleet_per_size() {
     let dir = TempDir::new("team-size-grid");
     let svg = dir.path().join("t.svg");
-    let out = fleetcredit(&[
-        "team-size",
-        "--scenarios",
-        "warehouse2,warehouse4",
-        "--credit",
-        "shared,shared-td",
-        "--budgets",
-        "1,2",
-        "--seeds",
-        "1",
-        "--out",
-        dir.path().to_str().unwrap(),
-        "--svg",
-        svg.to_str().unwrap(),
-    ]);
+    let out = team_size_on_two_sizes(&dir, &svg, "shared,shared-td", "1,2");
     assert!(out.status.success(), "{}", stderr(&out));
     let text = stdout(&out);
     // Each budget's line, then one table over the sizes.

@@ -314,16 +314,13 @@ impl MultiAgentEnv for WarehouseEnv {
     /// free-pad fraction and the time remaining (see [`WarehouseEnv::neighbourhood_state`]).
     fn neighbourhood_state_dim(&self) -> Option<usize> {
         let zones = &self.world.statics().zones;
-        let shape = |z: ZoneId| (zones.robots(z).len(), zones.pads(z).len());
-        let first = shape(ZoneId::new(0));
-        (1..zones.count())
-            .all(|z| shape(ZoneId::new(z)) == first)
-            .then(|| {
-                first.0 * STATE_PER_ROBOT
-                    + STATE_PER_ORDER * self.world.config().orders.max_pending
-                    + first.1
-                    + STATE_TEAM
-            })
+        let first = zones.shape(ZoneId::new(0));
+        zones.unlike_first().is_none().then(|| {
+            first.0 * STATE_PER_ROBOT
+                + STATE_PER_ORDER * self.world.config().orders.max_pending
+                + first.1
+                + STATE_TEAM
+        })
     }
 
     /// Zone `n`'s part of [`WarehouseEnv::global_state`], positions in the zone's frame

@@ -122,14 +122,11 @@ impl Experiment {
             return Ok(());
         }
         let zones = crate::sim::Zones::new(&self.scenario);
-        let shape = |z: usize| {
-            let z = crate::sim::ZoneId::new(z);
-            (zones.robots(z).len(), zones.pads(z).len())
-        };
-        match (1..zones.count()).find(|&z| shape(z) != shape(0)) {
+        match zones.unlike_first() {
             None => Ok(()),
             Some(z) => {
-                let ((r0, p0), (r, p)) = (shape(0), shape(z));
+                let (r0, p0) = zones.shape(crate::sim::ZoneId::new(0));
+                let (r, p) = zones.shape(z);
                 // The key that asked for the zone critic: COMA's own table's, else the one
                 // every module reads.
                 let own = t.modules.get(&CreditKind::Coma);

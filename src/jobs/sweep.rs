@@ -199,14 +199,31 @@ pub struct TimeToGood {
     pub median_decisions: Option<f64>,
 }
 
-/// For every module of `rows`: each training seed's first budget (smallest first) whose
-/// fleet has no freeloaders and at least [`GOOD_FLEET_SHARE`] of `heuristic_orders_per_hour`,
-/// and the medians over seeds of what that run cost. A run at budget B from seed s plays the
-/// same first episodes as a shorter run from s, so the grid brackets the time to a good fleet.
-pub fn time_to_good(rows: &[SweepRow], heuristic_orders_per_hour: f64) -> Vec<TimeToGood> {
+/// Each training seed of `module` in `rows`, in the order first seen, with its run at the
+/// smallest budget whose fleet is good (no freeloaders and at least [`GOOD_FLEET_SHARE`] of
+/// `heuristic_orders_per_hour`), or `None` where no budget's is.
+fn first_good_runs(
+    rows: &[SweepRow],
+    module: CreditKind,
+    heuristic_orders_per_hour: f64,
+) -> Vec<Option<&SweepRow>> {
     let good = |r: &SweepRow| {
         r.freeloaders == 0 && r.orders_per_hour >= GOOD_FLEET_SHARE * heuristic_orders_per_hour
     };
+    first_seen(rows.iter().filter(|r| r.module == module).map(|r| r.seed))
+        .into_iter()
+        .map(|s| {
+            rows.iter()
+                .filter(|r| r.module == module && r.seed == s && good(r))
+                .min_by_key(|r| r.episodes)
+        })
+        .collect()
+}
+
+/// For every module of `rows`: each training seed's first good budget ([`first_good_runs`]),
+/// and the medians over seeds of what that run cost. A run at budget B from seed s plays the
+/// same first episodes as a shorter run from s, so the grid brackets the time to a good fleet.
+pub fn time_to_good(rows: &[SweepRow], heuristic_orders_per_hour: f64) -> Vec<TimeToGood> {
     let median = |mut xs: Vec<f64>| -> Option<f64> {
         if xs.is_empty() {
             return None;
@@ -222,18 +239,11 @@ pub fn time_to_good(rows: &[SweepRow], heuristic_orders_per_hour: f64) -> Vec<Ti
     first_seen(rows.iter().map(|r| r.module))
         .into_iter()
         .map(|module| {
-            let seeds = first_seen(rows.iter().filter(|r| r.module == module).map(|r| r.seed));
-            let firsts: Vec<&SweepRow> = seeds
-                .iter()
-                .filter_map(|&s| {
-                    rows.iter()
-                        .filter(|r| r.module == module && r.seed == s && good(r))
-                        .min_by_key(|r| r.episodes)
-                })
-                .collect();
+            let runs = first_good_runs(rows, module, heuristic_orders_per_hour);
+            let firsts: Vec<&SweepRow> = runs.iter().flatten().copied().collect();
             TimeToGood {
                 module,
-                seeds: seeds.len(),
+                seeds: runs.len(),
                 reached: firsts.len(),
                 median_episodes: median(firsts.iter().map(|r| r.episodes as f64).collect()),
                 median_seconds: median(firsts.iter().map(|r| r.train_seconds).collect()),
@@ -269,28 +279,20 @@ pub struct EpisodesToGood {
 }
 
 /// For every module of `rows` (one fleet size, several budgets): each training seed's first
-/// budget with a good fleet (as in [`time_to_good`]), `None` for a seed with none, and the
+/// budget with a good fleet ([`first_good_runs`]), `None` for a seed with none, and the
 /// median over all seeds with its order-statistic 95% interval: for n seeds, the k-th
 /// smallest and k-th largest values for the largest k with P(Binomial(n, 1/2) < k) <= 2.5%
 /// (k = 2 for 10 seeds, coverage 97.9%).
 pub fn episodes_to_good(rows: &[SweepRow], heuristic_orders_per_hour: f64) -> Vec<EpisodesToGood> {
-    let good = |r: &SweepRow| {
-        r.freeloaders == 0 && r.orders_per_hour >= GOOD_FLEET_SHARE * heuristic_orders_per_hour
-    };
     first_seen(rows.iter().map(|r| r.module))
         .into_iter()
         .map(|module| {
-            let seeds = first_seen(rows.iter().filter(|r| r.module == module).map(|r| r.seed));
             // Sorted first good budgets, beyond-the-grid (None) last.
-            let mut firsts: Vec<Option<usize>> = seeds
-                .iter()
-                .map(|&s| {
-                    rows.iter()
-                        .filter(|r| r.module == module && r.seed == s && good(r))
-                        .map(|r| r.episodes)
-                        .min()
-                })
-                .collect();
+            let mut firsts: Vec<Option<usize>> =
+                first_good_runs(rows, module, heuristic_orders_per_hour)
+                    .into_iter()
+                    .map(|r| r.map(|r| r.episodes))
+                    .collect();
             firsts.sort_by_key(|f| f.unwrap_or(usize::MAX));
             let n = firsts.len();
             let median = match n {
@@ -683,10 +685,11 @@ pub fn team_size_figure(points: &[TeamSizePoint]) -> Result<String, PlotError> {
                     points
                         .iter()
                         .map(|p| {
+                            let top = largest(p);
                             let xs: Vec<f64> = p
                                 .rows
                                 .iter()
-                                .filter(|r| r.module == m && r.episodes == largest(p))
+                                .filter(|r| r.module == m && r.episodes == top)
                                 .map(|r| value(r, p.robots))
                                 .collect();
                             let (mean, lo, hi) = mean_ci95(&xs);

@@ -110,4 +110,15 @@ impl Zones {
     pub fn pads(&self, z: ZoneId) -> &[PadId] {
         &self.pads[z.index()]
     }
+
+    /// Zone `z`'s shape, as a zone-local learner sees it: its robots and its charging pads.
+    pub fn shape(&self, z: ZoneId) -> (usize, usize) {
+        (self.robots(z).len(), self.pads(z).len())
+    }
+
+    /// The first zone whose shape differs from zone 0's, if any (`None`: zones of one shape).
+    pub fn unlike_first(&self) -> Option<ZoneId> {
+        let first = self.shape(ZoneId::new(0));
+        ZoneId::all(self.count()).find(|&z| self.shape(z) != first)
+    }
 }
