@@ -33,15 +33,16 @@ fn every_module_reads_the_critic_from_before_the_batch() {
         true,
     );
     let ctx = |update, fit_critic| common::credit_context(&fleet, &settings, update, fit_critic);
-    let zones = CriticSettings {
-        heads: CriticHeads::Zones,
+    let zones = |heads| CriticSettings {
+        heads,
         ..settings.critic
     };
     for (kind, critic) in [
         (CreditKind::Shared, settings.critic),
         (CreditKind::SharedTd, settings.critic),
         (CreditKind::Coma, settings.critic),
-        (CreditKind::Coma, zones),
+        (CreditKind::Coma, zones(CriticHeads::Zones)),
+        (CreditKind::Coma, zones(CriticHeads::ZonesLocal)),
     ] {
         // Two identical modules fit the first batch; on the second, one fits and one only
         // reads. If the advantages came from a critic that had seen the second batch, they

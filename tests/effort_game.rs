@@ -122,6 +122,7 @@ fn difference_rewards_are_factored_on_the_effort_game() {
                 masks: (0..4).map(|j| before.available_actions(j)).collect(),
                 probs: vec![0.5; 4 * game.n_actions()],
                 rewards: vec![reward(a)],
+                zone_rewards: Vec::new(),
                 snapshots: vec![Some(before.clone())],
                 final_env: before,
             };

@@ -395,14 +395,20 @@ fn a_zones_state_lists_its_robots_orders_and_pads_in_its_own_frame() {
     assert!(seen_orders > 50, "{seen_orders} orders seen");
 }
 
-/// COMA's zone critic gives robot i an advantage that reads robot i's zone only: the other
-/// zone's actions changed, its advantages stay as they were, to the bit, while the changed
-/// zone's move.
+/// COMA's zone critic, regressing the team's return or the zone's own, gives robot i an
+/// advantage that reads robot i's zone only: the other zone's actions changed, its advantages
+/// stay as they were, to the bit, while the changed zone's move.
 #[test]
 fn the_zone_critics_advantages_read_the_choosers_zone_only() {
+    for heads in [CriticHeads::Zones, CriticHeads::ZonesLocal] {
+        zone_critic_reads_the_choosers_zone_only(heads);
+    }
+}
+
+fn zone_critic_reads_the_choosers_zone_only(heads: CriticHeads) {
     let statics = common::statics("warehouse16-zoned");
     let mut settings = TrainSettings::new(&statics, &common::training("warehouse16-zoned"), 5);
-    settings.critic.heads = CriticHeads::Zones;
+    settings.critic.heads = heads;
     let env = WarehouseEnv::new(Arc::clone(&statics), 0);
     let fleet = ActorFleet::new(&env, 0, false, "uniform", 5);
     let batch =
@@ -459,4 +465,63 @@ fn the_zone_critics_advantages_read_the_choosers_zone_only() {
         "zone 0's own actions and state count"
     );
     assert_eq!(zone(1)(&before), zone(1)(&own), "zone 1 read zone 0");
+}
+
+/// Each zone's part of the team reward is what the world kept to that zone earns: on a floor
+/// a wall divides, zone 0's part of every step of the whole world's reward is the reward of the
+/// same step in the world kept to zone 0, and the parts sum to the whole world's reward.
+#[test]
+fn a_zones_part_of_the_reward_is_what_the_world_kept_to_it_earns() {
+    let dir = common::TempDir::new("zone-earnings");
+    let statics = common::walled_halves(&dir);
+    let mut whole = WarehouseEnv::new(Arc::clone(&statics), 5);
+    whole.reset(5);
+    let mut kept = whole.clone();
+    kept.keep_neighbourhood(0);
+    let first = |env: &WarehouseEnv| -> Vec<usize> {
+        (0..16)
+            .map(|i| env.available_actions(i).iter().next().unwrap())
+            .collect()
+    };
+    let (mut before, mut after) = ([0.0; 2], [0.0; 2]);
+    let (mut events, mut steps, mut earned) = (Vec::new(), 0, [0.0; 2]);
+    while !whole.is_done() {
+        assert!(whole.neighbourhood_earnings(&mut before));
+        let t = whole.step(&first(&whole), &mut events).unwrap();
+        let k = kept.step(&first(&kept), &mut events).unwrap();
+        whole.neighbourhood_earnings(&mut after);
+        let parts = [after[0] - before[0], after[1] - before[1]];
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()));
+        assert!(
+            close(parts[0], k.reward),
+            "step {steps}: {parts:?}, kept {}",
+            k.reward
+        );
+        assert!(
+            close(parts[0] + parts[1], t.reward),
+            "step {steps}: {parts:?}, {}",
+            t.reward
+        );
+        (earned[0], earned[1]) = (earned[0] + parts[0].abs(), earned[1] + parts[1].abs());
+        steps += 1;
+    }
+    assert!(
+        earned[0] > 1.0 && earned[1] > 1.0,
+        "both zones earned: {earned:?}"
+    );
+    // The recorder keeps the split where there is one to keep.
+    let fleet = ActorFleet::new(&whole, 0, false, "uniform", 5);
+    let batch = collect_batch(&whole, &fleet, &[(7, sample_seed(7))], false);
+    let ep = &batch.episodes[0];
+    assert_eq!(ep.zone_rewards.len(), 2 * ep.len);
+    for z in 0..2 {
+        assert_eq!(batch.zone_rewards(0, z).unwrap().len(), ep.len);
+    }
+    let one_zone = WarehouseEnv::new(common::statics("warehouse8"), 0);
+    let fleet = ActorFleet::new(&one_zone, 0, false, "uniform", 5);
+    let batch = collect_batch(&one_zone, &fleet, &[(7, sample_seed(7))], false);
+    assert!(
+        batch.episodes[0].zone_rewards.is_empty(),
+        "one zone: the team's reward"
+    );
 }

@@ -17,6 +17,12 @@
 //! action, so it moves Q(s, (u_-i, a')) alike for every a' and leaves A_i unbiased where
 //! zones do not meet. With one zone it is pymarl's critic with the state in the zone's frame.
 //!
+//! With `critic_heads = "zones-local"` the zone critic regresses its zone's own part of the
+//! team reward instead ([`MultiAgentEnv::neighbourhood_earnings`]: what the zone's robots
+//! delivered, less their energy and strandings), so the other zones' part is not in its
+//! targets at all: Q_z(s_z, u_z) is zone z's share of the team's Q, and where zones do not
+//! meet the team's Q is their sum, whose every other term cancels out of A_i.
+//!
 //! The advantage marginalises robot i's own action out:
 //!
 //!   A_i = Q(s, u)[u_i] - sum_a' pi_i(a' | tau_i) Q(s, (u_-i, a'))
@@ -51,8 +57,10 @@ pub struct Coma {
     critic: Critic,
     /// One head per robot (`critic_heads = "per-agent"`), else one shared head.
     per_agent: bool,
-    /// `critic_heads = "zones"`: the critic reads the robot's zone alone.
+    /// `critic_heads = "zones"` or `"zones-local"`: the critic reads the robot's zone alone.
     zones: Option<ZoneView>,
+    /// `critic_heads = "zones-local"`: it regresses the zone's part of the reward.
+    zone_reward: bool,
     seed: u64,
 }
 
@@ -100,7 +108,7 @@ struct Reader<'a, E> {
 impl Coma {
     /// A COMA module for environments shaped like `env`, its critic built from `settings`.
     pub fn new<E: MultiAgentEnv>(env: &E, settings: CriticSettings) -> Coma {
-        let zones = (settings.heads == CriticHeads::Zones).then(|| ZoneView::new(env));
+        let zones = settings.heads.reads_zone().then(|| ZoneView::new(env));
         let inputs = match &zones {
             None => {
                 env.state_dim() + env.obs_dim() + env.n_agents() * env.n_actions() + env.n_agents()
@@ -118,6 +126,7 @@ impl Coma {
             critic: Critic::new(inputs, outputs, settings),
             per_agent,
             zones,
+            zone_reward: settings.heads == CriticHeads::ZonesLocal,
             seed: settings.seed,
         }
     }
@@ -207,6 +216,65 @@ impl Coma {
             })
             .collect();
         Ok(Reader { batch, zone_states })
+    }
+
+    /// The rewards robot `agent`'s critic targets regress in episode `e`, per zone: the
+    /// team's, or with `zones-local` on a floor of several zones each zone's own part of it
+    /// (an error where the environment does not split its reward).
+    fn rewards_by_zone<E>(&self, batch: &Batch<E>, e: usize) -> Result<Vec<Vec<f64>>, CreditError> {
+        let ep = &batch.episodes[e];
+        match &self.zones {
+            Some(view) if self.zone_reward && view.members.len() > 1 => (0..view.members.len())
+                .map(|z| {
+                    batch
+                        .zone_rewards(e, z)
+                        .ok_or_else(|| CreditError::Unsupported {
+                            what: "COMA's zone-local critic (`critic_heads = \"zones-local\"`) \
+                               needs an environment that splits its reward by zone"
+                                .into(),
+                        })
+                })
+                .collect(),
+            _ => Ok(vec![ep.rewards.clone()]),
+        }
+    }
+
+    /// The TD(lambda) targets of every (decision, robot) of episode `e` (decision-major),
+    /// bootstrapped on `q_target`, the target network's output at each of them:
+    ///   G_t = r_t + gamma * ((1 - lambda) * Q_target(s_{t+1}, u_{t+1})[u_i(t+1)] + lambda * G_{t+1})
+    /// with r the team's reward, or with `zones-local` robot i's zone's part of it.
+    fn targets_of<E>(
+        &self,
+        batch: &Batch<E>,
+        e: usize,
+        q_target: &DMatrix<f32>,
+        gamma: f64,
+        lambda: f64,
+    ) -> Result<Vec<f64>, CreditError> {
+        let (n, len) = (batch.n_agents, batch.episodes[e].len);
+        let rewards = self.rewards_by_zone(batch, e)?;
+        let mut targets = vec![0.0; len * n];
+        for i in 0..n {
+            // The team's rewards (one list for every robot), or robot i's zone's.
+            let rewards = match rewards.len() {
+                1 => &rewards[0],
+                _ => &rewards[self.zones.as_ref().map_or(0, |v| v.place[i].0)],
+            };
+            let next_values: Vec<f64> = (0..len)
+                .map(|t| match t + 1 < len {
+                    true => {
+                        let row = self.row(batch.n_actions, i, batch.action(e, t + 1, i));
+                        q_target[(row, (t + 1) * n + i)] as f64
+                    }
+                    false => 0.0,
+                })
+                .collect();
+            let g = lambda_returns(rewards, &next_values, gamma, lambda);
+            for t in 0..len {
+                targets[t * n + i] = g[t];
+            }
+        }
+        Ok(targets)
     }
 
     /// The critic's output row holding Q[`action`] of robot `agent`: the action's row of the
@@ -307,23 +375,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
                 .flat_map(|t| (0..n).map(move |i| (e, t, i)))
                 .collect();
             let q_target = self.predict_pairs(&self.critic.target, &r, &pairs);
-            let mut ep_targets = vec![0.0; ep.len * n];
-            for i in 0..n {
-                let next_values: Vec<f64> = (0..ep.len)
-                    .map(|t| match t + 1 < ep.len {
-                        true => {
-                            let row = self.row(batch.n_actions, i, batch.action(e, t + 1, i));
-                            q_target[(row, (t + 1) * n + i)] as f64
-                        }
-                        false => 0.0,
-                    })
-                    .collect();
-                let g = lambda_returns(&ep.rewards, &next_values, ctx.gamma, ctx.lambda);
-                for t in 0..ep.len {
-                    ep_targets[t * n + i] = g[t];
-                }
-            }
-            targets.push(ep_targets);
+            targets.push(self.targets_of(batch, e, &q_target, ctx.gamma, ctx.lambda)?);
             for &(e, t, i) in &pairs {
                 if batch.mask(e, t, i).is_choice() {
                     choice_pairs.push((e, t, i));
@@ -416,6 +468,7 @@ mod tests {
             masks: vec![ActionMask::only(0).with(1); 3],
             probs: vec![0.5; 6],
             rewards: vec![0.0],
+            zone_rewards: Vec::new(),
             snapshots: vec![None],
             final_env: (),
         };
@@ -449,6 +502,7 @@ mod tests {
             masks: vec![ActionMask::only(0).with(1); 4],
             probs: vec![0.5; 8],
             rewards: vec![0.0],
+            zone_rewards: Vec::new(),
             snapshots: vec![None],
             final_env: (),
         };
@@ -478,6 +532,92 @@ mod tests {
     }
 
     #[test]
+    fn the_zone_local_critic_regresses_its_zones_part_of_the_reward_and_the_zone_critic_the_teams()
+    {
+        use crate::credit::CriticSettings;
+        use crate::rollout::{Batch, Episode};
+        // Four robots in two zones ({0, 2} and {1, 3}), three decisions; each decision's
+        // reward split between the zones, decision-major.
+        let batch = |zone1: [f64; 3]| {
+            let zone0 = [1.0, 0.0, 2.0];
+            let ep = Episode {
+                seed: 0,
+                sample_seed: 0,
+                len: 3,
+                obs: vec![0.0; 12],
+                states: vec![0.0; 4],
+                actions: vec![0; 12],
+                masks: vec![ActionMask::only(0).with(1); 12],
+                probs: vec![0.5; 24],
+                rewards: (0..3).map(|t| zone0[t] + zone1[t]).collect(),
+                zone_rewards: (0..3).flat_map(|t| [zone0[t], zone1[t]]).collect(),
+                snapshots: vec![None; 3],
+                final_env: (),
+            };
+            Batch {
+                episodes: vec![ep],
+                n_agents: 4,
+                n_actions: 2,
+                obs_dim: 1,
+                state_dim: 1,
+            }
+        };
+        let coma = |zone_reward| Coma {
+            critic: Critic::new(
+                4,
+                2,
+                CriticSettings {
+                    hidden: 4,
+                    heads: CriticHeads::Zones,
+                    lr: 1e-3,
+                    grad_clip: 1.0,
+                    value_clip: 0.2,
+                    q: crate::credit::QSettings::default(),
+                    seed: 3,
+                },
+            ),
+            per_agent: false,
+            zones: Some(ZoneView {
+                members: vec![vec![0, 2], vec![1, 3]],
+                place: vec![(0, 0), (1, 0), (0, 1), (1, 1)],
+                state_dim: Some(1),
+            }),
+            zone_reward,
+            seed: 3,
+        };
+        // Target values of zero: the targets are the rewards' returns, discounted by gamma
+        // times lambda.
+        let q = DMatrix::zeros(2, 12);
+        let targets = |zone_reward, zone1| {
+            coma(zone_reward)
+                .targets_of(&batch(zone1), 0, &q, 0.5, 1.0)
+                .unwrap()
+        };
+        let robot = |t: &[f64], i: usize| [t[i], t[4 + i], t[8 + i]];
+        let local = targets(true, [0.0, 4.0, 0.0]);
+        assert_eq!(robot(&local, 0), [1.5, 1.0, 2.0], "zone 0's own return");
+        assert_eq!(robot(&local, 2), robot(&local, 0));
+        assert_eq!(robot(&local, 1), [2.0, 4.0, 0.0], "zone 1's own return");
+        let other = targets(true, [8.0, -8.0, 8.0]);
+        assert_eq!(
+            robot(&other, 0),
+            robot(&local, 0),
+            "zone 0 read zone 1's reward"
+        );
+        assert_ne!(robot(&other, 1), robot(&local, 1));
+        let team = targets(false, [0.0, 4.0, 0.0]);
+        assert_eq!(robot(&team, 0), [3.5, 5.0, 2.0], "the team's return");
+        assert_eq!(robot(&team, 1), robot(&team, 0));
+        // An episode that did not record the split is refused, not read as the team's.
+        let mut unsplit = batch([0.0; 3]);
+        unsplit.episodes[0].zone_rewards.clear();
+        let err = coma(true)
+            .targets_of(&unsplit, 0, &q, 0.5, 1.0)
+            .unwrap_err();
+        assert!(err.to_string().contains("zones-local"), "{err}");
+    }
+
+    #[test]
     fn per_agent_heads_give_each_robot_its_own_rows_of_the_critic() {
         use crate::credit::CriticSettings;
         use crate::effort::EffortGame;
@@ -502,6 +642,7 @@ mod tests {
             masks: vec![ActionMask::only(0).with(1); 2],
             probs: vec![0.5; 4],
             rewards: vec![1.0],
+            zone_rewards: Vec::new(),
             snapshots: vec![None],
             final_env: game.clone(),
         };
@@ -551,6 +692,7 @@ mod tests {
             masks: vec![ActionMask::only(0).with(1); 2 * len],
             probs: vec![0.5; 4 * len],
             rewards: vec![1.0; len],
+            zone_rewards: Vec::new(),
             snapshots: vec![None; len],
             final_env: game.clone(),
         };

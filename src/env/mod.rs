@@ -160,6 +160,15 @@ pub trait MultiAgentEnv: Clone + Send + Sync {
         let _ = n;
         out.copy_from_slice(state);
     }
+    /// Writes into `out` (length [`MultiAgentEnv::neighbourhoods`]) what each neighbourhood's
+    /// agents have earned of the team reward since the episode began, and returns `true`,
+    /// where the team reward is a sum of the agents' own parts (the warehouse's: each robot's
+    /// deliveries, its energy and its stranding); the parts of a step then sum to its reward.
+    /// `false`, and `out` untouched, where it is not: the default.
+    fn neighbourhood_earnings(&self, out: &mut [f64]) -> bool {
+        let _ = out;
+        false
+    }
     /// Takes every agent outside neighbourhood `n` out of the environment: they act no
     /// more and earn nothing, so the team reward from here on is the neighbourhood's (for
     /// a counterfactual branch that re-simulates one neighbourhood). A no-op with one

@@ -399,6 +399,22 @@ impl MultiAgentEnv for WarehouseEnv {
         out[at + 2] = state[team + 2];
     }
 
+    /// Each zone's robots' deliveries times the order value, less their energy times its
+    /// cost and their strandings times the penalty: the terms of the team reward, robot by
+    /// robot, summed by home zone.
+    fn neighbourhood_earnings(&self, out: &mut [f64]) -> bool {
+        let r = &self.world.config().reward;
+        let zones = &self.world.statics().zones;
+        out.iter_mut().for_each(|v| *v = 0.0);
+        for robot in self.world.robots() {
+            let t = &robot.tally;
+            out[zones.home(robot.id).index()] += t.deliveries as f64 * r.order_value
+                - t.energy * r.energy_cost
+                - t.stranded_at_s.map_or(0.0, |_| r.stranded_penalty);
+        }
+        true
+    }
+
     /// [`World::keep_zone`].
     fn keep_neighbourhood(&mut self, n: usize) {
         if self.neighbourhoods() > 1 {

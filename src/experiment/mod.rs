@@ -24,8 +24,8 @@ use crate::error::ScenarioError;
 use crate::scenario::bundled;
 use crate::scenario::limits::{self, MAX_TRAINING_EPISODES};
 use crate::scenario::{
-    CreditKind, CriticHeads, EffortConfig, Override, RangeViolation, ScalingConfig, Scenario,
-    ScenarioConfig, Source, apply_override, find, parse_toml, read,
+    CreditKind, EffortConfig, Override, RangeViolation, ScalingConfig, Scenario, ScenarioConfig,
+    Source, apply_override, find, parse_toml, read,
 };
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -111,13 +111,13 @@ impl Experiment {
         }
     }
 
-    /// COMA's zone critic (`critic_heads = "zones"`) reads one zone's state, so every zone
+    /// COMA's zone critic (`critic_heads = "zones"` or `"zones-local"`) reads one zone's state, so every zone
     /// must hold as many robots and charging pads: refused at load, before any training,
     /// where COMA trains with it on a floor whose zones differ.
     fn check_zone_critic(&self) -> Result<(), ScenarioError> {
         let t = &self.training;
         let zone_critic = t.credit.contains(&CreditKind::Coma)
-            && t.for_module(CreditKind::Coma).critic_heads == CriticHeads::Zones;
+            && t.for_module(CreditKind::Coma).critic_heads.reads_zone();
         if !zone_critic {
             return Ok(());
         }

@@ -28,6 +28,10 @@ pub struct Episode<E> {
     pub probs: Vec<f32>,
     /// The shared team reward of each decision.
     pub rewards: Vec<f64>,
+    /// `len x neighbourhoods`: each neighbourhood's part of each decision's reward, where the
+    /// environment has more than one and splits the reward between them
+    /// ([`MultiAgentEnv::neighbourhood_earnings`]); empty elsewhere.
+    pub zone_rewards: Vec<f64>,
     /// The environment before each decision's actions, where a module asked for snapshots
     /// and some agent had a choice; `None` elsewhere.
     pub snapshots: Vec<Option<E>>,
@@ -106,6 +110,21 @@ impl<E> Batch<E> {
             .filter(|&(e, t, i)| self.mask(e, t, i).is_choice())
     }
 
+    /// Neighbourhood `n`'s part of each decision's reward in episode `e`, where the episode
+    /// recorded the split ([`Episode::zone_rewards`]).
+    pub fn zone_rewards(&self, e: usize, n: usize) -> Option<Vec<f64>> {
+        let ep = &self.episodes[e];
+        if ep.zone_rewards.is_empty() || ep.len == 0 {
+            return None;
+        }
+        let zones = ep.zone_rewards.len() / ep.len;
+        (n < zones).then(|| {
+            (0..ep.len)
+                .map(|t| ep.zone_rewards[t * zones + n])
+                .collect()
+        })
+    }
+
     /// Number of (decision, agent) pairs where the agent had a real choice.
     pub fn choice_count(&self) -> usize {
         self.episodes
@@ -120,6 +139,10 @@ pub struct EpisodeRecorder<E> {
     episode: Episode<E>,
     keep_snapshots: bool,
     state: Vec<f32>,
+    /// Each neighbourhood's earnings before the current decision and after its step, where
+    /// the environment splits its reward between more than one; empty elsewhere.
+    earned_before: Vec<f64>,
+    earned_after: Vec<f64>,
     /// The observations of the agents without a choice at the current decision (the policy
     /// writes only the choosers').
     forced_obs: Vec<f32>,
@@ -129,6 +152,10 @@ impl<E: MultiAgentEnv> EpisodeRecorder<E> {
     /// A recorder for the episode of world seed `seed` and dice `sample_seed` of `env`;
     /// `keep_snapshots` keeps the environment before every decision where some agent chose.
     pub fn new(env: &E, seed: u64, sample_seed: u64, keep_snapshots: bool) -> Self {
+        let mut earned = vec![0.0; env.neighbourhoods()];
+        if earned.len() < 2 || !env.neighbourhood_earnings(&mut earned) {
+            earned.clear();
+        }
         Self {
             episode: Episode {
                 seed,
@@ -140,11 +167,14 @@ impl<E: MultiAgentEnv> EpisodeRecorder<E> {
                 masks: Vec::new(),
                 probs: Vec::new(),
                 rewards: Vec::new(),
+                zone_rewards: Vec::new(),
                 snapshots: Vec::new(),
                 final_env: env.clone(),
             },
             keep_snapshots,
             state: vec![0.0; env.state_dim()],
+            earned_after: earned.clone(),
+            earned_before: earned,
             forced_obs: vec![0.0; env.n_agents() * env.obs_dim()],
         }
     }
@@ -163,6 +193,9 @@ impl<E: MultiAgentEnv> Observer<E> for EpisodeRecorder<E> {
     fn before_decision(&mut self, env: &E, decision: &Decision) {
         env.global_state(&mut self.state);
         self.episode.states.extend_from_slice(&self.state);
+        if !self.earned_before.is_empty() {
+            env.neighbourhood_earnings(&mut self.earned_before);
+        }
         let d = env.obs_dim();
         for (i, mask) in decision.masks.iter().enumerate() {
             if !mask.is_choice() {
@@ -194,6 +227,12 @@ impl<E: MultiAgentEnv> Observer<E> for EpisodeRecorder<E> {
         ep.actions.extend_from_slice(&decision.actions);
         ep.masks.extend_from_slice(&decision.masks);
         ep.rewards.push(t.reward);
+        if !self.earned_after.is_empty() {
+            env.neighbourhood_earnings(&mut self.earned_after);
+            let parts = self.earned_after.iter().zip(&self.earned_before);
+            ep.zone_rewards
+                .extend(parts.map(|(after, before)| after - before));
+        }
         ep.len += 1;
         if env.is_done() {
             // The final state, for bootstrapping critics, and the environment at the end.

@@ -301,6 +301,17 @@ pub enum CriticHeads {
     /// frame, the robot's observation, its zone-mates' actions and its place in the zone, so
     /// the critic's input is a zone's whatever the fleet (needs zones of one shape).
     Zones,
+    /// As `Zones`, regressing the zone's own part of the team reward (what its robots earned
+    /// and spent) instead of the whole team's: the other zones' part, which no critic of one
+    /// zone can explain, is left out of its targets.
+    ZonesLocal,
+}
+
+impl CriticHeads {
+    /// The critic reads the robot's zone alone (`zones` or `zones-local`).
+    pub fn reads_zone(self) -> bool {
+        matches!(self, CriticHeads::Zones | CriticHeads::ZonesLocal)
+    }
 }
 
 /// What a counterfactual episode simulates: a branch of the re-simulating modules
