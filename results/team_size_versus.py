@@ -1,6 +1,9 @@
 """COMA and the difference reward against shared-td, the difference reward against shared,
 COMA with the zone critic (`coma-zones`, coma_zones/) against COMA (pymarl's critic) and
-shared-td, and COMA against VDN, IPPO and Shapley-Q (baselines/), on the zoned team-size
+shared-td, COMA with the zone critic of the zone's own reward (`coma-local`, coma_local/)
+against COMA, the zone critic, shared-td, shared and shared-td with the zone's own reward
+(`shared-td-local`, shared_local/, which is also tested against shared-td), and COMA against
+VDN, IPPO and Shapley-Q (baselines/), on the zoned team-size
 study's CSVs: one-sided exact permutation tests
 (fewer freeloaders, more orders per hour) at every size where both modules ran,
 Holm-Bonferroni adjusted over all the comparisons. Run from the repository root:
@@ -16,7 +19,7 @@ SCENARIOS = ["warehouse8", "warehouse16-zoned", "warehouse32-zoned", "warehouse6
 def column(path, module, field):
     if not os.path.exists(path):
         return []
-    module = "coma" if module == "coma-zones" else module
+    module = {"coma-zones": "coma", "coma-local": "coma", "shared-td-local": "shared-td"}.get(module, module)
     return [float(r[field]) for r in csv.DictReader(open(path)) if r["module"] == module]
 
 def p_greater(a, b):
@@ -34,17 +37,22 @@ def p_greater(a, b):
 
 def runs(scenario, module):
     """The study's CSV of `module` on `scenario`: the difference reward's branches are
-    zone-scoped and coma-zones's critic reads one zone, so their runs are studies of their own
-    (difference_zone/, coma_zones/); VDN, IPPO and Shapley-Q ran later, beside `shared`'s runs
-    again (baselines/)."""
-    own = {"difference": "/difference_zone", "coma-zones": "/coma_zones", "vdn": "/baselines",
+    zone-scoped and the critics of coma-zones, coma-local and shared-td-local read one zone,
+    so their runs are studies of their own (difference_zone/, coma_zones/, coma_local/,
+    shared_local/); VDN, IPPO and Shapley-Q ran later, beside `shared`'s runs again
+    (baselines/)."""
+    own = {"difference": "/difference_zone", "coma-zones": "/coma_zones",
+           "coma-local": "/coma_local", "shared-td-local": "/shared_local", "vdn": "/baselines",
            "ippo": "/baselines", "shapley-q": "/baselines"}
     return f"results/team_size_zoned{own.get(module, '')}/scaling_{scenario}.csv"
 
 tests = []
 for better, worse in (("coma", "shared-td"), ("difference", "shared-td"), ("difference", "shared"),
                       ("coma-zones", "coma"), ("coma-zones", "shared-td"), ("coma", "vdn"),
-                      ("coma", "ippo"), ("coma", "shapley-q")):
+                      ("coma", "ippo"), ("coma", "shapley-q"), ("coma-local", "coma"),
+                      ("coma-local", "coma-zones"), ("coma-local", "shared-td"),
+                      ("coma-local", "shared"), ("coma-local", "shared-td-local"),
+                      ("shared-td-local", "shared-td")):
     for scenario in SCENARIOS:
         b_f, w_f = column(runs(scenario, better), better, "freeloaders"), column(runs(scenario, worse), worse, "freeloaders")
         b_o, w_o = column(runs(scenario, better), better, "orders_per_hour"), column(runs(scenario, worse), worse, "orders_per_hour")

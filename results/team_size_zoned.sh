@@ -7,6 +7,8 @@
 # FLEETCREDIT names the binary (default target/release/fleetcredit), SIZES the scenarios,
 # MODULES the modules; MAIN=0 leaves out that study, DIFFERENCE=0 the difference reward's
 # below (DIFFERENCE_SIZES its scenarios), COMA_ZONES=0 COMA's with the zone critic (COMA_ZONES_SIZES),
+# COMA_LOCAL=0 COMA's with the zone critic of the zone's own reward (COMA_LOCAL_SIZES),
+# SHARED_LOCAL=0 shared-td's with each zone's own reward and value (SHARED_LOCAL_SIZES),
 # BASELINES=0 VDN's, IPPO's and Shapley-Q's (BASELINES_SIZES), EPISODES=0 the study of episodes
 # to a good fleet (EPISODES_SIZES, EPISODES_MODULES).
 set -euo pipefail
@@ -15,6 +17,8 @@ SIZES=${SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,wareho
 DIFFERENCE_SIZES=${DIFFERENCE_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64}
 MODULES=${MODULES:-shared,shared-td,coma,mappo,qmix}
 COMA_ZONES_SIZES=${COMA_ZONES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128,warehouse256}
+COMA_LOCAL_SIZES=${COMA_LOCAL_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128,warehouse256}
+SHARED_LOCAL_SIZES=${SHARED_LOCAL_SIZES:-$COMA_LOCAL_SIZES}
 BASELINES_SIZES=${BASELINES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128}
 EPISODES_SIZES=${EPISODES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64}
 EPISODES_MODULES=${EPISODES_MODULES:-shared,shared-td,coma,mappo}
@@ -45,6 +49,16 @@ fi
 # beside the main one's COMA (pymarl's critic reads the whole fleet).
 if [ "${COMA_ZONES:-1}" = 1 ]; then
   study $OUT/coma_zones "$COMA_ZONES_SIZES" coma 80 --set 'training.critic_heads="zones"'
+fi
+# COMA with the zone critic regressing its zone's own part of the team reward
+# (`training.critic_heads = "zones-local"`), the same seeds, budget and evaluation.
+if [ "${COMA_LOCAL:-1}" = 1 ]; then
+  study $OUT/coma_local "$COMA_LOCAL_SIZES" coma 80 --set 'training.critic_heads="zones-local"'
+fi
+# Its control: shared-td with the same zone's reward and no per-robot credit within the zone
+# (`zones-local` for shared-td: each zone's return less a value of the zone's state).
+if [ "${SHARED_LOCAL:-1}" = 1 ]; then
+  study $OUT/shared_local "$SHARED_LOCAL_SIZES" shared-td 80 --set 'training.critic_heads="zones-local"'
 fi
 # VDN, IPPO and Shapley-Q, the same seeds, budget and evaluation, beside shared's runs again
 # (the same rows as the main study's: copy them into baselines/ to skip them), to 128 robots.

@@ -621,7 +621,19 @@ fn the_zone_critic_on_zones_of_different_shapes_is_refused_at_load() {
         common::error_starts(&err, "--set training.modules.coma.critic_heads"),
         "{err}"
     );
-    // Without COMA the setting is read by no module, and the run goes ahead.
+    // `shared-td` reads a zone with `zones-local`, and its own table's key is named.
+    let err = common::fails(&with(&[
+        "--credit",
+        "shared,shared-td",
+        "--set",
+        "training.modules.shared-td.critic_heads=\"zones-local\"",
+    ]));
+    assert!(
+        common::error_starts(&err, "--set training.modules.shared-td.critic_heads")
+            && err.contains("shared-td's zone critic"),
+        "{err}"
+    );
+    // Without COMA `zones` is read by no module, and the run goes ahead.
     let out = common::fleetcredit(&with(&[
         "--credit",
         "shared",

@@ -43,6 +43,7 @@ fn every_module_reads_the_critic_from_before_the_batch() {
         (CreditKind::Coma, settings.critic),
         (CreditKind::Coma, zones(CriticHeads::Zones)),
         (CreditKind::Coma, zones(CriticHeads::ZonesLocal)),
+        (CreditKind::SharedTd, zones(CriticHeads::ZonesLocal)),
     ] {
         // Two identical modules fit the first batch; on the second, one fits and one only
         // reads. If the advantages came from a critic that had seen the second batch, they

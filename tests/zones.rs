@@ -525,3 +525,72 @@ fn a_zones_part_of_the_reward_is_what_the_world_kept_to_it_earns() {
         "one zone: the team's reward"
     );
 }
+
+/// `shared-td` with `critic_heads = "zones-local"` makes each zone a team of its own: every
+/// robot of a zone that chooses at a decision gets the zone's one signal, and the other zone's
+/// reward and robots' state blocks changed leave it as it was, to the bit, while the changed
+/// zone's moves.
+#[test]
+fn the_zone_local_shared_signal_is_each_zones_own_return_less_its_value() {
+    let statics = common::statics("warehouse16-zoned");
+    let mut settings = TrainSettings::new(&statics, &common::training("warehouse16-zoned"), 5);
+    settings.critic.heads = CriticHeads::ZonesLocal;
+    let env = WarehouseEnv::new(Arc::clone(&statics), 0);
+    let fleet = ActorFleet::new(&env, 0, false, "uniform", 5);
+    let batch =
+        |seeds: [u64; 2]| collect_batch(&env, &fleet, &seeds.map(|s| (s, sample_seed(s))), false);
+    let ctx = |update, fit_critic| common::credit_context(&fleet, &settings, update, fit_critic);
+    let (_, _, per_robot) = zone_state_shape(&statics, &env);
+    let state_dim = env.state_dim();
+    let mut module = credit::build(CreditKind::SharedTd, &env, settings.critic);
+    module.advantages(&batch([31, 32]), &ctx(0, true)).unwrap();
+    let original = batch([33, 34]);
+    let before = module.advantages(&original, &ctx(1, false)).unwrap();
+    // Zone 1's (robots 8..16) reward raised and its robots' positions and batteries moved.
+    let mut changed = batch([33, 34]);
+    for ep in &mut changed.episodes {
+        for t in 0..ep.len {
+            ep.rewards[t] += 1.0;
+            ep.zone_rewards[t * 2 + 1] += 1.0;
+            for i in 8..16 {
+                let block = t * state_dim + i * per_robot;
+                for v in &mut ep.states[block..block + 3] {
+                    *v = 1.0 - *v;
+                }
+            }
+        }
+    }
+    let after = module.advantages(&changed, &ctx(1, false)).unwrap();
+    let zone = |adv: &Vec<Vec<f32>>, z: usize| -> Vec<f32> {
+        (adv.iter())
+            .flat_map(|ep| {
+                ep.chunks(16)
+                    .flat_map(move |d| d[8 * z..8 * (z + 1)].to_vec())
+            })
+            .collect()
+    };
+    assert_eq!(zone(&before, 0), zone(&after, 0), "zone 0 read zone 1");
+    assert_ne!(
+        zone(&before, 1),
+        zone(&after, 1),
+        "zone 1's own reward and state count"
+    );
+    // One signal per zone and decision, for every robot of the zone that chose.
+    let (mut differ, mut signals) = (false, 0);
+    for (e, adv) in before.iter().enumerate() {
+        for (t, d) in adv.chunks(16).enumerate() {
+            let mut of_zone = [None; 2];
+            for i in (0..16).filter(|&i| original.mask(e, t, i).is_choice()) {
+                let a = d[i];
+                let seen = of_zone[i / 8].get_or_insert(a);
+                assert_eq!(*seen, a, "episode {e} decision {t} robot {i}");
+                signals += usize::from(a != 0.0);
+            }
+            differ |= matches!(of_zone, [Some(a), Some(b)] if a != b);
+        }
+    }
+    assert!(
+        signals > 0 && differ,
+        "a signal per zone: {signals} nonzero, zones differ: {differ}"
+    );
+}

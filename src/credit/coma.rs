@@ -33,6 +33,7 @@
 //!   G_t = r_t + gamma * ((1 - lambda) * Q_target(s_{t+1}, u_{t+1})[u_i(t+1)] + lambda * G_{t+1}).
 
 use super::critic::{CRITIC_STEPS, Critic, MINIBATCH, lambda_returns};
+use super::zones::ZoneView;
 use super::{
     Advantages, CreditContext, CreditError, CreditKind, CreditModule, CriticHeads, CriticSettings,
 };
@@ -64,40 +65,6 @@ pub struct Coma {
     seed: u64,
 }
 
-/// The robots by zone, for a critic that reads one zone.
-struct ZoneView {
-    /// Each zone's robots, in id order.
-    members: Vec<Vec<usize>>,
-    /// Each robot's zone and place in its zone's list.
-    place: Vec<(usize, usize)>,
-    /// Length of a zone's state; `None` when the zones differ in shape (robots or pads:
-    /// [`MultiAgentEnv::neighbourhood_state_dim`]).
-    state_dim: Option<usize>,
-}
-
-impl ZoneView {
-    fn new<E: MultiAgentEnv>(env: &E) -> ZoneView {
-        let mut members = vec![Vec::new(); env.neighbourhoods()];
-        let place = (0..env.n_agents())
-            .map(|i| {
-                let z = env.neighbourhood(i);
-                members[z].push(i);
-                (z, members[z].len() - 1)
-            })
-            .collect();
-        ZoneView {
-            members,
-            place,
-            state_dim: env.neighbourhood_state_dim(),
-        }
-    }
-
-    /// Robots per zone.
-    fn robots(&self) -> usize {
-        self.members.first().map_or(0, Vec::len)
-    }
-}
-
 /// What the critic's inputs are read from: the batch and, for a zone critic, every zone's
 /// state before each decision of each episode (`zone_states[e][(t * zones + z) * dim..]`).
 struct Reader<'a, E> {
@@ -108,7 +75,10 @@ struct Reader<'a, E> {
 impl Coma {
     /// A COMA module for environments shaped like `env`, its critic built from `settings`.
     pub fn new<E: MultiAgentEnv>(env: &E, settings: CriticSettings) -> Coma {
-        let zones = settings.heads.reads_zone().then(|| ZoneView::new(env));
+        let zones = settings
+            .heads
+            .reads_zone(CreditKind::Coma)
+            .then(|| ZoneView::new(env));
         let inputs = match &zones {
             None => {
                 env.state_dim() + env.obs_dim() + env.n_agents() * env.n_actions() + env.n_agents()
@@ -184,58 +154,19 @@ impl Coma {
         &self,
         batch: &'a Batch<E>,
     ) -> Result<Reader<'a, E>, CreditError> {
-        let Some(view) = &self.zones else {
-            return Ok(Reader {
-                batch,
-                zone_states: Vec::new(),
-            });
+        let zone_states = match &self.zones {
+            None => Vec::new(),
+            Some(view) => view.states(batch, false)?,
         };
-        let zd = view.state_dim.ok_or_else(|| CreditError::Unsupported {
-            what: "COMA's zone critic (`critic_heads = \"zones\"`) needs zones of one shape \
-                   (as many robots and charging pads in each)"
-                .into(),
-        })?;
-        let zones = view.members.len();
-        let zone_states = batch
-            .episodes
-            .iter()
-            .enumerate()
-            .map(|(e, ep)| {
-                let mut out = vec![0.0; ep.len * zones * zd];
-                for t in 0..ep.len {
-                    for z in 0..zones {
-                        let at = (t * zones + z) * zd;
-                        ep.final_env.neighbourhood_state(
-                            batch.state(e, t),
-                            z,
-                            &mut out[at..at + zd],
-                        );
-                    }
-                }
-                out
-            })
-            .collect();
         Ok(Reader { batch, zone_states })
     }
 
-    /// The rewards robot `agent`'s critic targets regress in episode `e`, per zone: the
-    /// team's, or with `zones-local` on a floor of several zones each zone's own part of it
-    /// (an error where the environment does not split its reward).
+    /// The rewards the critic's targets regress in episode `e`, per zone: the team's (one
+    /// list), or with `zones-local` each zone's own part of it.
     fn rewards_by_zone<E>(&self, batch: &Batch<E>, e: usize) -> Result<Vec<Vec<f64>>, CreditError> {
-        let ep = &batch.episodes[e];
         match &self.zones {
-            Some(view) if self.zone_reward && view.members.len() > 1 => (0..view.members.len())
-                .map(|z| {
-                    batch
-                        .zone_rewards(e, z)
-                        .ok_or_else(|| CreditError::Unsupported {
-                            what: "COMA's zone-local critic (`critic_heads = \"zones-local\"`) \
-                               needs an environment that splits its reward by zone"
-                                .into(),
-                        })
-                })
-                .collect(),
-            _ => Ok(vec![ep.rewards.clone()]),
+            Some(view) if self.zone_reward => view.rewards(batch, e),
+            _ => Ok(vec![batch.episodes[e].rewards.clone()]),
         }
     }
 
@@ -258,7 +189,7 @@ impl Coma {
             // The team's rewards (one list for every robot), or robot i's zone's.
             let rewards = match rewards.len() {
                 1 => &rewards[0],
-                _ => &rewards[self.zones.as_ref().map_or(0, |v| v.place[i].0)],
+                _ => &rewards[self.zones.as_ref().map_or(0, |v| v.zone_of(i))],
             };
             let next_values: Vec<f64> = (0..len)
                 .map(|t| match t + 1 < len {

@@ -14,6 +14,7 @@ mod resimulated;
 mod shapley_q;
 mod shared;
 mod value;
+mod zones;
 
 pub use crate::scenario::{CreditKind, CriticHeads};
 pub use coma::Coma;

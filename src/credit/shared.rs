@@ -12,9 +12,22 @@
 //! and since the global state shows each robot's phase, the value critic then does part of
 //! the credit assignment itself: it is the sensitivity check on how much of the gap between
 //! `shared` and the counterfactual modules a TD critic closes.
+//!
+//! With `critic_heads = "zones-local"` on a zoned floor each zone is a team of its own: the
+//! value critic reads a zone's state in its own frame and regresses the zone's own part of the
+//! team reward ([`crate::env::MultiAgentEnv::neighbourhood_earnings`]), and robot i's signal
+//! is its zone's return less its zone's value,
+//!
+//!   A_i(t) = G_z(t) - V(s_z(t)),   z robot i's zone,
+//!
+//! one network for every zone. It is the control for COMA's zone-local critic: the same
+//! zone's reward, with no per-robot credit within the zone.
 
 use super::critic::{Critic, lambda_returns};
-use super::{Advantages, CreditContext, CreditError, CreditKind, CreditModule, CriticSettings};
+use super::zones::ZoneView;
+use super::{
+    Advantages, CreditContext, CreditError, CreditKind, CreditModule, CriticHeads, CriticSettings,
+};
 use crate::env::MultiAgentEnv;
 use crate::rollout::Batch;
 use nalgebra::DMatrix;
@@ -24,15 +37,75 @@ pub struct Shared {
     critic: Critic,
     /// Use the TD(lambda) return of the context instead of the Monte Carlo team return.
     td: bool,
+    /// `critic_heads = "zones-local"`: every zone's return with its own value.
+    zones: Option<ZoneView>,
 }
 
 impl Shared {
     /// `shared` (Monte Carlo team return) or, with `td`, `shared-td`.
+    /// With `critic_heads = "zones-local"`, each zone's return and value.
     pub fn new<E: MultiAgentEnv>(env: &E, settings: CriticSettings, td: bool) -> Shared {
+        let zones = (settings.heads == CriticHeads::ZonesLocal).then(|| ZoneView::new(env));
+        let inputs = match &zones {
+            None => env.state_dim(),
+            Some(view) => view.state_dim.unwrap_or(0),
+        };
         Shared {
-            critic: Critic::new(env.state_dim(), 1, settings),
+            critic: Critic::new(inputs, 1, settings),
             td,
+            zones,
         }
+    }
+
+    /// The zone-local signal: every zone's TD(lambda) (or Monte Carlo) return of its own
+    /// reward less its value, for each of its robots with a choice; the critic fits every
+    /// zone's returns.
+    fn zone_advantages<E: MultiAgentEnv>(
+        &mut self,
+        view: &ZoneView,
+        batch: &Batch<E>,
+        ctx: &CreditContext,
+    ) -> Result<Advantages, CreditError> {
+        let (n, zones, zd) = (batch.n_agents, view.count(), view.state_len()?);
+        let states = view.states(batch, true)?;
+        let lambda = if self.td { ctx.lambda } else { 1.0 };
+        let (mut all_states, mut all_targets) = (Vec::new(), Vec::new());
+        let mut advantages = Vec::with_capacity(batch.episodes.len());
+        for (e, ep) in batch.episodes.iter().enumerate() {
+            // V(s_z(0..T)) of every zone, column t * zones + z, from the target network when
+            // fitting (the critic before this update), else the critic as trained.
+            let critic = match ctx.fit_critic {
+                true => &self.critic.target,
+                false => &self.critic.net,
+            };
+            let x = DMatrix::from_column_slice(zd, (ep.len + 1) * zones, &states[e]);
+            let v = self.critic.predict(critic, x);
+            let rewards = view.rewards(batch, e)?;
+            let mut adv = vec![0.0f32; ep.len * n];
+            let mut targets = vec![0.0; ep.len * zones];
+            for (z, members) in view.members.iter().enumerate() {
+                let values: Vec<f64> = (0..=ep.len).map(|t| v[t * zones + z] as f64).collect();
+                let returns = lambda_returns(&rewards[z], &values[1..], ctx.gamma, lambda);
+                for t in 0..ep.len {
+                    targets[t * zones + z] = returns[t];
+                    let a = (returns[t] - values[t]) as f32;
+                    for &i in members {
+                        if batch.mask(e, t, i).is_choice() {
+                            adv[t * n + i] = a;
+                        }
+                    }
+                }
+            }
+            advantages.push(adv);
+            all_states.extend_from_slice(&states[e][..ep.len * zones * zd]);
+            all_targets.extend(targets);
+        }
+        if ctx.fit_critic {
+            let x = DMatrix::from_column_slice(zd, all_targets.len(), &all_states);
+            let outputs = vec![0; all_targets.len()];
+            self.critic.fit(&x, &outputs, &all_targets, ctx.update)?;
+        }
+        Ok(advantages)
     }
 }
 
@@ -50,6 +123,12 @@ impl<E: MultiAgentEnv> CreditModule<E> for Shared {
     }
 
     fn critic_live_units(&self, batch: &Batch<E>) -> Option<Vec<usize>> {
+        if let Some(view) = &self.zones {
+            let zd = view.state_len().ok()?;
+            let states: Vec<f32> = view.states(batch, false).ok()?.concat();
+            let x = DMatrix::from_column_slice(zd, states.len() / zd.max(1), &states);
+            return Some(self.critic.net.live_units(x));
+        }
         let states: Vec<f32> = batch
             .episodes
             .iter()
@@ -67,6 +146,11 @@ impl<E: MultiAgentEnv> CreditModule<E> for Shared {
     ) -> Result<Advantages, CreditError> {
         if ctx.fit_critic {
             self.critic.refresh_target();
+        }
+        if let Some(view) = self.zones.take() {
+            let advantages = self.zone_advantages(&view, batch, ctx);
+            self.zones = Some(view);
+            return finite(advantages?);
         }
         let n = batch.n_agents;
         let mut all_states = Vec::new();
@@ -104,11 +188,16 @@ impl<E: MultiAgentEnv> CreditModule<E> for Shared {
         if ctx.fit_critic {
             self.critic.fit(&x, &outputs, &all_targets, ctx.update)?;
         }
-        if advantages.iter().flatten().any(|a| !a.is_finite()) {
-            return Err(CreditError::NonFinite {
-                what: "shared advantage".into(),
-            });
-        }
-        Ok(advantages)
+        finite(advantages)
     }
+}
+
+/// `advantages`, or an error if one is not finite.
+fn finite(advantages: Advantages) -> Result<Advantages, CreditError> {
+    if advantages.iter().flatten().any(|a| !a.is_finite()) {
+        return Err(CreditError::NonFinite {
+            what: "shared advantage".into(),
+        });
+    }
+    Ok(advantages)
 }

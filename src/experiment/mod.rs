@@ -111,33 +111,37 @@ impl Experiment {
         }
     }
 
-    /// COMA's zone critic (`critic_heads = "zones"` or `"zones-local"`) reads one zone's state, so every zone
-    /// must hold as many robots and charging pads: refused at load, before any training,
-    /// where COMA trains with it on a floor whose zones differ.
+    /// A zone critic (COMA's with `critic_heads = "zones"` or `"zones-local"`, `shared`'s and
+    /// `shared-td`'s with `"zones-local"`) reads one zone's state, so every zone must hold as
+    /// many robots and charging pads: refused at load, before any training, where a module
+    /// trains with one on a floor whose zones differ.
     fn check_zone_critic(&self) -> Result<(), ScenarioError> {
         let t = &self.training;
-        let zone_critic = t.credit.contains(&CreditKind::Coma)
-            && t.for_module(CreditKind::Coma).critic_heads.reads_zone();
-        if !zone_critic {
+        let Some(&kind) = (t.credit.iter()).find(|&&k| t.for_module(k).critic_heads.reads_zone(k))
+        else {
             return Ok(());
-        }
+        };
         let zones = crate::sim::Zones::new(&self.scenario);
         match zones.unlike_first() {
             None => Ok(()),
             Some(z) => {
                 let (r0, p0) = zones.shape(crate::sim::ZoneId::new(0));
                 let (r, p) = zones.shape(z);
-                // The key that asked for the zone critic: COMA's own table's, else the one
-                // every module reads.
-                let own = t.modules.get(&CreditKind::Coma);
-                let field = match own.and_then(|m| m.critic_heads) {
-                    Some(_) => "training.modules.coma.critic_heads",
-                    None => "training.critic_heads",
+                // The key that asked for the zone critic: the module's own table's, else the
+                // one every module reads.
+                let own = t.modules.get(&kind).and_then(|m| m.critic_heads);
+                let field = match own {
+                    Some(_) => format!("training.modules.{kind}.critic_heads"),
+                    None => "training.critic_heads".to_string(),
+                };
+                let who = match kind {
+                    CreditKind::Coma => "COMA's zone critic".to_string(),
+                    _ => format!("{kind}'s zone critic"),
                 };
                 Err(self.error(
-                    field,
+                    &field,
                     format!(
-                        "COMA's zone critic needs zones of one shape, but in {} zone 0 holds {r0} robots and {p0} charging pads and zone {z} holds {r} robots and {p} pads",
+                        "{who} needs zones of one shape, but in {} zone 0 holds {r0} robots and {p0} charging pads and zone {z} holds {r} robots and {p} pads",
                         self.scenario.config.name
                     ),
                 ))

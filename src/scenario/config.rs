@@ -303,14 +303,21 @@ pub enum CriticHeads {
     Zones,
     /// As `Zones`, regressing the zone's own part of the team reward (what its robots earned
     /// and spent) instead of the whole team's: the other zones' part, which no critic of one
-    /// zone can explain, is left out of its targets.
+    /// zone can explain, is left out of its targets. `shared` and `shared-td` read it too:
+    /// each zone's return less a value of the zone's state, every zone a team of its own.
     ZonesLocal,
 }
 
 impl CriticHeads {
-    /// The critic reads the robot's zone alone (`zones` or `zones-local`).
-    pub fn reads_zone(self) -> bool {
-        matches!(self, CriticHeads::Zones | CriticHeads::ZonesLocal)
+    /// Module `kind`'s critic reads one zone at a time with these heads: COMA's with `zones`
+    /// or `zones-local`, `shared`'s and `shared-td`'s with `zones-local` (the other heads are
+    /// COMA's alone).
+    pub fn reads_zone(self, kind: CreditKind) -> bool {
+        match kind {
+            CreditKind::Coma => matches!(self, CriticHeads::Zones | CriticHeads::ZonesLocal),
+            CreditKind::Shared | CreditKind::SharedTd => self == CriticHeads::ZonesLocal,
+            _ => false,
+        }
     }
 }
 
