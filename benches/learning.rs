@@ -22,6 +22,7 @@ fn learning(c: &mut Criterion) {
     let inputs = env.state_dim() + env.n_agents() * env.n_actions() + env.n_agents();
     let settings = CriticSettings {
         hidden: 64,
+        steps: fleetcredit::credit::critic::CRITIC_STEPS,
         heads: CriticHeads::Shared,
         lr: 1e-3,
         grad_clip: 10.0,

@@ -93,6 +93,7 @@ impl TrainSettings {
             share_actor: t.share_actor,
             critic: CriticSettings {
                 hidden: t.critic_hidden,
+                steps: t.critic_steps,
                 heads: t.critic_heads,
                 lr: t.lr_critic,
                 grad_clip: t.grad_clip,
@@ -572,6 +573,7 @@ mod tests {
             share_actor: false,
             critic: CriticSettings {
                 hidden: 4,
+                steps: crate::credit::critic::CRITIC_STEPS,
                 heads: crate::credit::CriticHeads::Shared,
                 lr: 1e-3,
                 grad_clip: 10.0,

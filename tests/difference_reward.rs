@@ -80,6 +80,7 @@ impl MultiAgentEnv for TinyGame {
 fn settings() -> CriticSettings {
     CriticSettings {
         hidden: 8,
+        steps: fleetcredit::credit::critic::CRITIC_STEPS,
         heads: CriticHeads::Shared,
         lr: 1e-3,
         grad_clip: 10.0,
@@ -223,6 +224,7 @@ fn coma_critic_learns_each_agents_own_marginal_on_the_tiny_game() {
     let fleet = ActorFleet::new(&game, 0, false, "uniform", 1);
     let settings = CriticSettings {
         hidden: 32,
+        steps: fleetcredit::credit::critic::CRITIC_STEPS,
         heads: CriticHeads::Shared,
         lr: 3e-3,
         grad_clip: 10.0,

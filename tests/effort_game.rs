@@ -139,6 +139,7 @@ fn difference_rewards_are_factored_on_the_effort_game() {
             };
             let critic = CriticSettings {
                 hidden: 4,
+                steps: fleetcredit::credit::critic::CRITIC_STEPS,
                 heads: CriticHeads::Shared,
                 lr: 1e-3,
                 grad_clip: 1.0,

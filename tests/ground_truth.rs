@@ -22,6 +22,7 @@ const HORIZON: usize = 20;
 fn critic() -> CriticSettings {
     CriticSettings {
         hidden: 8,
+        steps: fleetcredit::credit::critic::CRITIC_STEPS,
         heads: CriticHeads::Shared,
         lr: 1e-3,
         grad_clip: 10.0,

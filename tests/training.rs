@@ -240,6 +240,7 @@ fn a_non_finite_signal_stops_training_names_the_module_and_update_and_keeps_the_
         share_actor: false,
         critic: CriticSettings {
             hidden: 8,
+            steps: fleetcredit::credit::critic::CRITIC_STEPS,
             heads: CriticHeads::Shared,
             lr: 1e-3,
             grad_clip: 10.0,

@@ -32,7 +32,7 @@
 //! the batch only afterwards, so the batch's own returns never leak into A_i. The critic regresses TD(lambda) targets bootstrapped on a target network:
 //!   G_t = r_t + gamma * ((1 - lambda) * Q_target(s_{t+1}, u_{t+1})[u_i(t+1)] + lambda * G_{t+1}).
 
-use super::critic::{CRITIC_STEPS, Critic, MINIBATCH, lambda_returns};
+use super::critic::{Critic, MINIBATCH, lambda_returns};
 use super::zones::ZoneView;
 use super::{
     Advantages, CreditContext, CreditError, CreditKind, CreditModule, CriticHeads, CriticSettings,
@@ -44,9 +44,6 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
-/// (decision, robot) pairs the critic trains on per update: every pair where the robot had a
-/// choice, topped up with a random sample of the forced ones.
-const CRITIC_SAMPLES: usize = CRITIC_STEPS * MINIBATCH;
 /// The critic predicts at most this many (decision, robot) columns at once: a whole episode
 /// of a large fleet's inputs (joint state, actions and one-hot for every robot at every
 /// decision) would not fit in memory (about 28 GB at 1,024 robots).
@@ -62,6 +59,10 @@ pub struct Coma {
     zones: Option<ZoneView>,
     /// `critic_heads = "zones-local"`: it regresses the zone's part of the reward.
     zone_reward: bool,
+    /// (decision, robot) pairs the critic trains on per update, its steps times a minibatch:
+    /// every pair where the robot had a choice, topped up with a random sample of the forced
+    /// ones.
+    samples: usize,
     seed: u64,
 }
 
@@ -97,6 +98,7 @@ impl Coma {
             per_agent,
             zones,
             zone_reward: settings.heads == CriticHeads::ZonesLocal,
+            samples: settings.steps * MINIBATCH,
             seed: settings.seed,
         }
     }
@@ -323,7 +325,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for Coma {
         train_pairs.extend(
             forced_pairs
                 .into_iter()
-                .take(CRITIC_SAMPLES.saturating_sub(choice_pairs.len())),
+                .take(self.samples.saturating_sub(choice_pairs.len())),
         );
         let outputs: Vec<usize> = train_pairs
             .iter()
@@ -499,6 +501,7 @@ mod tests {
                 2,
                 CriticSettings {
                     hidden: 4,
+                    steps: crate::credit::critic::CRITIC_STEPS,
                     heads: CriticHeads::Zones,
                     lr: 1e-3,
                     grad_clip: 1.0,
@@ -514,6 +517,7 @@ mod tests {
                 state_dim: Some(1),
             }),
             zone_reward,
+            samples: 0,
             seed: 3,
         };
         // Target values of zero: the targets are the rewards' returns, discounted by gamma
@@ -556,6 +560,7 @@ mod tests {
         let game = EffortGame::new(vec![1.0, 0.1], 0.25, 0.3);
         let settings = |heads| CriticSettings {
             hidden: 4,
+            steps: crate::credit::critic::CRITIC_STEPS,
             heads,
             lr: 1e-3,
             grad_clip: 1.0,
@@ -632,6 +637,7 @@ mod tests {
             &game,
             CriticSettings {
                 hidden: 8,
+                steps: crate::credit::critic::CRITIC_STEPS,
                 heads: CriticHeads::Shared,
                 lr: 1e-3,
                 grad_clip: 1.0,

@@ -10,10 +10,11 @@ use rand_chacha::ChaCha8Rng;
 
 /// Minibatch size of critic updates.
 pub const MINIBATCH: usize = 256;
-/// Adam steps of every critic per update, whatever its module: each on a minibatch of
-/// [`MINIBATCH`] samples drawn without replacement from the update's samples (reshuffled
-/// when they run out), so every critic sees `CRITIC_STEPS x MINIBATCH` samples an update
-/// (fewer only when the update has fewer than a minibatch).
+/// Adam steps of every critic per update by default (`training.critic_steps`), whatever its
+/// module: each on a minibatch of [`MINIBATCH`] samples drawn without replacement from the
+/// update's samples (reshuffled when they run out), so every critic sees `steps x MINIBATCH`
+/// samples an update (fewer only when the update has fewer than a minibatch), whatever the
+/// fleet's size.
 pub const CRITIC_STEPS: usize = 16;
 
 /// A critic network predicting standardised values, with a target copy.
@@ -24,6 +25,8 @@ pub struct Critic {
     pub target: Mlp,
     adam: Adam,
     grad_clip: f32,
+    /// Adam steps per fit ([`CriticSettings::steps`]).
+    steps: usize,
     /// Running mean, mean square and standard deviation of the raw targets.
     mean: f64,
     mean_sq: f64,
@@ -43,6 +46,7 @@ impl Critic {
             adam: Adam::new(net.params.len(), s.lr as f32),
             net,
             grad_clip: s.grad_clip as f32,
+            steps: s.steps,
             mean: 0.0,
             mean_sq: 1.0,
             std: 1.0,
@@ -117,7 +121,7 @@ impl Critic {
         let size = MINIBATCH.min(n);
         let mut next = n; // start with a shuffle
         let mut chunk = Vec::with_capacity(size);
-        for _ in 0..CRITIC_STEPS {
+        for _ in 0..self.steps {
             chunk.clear();
             while chunk.len() < size {
                 if next == n {
@@ -220,6 +224,7 @@ mod tests {
         ];
         let settings = CriticSettings {
             hidden: 32,
+            steps: crate::credit::critic::CRITIC_STEPS,
             heads: crate::credit::CriticHeads::Shared,
             lr: 3e-3,
             grad_clip: 10.0,
@@ -251,5 +256,34 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A fit takes the critic's `steps` Adam steps: one fit of 64 steps leaves a closer fit
+    /// than one of a single step, from the same initial net.
+    #[test]
+    fn a_fit_takes_the_critics_steps() {
+        let settings = |steps| CriticSettings {
+            hidden: 8,
+            steps,
+            heads: crate::credit::CriticHeads::Shared,
+            lr: 1e-2,
+            grad_clip: 10.0,
+            value_clip: 0.2,
+            q: crate::credit::QSettings::default(),
+            seed: 1,
+        };
+        // Eight one-hot states, each its own target.
+        let x = DMatrix::from_fn(8, 8, |r, c| (r == c) as u8 as f32);
+        let targets: Vec<f64> = (0..8).map(|c| c as f64).collect();
+        let error = |steps| {
+            let mut critic = Critic::new(8, 1, settings(steps));
+            critic.fit(&x, &[0; 8], &targets, 0).unwrap();
+            let pred = critic.predict(&critic.net, x.clone());
+            (0..8)
+                .map(|c| (pred[(0, c)] as f64 - targets[c]).powi(2))
+                .sum::<f64>()
+        };
+        let (one, many) = (error(1), error(64));
+        assert!(many < 0.5 * one, "64 steps: {many}, one step: {one}");
     }
 }

@@ -158,6 +158,10 @@ pub trait CreditModule<E: MultiAgentEnv>: Send {
 pub struct CriticSettings {
     /// Units in each of the critic's two hidden layers.
     pub hidden: usize,
+    /// Adam steps of the critic per update, each on a minibatch of
+    /// [`critic::MINIBATCH`] samples (`training.critic_steps`; the default
+    /// [`critic::CRITIC_STEPS`]): the critic budget, the same for every module.
+    pub steps: usize,
     /// Output heads of COMA's Q (shared's V has one output whatever this says).
     pub heads: CriticHeads,
     /// The critic's Adam learning rate.

@@ -22,7 +22,7 @@
 //!
 //! Where this differs from EPyMARL's `ppo_learner`, and why: the advantage is GAE(lambda)
 //! (the MAPPO paper's) rather than EPyMARL's 5-step TD error; each epoch is one full-batch
-//! step, as EPyMARL's, but the critic takes the testbed's fixed `CRITIC_STEPS` minibatch steps
+//! step, as EPyMARL's, but the critic takes the testbed's `training.critic_steps` minibatch steps
 //! per batch as every other critic does (the same critic budget for every module); the actors
 //! are the testbed's, one per robot without recurrence (EPyMARL shares one GRU actor with an id
 //! input), so that every module trains the same actor; and advantages are scaled by the

@@ -229,6 +229,7 @@ mod tests {
             let game = EffortGame::new(vec![0.5; agents], 0.1, 0.2);
             let settings = CriticSettings {
                 hidden: 16,
+                steps: crate::credit::critic::CRITIC_STEPS,
                 heads: crate::credit::CriticHeads::Shared,
                 lr: 1e-3,
                 grad_clip: 10.0,

@@ -35,7 +35,7 @@
 //!
 //! Where this differs from EPyMARL, and why: the replay holds transitions rather than whole
 //! episodes (the robots' nets are feed-forward, EPyMARL's default for these two), and each
-//! update takes the testbed's critic budget (`CRITIC_STEPS` Adam steps of `MINIBATCH`
+//! update takes the testbed's critic budget (`training.critic_steps` Adam steps of `MINIBATCH`
 //! transitions) instead of one step on 32 episodes, so every module's learned values get the
 //! same number of steps; rewards are divided by their running standard deviation and not
 //! centred (a centred reward over spans of different lengths would change the task); the
@@ -47,7 +47,7 @@
 //! Q_i(u_i) - sum_a pi_i(a) Q_i(a).
 
 use super::QSettings;
-use super::critic::{CRITIC_STEPS, MINIBATCH};
+use super::critic::MINIBATCH;
 use super::{Advantages, CreditContext, CreditError, CreditKind, CreditModule, CriticSettings};
 use crate::env::{ActionMask, MultiAgentEnv};
 use crate::nn::{Adam, ForwardCache, Mlp};
@@ -309,6 +309,8 @@ pub struct ValueDecomposition {
     q: QSettings,
     lr: f32,
     grad_clip: f32,
+    /// Adam steps per update ([`CriticSettings::steps`]).
+    steps: usize,
     seed: u64,
     /// Running mean square of the per-decision team reward.
     reward_sq: f64,
@@ -356,6 +358,7 @@ impl ValueDecomposition {
             q: settings.q,
             lr: settings.lr as f32,
             grad_clip: settings.grad_clip as f32,
+            steps: settings.steps,
             seed: settings.seed,
             reward_sq: 0.0,
             reward_count: 0,
@@ -734,7 +737,7 @@ impl<E: MultiAgentEnv> CreditModule<E> for ValueDecomposition {
         let before = fleet.clone();
         let mut total = 0.0;
         let mut failed = None;
-        let steps = if all.is_empty() { 0 } else { CRITIC_STEPS };
+        let steps = if all.is_empty() { 0 } else { self.steps };
         for _ in 0..steps {
             // Uniform over the replay's transitions, with replacement.
             let minibatch: Vec<Transition> = (0..MINIBATCH.min(all.len()))
@@ -848,6 +851,7 @@ mod tests {
         }
         let settings = CriticSettings {
             hidden: 4,
+            steps: crate::credit::critic::CRITIC_STEPS,
             heads: crate::scenario::CriticHeads::Shared,
             lr: 1e-3,
             grad_clip: 10.0,

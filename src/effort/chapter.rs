@@ -103,6 +103,7 @@ pub fn module_settings(config: &EffortConfig, module: CreditKind, seed: u64) -> 
         share_actor: false,
         critic: CriticSettings {
             hidden: t.critic_hidden,
+            steps: crate::credit::critic::CRITIC_STEPS,
             heads: t.critic_heads,
             lr: t.lr_critic,
             grad_clip: 10.0,

@@ -3,9 +3,9 @@
 //! (`[heuristic]`). Every table rejects unknown keys; every range is checked.
 
 use crate::scenario::limits::{
-    MAX_BATCH_EPISODES, MAX_ENTROPY, MAX_EVAL_EPISODES, MAX_GRAD_CLIP, MAX_HIDDEN,
-    MAX_LEARNING_RATE, MAX_MAGNITUDE, MAX_PPO_EPOCHS, MAX_TRAINING_EPISODES, count, distinct,
-    positive, real,
+    MAX_BATCH_EPISODES, MAX_CRITIC_STEPS, MAX_ENTROPY, MAX_EVAL_EPISODES, MAX_GRAD_CLIP,
+    MAX_HIDDEN, MAX_LEARNING_RATE, MAX_MAGNITUDE, MAX_PPO_EPOCHS, MAX_TRAINING_EPISODES, count,
+    distinct, positive, real,
 };
 use crate::scenario::{CounterfactualScope, CreditKind, CriticHeads, RangeViolation};
 use serde::{Deserialize, Serialize};
@@ -112,6 +112,10 @@ pub struct TrainingConfig {
     pub critic_hidden: usize,
     /// Output heads of COMA's critic: `shared` (default) or `per-agent`.
     pub critic_heads: CriticHeads,
+    /// Adam steps of every critic per update, each on a minibatch of 256 samples: the critic
+    /// budget, the same for every module, and the same whatever the fleet's size (16).
+    #[serde(skip_serializing_if = "is_default_critic_steps")]
+    pub critic_steps: usize,
     /// Hidden width of the actors (0 = linear policies).
     pub actor_hidden: usize,
     /// One actor shared by every robot instead of one each.
@@ -172,6 +176,9 @@ pub struct TrainingConfig {
 // defaults, so a sweep CSV's settings fingerprint (`jobs::sweep_csv::RunsOf`) stays the same.
 const DEFAULT_PPO_EPOCHS: usize = 4;
 const DEFAULT_CLIP: f64 = 0.2;
+fn is_default_critic_steps(v: &usize) -> bool {
+    *v == crate::credit::critic::CRITIC_STEPS
+}
 fn is_default_ppo_epochs(v: &usize) -> bool {
     *v == DEFAULT_PPO_EPOCHS
 }
@@ -221,6 +228,7 @@ impl Default for TrainingConfig {
             grad_clip: 10.0,
             critic_hidden: 64,
             critic_heads: CriticHeads::Shared,
+            critic_steps: crate::credit::critic::CRITIC_STEPS,
             actor_hidden: 0,
             share_actor: false,
             difference_horizon_s: None,
@@ -272,6 +280,9 @@ pub struct ModuleSettings {
     /// Output heads of COMA's critic.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub critic_heads: Option<CriticHeads>,
+    /// Adam steps of the critic per update.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critic_steps: Option<usize>,
     /// PPO's clipped steps per batch.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ppo_epochs: Option<usize>,
@@ -332,6 +343,9 @@ impl ModuleSettings {
         }
         if let Some(v) = self.critic_heads {
             t.critic_heads = v;
+        }
+        if let Some(v) = self.critic_steps {
+            t.critic_steps = v;
         }
         if let Some(v) = self.ppo_epochs {
             t.ppo_epochs = v;
@@ -488,6 +502,12 @@ impl TrainingConfig {
             MAX_EVAL_EPISODES,
         )?;
         count("training.critic_hidden", self.critic_hidden, 1, MAX_HIDDEN)?;
+        count(
+            "training.critic_steps",
+            self.critic_steps,
+            1,
+            MAX_CRITIC_STEPS,
+        )?;
         count("training.actor_hidden", self.actor_hidden, 0, MAX_HIDDEN)?;
         real(
             "training.lr_actor",

@@ -430,4 +430,19 @@ mod tests {
         };
         assert_ne!(of(fleet), of(other));
     }
+
+    /// The critic's steps are in the fingerprint (the default's absence keeps the shipped
+    /// CSVs' fingerprints: tests/sweep_command.rs).
+    #[test]
+    fn the_fingerprint_changes_with_the_critics_steps() {
+        let world = Scenario::load("warehouse8").unwrap().config;
+        let t = TrainingConfig::default();
+        let more = TrainingConfig {
+            critic_steps: 2 * t.critic_steps,
+            ..t.clone()
+        };
+        let d = Detector::new(&DetectorConfig::default());
+        let of = |t: &TrainingConfig| RunsOf::new(&world, t, d, &[1, 2]).settings;
+        assert_ne!(of(&t), of(&more));
+    }
 }

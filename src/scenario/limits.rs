@@ -39,6 +39,8 @@ pub const MAX_BATCH_EPISODES: usize = 4_096;
 pub const MAX_EVAL_EPISODES: usize = 10_000;
 /// The widest hidden layer of an actor or critic.
 pub const MAX_HIDDEN: usize = 4_096;
+/// Most Adam steps of a critic per update (`training.critic_steps`).
+pub const MAX_CRITIC_STEPS: usize = 100_000;
 /// The largest learning rate: Adam's step is about the learning rate per parameter.
 pub const MAX_LEARNING_RATE: f64 = 1.0;
 /// The largest entropy bonus and gradient-norm clip.
