@@ -2,7 +2,9 @@
 COMA with the zone critic (`coma-zones`, coma_zones/) against COMA (pymarl's critic) and
 shared-td, COMA with the zone critic of the zone's own reward (`coma-local`, coma_local/)
 against COMA, the zone critic, shared-td, shared and shared-td with the zone's own reward
-(`shared-td-local`, shared_local/, which is also tested against shared-td), and COMA against
+(`shared-td-local`, shared_local/, which is also tested against shared-td), both at 256
+robots with 512 critic steps (`coma-local-512`, `shared-td-local-512`, local_steps512/) against
+each other and their 16-step runs, and COMA against
 VDN, IPPO and Shapley-Q (baselines/), on the zoned team-size
 study's CSVs: one-sided exact permutation tests
 (fewer freeloaders, more orders per hour) at every size where both modules ran,
@@ -19,7 +21,8 @@ SCENARIOS = ["warehouse8", "warehouse16-zoned", "warehouse32-zoned", "warehouse6
 def column(path, module, field):
     if not os.path.exists(path):
         return []
-    module = {"coma-zones": "coma", "coma-local": "coma", "shared-td-local": "shared-td"}.get(module, module)
+    module = {"coma-zones": "coma", "coma-local": "coma", "shared-td-local": "shared-td",
+              "coma-local-512": "coma", "shared-td-local-512": "shared-td"}.get(module, module)
     return [float(r[field]) for r in csv.DictReader(open(path)) if r["module"] == module]
 
 def p_greater(a, b):
@@ -39,10 +42,12 @@ def runs(scenario, module):
     """The study's CSV of `module` on `scenario`: the difference reward's branches are
     zone-scoped and the critics of coma-zones, coma-local and shared-td-local read one zone,
     so their runs are studies of their own (difference_zone/, coma_zones/, coma_local/,
-    shared_local/); VDN, IPPO and Shapley-Q ran later, beside `shared`'s runs again
+    shared_local/, and with 512 critic steps local_steps512/); VDN, IPPO and Shapley-Q ran later, beside `shared`'s runs again
     (baselines/)."""
     own = {"difference": "/difference_zone", "coma-zones": "/coma_zones",
-           "coma-local": "/coma_local", "shared-td-local": "/shared_local", "vdn": "/baselines",
+           "coma-local": "/coma_local", "shared-td-local": "/shared_local",
+           "coma-local-512": "/local_steps512", "shared-td-local-512": "/local_steps512",
+           "vdn": "/baselines",
            "ippo": "/baselines", "shapley-q": "/baselines"}
     return f"results/team_size_zoned{own.get(module, '')}/scaling_{scenario}.csv"
 
@@ -52,7 +57,9 @@ for better, worse in (("coma", "shared-td"), ("difference", "shared-td"), ("diff
                       ("coma", "ippo"), ("coma", "shapley-q"), ("coma-local", "coma"),
                       ("coma-local", "coma-zones"), ("coma-local", "shared-td"),
                       ("coma-local", "shared"), ("coma-local", "shared-td-local"),
-                      ("shared-td-local", "shared-td")):
+                      ("shared-td-local", "shared-td"), ("coma-local-512", "shared-td-local-512"),
+                      ("coma-local-512", "coma-local"),
+                      ("shared-td-local-512", "shared-td-local")):
     for scenario in SCENARIOS:
         b_f, w_f = column(runs(scenario, better), better, "freeloaders"), column(runs(scenario, worse), worse, "freeloaders")
         b_o, w_o = column(runs(scenario, better), better, "orders_per_hour"), column(runs(scenario, worse), worse, "orders_per_hour")

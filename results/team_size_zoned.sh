@@ -9,6 +9,7 @@
 # below (DIFFERENCE_SIZES its scenarios), COMA_ZONES=0 COMA's with the zone critic (COMA_ZONES_SIZES),
 # COMA_LOCAL=0 COMA's with the zone critic of the zone's own reward (COMA_LOCAL_SIZES),
 # SHARED_LOCAL=0 shared-td's with each zone's own reward and value (SHARED_LOCAL_SIZES),
+# LOCAL_STEPS=0 both at 256 robots with the critic budget per robot of warehouse8's fleet,
 # BASELINES=0 VDN's, IPPO's and Shapley-Q's (BASELINES_SIZES), EPISODES=0 the study of episodes
 # to a good fleet (EPISODES_SIZES, EPISODES_MODULES).
 set -euo pipefail
@@ -59,6 +60,12 @@ fi
 # (`zones-local` for shared-td: each zone's return less a value of the zone's state).
 if [ "${SHARED_LOCAL:-1}" = 1 ]; then
   study $OUT/shared_local "$SHARED_LOCAL_SIZES" shared-td 80 --set 'training.critic_heads="zones-local"'
+fi
+# Both at 256 robots with 16 x 256 / 8 = 512 critic steps an update: the critic's samples per
+# robot of warehouse8's fleet (the default 16 steps serve every fleet size).
+if [ "${LOCAL_STEPS:-1}" = 1 ]; then
+  study $OUT/local_steps512 warehouse256 shared-td,coma 80 \
+    --set 'training.critic_heads="zones-local"' --set training.critic_steps=512
 fi
 # VDN, IPPO and Shapley-Q, the same seeds, budget and evaluation, beside shared's runs again
 # (the same rows as the main study's: copy them into baselines/ to skip them), to 128 robots.

@@ -405,17 +405,24 @@ fn the_zone_critics_advantages_read_the_choosers_zone_only() {
     }
 }
 
-fn zone_critic_reads_the_choosers_zone_only(heads: CriticHeads) {
+/// warehouse16-zoned's training settings with the critic's `heads`, its environment, a
+/// uniform fleet, and the length of a robot's block of the global state (the robots' blocks
+/// lead it, one per robot).
+fn zoned16(heads: CriticHeads) -> (TrainSettings, WarehouseEnv, ActorFleet, usize) {
     let statics = common::statics("warehouse16-zoned");
     let mut settings = TrainSettings::new(&statics, &common::training("warehouse16-zoned"), 5);
     settings.critic.heads = heads;
     let env = WarehouseEnv::new(Arc::clone(&statics), 0);
     let fleet = ActorFleet::new(&env, 0, false, "uniform", 5);
+    let (_, _, per_robot) = zone_state_shape(&statics, &env);
+    (settings, env, fleet, per_robot)
+}
+
+fn zone_critic_reads_the_choosers_zone_only(heads: CriticHeads) {
+    let (settings, env, fleet, per_robot) = zoned16(heads);
     let batch =
         |seeds: [u64; 2]| collect_batch(&env, &fleet, &seeds.map(|s| (s, sample_seed(s))), false);
     let ctx = |update, fit_critic| common::credit_context(&fleet, &settings, update, fit_critic);
-    // The robots' blocks lead the global state, one per robot, each `per_robot` long.
-    let (_, _, per_robot) = zone_state_shape(&statics, &env);
     let state_dim = env.state_dim();
     let mut coma = credit::build(CreditKind::Coma, &env, settings.critic);
     coma.advantages(&batch([31, 32]), &ctx(0, true)).unwrap();
@@ -532,15 +539,10 @@ fn a_zones_part_of_the_reward_is_what_the_world_kept_to_it_earns() {
 /// zone's moves.
 #[test]
 fn the_zone_local_shared_signal_is_each_zones_own_return_less_its_value() {
-    let statics = common::statics("warehouse16-zoned");
-    let mut settings = TrainSettings::new(&statics, &common::training("warehouse16-zoned"), 5);
-    settings.critic.heads = CriticHeads::ZonesLocal;
-    let env = WarehouseEnv::new(Arc::clone(&statics), 0);
-    let fleet = ActorFleet::new(&env, 0, false, "uniform", 5);
+    let (settings, env, fleet, per_robot) = zoned16(CriticHeads::ZonesLocal);
     let batch =
         |seeds: [u64; 2]| collect_batch(&env, &fleet, &seeds.map(|s| (s, sample_seed(s))), false);
     let ctx = |update, fit_critic| common::credit_context(&fleet, &settings, update, fit_critic);
-    let (_, _, per_robot) = zone_state_shape(&statics, &env);
     let state_dim = env.state_dim();
     let mut module = credit::build(CreditKind::SharedTd, &env, settings.critic);
     module.advantages(&batch([31, 32]), &ctx(0, true)).unwrap();
