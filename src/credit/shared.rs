@@ -61,25 +61,26 @@ impl Shared {
     /// reward less its value, for each of its robots with a choice; the critic fits every
     /// zone's returns.
     fn zone_advantages<E: MultiAgentEnv>(
-        &mut self,
+        critic: &mut Critic,
+        td: bool,
         view: &ZoneView,
         batch: &Batch<E>,
         ctx: &CreditContext,
     ) -> Result<Advantages, CreditError> {
         let (n, zones, zd) = (batch.n_agents, view.count(), view.state_len()?);
         let states = view.states(batch, true)?;
-        let lambda = if self.td { ctx.lambda } else { 1.0 };
+        let lambda = if td { ctx.lambda } else { 1.0 };
         let (mut all_states, mut all_targets) = (Vec::new(), Vec::new());
         let mut advantages = Vec::with_capacity(batch.episodes.len());
         for (e, ep) in batch.episodes.iter().enumerate() {
             // V(s_z(0..T)) of every zone, column t * zones + z, from the target network when
             // fitting (the critic before this update), else the critic as trained.
-            let critic = match ctx.fit_critic {
-                true => &self.critic.target,
-                false => &self.critic.net,
+            let net = match ctx.fit_critic {
+                true => &critic.target,
+                false => &critic.net,
             };
             let x = DMatrix::from_column_slice(zd, (ep.len + 1) * zones, &states[e]);
-            let v = self.critic.predict(critic, x);
+            let v = critic.predict(net, x);
             let rewards = view.rewards(batch, e)?;
             let mut adv = vec![0.0f32; ep.len * n];
             let mut targets = vec![0.0; ep.len * zones];
@@ -103,7 +104,7 @@ impl Shared {
         if ctx.fit_critic {
             let x = DMatrix::from_column_slice(zd, all_targets.len(), &all_states);
             let outputs = vec![0; all_targets.len()];
-            self.critic.fit(&x, &outputs, &all_targets, ctx.update)?;
+            critic.fit(&x, &outputs, &all_targets, ctx.update)?;
         }
         Ok(advantages)
     }
@@ -147,9 +148,8 @@ impl<E: MultiAgentEnv> CreditModule<E> for Shared {
         if ctx.fit_critic {
             self.critic.refresh_target();
         }
-        if let Some(view) = self.zones.take() {
-            let advantages = self.zone_advantages(&view, batch, ctx);
-            self.zones = Some(view);
+        if let Some(view) = &self.zones {
+            let advantages = Self::zone_advantages(&mut self.critic, self.td, view, batch, ctx);
             return finite(advantages?);
         }
         let n = batch.n_agents;
