@@ -10,7 +10,7 @@
 # COMA_LOCAL=0 COMA's with the zone critic of the zone's own reward (COMA_LOCAL_SIZES),
 # SHARED_LOCAL=0 shared-td's with each zone's own reward and value (SHARED_LOCAL_SIZES),
 # LOCAL_STEPS=0 both at 256 robots with the critic budget per robot of warehouse8's fleet,
-# LOCAL_512=0 both at 512 robots likewise,
+# LOCAL_512=0 both at 512 robots likewise, LOCAL_1024=0 both at 1,024 robots likewise,
 # BASELINES=0 VDN's, IPPO's and Shapley-Q's (BASELINES_SIZES), EPISODES=0 the study of episodes
 # to a good fleet (EPISODES_SIZES, EPISODES_MODULES).
 set -euo pipefail
@@ -72,6 +72,11 @@ fi
 if [ "${LOCAL_512:-1}" = 1 ]; then
   study $OUT/local_512robots warehouse512 shared-td,coma 80 \
     --set 'training.critic_heads="zones-local"' --set training.critic_steps=1024
+fi
+# And at 1,024 robots, with 16 x 1024 / 8 = 2048 critic steps.
+if [ "${LOCAL_1024:-1}" = 1 ]; then
+  study $OUT/local_1024robots warehouse1024 shared-td,coma 80 \
+    --set 'training.critic_heads="zones-local"' --set training.critic_steps=2048
 fi
 # VDN, IPPO and Shapley-Q, the same seeds, budget and evaluation, beside shared's runs again
 # (the same rows as the main study's: copy them into baselines/ to skip them), to 128 robots.

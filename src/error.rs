@@ -22,9 +22,11 @@ pub fn chain(e: &dyn std::error::Error) -> String {
 /// parsing the TOML, checking values, or parsing and checking the layout map.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
-    /// No scenario file by that name or path.
-    #[error("scenario '{name}' not found (looked for {})", .searched.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "))]
+    /// No scenario or experiment file by that name or path.
+    #[error("{what} '{name}' not found (looked for {})", .searched.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "))]
     NotFound {
+        /// What was looked for: `scenario` or `experiment`.
+        what: &'static str,
         /// The name or path asked for.
         name: String,
         /// The paths tried, in order.

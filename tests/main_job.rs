@@ -371,6 +371,45 @@ fn away_from_the_repository_the_bundled_scenarios_and_experiments_run_the_same()
 }
 
 #[test]
+fn an_experiment_of_ones_own_anywhere_extends_the_bundled_one() {
+    // A folder of the user's own, away from the repository: mine/fast.toml extends
+    // "warehouse", found in neither mine/ nor ./experiments/, so the bundled one.
+    let dir = TempDir::new("own-experiment");
+    std::fs::create_dir_all(dir.path().join("mine")).unwrap();
+    std::fs::write(
+        dir.path().join("mine/fast.toml"),
+        "extends = \"warehouse\"\n[training]\ncredit = [\"shared\"]\nepisodes = 1\n",
+    )
+    .unwrap();
+    let args = [
+        "--scenario",
+        "warehouse8",
+        "--experiment",
+        "mine/fast.toml",
+        "--eval-episodes",
+        "1",
+        "--set",
+        "episode_s=10",
+    ];
+    let out = fleetcredit_in(dir.path(), &args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(
+        text.contains("shared") && !text.contains("coma"),
+        "its own modules, the rest from warehouse.toml: {text}"
+    );
+    // A parent found nowhere names the places searched, the bundle last.
+    std::fs::write(dir.path().join("mine/fast.toml"), "extends = \"nope\"\n").unwrap();
+    let err = stderr(&fleetcredit_in(dir.path(), &args));
+    assert!(
+        err.contains("experiment 'nope' not found")
+            && err.contains("mine/nope.toml")
+            && err.contains("<bundled>/experiments/nope.toml"),
+        "{err}"
+    );
+}
+
+#[test]
 fn the_value_decomposition_fleets_work_on_the_mixed_warehouse() {
     // VDN and QMIX at the experiment's settings and default-sized budget (80 episodes), on
     // tuning seeds: each fleet delivers well over half the heuristic's orders/hour (summed

@@ -549,8 +549,9 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
     }
 }
 
-/// An experiment file by path, or by name in `folder` (an `extends`), else
-/// `experiments/NAME.toml` in the working directory and then among the bundled files.
+/// An experiment file by path (for an `extends`, relative to the extending file's `folder`),
+/// else `NAME.toml` in that folder, then `experiments/NAME.toml` in the working directory and
+/// then among the bundled files: a file of the user's own, anywhere, may extend `warehouse`.
 fn resolve_experiment(name: &str, folder: Option<&Path>) -> Result<PathBuf, ScenarioError> {
     let direct = match folder {
         Some(dir) => dir.join(name),
@@ -561,13 +562,9 @@ fn resolve_experiment(name: &str, folder: Option<&Path>) -> Result<PathBuf, Scen
     }
     let file = format!("{name}.toml");
     let mut searched = vec![direct];
-    let candidates = match folder {
-        Some(dir) => vec![dir.join(&file)],
-        None => vec![
-            PathBuf::from("experiments").join(&file),
-            bundled::path(&format!("experiments/{file}")),
-        ],
-    };
+    let mut candidates: Vec<PathBuf> = folder.map(|dir| dir.join(&file)).into_iter().collect();
+    candidates.push(PathBuf::from("experiments").join(&file));
+    candidates.push(bundled::path(&format!("experiments/{file}")));
     for c in candidates {
         if !searched.contains(&c) {
             searched.push(c);
@@ -578,7 +575,8 @@ fn resolve_experiment(name: &str, folder: Option<&Path>) -> Result<PathBuf, Scen
         .find(|p| bundled::is_file(p))
         .cloned()
         .ok_or_else(|| ScenarioError::NotFound {
-            name: format!("experiment {name}"),
+            what: "experiment",
+            name: name.to_string(),
             searched,
         })
 }

@@ -289,6 +289,7 @@ pub(crate) fn resolve(name_or_path: &str) -> Result<PathBuf, ScenarioError> {
         .find(|p| bundled::is_file(p))
         .cloned()
         .ok_or_else(|| ScenarioError::NotFound {
+            what: "scenario",
             name: name_or_path.to_string(),
             searched,
         })
