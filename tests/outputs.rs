@@ -664,6 +664,52 @@ fn a_sweep_csv_is_resumed_only_from_rows_that_could_be() {
     );
 }
 
+/// With runs at once, an interrupt keeps every run that finished, those after a run still
+/// under way too: the long runs come first here, the short ones finish behind them.
+#[test]
+fn a_sweep_of_runs_at_once_keeps_every_finished_run_at_an_interrupt() {
+    let dir = TempDir::new("sigint-sweep-jobs");
+    let csv = dir.path().join("sweep.csv");
+    let child = spawn(&[
+        "sweep",
+        "--scenario",
+        "warehouse2",
+        "--credit",
+        "shared",
+        "--budgets",
+        "100000,2",
+        "--seeds",
+        "1..=2",
+        "--eval-episodes",
+        "1",
+        "--jobs",
+        "3",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    std::thread::sleep(Duration::from_millis(4000));
+    signal(&child, "INT");
+    let (status, _, stderr) = wait(child, Duration::from_secs(60));
+    assert!(!status.success(), "an interrupted sweep exits non-zero");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let runs: Vec<(String, String)> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[4].to_string(), f[5].to_string())
+        })
+        .collect();
+    let mut sorted = runs.clone();
+    sorted.sort();
+    assert_eq!(
+        sorted,
+        [("2".into(), "1".into()), ("2".into(), "2".into())],
+        "both short runs kept, no long one: {text}"
+    );
+}
+
 /// Every long command notices Ctrl-C at its next safe point: it exits non-zero, writes only
 /// what finished (no unfinished run as a row, no cut-short timing), and leaves no temporary.
 #[test]

@@ -204,6 +204,70 @@ fn cells_run_one_by_one_make_the_sweeps_csv_row_for_row() {
 }
 
 #[test]
+fn runs_at_once_make_the_same_csv_summary_and_tables_in_the_same_order() {
+    let dir = TempDir::new("sweep-jobs");
+    let run = |jobs: &str, name: &str| {
+        let (csv, summary) = (
+            dir.path().join(format!("{name}.csv")),
+            dir.path().join(format!("{name}_summary.csv")),
+        );
+        let out = fleetcredit(&[
+            "sweep",
+            "--scenario",
+            "warehouse2",
+            "--credit",
+            "shared,difference,coma",
+            "--budgets",
+            "1,2",
+            "--seeds",
+            "3..6",
+            "--eval-seed",
+            "7",
+            "--jobs",
+            jobs,
+            "--csv",
+            csv.to_str().unwrap(),
+            "--summary",
+            summary.to_str().unwrap(),
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        // Each table row without its training seconds (the one figure that differs).
+        let table: Vec<String> = stdout(&out)
+            .lines()
+            .map(|l| {
+                let f: Vec<&str> = l.split_whitespace().collect();
+                match f.as_slice() {
+                    [
+                        module,
+                        episodes,
+                        fl,
+                        fl_sd,
+                        oph,
+                        oph_sd,
+                        _seconds,
+                        rest @ ..,
+                    ] => {
+                        format!("{module} {episodes} {fl} {fl_sd} {oph} {oph_sd} {rest:?}")
+                    }
+                    _ => l.to_string(),
+                }
+            })
+            .collect();
+        let read = |p: std::path::PathBuf| std::fs::read_to_string(p).unwrap();
+        (without_times(&read(csv)), read(summary), table)
+    };
+    let one = run("1", "one");
+    let three = run("3", "three");
+    assert_eq!(one.0.len(), 1 + 3 * 2 * 3, "{:?}", one.0);
+    assert_eq!(one.0, three.0, "the same rows in the same order");
+    assert_eq!(one.1, three.1, "the same summary");
+    assert_eq!(one.2, three.2, "the same tables");
+    // --jobs 0 is refused, the flag and its range named.
+    let err = fails(&["sweep", "--scenario", "warehouse2", "--jobs", "0"]);
+    assert!(err.contains("--jobs") && err.contains("1..=256"), "{err}");
+}
+
+#[test]
 fn one_number_is_one_seed_and_a_range_is_a_range() {
     // The runs a sweep of warehouse2 lists with these flags.
     let cells = |flags: &[&str]| {

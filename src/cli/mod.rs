@@ -298,6 +298,11 @@ pub(crate) struct TeamSizeArgs {
     /// (and, on a budget grid, episodes to a good fleet).
     #[arg(long, value_name = "PATH")]
     pub(crate) svg: Option<PathBuf>,
+    /// Runs trained at once, each on a thread of its own (its rollouts share the machine's
+    /// threads). The rows are the same for any N; each run's training seconds are its wall
+    /// time beside the others. At most 256.
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub(crate) jobs: u64,
 }
 
 /// `fleetcredit bench`.
@@ -426,6 +431,11 @@ pub(crate) struct SweepArgs {
     /// Print the sweep's runs (index, module, episodes, seed) and stop.
     #[arg(long)]
     pub(crate) list_cells: bool,
+    /// Runs trained at once, each on a thread of its own (its rollouts share the machine's
+    /// threads). The rows are the same for any N; each run's training seconds are its wall
+    /// time beside the others. At most 256.
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub(crate) jobs: u64,
 }
 
 /// Everything the command line can fail on. Each message says what is wrong once: the

@@ -12,7 +12,9 @@ use crate::sim::Statics;
 use crate::stats::{mean_ci95, permutation_p_greater};
 use crate::train::{TrainError, TrainSettings, Trained, train_warehouse};
 use serde::Serialize;
-use std::sync::Arc;
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, mpsc};
 
 /// One (module, budget, seed) run of a budget sweep.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -135,9 +137,13 @@ pub fn find_run<'a>(rows: &'a [SweepRow], cell: &SweepCell) -> Option<&'a SweepR
 }
 
 /// The runs of [`sweep_cells`]. Runs already in `done` (a resumed sweep) are taken as they
-/// are; `on_row` sees each new run as it finishes (an error stops the sweep there); `on_cell`
-/// each (module, budget) once its seeds are done. An interrupt stops the sweep between runs,
-/// before a half-trained run is reported.
+/// are; the others run `jobs` at a time (each on a thread of its own, its rollouts on the
+/// shared rayon pool). `on_row` sees each new run in the sweep's order (an error stops the
+/// sweep: no new run starts, and the runs under way are waited for); `on_cell` each (module,
+/// budget) once its seeds are done. An interrupt stops the sweep between runs, before a
+/// half-trained run is reported; the runs finished by then are reported, in order, first.
+/// The rows do not depend on `jobs` (each run is deterministic per seed); each run's
+/// `train_seconds` is its wall time beside the others under way.
 #[allow(clippy::too_many_arguments)]
 pub fn run_sweep<Err: From<Interrupted>>(
     statics: &Arc<Statics>,
@@ -147,34 +153,97 @@ pub fn run_sweep<Err: From<Interrupted>>(
     seeds: &[u64],
     eval_seeds: &[u64],
     done: &[SweepRow],
+    jobs: usize,
     mut on_row: impl FnMut(&SweepRow, &Trained) -> Result<(), Err>,
     mut on_cell: impl FnMut(CreditKind, usize, &[SweepRow]),
 ) -> Result<(), Err> {
     let cells = sweep_cells(budgets, &t.credit, seeds);
-    for group in cells.chunks(seeds.len().max(1)) {
-        let mut rows = Vec::new();
-        for cell in group {
-            let row = match find_run(done, cell) {
-                Some(row) => row.clone(),
-                None => {
-                    let (row, trained) = sweep_cell(
-                        statics,
-                        t,
-                        detector,
-                        cell.module,
-                        cell.budget,
-                        cell.seed,
-                        eval_seeds,
-                    )?;
-                    on_row(&row, &trained)?;
-                    row
-                }
-            };
-            rows.push(row);
+    let group_len = seeds.len().max(1);
+    let mut rows: Vec<Option<SweepRow>> =
+        cells.iter().map(|c| find_run(done, c).cloned()).collect();
+    let todo: Vec<usize> = (0..cells.len()).filter(|&k| rows[k].is_none()).collect();
+    let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let mut failure: Option<Err> = None;
+    let mut interrupted = false;
+    // The (module, budget) groups whose rows are all there, in order, go to `on_cell`.
+    let mut groups_shown = 0;
+    let mut show_groups = |rows: &[Option<SweepRow>]| {
+        while let Some(group) = rows.chunks(group_len).nth(groups_shown)
+            && group.iter().all(Option::is_some)
+        {
+            let group: Vec<SweepRow> = group.iter().flatten().cloned().collect();
+            on_cell(group[0].module, group[0].episodes, &group);
+            groups_shown += 1;
         }
-        on_cell(group[0].module, group[0].budget, &rows);
+    };
+    show_groups(&rows);
+    std::thread::scope(|scope| {
+        let (send, receive) = mpsc::channel();
+        for _ in 0..jobs.clamp(1, todo.len().max(1)) {
+            let send = send.clone();
+            let (next, stop, todo, cells) = (&next, &stop, &todo, &cells);
+            scope.spawn(move || {
+                while !stop.load(Ordering::SeqCst) {
+                    let Some(&k) = todo.get(next.fetch_add(1, Ordering::SeqCst)) else {
+                        break;
+                    };
+                    let c = cells[k];
+                    let run =
+                        sweep_cell(statics, t, detector, c.module, c.budget, c.seed, eval_seeds);
+                    if send.send((k, run)).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(send);
+        // A finished run waits here until every run before it is reported; once the sweep
+        // stops (an interrupt or an error of `on_row`), the runs finished after a gap are
+        // reported too, so nothing computed is lost.
+        let mut waiting: BTreeMap<usize, (SweepRow, Trained)> = BTreeMap::new();
+        let mut reported = 0;
+        let mut report = |rows: &mut [Option<SweepRow>],
+                          k: usize,
+                          (row, trained): (SweepRow, Trained),
+                          failure: &mut Option<Err>| {
+            if failure.is_none() {
+                match on_row(&row, &trained) {
+                    Ok(()) => rows[k] = Some(row),
+                    Err(e) => {
+                        stop.store(true, Ordering::SeqCst);
+                        *failure = Some(e);
+                    }
+                }
+            }
+        };
+        for (k, run) in receive {
+            match run {
+                Ok(run) => {
+                    waiting.insert(k, run);
+                }
+                Err(Interrupted) => {
+                    stop.store(true, Ordering::SeqCst);
+                    interrupted = true;
+                }
+            }
+            while let Some(run) = todo.get(reported).and_then(|k| waiting.remove(k)) {
+                report(&mut rows, todo[reported], run, &mut failure);
+                reported += 1;
+            }
+            if failure.is_none() && !interrupted {
+                show_groups(&rows);
+            }
+        }
+        for (k, run) in std::mem::take(&mut waiting) {
+            report(&mut rows, k, run, &mut failure);
+        }
+    });
+    match failure {
+        Some(e) => Err(e),
+        None if interrupted => Err(Err::from(Interrupted)),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// A fleet a user would take: no freeloaders, and at least this share of the heuristic's
