@@ -51,26 +51,31 @@ def runs(scenario, module):
            "ippo": "/baselines", "shapley-q": "/baselines"}
     return f"results/team_size_zoned{own.get(module, '')}/scaling_{scenario}.csv"
 
-tests = []
-for better, worse in (("coma", "shared-td"), ("difference", "shared-td"), ("difference", "shared"),
-                      ("coma-zones", "coma"), ("coma-zones", "shared-td"), ("coma", "vdn"),
-                      ("coma", "ippo"), ("coma", "shapley-q"), ("coma-local", "coma"),
-                      ("coma-local", "coma-zones"), ("coma-local", "shared-td"),
-                      ("coma-local", "shared"), ("coma-local", "shared-td-local"),
-                      ("shared-td-local", "shared-td"), ("coma-local-512", "shared-td-local-512"),
-                      ("coma-local-512", "coma-local"),
-                      ("shared-td-local-512", "shared-td-local")):
-    for scenario in SCENARIOS:
-        b_f, w_f = column(runs(scenario, better), better, "freeloaders"), column(runs(scenario, worse), worse, "freeloaders")
-        b_o, w_o = column(runs(scenario, better), better, "orders_per_hour"), column(runs(scenario, worse), worse, "orders_per_hour")
-        if not (b_f and w_f):
-            continue
-        tests.append((f"{scenario}: {better} fewer freeloaders than {worse}", p_greater(w_f, b_f)))
-        tests.append((f"{scenario}: {better} more orders/hour than {worse}", p_greater(b_o, w_o)))
-order = sorted(range(len(tests)), key=lambda k: tests[k][1])
-adjusted, running = [0.0] * len(tests), 0.0
-for rank, k in enumerate(order):
-    running = max(running, min(1.0, (len(tests) - rank) * tests[k][1]))
-    adjusted[k] = running
-for (name, p), q in zip(tests, adjusted):
-    print(f"{name}: p = {p:.2g}, Holm-adjusted {q:.2g}")
+def print_holm(tests):
+    """Each (name, p) of `tests` with its Holm-Bonferroni adjusted p over all of them."""
+    order = sorted(range(len(tests)), key=lambda k: tests[k][1])
+    adjusted, running = [0.0] * len(tests), 0.0
+    for rank, k in enumerate(order):
+        running = max(running, min(1.0, (len(tests) - rank) * tests[k][1]))
+        adjusted[k] = running
+    for (name, p), q in zip(tests, adjusted):
+        print(f"{name}: p = {p:.2g}, Holm-adjusted {q:.2g}")
+
+if __name__ == "__main__":
+    tests = []
+    for better, worse in (("coma", "shared-td"), ("difference", "shared-td"), ("difference", "shared"),
+                          ("coma-zones", "coma"), ("coma-zones", "shared-td"), ("coma", "vdn"),
+                          ("coma", "ippo"), ("coma", "shapley-q"), ("coma-local", "coma"),
+                          ("coma-local", "coma-zones"), ("coma-local", "shared-td"),
+                          ("coma-local", "shared"), ("coma-local", "shared-td-local"),
+                          ("shared-td-local", "shared-td"), ("coma-local-512", "shared-td-local-512"),
+                          ("coma-local-512", "coma-local"),
+                          ("shared-td-local-512", "shared-td-local")):
+        for scenario in SCENARIOS:
+            b_f, w_f = column(runs(scenario, better), better, "freeloaders"), column(runs(scenario, worse), worse, "freeloaders")
+            b_o, w_o = column(runs(scenario, better), better, "orders_per_hour"), column(runs(scenario, worse), worse, "orders_per_hour")
+            if not (b_f and w_f):
+                continue
+            tests.append((f"{scenario}: {better} fewer freeloaders than {worse}", p_greater(w_f, b_f)))
+            tests.append((f"{scenario}: {better} more orders/hour than {worse}", p_greater(b_o, w_o)))
+    print_holm(tests)
