@@ -274,6 +274,16 @@ impl ExperimentArgs {
     }
 }
 
+/// `--jobs`, for the commands that train many runs (`sweep`, `team-size`).
+#[derive(Debug, Args)]
+pub(crate) struct RunsAtOnce {
+    /// Runs trained at once, each on a thread of its own (its rollouts share the machine's
+    /// threads). The rows are the same for any N; each run's training seconds are its wall
+    /// time beside the others. At most 256.
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub(crate) jobs: u64,
+}
+
 /// `fleetcredit team-size`.
 #[derive(Debug, Args)]
 pub(crate) struct TeamSizeArgs {
@@ -298,11 +308,9 @@ pub(crate) struct TeamSizeArgs {
     /// (and, on a budget grid, episodes to a good fleet).
     #[arg(long, value_name = "PATH")]
     pub(crate) svg: Option<PathBuf>,
-    /// Runs trained at once, each on a thread of its own (its rollouts share the machine's
-    /// threads). The rows are the same for any N; each run's training seconds are its wall
-    /// time beside the others. At most 256.
-    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
-    pub(crate) jobs: u64,
+    /// How many runs train at once.
+    #[command(flatten)]
+    pub(crate) runs: RunsAtOnce,
 }
 
 /// `fleetcredit bench`.
@@ -431,11 +439,9 @@ pub(crate) struct SweepArgs {
     /// Print the sweep's runs (index, module, episodes, seed) and stop.
     #[arg(long)]
     pub(crate) list_cells: bool,
-    /// Runs trained at once, each on a thread of its own (its rollouts share the machine's
-    /// threads). The rows are the same for any N; each run's training seconds are its wall
-    /// time beside the others. At most 256.
-    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
-    pub(crate) jobs: u64,
+    /// How many runs train at once.
+    #[command(flatten)]
+    pub(crate) runs: RunsAtOnce,
 }
 
 /// Everything the command line can fail on. Each message says what is wrong once: the

@@ -400,7 +400,7 @@ pub(super) fn sweep(args: &SweepArgs) -> Result<(), CliError> {
         &seeds,
         &eval_seeds,
         &done,
-        args.jobs as usize,
+        args.runs.jobs as usize,
         |row, trained| {
             if let Some(e) = &trained.error {
                 let run = format!("{} {} seed {}", row.module, row.episodes, row.seed);
@@ -534,7 +534,7 @@ pub(super) fn team_size(args: &TeamSizeArgs) -> Result<(), CliError> {
             &experiment.seeds.to_vec(),
             &eval_seeds,
             &done,
-            args.jobs as usize,
+            args.runs.jobs as usize,
             |row, _| match csv.as_mut() {
                 Some(csv) => csv.append(row).map_err(CliError::from),
                 None => Ok(()),

@@ -561,24 +561,16 @@ fn resolve_experiment(name: &str, folder: Option<&Path>) -> Result<PathBuf, Scen
         return Ok(direct);
     }
     let file = format!("{name}.toml");
-    let mut searched = vec![direct];
-    let mut candidates: Vec<PathBuf> = folder.map(|dir| dir.join(&file)).into_iter().collect();
-    candidates.push(PathBuf::from("experiments").join(&file));
-    candidates.push(bundled::path(&format!("experiments/{file}")));
-    for c in candidates {
-        if !searched.contains(&c) {
-            searched.push(c);
-        }
-    }
-    searched[1..]
-        .iter()
-        .find(|p| bundled::is_file(p))
-        .cloned()
-        .ok_or_else(|| ScenarioError::NotFound {
-            what: "experiment",
-            name: name.to_string(),
-            searched,
-        })
+    let beside = folder.map(|dir| dir.join(&file));
+    crate::scenario::first_file(
+        "experiment",
+        name,
+        direct,
+        beside.into_iter().chain([
+            PathBuf::from("experiments").join(&file),
+            bundled::path(&format!("experiments/{file}")),
+        ]),
+    )
 }
 
 /// An error about `field`: the override that set it (the last one whose key is `field` or a

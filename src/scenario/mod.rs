@@ -275,11 +275,27 @@ pub(crate) fn resolve(name_or_path: &str) -> Result<PathBuf, ScenarioError> {
         return Ok(direct);
     }
     let file = format!("{name_or_path}.toml");
+    first_file(
+        "scenario",
+        name_or_path,
+        direct,
+        [
+            PathBuf::from("scenarios").join(&file),
+            bundled::path(&format!("scenarios/{file}")),
+        ],
+    )
+}
+
+/// The first of `candidates` that is a file, on disk or bundled, where `direct` (the name as
+/// given) was none; else [`ScenarioError::NotFound`] listing every place tried, once each.
+pub(crate) fn first_file(
+    what: &'static str,
+    name: &str,
+    direct: PathBuf,
+    candidates: impl IntoIterator<Item = PathBuf>,
+) -> Result<PathBuf, ScenarioError> {
     let mut searched = vec![direct];
-    for candidate in [
-        PathBuf::from("scenarios").join(&file),
-        bundled::path(&format!("scenarios/{file}")),
-    ] {
+    for candidate in candidates {
         if !searched.contains(&candidate) {
             searched.push(candidate);
         }
@@ -289,8 +305,8 @@ pub(crate) fn resolve(name_or_path: &str) -> Result<PathBuf, ScenarioError> {
         .find(|p| bundled::is_file(p))
         .cloned()
         .ok_or_else(|| ScenarioError::NotFound {
-            what: "scenario",
-            name: name_or_path.to_string(),
+            what,
+            name: name.to_string(),
             searched,
         })
 }
