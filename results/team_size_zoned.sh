@@ -22,7 +22,7 @@ MODULES=${MODULES:-shared,shared-td,coma,mappo,qmix}
 COMA_ZONES_SIZES=${COMA_ZONES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128,warehouse256}
 COMA_LOCAL_SIZES=${COMA_LOCAL_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128,warehouse256}
 SHARED_LOCAL_SIZES=${SHARED_LOCAL_SIZES:-$COMA_LOCAL_SIZES}
-BASELINES_SIZES=${BASELINES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128}
+BASELINES_SIZES=${BASELINES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128,warehouse256}
 EPISODES_SIZES=${EPISODES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64}
 EPISODES_MODULES=${EPISODES_MODULES:-shared,shared-td,coma,mappo}
 OUT=results/team_size_zoned
@@ -81,7 +81,7 @@ if [ "${LOCAL_1024:-1}" = 1 ]; then
     --set 'training.critic_heads="zones-local"' --set training.critic_steps=2048
 fi
 # VDN, IPPO and Shapley-Q, the same seeds, budget and evaluation, beside shared's runs again
-# (the same rows as the main study's: copy them into baselines/ to skip them), to 128 robots.
+# (the same rows as the main study's: copy them into baselines/ to skip them), to 256 robots.
 if [ "${BASELINES:-1}" = 1 ]; then
   study $OUT/baselines "$BASELINES_SIZES" shared,vdn,ippo,shapley-q 80
 fi
