@@ -2,6 +2,8 @@
 # Each method's own settings on a regime: `fleetcredit tune` with 8 trials per method, tuning
 # seeds 1..=3, 80 training episodes per trial, 4 evaluation episodes per fleet. Writes
 # experiments/tuned-REGIME.toml (the leaderboard's settings) and results/tune_REGIME.{csv,txt}.
+# The CSV resumes: rerun to continue an interrupted tune (with every run there, it trains
+# nothing and writes the same choice).
 # Run from the repository root (FLEETCREDIT names the binary, by default
 # target/release/fleetcredit; OUT the folder of the CSV and printout, by default results).
 set -euo pipefail

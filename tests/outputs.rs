@@ -215,8 +215,8 @@ fn an_interrupt_keeps_what_was_finished_and_marks_the_report_partial() {
     let mut args = long_job(&json);
     args.extend(["--save-policy".to_string(), fleets.display().to_string()]);
     let child = spawn(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    // Well after the reference fleets' evaluation (a fraction of a second), well before the first
-    // module's 100,000 training episodes end.
+    // Well after the heuristic's evaluation (a fraction of a second on an idle machine), well
+    // before the first module's 100,000 training episodes end.
     std::thread::sleep(Duration::from_millis(5000));
     signal(&child, "INT");
     let (status, stdout, stderr) = wait(child, Duration::from_secs(60));
@@ -235,10 +235,12 @@ fn an_interrupt_keeps_what_was_finished_and_marks_the_report_partial() {
         .iter()
         .map(|f| f["name"].as_str().unwrap())
         .collect();
-    assert_eq!(
-        names,
-        ["heuristic", "always-pick", "pick-or-park", "random"],
-        "the module being trained is not reported"
+    // The reference fleets evaluated before the stop (all four unless the machine is slow
+    // enough for the stop to come among them), and not the module being trained.
+    let references = ["heuristic", "always-pick", "pick-or-park", "random"];
+    assert!(
+        !names.is_empty() && references.starts_with(&names),
+        "only finished fleets are reported, the module being trained is not: {names:?}"
     );
     assert_eq!(
         std::fs::read_to_string(fleets.join("shared.json")).unwrap(),
@@ -622,7 +624,7 @@ fn a_sweep_csv_is_resumed_only_from_rows_that_could_be() {
     let csv = dir.path().join("dup.csv");
     std::fs::write(&csv, format!("{header}\n{row}\n{}\n", with(8, "1.00"))).unwrap();
     let err = stderr(&sweep(&csv));
-    assert!(err.contains("lines 2 and 3 hold the same run"), "{err}");
+    assert!(err.contains("line 3: the same run as line 2"), "{err}");
     std::fs::write(&csv, format!("{header}\n{row}\n{row}\n")).unwrap();
     assert!(sweep(&csv).status.success());
     // A header a kill cut before its newline.
@@ -708,6 +710,65 @@ fn a_sweep_of_runs_at_once_keeps_every_finished_run_at_an_interrupt() {
         [("2".into(), "1".into()), ("2".into(), "2".into())],
         "both short runs kept, no long one: {text}"
     );
+}
+
+/// An interrupted tune keeps every run that finished in its CSV, and a rerun resumes from
+/// them: shared's quick runs are in the file when the difference reward's are stopped.
+#[test]
+fn an_interrupted_tune_keeps_its_finished_runs_for_the_next_to_resume() {
+    let dir = TempDir::new("sigint-tune");
+    let csv = dir.path().join("trials.csv");
+    let out = dir.path().join("tuned.toml");
+    let args = |credit: &'static str| {
+        vec![
+            "tune".to_string(),
+            "--scenario".into(),
+            "warehouse2".into(),
+            "--credit".into(),
+            credit.into(),
+            "--trials".into(),
+            "2".into(),
+            "--seeds".into(),
+            "1..=1".into(),
+            "--budgets".into(),
+            "30".into(),
+            "--eval-episodes".into(),
+            "1".into(),
+            "--out".into(),
+            out.display().to_string(),
+            "--csv".into(),
+            csv.display().to_string(),
+        ]
+    };
+    let a = args("shared,difference");
+    let child = spawn(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    // Shared's two runs are appended as they finish; the difference reward's take longer.
+    let started = Instant::now();
+    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 3 {
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "shared's runs never came"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    signal(&child, "INT");
+    let (status, _, stderr) = wait(child, Duration::from_secs(60));
+    assert!(!status.success(), "an interrupted tune exits non-zero");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    assert!(!out.exists(), "no tuned experiment from half a tune");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let modules: Vec<&str> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(3).unwrap())
+        .collect();
+    assert_eq!(modules, ["shared", "shared"], "{text}");
+    // The next tune of shared trains nothing and writes its choice.
+    let a = args("shared");
+    let again = fleetcredit(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(again.status.success(), "{}", common::stderr(&again));
+    assert!(common::stderr(&again).contains("resuming: 2 trial runs"));
+    assert!(out.exists());
 }
 
 /// Every long command notices Ctrl-C at its next safe point: it exits non-zero, writes only

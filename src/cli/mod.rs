@@ -111,7 +111,8 @@ pub(crate) struct TuneArgs {
     #[arg(long, value_name = "PATH")]
     pub(crate) out: PathBuf,
 
-    /// Write every (module, trial, seed) run to this CSV file.
+    /// Write every (module, trial, seed) run to this CSV file, each as it finishes; a CSV of
+    /// the same experiment is resumed (its runs are not trained again).
     #[arg(long, value_name = "PATH")]
     pub(crate) csv: Option<PathBuf>,
 }
@@ -512,7 +513,7 @@ pub enum CliError {
         #[source]
         source: std::io::Error,
     },
-    /// The sweep's CSV could not be read, resumed or written.
+    /// A sweep's or tune's CSV could not be read, resumed or written.
     #[error(transparent)]
     SweepCsv(#[from] SweepCsvError),
     /// A stored fleet could not be read or written.

@@ -894,16 +894,33 @@ fn detector(experiment: &Experiment) -> Detector {
 }
 
 /// `fleetcredit tune`: each module of the experiment tuned on its seeds, one after the other
-/// (each module's trials in parallel); the tuned experiment and the trials' CSV are written
-/// once every module is done.
+/// (each module's trials in parallel). Each run goes to the trials' CSV as it finishes (a CSV
+/// of the same experiment is resumed); the tuned experiment is written once every module is
+/// done, and the CSV then rewritten in the tune's order.
 pub(super) fn tune_job(args: &TuneArgs) -> Result<(), CliError> {
-    use crate::jobs::tune::{trials_csv, tune, tuned_experiment};
+    use crate::jobs::tune::{TuneCsv, tune, tuned_experiment};
     let mut experiment = args.experiment.warehouse(&args.scenario)?;
     experiment.single_budget("tune")?;
     let mut plan = OutputPlan::default();
     let out = plan.file("--out", Some(&args.out));
-    let csv = plan.file("--csv", args.csv.as_ref());
+    if let Some(csv) = &args.csv {
+        plan.other("--csv", csv);
+    }
     let mut outputs = plan.open(&experiment_inputs(&experiment))?;
+    let (csv, done) = match &args.csv {
+        Some(path) => {
+            let (csv, done) = TuneCsv::open(path, &runs_of(&experiment))?;
+            if !done.is_empty() {
+                note!(
+                    "resuming: {} trial runs already in {}",
+                    done.len(),
+                    path.display()
+                );
+            }
+            (Some(std::sync::Mutex::new(csv)), done)
+        }
+        None => (None, Vec::new()),
+    };
     let statics = Arc::new(Statics::new(experiment.scenario.clone()));
     let eval_seeds = experiment.eval_seeds();
     let t = &experiment.training;
@@ -924,6 +941,14 @@ pub(super) fn tune_job(args: &TuneArgs) -> Result<(), CliError> {
             kind,
             args.trials as usize,
             &eval_seeds,
+            &done,
+            |run| {
+                if let Some(csv) = &csv {
+                    let mut csv = csv.lock().unwrap_or_else(|e| e.into_inner());
+                    csv.append(run)?;
+                }
+                Ok::<(), CliError>(())
+            },
         )?;
         let best = result.objective[result.chosen].map_or("failed".into(), |o| format!("{o:.2}"));
         let first = result.objective[0].map_or("failed".into(), |o| format!("{o:.2}"));
@@ -949,8 +974,10 @@ pub(super) fn tune_job(args: &TuneArgs) -> Result<(), CliError> {
     if let Some(o) = outputs.take(out) {
         o.commit(text.as_bytes())?;
     }
-    if let Some(o) = outputs.take(csv) {
-        o.commit(trials_csv(&tuned).as_bytes())?;
+    if let Some(csv) = csv {
+        csv.into_inner()
+            .unwrap_or_else(|e| e.into_inner())
+            .finish(&tuned)?;
     }
     Ok(())
 }

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 /// The first line of every sweep CSV.
 pub const SWEEP_HEADER: &str = "scenario,version,settings,module,episodes,seed,freeloaders,idle_robots,orders_per_hour,return,train_seconds,idle_fractions,knockout_marginals,decisions_played,decisions_simulated";
 
-/// Why a sweep CSV cannot be read or written.
+/// Why a sweep's or tune's CSV cannot be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepCsvError {
     /// The file cannot be opened, read or written.
@@ -94,11 +94,129 @@ impl RunsOf {
     }
 }
 
-/// A sweep CSV open for appending.
-pub struct SweepCsv {
+/// A CSV of runs open for appending, a sweep's or a tune's: one writer holds its lock while it
+/// is open, each run is one line appended whole and synced, and a half line a killed writer
+/// left at the end is cut when it is opened.
+pub struct RunsFile {
     path: PathBuf,
     file: std::fs::File,
 }
+
+impl RunsFile {
+    /// Opens (or creates) the CSV at `path` whose first line is `header`, giving every whole
+    /// line after it to `line` (its line number and its text without the newline; an error
+    /// there refuses the file, naming the line). `what` names the job in messages ("sweep",
+    /// "tune"). With `wait`, another holder's lock is waited for instead of refused.
+    pub fn open(
+        path: &Path,
+        header: &str,
+        what: &str,
+        wait: bool,
+        mut line: impl FnMut(usize, &str) -> Result<(), String>,
+    ) -> Result<RunsFile, SweepCsvError> {
+        let io = |source| SweepCsvError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let resume = |message: String| SweepCsvError::Resume {
+            path: path.to_path_buf(),
+            message,
+        };
+        // A FIFO, device or folder is refused before it is opened (opening a FIFO blocks);
+        // a symbolic link is followed.
+        if let Ok(meta) = std::fs::metadata(path)
+            && !meta.is_file()
+        {
+            return Err(io(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "not a regular file",
+            )));
+        }
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .append(true)
+            .create(true)
+            .open(path)
+            .map_err(io)?;
+        // One writer at a time: the lock is held while the CSV is open, so two jobs on one
+        // file neither run a run twice nor lose a row.
+        let locked = match wait {
+            true => file.lock().map_err(std::fs::TryLockError::Error),
+            false => file.try_lock(),
+        };
+        match locked {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(resume(format!(
+                    "another {what} has it open (it holds the file's lock); wait for it to finish or name another file"
+                )));
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+        }
+        if file.metadata().map_err(io)?.len() > limits::MAX_SWEEP_CSV_BYTES {
+            return Err(resume(format!(
+                "is larger than the {} bytes a {what} CSV may be",
+                limits::MAX_SWEEP_CSV_BYTES
+            )));
+        }
+        let mut text = String::new();
+        file.read_to_string(&mut text).map_err(io)?;
+        let opened = |file| RunsFile {
+            path: path.to_path_buf(),
+            file,
+        };
+        if text.is_empty() || text == header {
+            // New, or a header a kill cut before its newline: the header, whole.
+            let missing = &format!("{header}\n")[text.len()..];
+            file.write_all(missing.as_bytes())
+                .and_then(|_| file.sync_data())
+                .map_err(io)?;
+            return Ok(opened(file));
+        }
+        let mut lines = text.split_inclusive('\n');
+        if lines.next() != Some(&format!("{header}\n")) {
+            return Err(resume(format!(
+                "exists but is not a {what} CSV (its first line is not `{header}`); \
+                 name another file or remove it"
+            )));
+        }
+        let mut whole = header.len() + 1;
+        for (k, text) in lines.enumerate() {
+            if !text.ends_with('\n') {
+                break; // a half row from a killed run
+            }
+            let at = k + 2;
+            line(at, text.trim_end()).map_err(|e| resume(format!("line {at}: {e}")))?;
+            whole += text.len();
+        }
+        if whole < text.len() {
+            // Cut the half row, in place (the lock stays on this file).
+            file.set_len(whole as u64)
+                .and_then(|_| file.sync_data())
+                .map_err(io)?;
+        }
+        Ok(opened(file))
+    }
+
+    /// The file's path, as it was named.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Appends one line (with its newline) as one write, synced.
+    pub fn append(&mut self, line: &str) -> Result<(), SweepCsvError> {
+        self.file
+            .write_all(line.as_bytes())
+            .and_then(|_| self.file.sync_data())
+            .map_err(|source| SweepCsvError::Io {
+                path: self.path.clone(),
+                source,
+            })
+    }
+}
+
+/// A sweep CSV open for appending.
+pub struct SweepCsv(RunsFile);
 
 impl SweepCsv {
     /// Opens (or creates) the CSV for runs in world `scenario` at `version`, and returns the
@@ -124,107 +242,33 @@ impl SweepCsv {
         wait: bool,
     ) -> Result<(SweepCsv, Vec<SweepRow>), SweepCsvError> {
         let (scenario, version) = (of.scenario.as_str(), of.version);
-        let io = |source| SweepCsvError::Io {
-            path: path.to_path_buf(),
-            source,
-        };
-        let resume = |message: String| SweepCsvError::Resume {
-            path: path.to_path_buf(),
-            message,
-        };
-        // A FIFO, device or folder is refused before it is opened (opening a FIFO blocks);
-        // a symbolic link is followed.
-        if let Ok(meta) = std::fs::metadata(path)
-            && !meta.is_file()
-        {
-            return Err(io(std::io::Error::new(
-                std::io::ErrorKind::InvalidInput,
-                "not a regular file",
-            )));
-        }
-        let mut file = std::fs::OpenOptions::new()
-            .read(true)
-            .append(true)
-            .create(true)
-            .open(path)
-            .map_err(io)?;
-        // One writer at a time: the lock is held while the CSV is open, so two sweeps on one
-        // file neither run a run twice nor lose a row.
-        let locked = match wait {
-            true => file.lock().map_err(std::fs::TryLockError::Error),
-            false => file.try_lock(),
-        };
-        match locked {
-            Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => {
-                return Err(resume(
-                    "another sweep has it open (it holds the file's lock); wait for it to finish or name another file"
-                        .into(),
-                ));
-            }
-            Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
-        }
-        if file.metadata().map_err(io)?.len() > limits::MAX_SWEEP_CSV_BYTES {
-            return Err(resume(format!(
-                "is larger than the {} bytes a sweep CSV may be",
-                limits::MAX_SWEEP_CSV_BYTES
-            )));
-        }
-        let mut text = String::new();
-        file.read_to_string(&mut text).map_err(io)?;
         let mut rows: Vec<SweepRow> = Vec::new();
-        if text.is_empty() || text == SWEEP_HEADER {
-            // New, or a header a kill cut before its newline: the header, whole.
-            let missing = &format!("{SWEEP_HEADER}\n")[text.len()..];
-            file.write_all(missing.as_bytes())
-                .and_then(|_| file.sync_data())
-                .map_err(io)?;
-            return Ok((
-                SweepCsv {
-                    path: path.to_path_buf(),
-                    file,
-                },
-                rows,
-            ));
-        }
-        let mut lines = text.split_inclusive('\n');
-        if lines.next() != Some(&format!("{SWEEP_HEADER}\n")) {
-            return Err(resume(format!(
-                "exists but is not a sweep CSV (its first line is not `{SWEEP_HEADER}`); \
-                 name another file or remove it"
-            )));
-        }
-        let mut whole = SWEEP_HEADER.len() + 1;
         let mut seen: Vec<usize> = Vec::new();
-        for (k, line) in lines.enumerate() {
-            if !line.ends_with('\n') {
-                break; // a half row from a killed run
-            }
-            let at = k + 2;
-            let row = parse_row(line.trim_end()).map_err(|e| resume(format!("line {at}: {e}")))?;
+        let file = RunsFile::open(path, SWEEP_HEADER, "sweep", wait, |at, line| {
+            let row = parse_row(line)?;
             if (row.scenario.as_str(), row.version) != (scenario, version) {
-                return Err(resume(format!(
-                    "line {at}: a run of {} version {}, not of {scenario} version {version}; name another file",
+                return Err(format!(
+                    "a run of {} version {}, not of {scenario} version {version}; name another file",
                     limits::excerpt(&row.scenario),
                     row.version
-                )));
+                ));
             }
             if row.settings != of.settings {
-                return Err(resume(format!(
-                    "line {at}: a run made under other settings (fingerprint {}, this sweep's is {}: another evaluation seed, evaluation episode count, learner setting, detector setting or world value); name another file",
+                return Err(format!(
+                    "a run made under other settings (fingerprint {}, this sweep's is {}: another evaluation seed, evaluation episode count, learner setting, detector setting or world value); name another file",
                     limits::excerpt(&row.settings),
                     of.settings
-                )));
+                ));
             }
             let same_run = |r: &SweepRow| {
                 (r.module, r.episodes, r.seed) == (row.module, row.episodes, row.seed)
             };
             match rows.iter().position(same_run) {
                 Some(i) if !same_figures(&rows[i], &row) => {
-                    return Err(resume(format!(
-                        "lines {} and {at} hold the same run ({} {} seed {}) with different figures; remove one",
+                    return Err(format!(
+                        "the same run as line {} ({} {} seed {}) with different figures; remove one",
                         seen[i], row.module, row.episodes, row.seed
-                    )));
+                    ));
                 }
                 // The same row twice: one run, kept once.
                 Some(_) => {}
@@ -233,32 +277,14 @@ impl SweepCsv {
                     seen.push(at);
                 }
             }
-            whole += line.len();
-        }
-        if whole < text.len() {
-            // Cut the half row, in place (the lock stays on this file).
-            file.set_len(whole as u64)
-                .and_then(|_| file.sync_data())
-                .map_err(io)?;
-        }
-        Ok((
-            SweepCsv {
-                path: path.to_path_buf(),
-                file,
-            },
-            rows,
-        ))
+            Ok(())
+        })?;
+        Ok((SweepCsv(file), rows))
     }
 
     /// Appends one run as one write, synced.
     pub fn append(&mut self, row: &SweepRow) -> Result<(), SweepCsvError> {
-        self.file
-            .write_all(row_line(row).as_bytes())
-            .and_then(|_| self.file.sync_data())
-            .map_err(|source| SweepCsvError::Io {
-                path: self.path.clone(),
-                source,
-            })
+        self.0.append(&row_line(row))
     }
 }
 

@@ -10,17 +10,26 @@
 //! trials, tuning seeds, training episodes and evaluation episodes for every method is the
 //! equal tuning budget; the re-simulating modules see more simulation per trial, which the
 //! trial rows report (`decisions_simulated`).
+//!
+//! A tune's CSV ([`TuneCsv`]) gets each (trial, seed) run as it finishes, and an existing one
+//! made under the same world and settings is resumed: its runs are not trained again, so an
+//! interrupted or killed tune loses only the runs under way, and the resumed tune chooses as
+//! an uninterrupted one would (returns are kept to full precision).
 
+use super::sweep_csv::{RunsFile, RunsOf, SweepCsvError};
 use crate::detect::Detector;
 use crate::experiment::{Experiment, ModuleSettings};
+use crate::files::AtomicFile;
 use crate::interrupt::Interrupted;
-use crate::scenario::CreditKind;
+use crate::scenario::{CreditKind, UnknownCreditKind, limits};
 use crate::sim::Statics;
 use crate::train::{TrainError, TrainSettings, train_warehouse};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use std::fmt::Write;
+use std::io::Write as _;
+use std::path::Path;
 use std::sync::Arc;
 
 /// One hyperparameter of a search space and the values it may take.
@@ -193,6 +202,8 @@ pub fn draws(kind: CreditKind, trials: usize, seed: u64) -> Vec<Draw> {
 pub struct TrialRun {
     /// The method.
     pub module: CreditKind,
+    /// The training budget, episodes.
+    pub episodes: usize,
     /// The trial's index (0: the experiment's settings).
     pub trial: usize,
     /// The trial's settings.
@@ -231,17 +242,23 @@ impl Tuned {
 }
 
 /// Tunes `kind` on the experiment's training seeds: `trials` settings, each trained on every
-/// seed at `training.episodes` and evaluated with `detector` on `eval_seeds`. Runs in
-/// parallel; the result does not depend on the thread count.
-pub fn tune(
+/// seed at `training.episodes` and evaluated with `detector` on `eval_seeds`. A run in `done`
+/// (the same method, budget, trial, settings and seed) is taken as it is; every other run is
+/// given to `on_run` as it finishes. Runs in parallel; the result does not depend on the
+/// thread count, nor on which runs came from `done`.
+#[allow(clippy::too_many_arguments)] // the job's inputs, each one its own
+pub fn tune<E: From<Interrupted> + Send>(
     statics: &Arc<Statics>,
     experiment: &Experiment,
     detector: Detector,
     kind: CreditKind,
     trials: usize,
     eval_seeds: &[u64],
-) -> Result<Tuned, Interrupted> {
+    done: &[StoredTrial],
+    on_run: impl Fn(&TrialRun) -> Result<(), E> + Sync,
+) -> Result<Tuned, E> {
     let seeds = experiment.seeds.to_vec();
+    let episodes = experiment.training.episodes;
     let draws = draws(kind, trials, experiment.eval_seed);
     let jobs: Vec<(usize, u64)> = (0..draws.len())
         .flat_map(|k| seeds.iter().map(move |&s| (k, s)))
@@ -250,12 +267,21 @@ pub fn tune(
         .par_iter()
         .map(|&(k, seed)| {
             let draw = &draws[k];
+            let settings = draw.describe();
+            let stored = done.iter().find(|r| {
+                (r.module, r.episodes, r.trial, r.seed) == (kind, episodes, k, seed)
+                    && r.settings == settings
+            });
+            if let Some(r) = stored {
+                return Ok(r.run(draw.clone()));
+            }
             let mut t = experiment.training.clone();
             t.modules.insert(kind, draw.settings(kind));
             let settings = TrainSettings::for_module(statics, &t, kind, seed);
             let (trained, module) = train_warehouse(statics, kind, &settings, |_, _| {});
             let mut run = TrialRun {
                 module: kind,
+                episodes,
                 trial: k,
                 draw: draw.clone(),
                 seed,
@@ -265,19 +291,19 @@ pub fn tune(
                 error: None,
             };
             match trained.error {
-                Some(TrainError::Interrupted { .. }) => return Err(Interrupted),
-                Some(e) => {
-                    run.error = Some(e.to_string());
-                    return Ok(run);
+                Some(TrainError::Interrupted { .. }) => return Err(Interrupted.into()),
+                Some(e) => run.error = Some(e.to_string()),
+                None => {
+                    let report =
+                        super::evaluate(statics, detector, &trained.fleet, eval_seeds, false)?;
+                    run.team_return = Some(report.team_return);
+                    run.orders_per_hour = Some(report.orders_per_hour);
                 }
-                None => {}
             }
-            let report = super::evaluate(statics, detector, &trained.fleet, eval_seeds, false)?;
-            run.team_return = Some(report.team_return);
-            run.orders_per_hour = Some(report.orders_per_hour);
+            on_run(&run)?;
             Ok(run)
         })
-        .collect::<Result<_, _>>()?;
+        .collect::<Result<_, E>>()?;
     let objective: Vec<Option<f64>> = runs
         .chunks(seeds.len())
         .map(|trial| {
@@ -337,29 +363,250 @@ fn toml_number(v: f64) -> String {
     }
 }
 
-/// The trials as CSV rows (`module,trial,settings,seed,return,orders_per_hour,decisions_simulated,error`).
-pub fn trials_csv(tuned: &[Tuned]) -> String {
-    let mut out = String::from(
-        "module,trial,settings,seed,return,orders_per_hour,decisions_simulated,error\n",
-    );
-    for t in tuned {
-        for r in &t.runs {
-            let _ = writeln!(
-                out,
-                "{},{},{},{},{},{},{},{}",
-                r.module,
-                r.trial,
-                r.draw.describe(),
-                r.seed,
-                r.team_return.map_or(String::new(), |v| format!("{v:.3}")),
-                r.orders_per_hour
-                    .map_or(String::new(), |v| format!("{v:.2}")),
-                r.decisions_simulated,
-                r.error.as_deref().unwrap_or("").replace(',', ";")
-            );
+/// The first line of a tune's CSV: what its runs were made under (the world, its version and
+/// the settings' fingerprint, as a sweep CSV's), then the run: method, training episodes,
+/// trial, the trial's settings, tuning seed, mean evaluation return (full precision), orders
+/// per hour, decisions re-simulated, and why training stopped early if it did.
+pub const TUNE_HEADER: &str = "scenario,version,settings,module,episodes,trial,trial_settings,seed,return,orders_per_hour,decisions_simulated,error";
+
+/// A (trial, seed) run as a tune CSV holds it: the trial's settings as [`Draw::describe`]
+/// writes them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoredTrial {
+    /// The method.
+    pub module: CreditKind,
+    /// The training budget, episodes.
+    pub episodes: usize,
+    /// The trial's index.
+    pub trial: usize,
+    /// The trial's settings, described.
+    pub settings: String,
+    /// The tuning seed.
+    pub seed: u64,
+    /// Mean evaluation return (`None`: training failed).
+    pub team_return: Option<f64>,
+    /// Mean orders per hour.
+    pub orders_per_hour: Option<f64>,
+    /// Decisions re-simulated in counterfactual branches.
+    pub decisions_simulated: u64,
+    /// Why training stopped early, if it did.
+    pub error: Option<String>,
+}
+
+impl StoredTrial {
+    /// The run, with the trial's settings `draw` (the ones it describes).
+    fn run(&self, draw: Draw) -> TrialRun {
+        TrialRun {
+            module: self.module,
+            episodes: self.episodes,
+            trial: self.trial,
+            draw,
+            seed: self.seed,
+            team_return: self.team_return,
+            orders_per_hour: self.orders_per_hour,
+            decisions_simulated: self.decisions_simulated,
+            error: self.error.clone(),
         }
     }
-    out
+
+    fn key(&self) -> (CreditKind, usize, usize, &str, u64) {
+        (
+            self.module,
+            self.episodes,
+            self.trial,
+            &self.settings,
+            self.seed,
+        )
+    }
+
+    /// The CSV line (without the world's columns or the newline).
+    fn fields(&self) -> String {
+        let error = self.error.as_deref().unwrap_or("");
+        format!(
+            "{},{},{},{},{},{},{},{},{}",
+            self.module,
+            self.episodes,
+            self.trial,
+            self.settings,
+            self.seed,
+            self.team_return.map_or(String::new(), |v| format!("{v}")),
+            self.orders_per_hour
+                .map_or(String::new(), |v| format!("{v:.2}")),
+            self.decisions_simulated,
+            error.replace([',', '\n', '\r'], ";")
+        )
+    }
+
+    /// A CSV line's run columns (after the world's three) as a run.
+    fn parse(f: &[&str]) -> Result<StoredTrial, String> {
+        let number = |x: &str, what: &str| -> Result<Option<f64>, String> {
+            match x {
+                "" => Ok(None),
+                x => match x.parse::<f64>() {
+                    Ok(v) if v.is_finite() => Ok(Some(v)),
+                    _ => Err(format!(
+                        "{what} `{}` is not a finite number",
+                        limits::excerpt(x)
+                    )),
+                },
+            }
+        };
+        let count = |x: &str, what: &str| {
+            x.parse()
+                .map_err(|_| format!("{what} `{}` is not a count", limits::excerpt(x)))
+        };
+        let run = StoredTrial {
+            module: f[0].parse().map_err(|e: UnknownCreditKind| e.to_string())?,
+            episodes: count(f[1], "episodes")?,
+            trial: count(f[2], "trial")?,
+            settings: f[3].to_string(),
+            seed: f[4]
+                .parse()
+                .map_err(|_| format!("seed `{}` is not a seed", limits::excerpt(f[4])))?,
+            team_return: number(f[5], "return")?,
+            orders_per_hour: number(f[6], "orders_per_hour")?,
+            decisions_simulated: f[7].parse().map_err(|_| {
+                format!(
+                    "decisions_simulated `{}` is not a count",
+                    limits::excerpt(f[7])
+                )
+            })?,
+            error: (!f[8].is_empty()).then(|| f[8].to_string()),
+        };
+        if run.orders_per_hour.is_some_and(|o| o < 0.0) {
+            return Err("orders_per_hour is negative".into());
+        }
+        if run.team_return.is_some() == run.error.is_some() {
+            return Err("a run has a return or an error, one of the two".into());
+        }
+        Ok(run)
+    }
+}
+
+impl TrialRun {
+    /// The run as a CSV holds it.
+    pub fn stored(&self) -> StoredTrial {
+        StoredTrial {
+            module: self.module,
+            episodes: self.episodes,
+            trial: self.trial,
+            settings: self.draw.describe(),
+            seed: self.seed,
+            team_return: self.team_return,
+            orders_per_hour: self.orders_per_hour,
+            decisions_simulated: self.decisions_simulated,
+            error: self.error.clone(),
+        }
+    }
+}
+
+/// A tune's CSV open for appending: each (trial, seed) run is appended as it finishes; when
+/// the tune is done the file is rewritten in the tune's order ([`TuneCsv::finish`]), so it
+/// does not depend on which run finished first.
+pub struct TuneCsv {
+    file: RunsFile,
+    of: RunsOf,
+    /// The runs the file held when it was opened, in its order.
+    earlier: Vec<StoredTrial>,
+}
+
+impl TuneCsv {
+    /// Opens (or creates) the CSV for runs made under `of`, and returns the runs already in
+    /// it. A run of another world or under other settings is an error (naming the line), and
+    /// so is a CSV another tune holds open.
+    pub fn open(path: &Path, of: &RunsOf) -> Result<(TuneCsv, Vec<StoredTrial>), SweepCsvError> {
+        let mut earlier: Vec<StoredTrial> = Vec::new();
+        let mut seen: Vec<usize> = Vec::new();
+        let file = RunsFile::open(path, TUNE_HEADER, "tune", false, |at, line| {
+            let all: Vec<&str> = line.split(',').collect();
+            if all.len() != 12 {
+                return Err(format!("expected 12 fields, found {}", all.len()));
+            }
+            let version: u32 = all[1]
+                .parse()
+                .map_err(|_| format!("version `{}` is not a number", limits::excerpt(all[1])))?;
+            if (all[0], version) != (of.scenario.as_str(), of.version) {
+                return Err(format!(
+                    "a run of {} version {version}, not of {} version {}; name another file",
+                    limits::excerpt(all[0]),
+                    of.scenario,
+                    of.version
+                ));
+            }
+            if all[2] != of.settings {
+                return Err(format!(
+                    "a run made under other settings (fingerprint {}, this tune's is {}: another evaluation seed, evaluation episode count, learner setting, detector setting or world value); name another file",
+                    limits::excerpt(all[2]),
+                    of.settings
+                ));
+            }
+            let run = StoredTrial::parse(&all[3..])
+                .map_err(|e| format!("`{}`: {e}", limits::excerpt(line)))?;
+            match earlier.iter().position(|r| r.key() == run.key()) {
+                Some(i) if earlier[i] != run => Err(format!(
+                    "the same run as line {} ({} trial {} seed {}) with different figures; remove one",
+                    seen[i], run.module, run.trial, run.seed
+                )),
+                Some(_) => Ok(()),
+                None => {
+                    earlier.push(run);
+                    seen.push(at);
+                    Ok(())
+                }
+            }
+        })?;
+        let done = earlier.clone();
+        let csv = TuneCsv {
+            file,
+            of: of.clone(),
+            earlier,
+        };
+        Ok((csv, done))
+    }
+
+    fn line(&self, run: &StoredTrial) -> String {
+        format!(
+            "{},{},{},{}\n",
+            self.of.scenario,
+            self.of.version,
+            self.of.settings,
+            run.fields()
+        )
+    }
+
+    /// Appends one finished run as one write, synced.
+    pub fn append(&mut self, run: &TrialRun) -> Result<(), SweepCsvError> {
+        let line = self.line(&run.stored());
+        self.file.append(&line)
+    }
+
+    /// Rewrites the file whole (a temporary file renamed over it) in the tune's order: the
+    /// tuned methods' runs, method by method, trial-major then seed, then any other runs the
+    /// file held (other methods, budgets, settings or seeds) as they were.
+    pub fn finish(self, tuned: &[Tuned]) -> Result<(), SweepCsvError> {
+        let mut text = format!("{TUNE_HEADER}\n");
+        let mut written: Vec<StoredTrial> = Vec::new();
+        for t in tuned {
+            for r in &t.runs {
+                let r = r.stored();
+                text.push_str(&self.line(&r));
+                written.push(r);
+            }
+        }
+        for r in &self.earlier {
+            if !written.iter().any(|w| w.key() == r.key()) {
+                text.push_str(&self.line(r));
+            }
+        }
+        let io = |source| SweepCsvError::Io {
+            path: self.file.path().to_path_buf(),
+            source,
+        };
+        let mut out = AtomicFile::create(self.file.path()).map_err(io)?;
+        out.write_all(text.as_bytes())
+            .and_then(|_| out.commit())
+            .map_err(io)
+    }
 }
 
 #[cfg(test)]
