@@ -741,14 +741,14 @@ fn an_interrupted_tune_keeps_its_finished_runs_for_the_next_to_resume() {
         ]
     };
     let a = args("shared,difference");
-    let child = spawn(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let mut child = spawn(&a.iter().map(String::as_str).collect::<Vec<_>>());
     // Shared's two runs are appended as they finish; the difference reward's take longer.
     let started = Instant::now();
     while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 3 {
-        assert!(
-            started.elapsed() < Duration::from_secs(60),
-            "shared's runs never came"
-        );
+        if started.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            panic!("shared's runs never came");
+        }
         std::thread::sleep(Duration::from_millis(10));
     }
     signal(&child, "INT");
