@@ -92,6 +92,33 @@ impl RunsOf {
             settings: format!("{hash:016x}"),
         }
     }
+
+    /// Refuses a row made under another world, version or settings than these (for a file
+    /// of `job`'s runs), with the message that says which.
+    pub fn admits(
+        &self,
+        scenario: &str,
+        version: u32,
+        settings: &str,
+        job: &str,
+    ) -> Result<(), String> {
+        if (scenario, version) != (self.scenario.as_str(), self.version) {
+            return Err(format!(
+                "a run of {} version {version}, not of {} version {}; name another file",
+                limits::excerpt(scenario),
+                self.scenario,
+                self.version
+            ));
+        }
+        if settings != self.settings {
+            return Err(format!(
+                "a run made under other settings (fingerprint {}, this {job}'s is {}: another evaluation seed, evaluation episode count, learner setting, detector setting or world value); name another file",
+                limits::excerpt(settings),
+                self.settings
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// A CSV of runs open for appending, a sweep's or a tune's: one writer holds its lock while it
@@ -241,25 +268,11 @@ impl SweepCsv {
         of: &RunsOf,
         wait: bool,
     ) -> Result<(SweepCsv, Vec<SweepRow>), SweepCsvError> {
-        let (scenario, version) = (of.scenario.as_str(), of.version);
         let mut rows: Vec<SweepRow> = Vec::new();
         let mut seen: Vec<usize> = Vec::new();
         let file = RunsFile::open(path, SWEEP_HEADER, "sweep", wait, |at, line| {
             let row = parse_row(line)?;
-            if (row.scenario.as_str(), row.version) != (scenario, version) {
-                return Err(format!(
-                    "a run of {} version {}, not of {scenario} version {version}; name another file",
-                    limits::excerpt(&row.scenario),
-                    row.version
-                ));
-            }
-            if row.settings != of.settings {
-                return Err(format!(
-                    "a run made under other settings (fingerprint {}, this sweep's is {}: another evaluation seed, evaluation episode count, learner setting, detector setting or world value); name another file",
-                    limits::excerpt(&row.settings),
-                    of.settings
-                ));
-            }
+            of.admits(&row.scenario, row.version, &row.settings, "sweep")?;
             let same_run = |r: &SweepRow| {
                 (r.module, r.episodes, r.seed) == (row.module, row.episodes, row.seed)
             };

@@ -197,7 +197,7 @@ pub fn draws(kind: CreditKind, trials: usize, seed: u64) -> Vec<Draw> {
     out
 }
 
-/// One (trial, tuning seed) of a method.
+/// One (trial, tuning seed) of a method, as a tune's CSV holds it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrialRun {
     /// The method.
@@ -206,8 +206,8 @@ pub struct TrialRun {
     pub episodes: usize,
     /// The trial's index (0: the experiment's settings).
     pub trial: usize,
-    /// The trial's settings.
-    pub draw: Draw,
+    /// The trial's settings, as [`Draw::describe`] writes them.
+    pub settings: String,
     /// The tuning seed.
     pub seed: u64,
     /// Mean evaluation return of the trained fleet (`None`: training failed, see `error`).
@@ -225,6 +225,8 @@ pub struct TrialRun {
 pub struct Tuned {
     /// The method.
     pub module: CreditKind,
+    /// Each trial's settings.
+    pub draws: Vec<Draw>,
     /// Every trial's runs, trial-major then seed.
     pub runs: Vec<TrialRun>,
     /// Each trial's objective: the mean return over its seeds (`None` if a run failed).
@@ -237,7 +239,7 @@ pub struct Tuned {
 impl Tuned {
     /// The chosen trial's settings.
     pub fn chosen_draw(&self) -> &Draw {
-        &self.runs[self.chosen * self.runs.len() / self.objective.len()].draw
+        &self.draws[self.chosen]
     }
 }
 
@@ -254,7 +256,7 @@ pub fn tune<E: From<Interrupted> + Send>(
     kind: CreditKind,
     trials: usize,
     eval_seeds: &[u64],
-    done: &[StoredTrial],
+    done: &[TrialRun],
     on_run: impl Fn(&TrialRun) -> Result<(), E> + Sync,
 ) -> Result<Tuned, E> {
     let seeds = experiment.seeds.to_vec();
@@ -267,13 +269,10 @@ pub fn tune<E: From<Interrupted> + Send>(
         .par_iter()
         .map(|&(k, seed)| {
             let draw = &draws[k];
-            let settings = draw.describe();
-            let stored = done.iter().find(|r| {
-                (r.module, r.episodes, r.trial, r.seed) == (kind, episodes, k, seed)
-                    && r.settings == settings
-            });
-            if let Some(r) = stored {
-                return Ok(r.run(draw.clone()));
+            let described = draw.describe();
+            let key = (kind, episodes, k, described.as_str(), seed);
+            if let Some(r) = done.iter().find(|r| r.key() == key) {
+                return Ok(r.clone());
             }
             let mut t = experiment.training.clone();
             t.modules.insert(kind, draw.settings(kind));
@@ -283,7 +282,7 @@ pub fn tune<E: From<Interrupted> + Send>(
                 module: kind,
                 episodes,
                 trial: k,
-                draw: draw.clone(),
+                settings: described,
                 seed,
                 team_return: None,
                 orders_per_hour: None,
@@ -321,6 +320,7 @@ pub fn tune<E: From<Interrupted> + Send>(
     }
     Ok(Tuned {
         module: kind,
+        draws,
         runs,
         objective,
         chosen,
@@ -340,8 +340,7 @@ pub fn tuned_experiment(parent: &str, command: &str, tuned: &[Tuned]) -> String 
     );
     for t in tuned {
         let _ = writeln!(out, "\n# {}: trials (objective, settings)", t.module);
-        for (k, o) in t.objective.iter().enumerate() {
-            let draw = &t.runs[k * t.runs.len() / t.objective.len()].draw;
+        for (k, (o, draw)) in t.objective.iter().zip(&t.draws).enumerate() {
             let o = o.map_or("failed".into(), |o| format!("{o:.3}"));
             let mark = if k == t.chosen { "  <- chosen" } else { "" };
             let _ = writeln!(out, "#   {k}: {o}, {}{mark}", draw.describe());
@@ -369,46 +368,7 @@ fn toml_number(v: f64) -> String {
 /// per hour, decisions re-simulated, and why training stopped early if it did.
 pub const TUNE_HEADER: &str = "scenario,version,settings,module,episodes,trial,trial_settings,seed,return,orders_per_hour,decisions_simulated,error";
 
-/// A (trial, seed) run as a tune CSV holds it: the trial's settings as [`Draw::describe`]
-/// writes them.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StoredTrial {
-    /// The method.
-    pub module: CreditKind,
-    /// The training budget, episodes.
-    pub episodes: usize,
-    /// The trial's index.
-    pub trial: usize,
-    /// The trial's settings, described.
-    pub settings: String,
-    /// The tuning seed.
-    pub seed: u64,
-    /// Mean evaluation return (`None`: training failed).
-    pub team_return: Option<f64>,
-    /// Mean orders per hour.
-    pub orders_per_hour: Option<f64>,
-    /// Decisions re-simulated in counterfactual branches.
-    pub decisions_simulated: u64,
-    /// Why training stopped early, if it did.
-    pub error: Option<String>,
-}
-
-impl StoredTrial {
-    /// The run, with the trial's settings `draw` (the ones it describes).
-    fn run(&self, draw: Draw) -> TrialRun {
-        TrialRun {
-            module: self.module,
-            episodes: self.episodes,
-            trial: self.trial,
-            draw,
-            seed: self.seed,
-            team_return: self.team_return,
-            orders_per_hour: self.orders_per_hour,
-            decisions_simulated: self.decisions_simulated,
-            error: self.error.clone(),
-        }
-    }
-
+impl TrialRun {
     fn key(&self) -> (CreditKind, usize, usize, &str, u64) {
         (
             self.module,
@@ -438,7 +398,7 @@ impl StoredTrial {
     }
 
     /// A CSV line's run columns (after the world's three) as a run.
-    fn parse(f: &[&str]) -> Result<StoredTrial, String> {
+    fn parse(f: &[&str]) -> Result<TrialRun, String> {
         let number = |x: &str, what: &str| -> Result<Option<f64>, String> {
             match x {
                 "" => Ok(None),
@@ -455,7 +415,7 @@ impl StoredTrial {
             x.parse()
                 .map_err(|_| format!("{what} `{}` is not a count", limits::excerpt(x)))
         };
-        let run = StoredTrial {
+        let run = TrialRun {
             module: f[0].parse().map_err(|e: UnknownCreditKind| e.to_string())?,
             episodes: count(f[1], "episodes")?,
             trial: count(f[2], "trial")?,
@@ -483,23 +443,6 @@ impl StoredTrial {
     }
 }
 
-impl TrialRun {
-    /// The run as a CSV holds it.
-    pub fn stored(&self) -> StoredTrial {
-        StoredTrial {
-            module: self.module,
-            episodes: self.episodes,
-            trial: self.trial,
-            settings: self.draw.describe(),
-            seed: self.seed,
-            team_return: self.team_return,
-            orders_per_hour: self.orders_per_hour,
-            decisions_simulated: self.decisions_simulated,
-            error: self.error.clone(),
-        }
-    }
-}
-
 /// A tune's CSV open for appending: each (trial, seed) run is appended as it finishes; when
 /// the tune is done the file is rewritten in the tune's order ([`TuneCsv::finish`]), so it
 /// does not depend on which run finished first.
@@ -507,15 +450,15 @@ pub struct TuneCsv {
     file: RunsFile,
     of: RunsOf,
     /// The runs the file held when it was opened, in its order.
-    earlier: Vec<StoredTrial>,
+    earlier: Vec<TrialRun>,
 }
 
 impl TuneCsv {
     /// Opens (or creates) the CSV for runs made under `of`, and returns the runs already in
     /// it. A run of another world or under other settings is an error (naming the line), and
     /// so is a CSV another tune holds open.
-    pub fn open(path: &Path, of: &RunsOf) -> Result<(TuneCsv, Vec<StoredTrial>), SweepCsvError> {
-        let mut earlier: Vec<StoredTrial> = Vec::new();
+    pub fn open(path: &Path, of: &RunsOf) -> Result<(TuneCsv, Vec<TrialRun>), SweepCsvError> {
+        let mut earlier: Vec<TrialRun> = Vec::new();
         let mut seen: Vec<usize> = Vec::new();
         let file = RunsFile::open(path, TUNE_HEADER, "tune", false, |at, line| {
             let all: Vec<&str> = line.split(',').collect();
@@ -525,22 +468,8 @@ impl TuneCsv {
             let version: u32 = all[1]
                 .parse()
                 .map_err(|_| format!("version `{}` is not a number", limits::excerpt(all[1])))?;
-            if (all[0], version) != (of.scenario.as_str(), of.version) {
-                return Err(format!(
-                    "a run of {} version {version}, not of {} version {}; name another file",
-                    limits::excerpt(all[0]),
-                    of.scenario,
-                    of.version
-                ));
-            }
-            if all[2] != of.settings {
-                return Err(format!(
-                    "a run made under other settings (fingerprint {}, this tune's is {}: another evaluation seed, evaluation episode count, learner setting, detector setting or world value); name another file",
-                    limits::excerpt(all[2]),
-                    of.settings
-                ));
-            }
-            let run = StoredTrial::parse(&all[3..])
+            of.admits(all[0], version, all[2], "tune")?;
+            let run = TrialRun::parse(&all[3..])
                 .map_err(|e| format!("`{}`: {e}", limits::excerpt(line)))?;
             match earlier.iter().position(|r| r.key() == run.key()) {
                 Some(i) if earlier[i] != run => Err(format!(
@@ -564,7 +493,7 @@ impl TuneCsv {
         Ok((csv, done))
     }
 
-    fn line(&self, run: &StoredTrial) -> String {
+    fn line(&self, run: &TrialRun) -> String {
         format!(
             "{},{},{},{}\n",
             self.of.scenario,
@@ -576,7 +505,7 @@ impl TuneCsv {
 
     /// Appends one finished run as one write, synced.
     pub fn append(&mut self, run: &TrialRun) -> Result<(), SweepCsvError> {
-        let line = self.line(&run.stored());
+        let line = self.line(run);
         self.file.append(&line)
     }
 
@@ -585,18 +514,10 @@ impl TuneCsv {
     /// file held (other methods, budgets, settings or seeds) as they were.
     pub fn finish(self, tuned: &[Tuned]) -> Result<(), SweepCsvError> {
         let mut text = format!("{TUNE_HEADER}\n");
-        let mut written: Vec<StoredTrial> = Vec::new();
-        for t in tuned {
-            for r in &t.runs {
-                let r = r.stored();
-                text.push_str(&self.line(&r));
-                written.push(r);
-            }
-        }
-        for r in &self.earlier {
-            if !written.iter().any(|w| w.key() == r.key()) {
-                text.push_str(&self.line(r));
-            }
+        let written: Vec<&TrialRun> = tuned.iter().flat_map(|t| &t.runs).collect();
+        let others = (self.earlier.iter()).filter(|r| !written.iter().any(|w| w.key() == r.key()));
+        for r in written.iter().copied().chain(others) {
+            text.push_str(&self.line(r));
         }
         let io = |source| SweepCsvError::Io {
             path: self.file.path().to_path_buf(),
