@@ -6,8 +6,10 @@
 # first ten training seeds). The sweep CSV resumes:
 # rerun to continue an interrupted run. Run from the repository root (FLEETCREDIT names the
 # binary, by default target/release/fleetcredit; OUT the folder written, by default results;
+# TUNED the experiment, by default tuned-REGIME, and TAG a suffix to the files' names;
 # JOBS=N trains N runs at once, `--jobs`: the same rows, each run's training seconds then beside
-# the others').
+# the others'). Each invocation appends its wall time to leaderboard_time_REGIME.txt, a line
+# each: a resumed run's total is their sum.
 set -euo pipefail
 B=${FLEETCREDIT:-target/release/fleetcredit}
 BUDGETS=${BUDGETS:-80,320}
@@ -15,9 +17,10 @@ SEEDS=${SEEDS:-3000..3020}
 OUT=${OUT:-results}
 MODULES=shared,shared-td,coma,difference,mappo,ippo,vdn,qmix,shapley-q
 for r in "$@"; do
-  /usr/bin/time -f "%e s" -o $OUT/leaderboard_time_$r.txt \
-    $B sweep --scenario $r --experiment experiments/tuned-$r.toml --credit $MODULES \
+  n=$r${TAG:-}
+  /usr/bin/time -a -f "%e s" -o $OUT/leaderboard_time_$n.txt \
+    $B sweep --scenario $r --experiment experiments/${TUNED:-tuned-$r}.toml --credit $MODULES \
       --budgets $BUDGETS --seeds $SEEDS --eval-seed 3000 --eval-episodes 16 --jobs ${JOBS:-1} \
-      --csv $OUT/leaderboard_$r.csv --summary $OUT/leaderboard_${r}_summary.csv \
-      --svg $OUT/leaderboard_$r.svg > $OUT/leaderboard_$r.txt
+      --csv $OUT/leaderboard_$n.csv --summary $OUT/leaderboard_${n}_summary.csv \
+      --svg $OUT/leaderboard_$n.svg > $OUT/leaderboard_$n.txt
 done
