@@ -13,7 +13,8 @@
 # LOCAL_512=0 both at 512 robots likewise, LOCAL_1024=0 both at 1,024 robots likewise,
 # BASELINES=0 VDN's, IPPO's and Shapley-Q's (BASELINES_SIZES), EPISODES=0 the study of episodes
 # to a good fleet (EPISODES_SIZES, EPISODES_MODULES). JOBS=N trains N runs at once (`--jobs`;
-# the same rows, each run's training seconds then beside the others').
+# the same rows, each run's training seconds then beside the others'). Each invocation appends
+# its wall time to a study's time.txt, a line each.
 set -euo pipefail
 B=${FLEETCREDIT:-target/release/fleetcredit}
 SIZES=${SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128,warehouse256}
@@ -32,7 +33,7 @@ study() {
   local dir=$1 sizes=$2 modules=$3 budgets=$4
   shift 4
   mkdir -p "$dir"
-  /usr/bin/time -f "%e s" -o "$dir/time.txt" \
+  /usr/bin/time -a -f "%e s" -o "$dir/time.txt" \
     $B team-size --scenarios "$sizes" --credit "$modules" --budgets "$budgets" --seeds 4000..4010 \
       --jobs "${JOBS:-1}" \
       --eval-seed 4000 --eval-episodes 4 --set 'detector.knockouts="candidates"' "$@" \
