@@ -25,3 +25,9 @@ for spec in warehouse64:4:zone warehouse64:4:fleet warehouse128:2:zone warehouse
   RAYON_NUM_THREADS=1 "$B" bench --scenario "$s" --credit shared,difference --budgets "$budget" \
     --repeats 1 --set "training.counterfactual_scope=\"$scope\"" | grep -E "training run|re-simulates"
 done
+# COMA with the zone critic (training.critic_heads = "zones") at 512 and 1,024 robots, one thread.
+for s in warehouse512 warehouse1024; do
+  echo "== $s (training runs of 2 episodes, one thread), critic_heads = \"zones\""
+  RAYON_NUM_THREADS=1 "$B" bench --scenario "$s" --credit shared,coma --budgets 2 --repeats 1 \
+    --set 'training.critic_heads="zones"' | grep -E "training run"
+done
