@@ -195,10 +195,32 @@ fn wrong_flag_and_wrong_value_are_usage_errors() {
         stderr(&out).contains("heuristic"),
         "the error lists the valid policies"
     );
-    let out = fleetcredit(&["--episodes", "0"]);
-    assert_eq!(out.status.code(), Some(2));
-    let out = fleetcredit(&["--eval-episodes", "0"]);
-    assert_eq!(out.status.code(), Some(2));
+    // A count of episodes below one, or not a number, says so, naming the flag (an alias by
+    // the flag it stands for).
+    for (flag, value, named, says) in [
+        ("--episodes", "0", "--eval-episodes", "must be at least 1"),
+        (
+            "--eval-episodes",
+            "0",
+            "--eval-episodes",
+            "must be at least 1",
+        ),
+        ("--budgets", "80,0", "--budgets", "must be at least 1"),
+        (
+            "--budgets",
+            "eighty",
+            "--budgets",
+            "not a whole number of episodes",
+        ),
+    ] {
+        let out = fleetcredit(&[flag, value]);
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}");
+        let err = stderr(&out);
+        assert!(
+            err.contains(named) && err.contains(says),
+            "{flag} {value}: {err}"
+        );
+    }
     let out = fleetcredit(&["--eval-seed", "4294967296"]);
     assert_eq!(
         out.status.code(),

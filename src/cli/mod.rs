@@ -197,12 +197,12 @@ pub(crate) struct ExperimentArgs {
 
     /// Evaluation episodes per fleet (with --policy, the episodes run). Default: the
     /// experiment's `training.eval_episodes`.
-    #[arg(long, alias = "episodes", value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, alias = "episodes", value_name = "N", value_parser = parse_count)]
     pub(crate) eval_episodes: Option<u64>,
 
     /// Training budgets in episodes, comma-separated (a job that trains each module once
     /// takes one). Default: the experiment's `budgets`, else `training.episodes`.
-    #[arg(long, value_delimiter = ',', value_name = "EPISODES", value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, value_delimiter = ',', value_name = "EPISODES", value_parser = parse_count)]
     pub(crate) budgets: Vec<u64>,
 
     /// Set any scenario or experiment key, VALUE read as TOML (or else as a string); may be
@@ -223,6 +223,16 @@ fn parse_credit(text: &str) -> Result<CreditKind, String> {
 
 fn parse_seeds(text: &str) -> Result<Seeds, String> {
     text.parse()
+}
+
+/// A count of one or more (episodes), with a message that says so rather than a range to
+/// 2^64.
+fn parse_count(text: &str) -> Result<u64, String> {
+    match text.trim().parse::<u64>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(format!("not a whole number of episodes ({e})")),
+    }
 }
 
 impl ExperimentArgs {
