@@ -2,14 +2,20 @@
 random actions, on warehouses scaled with the team (shelf rows per 8 agents kept, as its
 large layout: 3 columns, column height 8, one shelf row per 4 agents up to its largest).
 
-    python python/examples/rware_scaling.py --steps 500
+    python python/examples/rware_scaling.py --steps 300 > results/rware_scaling.txt
+
+Each size is measured `--repeats` times (a fresh warehouse each time, the same seed); the
+median is printed beside the smallest and largest.
 
 An RWARE step moves each agent one grid cell (or turns it); fleetcredit's unit is a simulated
 robot-second (ten rapier ticks and a decision), so compare the curves' shapes, not the levels.
 """
 
 import argparse
+import statistics
 import time
+
+from importlib.metadata import version
 
 import numpy as np
 from rware.warehouse import RewardType, Warehouse
@@ -41,10 +47,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=500)
     parser.add_argument("--agents", default="8,64,128,256")
+    parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    print("agents us_per_agent_step")
+    print(f"rware {version('rware')}, {args.steps} steps, {args.repeats} repeats per size")
+    print("agents us_per_agent_step_median min max")
     for n in (int(a) for a in args.agents.split(",")):
-        print(f"{n} {measure(n, args.steps):.1f}")
+        runs = [measure(n, args.steps) for _ in range(args.repeats)]
+        print(f"{n} {statistics.median(runs):.1f} {min(runs):.1f} {max(runs):.1f}")
 
 
 if __name__ == "__main__":
