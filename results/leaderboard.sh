@@ -6,7 +6,7 @@
 # first ten training seeds). The sweep CSV resumes:
 # rerun to continue an interrupted run. Run from the repository root (FLEETCREDIT names the
 # binary, by default target/release/fleetcredit; OUT the folder written, by default results;
-# TUNED the experiment, by default tuned-REGIME, and TAG a suffix to the files' names;
+# TUNED the experiment (one REGIME only), by default tuned-REGIME, and TAG a suffix to the files' names;
 # JOBS=N trains N runs at once, `--jobs`: the same rows, each run's training seconds then beside
 # the others'). Each invocation appends its wall time to leaderboard_time_REGIME.txt, a line
 # each: a resumed run's total is their sum.
@@ -16,6 +16,10 @@ BUDGETS=${BUDGETS:-80,320}
 SEEDS=${SEEDS:-3000..3020}
 OUT=${OUT:-results}
 MODULES=shared,shared-td,coma,difference,mappo,ippo,vdn,qmix,shapley-q
+if [ -n "${TUNED:-}" ] && [ $# -ne 1 ]; then
+  echo "TUNED names one experiment: give one REGIME, not $#" >&2
+  exit 2
+fi
 for r in "$@"; do
   n=$r${TAG:-}
   /usr/bin/time -a -f "%e s" -o $OUT/leaderboard_time_$n.txt \

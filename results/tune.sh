@@ -7,13 +7,17 @@
 # tune_REGIME_time.txt, a line each: a resumed tune's total is their sum.
 # Run from the repository root (FLEETCREDIT names the binary, by default
 # target/release/fleetcredit; OUT the folder of the CSV and printout, by default results;
-# TUNED the experiment written, by default tuned-REGIME: `TUNED=tuned-at32-warehouse32-mixed`
+# TUNED the experiment written (one REGIME only), by default tuned-REGIME: `TUNED=tuned-at32-warehouse32-mixed`
 # tunes at 32 robots beside the shipped tuned-warehouse32-mixed, which transfers the settings
 # tuned at 8).
 set -euo pipefail
 B=${FLEETCREDIT:-target/release/fleetcredit}
 OUT=${OUT:-results}
 MODULES=shared,shared-td,coma,difference,mappo,ippo,vdn,qmix,shapley-q
+if [ -n "${TUNED:-}" ] && [ $# -ne 1 ]; then
+  echo "TUNED names one experiment: give one REGIME, not $#" >&2
+  exit 2
+fi
 for r in "$@"; do
   /usr/bin/time -a -f "%e s" -o $OUT/tune_${r}_time.txt \
     $B tune --scenario $r --credit $MODULES --trials 8 --seeds 1..=3 --budgets 80 \
