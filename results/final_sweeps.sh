@@ -6,7 +6,7 @@
 set -euo pipefail
 B=${FLEETCREDIT:-target/release/fleetcredit}
 for r in "$@"; do
-  /usr/bin/time -a -f "%e s" -o results/sweep_time_$r.txt \
+  /usr/bin/time -q -a -f "%e s" -o results/sweep_time_$r.txt \
     $B sweep --scenario $r --credit shared,shared-td,coma,difference --budgets 40,80 \
       --seeds 2000..2020 --eval-seed 2000 --eval-episodes 16 --csv results/sweep_$r.csv \
       --summary results/sweep_${r}_summary.csv --svg results/sweep_$r.svg > results/sweep_$r.txt

@@ -22,7 +22,7 @@ if [ -n "${TUNED:-}" ] && [ $# -ne 1 ]; then
 fi
 for r in "$@"; do
   n=$r${TAG:-}
-  /usr/bin/time -a -f "%e s" -o $OUT/leaderboard_time_$n.txt \
+  /usr/bin/time -q -a -f "%e s" -o $OUT/leaderboard_time_$n.txt \
     $B sweep --scenario $r --experiment experiments/${TUNED:-tuned-$r}.toml --credit $MODULES \
       --budgets $BUDGETS --seeds $SEEDS --eval-seed 3000 --eval-episodes 16 --jobs ${JOBS:-1} \
       --csv $OUT/leaderboard_$n.csv --summary $OUT/leaderboard_${n}_summary.csv \

@@ -33,7 +33,7 @@ study() {
   local dir=$1 sizes=$2 modules=$3 budgets=$4
   shift 4
   mkdir -p "$dir"
-  /usr/bin/time -a -f "%e s" -o "$dir/time.txt" \
+  /usr/bin/time -q -a -f "%e s" -o "$dir/time.txt" \
     $B team-size --scenarios "$sizes" --credit "$modules" --budgets "$budgets" --seeds 4000..4010 \
       --jobs "${JOBS:-1}" \
       --eval-seed 4000 --eval-episodes 4 --set 'detector.knockouts="candidates"' "$@" \

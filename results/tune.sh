@@ -19,7 +19,7 @@ if [ -n "${TUNED:-}" ] && [ $# -ne 1 ]; then
   exit 2
 fi
 for r in "$@"; do
-  /usr/bin/time -a -f "%e s" -o $OUT/tune_${r}_time.txt \
+  /usr/bin/time -q -a -f "%e s" -o $OUT/tune_${r}_time.txt \
     $B tune --scenario $r --credit $MODULES --trials 8 --seeds 1..=3 --budgets 80 \
       --eval-episodes 4 --out experiments/${TUNED:-tuned-$r}.toml --csv $OUT/tune_$r.csv > $OUT/tune_$r.txt
 done
