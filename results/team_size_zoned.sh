@@ -12,7 +12,9 @@
 # LOCAL_STEPS=0 both at 256 robots with the critic budget per robot of warehouse8's fleet,
 # LOCAL_512=0 both at 512 robots likewise, LOCAL_1024=0 both at 1,024 robots likewise,
 # BASELINES=0 VDN's, IPPO's and Shapley-Q's (BASELINES_SIZES), EPISODES=0 the study of episodes
-# to a good fleet (EPISODES_SIZES, EPISODES_MODULES). JOBS=N trains N runs at once (`--jobs`;
+# to a good fleet (EPISODES_SIZES, EPISODES_MODULES), TUNED=0 every module at its own settings
+# tuned on warehouse8 (TUNED_SIZES, TUNED_MODULES), TUNED_LARGE=0 the same at 128 and 256
+# robots (TUNED_LARGE_SIZES). JOBS=N trains N runs at once (`--jobs`;
 # the same rows, each run's training seconds then beside the others'). Each invocation appends
 # its wall time to a study's time.txt, a line each.
 set -euo pipefail
@@ -26,6 +28,9 @@ SHARED_LOCAL_SIZES=${SHARED_LOCAL_SIZES:-$COMA_LOCAL_SIZES}
 BASELINES_SIZES=${BASELINES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64,warehouse128,warehouse256}
 EPISODES_SIZES=${EPISODES_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64}
 EPISODES_MODULES=${EPISODES_MODULES:-shared,shared-td,coma,mappo}
+TUNED_SIZES=${TUNED_SIZES:-warehouse8,warehouse16-zoned,warehouse32-zoned,warehouse64}
+TUNED_LARGE_SIZES=${TUNED_LARGE_SIZES:-warehouse128,warehouse256}
+TUNED_MODULES=${TUNED_MODULES:-shared,shared-td,coma,mappo,ippo,vdn,qmix,shapley-q}
 OUT=results/team_size_zoned
 # study DIR SCENARIOS MODULES BUDGETS [--set ...]: one team-size study into DIR (its CSVs,
 # printout, figure and wall time), the seeds and evaluation of every study here.
@@ -93,4 +98,16 @@ fi
 # Holm-adjusted over every budget's. python3 results/team_size_episodes.py tests it.
 if [ "${EPISODES:-1}" = 1 ]; then
   study $OUT/episodes "$EPISODES_SIZES" "$EPISODES_MODULES" 10,20,40,80,160,320
+fi
+# Every module at its own settings tuned on warehouse8, the zones' floor and task
+# (experiments/tuned-warehouse8.toml: results/tune.sh warehouse8, tuning seeds 1..=3; not
+# re-tuned at any size), the same seeds, budget and evaluation: a study of its own beside the
+# main one's (the experiment's settings, the same for every module). At 128 and 256 robots in
+# tuned_large/, with the detector's zone scope of those sizes' experiments (warehouse128.toml).
+if [ "${TUNED:-1}" = 1 ]; then
+  study $OUT/tuned "$TUNED_SIZES" "$TUNED_MODULES" 80 --experiment experiments/tuned-warehouse8.toml
+fi
+if [ "${TUNED_LARGE:-1}" = 1 ]; then
+  study $OUT/tuned_large "$TUNED_LARGE_SIZES" "$TUNED_MODULES" 80 \
+    --experiment experiments/tuned-warehouse8.toml --set 'detector.scope="zone"'
 fi

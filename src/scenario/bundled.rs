@@ -113,6 +113,10 @@ const FILES: &[(&str, &str)] = &[
         include_str!("../../experiments/tuned-warehouse8-mixed.toml"),
     ),
     (
+        "experiments/tuned-warehouse8.toml",
+        include_str!("../../experiments/tuned-warehouse8.toml"),
+    ),
+    (
         "experiments/tuned-at32-warehouse32-mixed.toml",
         include_str!("../../experiments/tuned-at32-warehouse32-mixed.toml"),
     ),
