@@ -3,7 +3,8 @@
 against shared-td and every other baseline, shared-td against shared, and COMA and shared-td
 tuned against their own runs at the experiment's settings (the main study's CSVs). One-sided
 exact permutation tests (fewer freeloaders, more orders per hour) at every size where both
-ran, Holm-Bonferroni adjusted over all of them. Run from the repository root:
+ran all ten seeds (4000..4009; a size in progress is left out), Holm-Bonferroni adjusted over
+all of them. Run from the repository root:
 python3 results/team_size_tuned.py > results/team_size_zoned/tuned/versus.txt"""
 
 import os
@@ -23,6 +24,8 @@ def runs(scenario, module):
     return f"results/team_size_zoned/{'tuned_large' if large else 'tuned'}/scaling_{scenario}.csv"
 
 
+SEEDS = 10
+
 PAIRS = [("coma", "shared-td"), ("coma", "mappo"), ("coma", "ippo"), ("coma", "vdn"),
          ("coma", "qmix"), ("coma", "shapley-q"), ("shared-td", "shared"),
          ("coma", "coma@experiment"), ("shared-td", "shared-td@experiment")]
@@ -35,7 +38,7 @@ if __name__ == "__main__":
                 return column(runs(scenario, module), module.split("@")[0], field)
             b_f, w_f = of(better, "freeloaders"), of(worse, "freeloaders")
             b_o, w_o = of(better, "orders_per_hour"), of(worse, "orders_per_hour")
-            if not (b_f and w_f):
+            if not (len(b_f) == len(w_f) == SEEDS):
                 continue
             tests.append((f"{scenario}: {better} fewer freeloaders than {worse}", p_greater(w_f, b_f)))
             tests.append((f"{scenario}: {better} more orders/hour than {worse}", p_greater(b_o, w_o)))
