@@ -2,9 +2,9 @@
 (results/team_size_zoned/tuned/, and tuned_large/ at 128 and 256 robots where it ran): COMA
 against shared-td and every other baseline, shared-td against shared, and COMA and shared-td
 tuned against their own runs at the experiment's settings (the main study's CSVs). One-sided
-exact permutation tests (fewer freeloaders, more orders per hour) at every size where both
-ran all ten seeds (4000..4009; a size in progress is left out), Holm-Bonferroni adjusted over
-all of them. Run from the repository root:
+exact permutation tests (fewer freeloaders, more orders per hour) at every size where every
+module of PAIRS ran all ten seeds (4000..4009; a size in progress is left out),
+Holm-Bonferroni adjusted over all of them. Run from the repository root:
 python3 results/team_size_tuned.py > results/team_size_zoned/tuned/versus.txt"""
 
 import os
@@ -32,14 +32,15 @@ PAIRS = [("coma", "shared-td"), ("coma", "mappo"), ("coma", "ippo"), ("coma", "v
 
 if __name__ == "__main__":
     tests = []
+    def of(scenario, module, field):
+        return column(runs(scenario, module), module.split("@")[0], field)
+    modules = {m for pair in PAIRS for m in pair}
+    complete = [s for s in SCENARIOS
+                if all(len(of(s, m, "freeloaders")) == SEEDS for m in modules)]
     for better, worse in PAIRS:
-        for scenario in SCENARIOS:
-            def of(module, field):
-                return column(runs(scenario, module), module.split("@")[0], field)
-            b_f, w_f = of(better, "freeloaders"), of(worse, "freeloaders")
-            b_o, w_o = of(better, "orders_per_hour"), of(worse, "orders_per_hour")
-            if not (len(b_f) == len(w_f) == SEEDS):
-                continue
+        for scenario in complete:
+            b_f, w_f = of(scenario, better, "freeloaders"), of(scenario, worse, "freeloaders")
+            b_o, w_o = of(scenario, better, "orders_per_hour"), of(scenario, worse, "orders_per_hour")
             tests.append((f"{scenario}: {better} fewer freeloaders than {worse}", p_greater(w_f, b_f)))
             tests.append((f"{scenario}: {better} more orders/hour than {worse}", p_greater(b_o, w_o)))
     print_holm(tests)
