@@ -30,10 +30,13 @@ PAIRS = [("coma", "shared-td"), ("coma", "mappo"), ("coma", "ippo"), ("coma", "v
          ("coma", "qmix"), ("coma", "shapley-q"), ("shared-td", "shared"),
          ("coma", "coma@experiment"), ("shared-td", "shared-td@experiment")]
 
+def of(scenario, module, field):
+    """`field` of `module`'s runs on `scenario` (`coma@experiment`: COMA's in the main study)."""
+    return column(runs(scenario, module), module.split("@")[0], field)
+
+
 if __name__ == "__main__":
     tests = []
-    def of(scenario, module, field):
-        return column(runs(scenario, module), module.split("@")[0], field)
     modules = {m for pair in PAIRS for m in pair}
     complete = [s for s in SCENARIOS
                 if all(len(of(s, m, "freeloaders")) == SEEDS for m in modules)]
