@@ -9,13 +9,15 @@
 # TUNED the experiment (one REGIME only), by default tuned-REGIME, and TAG a suffix to the files' names;
 # JOBS=N trains N runs at once, `--jobs`: the same rows, each run's training seconds then beside
 # the others'). Each invocation appends its wall time to leaderboard_time_REGIME.txt, a line
-# each: a resumed run's total is their sum.
+# each: a resumed run's total is their sum. MODULES=a,b trains only those modules into the same
+# CSV (the summary, figure and table then hold only them): a later run with every module resumes
+# their rows and writes the whole leaderboard.
 set -euo pipefail
 B=${FLEETCREDIT:-target/release/fleetcredit}
 BUDGETS=${BUDGETS:-80,320}
 SEEDS=${SEEDS:-3000..3020}
 OUT=${OUT:-results}
-MODULES=shared,shared-td,coma,difference,mappo,ippo,vdn,qmix,shapley-q
+MODULES=${MODULES:-shared,shared-td,coma,difference,mappo,ippo,vdn,qmix,shapley-q}
 if [ -n "${TUNED:-}" ] && [ $# -ne 1 ]; then
   echo "TUNED names one experiment: give one REGIME, not $#" >&2
   exit 2
