@@ -30,6 +30,7 @@ PAIRS = [("coma", "shared-td"), ("coma", "mappo"), ("coma", "ippo"), ("coma", "v
          ("coma", "qmix"), ("coma", "shapley-q"), ("shared-td", "shared"),
          ("coma", "coma@experiment"), ("shared-td", "shared-td@experiment")]
 
+
 def of(scenario, module, field):
     """`field` of `module`'s runs on `scenario` (`coma@experiment`: COMA's in the main study)."""
     return column(runs(scenario, module), module.split("@")[0], field)
