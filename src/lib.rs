@@ -44,3 +44,13 @@ pub mod scenario;
 pub mod sim;
 pub(crate) mod stats;
 pub mod train;
+
+/// The checkout the unit tests run in. Cargo sets `CARGO_MANIFEST_DIR` when it runs a test,
+/// so it is read at run time: a test binary built in another clone of the same sources, and
+/// reused by cargo, keeps the compile-time path of a folder that may be gone.
+#[cfg(test)]
+pub(crate) fn checkout() -> std::path::PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")))
+}

@@ -5,7 +5,6 @@
 use crate::common;
 
 use common::{fleetcredit, stderr, stdout};
-use std::path::Path;
 
 #[test]
 fn cli_reference_is_current() {
@@ -54,7 +53,7 @@ fn cli_reference_is_current() {
         !generated.contains("help-markdown`"),
         "the hidden subcommand is not documented"
     );
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/cli.md");
+    let path = crate::common::checkout().join("docs/cli.md");
     if std::env::var("FLEETCREDIT_BLESS").as_deref() == Ok("1") {
         std::fs::write(&path, &generated).expect("docs/cli.md is writable");
         return;

@@ -24,7 +24,7 @@ struct Sandbox {
 impl Sandbox {
     fn new(tag: &str) -> Sandbox {
         let dir = TempDir::new(tag);
-        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let root = crate::common::checkout();
         for (from, to) in [
             ("scenarios/warehouse2.toml", "scenarios/warehouse2.toml"),
             (

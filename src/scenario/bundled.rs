@@ -279,7 +279,7 @@ mod tests {
     /// Every file in the shipped folders is bundled, with the same text.
     #[test]
     fn every_shipped_file_is_bundled_as_it_is_on_disk() {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let root = crate::checkout();
         let mut on_disk = Vec::new();
         for folder in ["scenarios", "experiments", "assets/layouts"] {
             for entry in std::fs::read_dir(root.join(folder)).unwrap() {

@@ -477,7 +477,7 @@ mod tests {
 
     #[test]
     fn solid_rects_cover_every_shipped_layout() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/layouts");
+        let dir = crate::checkout().join("assets/layouts");
         let mut checked = 0;
         for entry in std::fs::read_dir(dir).unwrap() {
             let text = std::fs::read_to_string(entry.unwrap().path()).unwrap();

@@ -88,7 +88,7 @@ mod tests {
     use crate::scenario::Layout;
 
     fn warehouse8() -> String {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let dir = crate::checkout();
         std::fs::read_to_string(dir.join("assets/layouts/warehouse8.txt")).unwrap()
     }
 
@@ -110,7 +110,7 @@ mod tests {
     /// The shipped zoned layouts are what the generator makes of warehouse8.
     #[test]
     fn the_shipped_zoned_layouts_are_the_generators() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/layouts");
+        let dir = crate::checkout().join("assets/layouts");
         for (name, columns, rows) in ZONED {
             let path = dir.join(format!("{name}.txt"));
             let made = zoned_layout(

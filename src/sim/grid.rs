@@ -492,7 +492,7 @@ mod tests {
 
     #[test]
     fn goal_rows_and_the_diameter_equal_all_pairs_on_every_shipped_layout() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/layouts");
+        let dir = crate::checkout().join("assets/layouts");
         for name in ["warehouse2", "warehouse4", "warehouse8", "warehouse16"] {
             let text = std::fs::read_to_string(dir.join(format!("{name}.txt"))).unwrap();
             let g = NavGrid::new(&Layout::parse(&text).unwrap(), &ZoneGrid::default());
@@ -520,7 +520,7 @@ mod tests {
     /// window a lower bound of them.
     #[test]
     fn zone_windows_keep_the_exact_lengths_within_each_zone() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let dir = crate::checkout();
         let text = std::fs::read_to_string(dir.join("assets/layouts/warehouse64.txt")).unwrap();
         let layout = Layout::parse(&text).unwrap();
         let zones = ZoneGrid {

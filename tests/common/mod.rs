@@ -66,9 +66,18 @@ pub fn heuristic(name: &str) -> HeuristicConfig {
     experiment(name).heuristic
 }
 
+/// The checkout the tests run in. Cargo sets `CARGO_MANIFEST_DIR` when it runs a test, so it
+/// is read at run time: a test binary built in another clone of the same sources, and reused
+/// by cargo, keeps the compile-time path of a folder that may be gone.
+pub fn checkout() -> PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")))
+}
+
 /// The fleetcredit binary, run from the crate folder.
 pub fn fleetcredit(args: &[&str]) -> Output {
-    fleetcredit_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
+    fleetcredit_in(&checkout(), args)
 }
 
 /// The fleetcredit binary, run from `dir`.
@@ -134,7 +143,7 @@ impl Drop for TempDir {
 
 /// The bundled warehouse8 scenario text, with its layout path made absolute.
 pub fn warehouse8_toml() -> String {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = checkout();
     let text = std::fs::read_to_string(dir.join("scenarios/warehouse8.toml")).unwrap();
     let layout = dir.join("assets/layouts/warehouse8.txt");
     text.replace(
@@ -146,7 +155,7 @@ pub fn warehouse8_toml() -> String {
 /// The bundled warehouse experiment file's text (experiments/warehouse.toml), to edit and
 /// write to a temp folder for `--experiment PATH`.
 pub fn warehouse_experiment_toml() -> String {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = checkout();
     std::fs::read_to_string(dir.join("experiments/warehouse.toml")).unwrap()
 }
 
@@ -168,7 +177,7 @@ pub fn error_starts(stderr: &str, start: &str) -> bool {
 /// warehouse8's floor twice side by side as two zones of eight robots, a wall between them
 /// (robots of different zones never meet), written to `dir`.
 pub fn walled_halves(dir: &TempDir) -> Arc<Statics> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = checkout();
     let template = std::fs::read_to_string(root.join("assets/layouts/warehouse8.txt")).unwrap();
     let rows: Vec<Vec<char>> = fleetcredit::scenario::zoned::zoned_layout(&template, 2, 1, &[])
         .lines()
