@@ -53,7 +53,7 @@ fn cli_reference_is_current() {
         !generated.contains("help-markdown`"),
         "the hidden subcommand is not documented"
     );
-    let path = crate::common::checkout().join("docs/cli.md");
+    let path = common::checkout().join("docs/cli.md");
     if std::env::var("FLEETCREDIT_BLESS").as_deref() == Ok("1") {
         std::fs::write(&path, &generated).expect("docs/cli.md is writable");
         return;

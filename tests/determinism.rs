@@ -101,7 +101,7 @@ fn the_fields_baselines_train_the_same_fleets_on_one_thread_and_on_two() {
                 path.to_str().unwrap(),
             ])
             .env("RAYON_NUM_THREADS", threads)
-            .current_dir(crate::common::checkout())
+            .current_dir(common::checkout())
             .output()
             .unwrap();
         assert!(out.status.success(), "{}", common::stderr(&out));

@@ -171,7 +171,7 @@ fn the_effort_job_prints_every_method_and_writes_p_effort() {
     let json = dir.join("effort.json");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_fleetcredit"))
         .args(["--scenario", "effort4", "--json", json.to_str().unwrap()])
-        .current_dir(crate::common::checkout())
+        .current_dir(common::checkout())
         .output()
         .unwrap();
     assert!(
@@ -290,7 +290,7 @@ fn an_interrupt_stops_the_effort_game_and_marks_the_report_partial() {
             "--json",
         ])
         .arg(&json)
-        .current_dir(crate::common::checkout())
+        .current_dir(common::checkout())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()

@@ -159,7 +159,7 @@ fn a_team_size_study_takes_one_budget_grid_for_every_size() {
     // warehouse4's experiment (in the working folder) asks for a grid of its own.
     let dir = TempDir::new("team-size-grids");
     std::fs::create_dir_all(dir.path().join("experiments")).unwrap();
-    let root = crate::common::checkout();
+    let root = common::checkout();
     std::fs::copy(
         root.join("experiments/warehouse.toml"),
         dir.path().join("experiments/warehouse.toml"),

@@ -172,7 +172,7 @@ fn an_unknown_credit_module_is_named() {
 #[test]
 fn the_default_experiment_is_experiments_warehouse_and_scenarios_hold_no_learning_settings() {
     // One experiment for every warehouse: the scenario files describe the world only.
-    let dir = crate::common::checkout().join("scenarios");
+    let dir = common::checkout().join("scenarios");
     for name in [
         "warehouse2",
         "warehouse4",

@@ -154,7 +154,7 @@ fn stored_fleets_that_do_not_fit_are_refused() {
 fn spawn(args: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_fleetcredit"))
         .args(args)
-        .current_dir(crate::common::checkout())
+        .current_dir(common::checkout())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()

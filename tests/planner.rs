@@ -135,7 +135,7 @@ fn the_main_job_lists_the_reference_fleets_the_experiment_names() {
 
 /// The margin a regime's scenario file states: "reference margin: ... by at least X".
 fn stated_margin(name: &str) -> f64 {
-    let path = crate::common::checkout().join(format!("scenarios/{name}.toml"));
+    let path = common::checkout().join(format!("scenarios/{name}.toml"));
     let text = std::fs::read_to_string(path).unwrap();
     let line = text
         .lines()

@@ -139,8 +139,7 @@ fn any_small_map_loads_cleanly_or_runs() {
 #[test]
 fn any_values_load_cleanly_or_run() {
     let map =
-        std::fs::read_to_string(crate::common::checkout().join("assets/layouts/warehouse2.txt"))
-            .unwrap();
+        std::fs::read_to_string(common::checkout().join("assets/layouts/warehouse2.txt")).unwrap();
     let mut loaded = 0;
     for case in 0..200u64 {
         let mut rng = ChaCha8Rng::seed_from_u64(1_000 + case);

@@ -313,7 +313,7 @@ fn one_number_is_one_seed_and_a_range_is_a_range() {
 #[test]
 fn the_shipped_leaderboard_csv_resumes_under_the_current_fingerprint() {
     let dir = TempDir::new("leaderboard-resume");
-    let root = crate::common::checkout();
+    let root = common::checkout();
     let shipped = std::fs::read_to_string(root.join("results/leaderboard_warehouse8-lowload.csv"))
         .expect("the shipped leaderboard CSV");
     let csv = dir.write("leaderboard.csv", &shipped);

@@ -57,7 +57,7 @@ fn tune_writes_each_modules_choice_to_an_experiment_a_run_then_uses() {
     *a.last_mut().unwrap() = again_csv.to_str().unwrap().into();
     let one_thread = std::process::Command::new(env!("CARGO_BIN_EXE_fleetcredit"))
         .args(&a)
-        .current_dir(crate::common::checkout())
+        .current_dir(common::checkout())
         .env("RAYON_NUM_THREADS", "1")
         .output()
         .unwrap();
